@@ -1,0 +1,58 @@
+cmake_minimum_required(VERSION 3.25)
+project(a3p VERSION 0.1.0 LANGUAGES CXX)
+
+# Options. A3P_WERROR is what CI turns on; locally warnings stay warnings.
+option(A3P_WERROR "Treat compiler warnings as errors" OFF)
+option(A3P_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(A3P_BUILD_BENCH "Build bench/ (reproduction and micro-benchmarks)" ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# SPEC §7: built binaries land in build/bin/.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+find_package(Boost 1.74 REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+
+# Warnings live on an interface target so no global flags are edited.
+add_library(a3p_warnings INTERFACE)
+target_compile_options(a3p_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+                       -Wno-sign-conversion $<$<BOOL:${A3P_WERROR}>:-Werror>)
+add_library(a3p::warnings ALIAS a3p_warnings)
+
+# The public face shared by every layer (Status, StatusOr).
+add_library(a3p_base INTERFACE)
+target_include_directories(a3p_base INTERFACE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/include)
+add_library(a3p::base ALIAS a3p_base)
+
+if(A3P_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+
+# a3p_add_test(NAME src... LIBS lib...): one GoogleTest binary registered with CTest.
+function(a3p_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main a3p::warnings)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}"
+                       WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+endfunction()
+
+add_subdirectory(core)
+add_subdirectory(clients)
+if(A3P_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(A3P_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

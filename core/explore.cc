@@ -1,0 +1,37 @@
+#include "core/explore.h"
+
+#include <algorithm>
+
+namespace a3p::core {
+
+double ExplorationUrgency(const Table& table, const std::string& state, const std::string& approach,
+                          const ExploreOptions& options) {
+  const PairEntry* pair = table.Find(state, approach);
+  if (pair == nullptr || pair->n() == 0) return 1.0;
+  const double least = static_cast<double>(pair->learner().LeastSampledMode());
+  return std::clamp(1.0 - least / options.target_samples, 0.0, 1.0);
+}
+
+ExploreChoice Explore(const Table& table, const std::string& state,
+                      const std::vector<std::string>& approaches, const std::string& greedy,
+                      double u1, double u2, const ExploreOptions& options) {
+  const double eps = options.epsilon;
+  std::vector<double> weight(approaches.size());
+  double u_max = 0.0;
+  double total = 0.0;
+  for (std::size_t i = 0; i < approaches.size(); ++i) {
+    const double u = ExplorationUrgency(table, state, approaches[i], options);
+    u_max = std::max(u_max, u);
+    weight[i] = eps / static_cast<double>(approaches.size()) + (1.0 - eps) * u;
+    total += weight[i];
+  }
+  if (u1 >= eps + (1.0 - eps) * u_max) return {greedy, false};
+  double x = u2 * total;
+  for (std::size_t i = 0; i < approaches.size(); ++i) {
+    if (x < weight[i]) return {approaches[i], true};
+    x -= weight[i];
+  }
+  return {approaches.back(), true};
+}
+
+}  // namespace a3p::core

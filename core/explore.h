@@ -1,0 +1,43 @@
+// The exploration rule (SPEC §2 rule 6), as a pure function of the table and two uniform draws.
+//
+// epsilon-greedy with epsilon = 0.1, raised for under-sampled pairs: an approach whose least
+// sampled counted mode has n < N (N = 1000, the paper's figure) has urgency u = 1 - n / N, an
+// approach never tried has u = 1. In a state whose approaches have largest urgency u_max,
+//
+//   P(explore)          = epsilon + (1 - epsilon) u_max
+//   P(a | explore)      proportional to epsilon / |A| + (1 - epsilon) u_a
+//
+// so a fresh state is all exploration, a learned one falls back to plain epsilon-greedy, and while
+// exploring the approaches that need samples most are drawn most. The paper's modes count here as
+// the profile defines them (robust: confirmed modes only, so a tentative tail cell does not hold
+// the rate up for ever).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/table.h"
+
+namespace a3p::core {
+
+struct ExploreOptions {
+  double epsilon = 0.1;
+  double target_samples = 1000.0;  // N
+};
+
+struct ExploreChoice {
+  std::string approach;
+  bool explored = false;
+};
+
+// The urgency u_a of one approach in `state` (1 when the table has no outcome for it).
+double ExplorationUrgency(const Table& table, const std::string& state, const std::string& approach,
+                          const ExploreOptions& options = {});
+
+// Chooses among `approaches` (REQUIRES: not empty; contains `greedy`): explores with the
+// probability above, else returns `greedy`. u1, u2 are independent uniforms in [0, 1).
+ExploreChoice Explore(const Table& table, const std::string& state,
+                      const std::vector<std::string>& approaches, const std::string& greedy,
+                      double u1, double u2, const ExploreOptions& options = {});
+
+}  // namespace a3p::core

@@ -1,0 +1,41 @@
+#include "core/learner.h"
+
+#include <algorithm>
+
+namespace a3p::core {
+
+std::unique_ptr<ModeLearner> MakePaperLearner(const LearnerOptions& options);
+std::unique_ptr<ModeLearner> MakeRobustLearner(const LearnerOptions& options);
+
+std::string_view ProfileName(Profile p) { return p == Profile::kPaper ? "paper" : "robust"; }
+
+std::optional<Profile> ParseProfile(std::string_view name) {
+  if (name == "paper") return Profile::kPaper;
+  if (name == "robust") return Profile::kRobust;
+  return std::nullopt;
+}
+
+std::unique_ptr<ModeLearner> MakeLearner(Profile profile, const LearnerOptions& options) {
+  return profile == Profile::kPaper ? MakePaperLearner(options) : MakeRobustLearner(options);
+}
+
+namespace internal {
+
+void FinishModes(std::vector<ModeInfo>& modes) {
+  std::sort(modes.begin(), modes.end(),
+            [](const ModeInfo& a, const ModeInfo& b) { return a.mean < b.mean; });
+  std::int64_t total = 0;
+  for (const ModeInfo& m : modes) total += m.tentative ? 0 : m.n;
+  const ModeInfo* main = nullptr;
+  for (ModeInfo& m : modes) {
+    m.probability =
+        m.tentative || total == 0 ? 0.0 : static_cast<double>(m.n) / static_cast<double>(total);
+    if (!m.tentative && (main == nullptr || m.n > main->n)) main = &m;
+  }
+  for (ModeInfo& m : modes) {
+    m.outlier = main != nullptr && &m != main && m.mean > main->mean + 4.0 * main->sd;
+  }
+}
+
+}  // namespace internal
+}  // namespace a3p::core

@@ -1,0 +1,231 @@
+#include "core/policy.h"
+
+#include <cmath>
+#include <limits>
+
+namespace a3p::core {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+struct Search {
+  const TaskModel& model;
+  int from;
+  double risk;
+  std::optional<double> deadline;
+  const PolicyOptions& options;
+
+  bool has_best = false;
+  PolicyResult best;
+
+  PolicyResult Evaluate(const Policy& p) const {
+    PolicyResult r;
+    r.policy = p;
+    r.distribution = RemainingTime(model, p, from, options.propagation);
+    if (r.distribution.mixture.empty()) {
+      r.figures.expected_time = r.figures.var = r.figures.cvar = kInf;
+    } else {
+      r.figures = Figures(r.distribution.mixture, risk, deadline);
+    }
+    return r;
+  }
+
+  static bool Better(const PolicyResult& a, const PolicyResult& b) {
+    if (a.figures.cvar != b.figures.cvar) return a.figures.cvar < b.figures.cvar;
+    if (a.figures.expected_time != b.figures.expected_time) {
+      return a.figures.expected_time < b.figures.expected_time;
+    }
+    return a.policy < b.policy;
+  }
+
+  void Offer(PolicyResult r) {
+    if (!has_best || Better(r, best)) {
+      best = std::move(r);
+      has_best = true;
+    }
+  }
+
+  // The first state reachable from `from` under p that has approaches but no choice, or -1.
+  int FirstOpen(const Policy& p) const {
+    std::vector<char> seen(model.states.size(), 0);
+    std::vector<int> queue{from};
+    seen[static_cast<std::size_t>(from)] = 1;
+    for (std::size_t i = 0; i < queue.size(); ++i) {
+      const auto s = static_cast<std::size_t>(queue[i]);
+      if (model.states[s].approaches.empty()) continue;
+      if (p[s] < 0) return queue[i];
+      for (const auto& [to, prob] :
+           model.states[s].approaches[static_cast<std::size_t>(p[s])].next) {
+        if (to >= 0 && !seen[static_cast<std::size_t>(to)]) {
+          seen[static_cast<std::size_t>(to)] = 1;
+          queue.push_back(to);
+        }
+      }
+    }
+    return -1;
+  }
+
+  // Counts (up to limit + 1) or evaluates the complete reachable policies extending p.
+  void Enumerate(Policy& p, bool evaluate, long& count, long limit) {
+    if (count > limit) return;
+    const int s = FirstOpen(p);
+    if (s < 0) {
+      ++count;
+      if (evaluate) Offer(Evaluate(p));
+      return;
+    }
+    const auto n = model.states[static_cast<std::size_t>(s)].approaches.size();
+    for (std::size_t a = 0; a < n && count <= limit; ++a) {
+      p[static_cast<std::size_t>(s)] = static_cast<int>(a);
+      Enumerate(p, evaluate, count, limit);
+    }
+    p[static_cast<std::size_t>(s)] = -1;
+  }
+
+  // The risk-neutral optimum by value iteration on expected time (each approach's expected
+  // duration plus the expected value of where it leads).
+  Policy ExpectedTimePolicy(int first) const {
+    const std::size_t n = model.states.size();
+    std::vector<double> v(n, 0.0);
+    Policy p(n, -1);
+    for (int iter = 0; iter < 10000; ++iter) {
+      double change = 0.0;
+      for (std::size_t s = 0; s < n; ++s) {
+        const auto& as = model.states[s].approaches;
+        double best_v = kInf;
+        for (std::size_t a = 0; a < as.size(); ++a) {
+          if (static_cast<int>(s) == from && first >= 0 && static_cast<int>(a) != first) continue;
+          double q = MixtureMean(as[a].duration);
+          for (const auto& [to, prob] : as[a].next)
+            q += to >= 0 ? prob * v[static_cast<std::size_t>(to)] : 0.0;
+          if (q < best_v) {
+            best_v = q;
+            p[s] = static_cast<int>(a);
+          }
+        }
+        if (as.empty()) best_v = 0.0;
+        change = std::max(change, std::fabs(best_v - v[s]));
+        v[s] = best_v;
+      }
+      if (change < 1e-9) break;
+    }
+    return p;
+  }
+
+  void CoordinateDescent(int first) {
+    Policy p = ExpectedTimePolicy(first);
+    Offer(Evaluate(p));
+    for (int round = 0; round < 20; ++round) {
+      bool improved = false;
+      for (std::size_t s = 0; s < model.states.size(); ++s) {
+        if (static_cast<int>(s) == from && first >= 0) continue;
+        const auto n = model.states[s].approaches.size();
+        for (std::size_t a = 0; a < n; ++a) {
+          if (best.policy[s] == static_cast<int>(a)) continue;
+          Policy q = best.policy;
+          q[s] = static_cast<int>(a);
+          PolicyResult r = Evaluate(q);
+          if (Better(r, best)) {
+            best = std::move(r);
+            improved = true;
+          }
+        }
+      }
+      if (!improved) break;
+    }
+  }
+};
+
+// Keeps only the choices of states the policy reaches from `from`, so equal policies compare equal.
+Policy Reachable(const TaskModel& model, const Policy& p, int from) {
+  Policy out(p.size(), -1);
+  std::vector<int> queue{from};
+  std::vector<char> seen(p.size(), 0);
+  seen[static_cast<std::size_t>(from)] = 1;
+  for (std::size_t i = 0; i < queue.size(); ++i) {
+    const auto s = static_cast<std::size_t>(queue[i]);
+    if (p[s] < 0 || model.states[s].approaches.empty()) continue;
+    out[s] = p[s];
+    for (const auto& [to, prob] : model.states[s].approaches[static_cast<std::size_t>(p[s])].next) {
+      if (to >= 0 && !seen[static_cast<std::size_t>(to)]) {
+        seen[static_cast<std::size_t>(to)] = 1;
+        queue.push_back(to);
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+PolicyResult BestPolicy(const TaskModel& model, int from, double risk,
+                        std::optional<double> deadline, int first, const PolicyOptions& options) {
+  Search search{model, from, risk, deadline, options, false, {}};
+  Policy p(model.states.size(), -1);
+  if (first >= 0) p[static_cast<std::size_t>(from)] = first;
+  long count = 0;
+  search.Enumerate(p, /*evaluate=*/false, count, options.max_exhaustive);
+  if (count <= options.max_exhaustive) {
+    count = 0;
+    search.Enumerate(p, /*evaluate=*/true, count, options.max_exhaustive);
+    search.best.method = "exhaustive";
+  } else {
+    search.CoordinateDescent(first);
+    search.best.method = "coordinate-descent";
+  }
+  search.best.policy = Reachable(model, search.best.policy, from);
+  return std::move(search.best);
+}
+
+DecisionResult Decide(const TaskModel& model, int state, double risk,
+                      std::optional<double> deadline, const PolicyOptions& options) {
+  DecisionResult d;
+  const auto n = model.states[static_cast<std::size_t>(state)].approaches.size();
+  for (std::size_t a = 0; a < n; ++a) {
+    d.alternatives.push_back(
+        BestPolicy(model, state, risk, deadline, static_cast<int>(a), options));
+    const PolicyResult& r = d.alternatives.back();
+    if (d.approach < 0) {
+      d.approach = static_cast<int>(a);
+      continue;
+    }
+    const PolicyResult& b = d.alternatives[static_cast<std::size_t>(d.approach)];
+    if (r.figures.cvar < b.figures.cvar ||
+        (r.figures.cvar == b.figures.cvar && r.figures.expected_time < b.figures.expected_time)) {
+      d.approach = static_cast<int>(a);
+    }
+  }
+  return d;
+}
+
+RiskCurve ComputeRiskCurve(const TaskModel& model, int steps, std::optional<double> deadline,
+                           const PolicyOptions& options) {
+  RiskCurve curve;
+  for (int i = 0; i < steps; ++i) {
+    const double r = static_cast<double>(i) / static_cast<double>(steps - 1);
+    curve.points.push_back({r, BestPolicy(model, model.start, r, deadline, -1, options)});
+  }
+  for (std::size_t i = 0; i + 1 < curve.points.size(); ++i) {
+    const Policy& lo_policy = curve.points[i].result.policy;
+    const Policy& hi_policy = curve.points[i + 1].result.policy;
+    if (lo_policy == hi_policy) continue;
+    double lo = curve.points[i].risk;
+    double hi = curve.points[i + 1].risk;
+    Policy below = lo_policy;
+    Policy above = hi_policy;
+    while (hi - lo > 5e-4) {
+      const double mid = 0.5 * (lo + hi);
+      Policy p = BestPolicy(model, model.start, mid, deadline, -1, options).policy;
+      if (p == lo_policy) {
+        lo = mid;
+      } else {
+        hi = mid;
+        above = std::move(p);
+      }
+    }
+    curve.switch_points.push_back({0.5 * (lo + hi), std::move(below), std::move(above)});
+  }
+  return curve;
+}
+
+}  // namespace a3p::core

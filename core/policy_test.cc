@@ -1,0 +1,117 @@
+#include "core/policy.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace a3p::core {
+namespace {
+
+// A hand-made task: in A choose `fast` (usually 10 s, 10 % 100 s) or `safe` (always 30 s); then B.
+TaskModel TwoWay() {
+  TaskModel m;
+  m.states = {
+      {"A",
+       {{"fast", {{0.9, 10.0, 1.0, false}, {0.1, 100.0, 1.0, true}}, {{1, 1.0}}},
+        {"safe", {{1.0, 30.0, 1.0, false}}, {{1, 1.0}}}}},
+      {"B", {{"go", {{1.0, 5.0, 0.5, false}}, {{-1, 1.0}}}}},
+  };
+  m.start = 0;
+  return m;
+}
+
+TEST(PolicyTest, RiskNeutralPicksLowerMeanAndRiskAversePicksLowerTail) {
+  const TaskModel m = TwoWay();
+  const PolicyResult neutral = BestPolicy(m, 0, 1.0);
+  EXPECT_EQ(neutral.policy[0], 0);  // fast: 19 s on average against 30
+  EXPECT_NEAR(neutral.figures.expected_time, 0.9 * 15 + 0.1 * 105, 1e-9);
+  EXPECT_EQ(neutral.method, "exhaustive");
+  const PolicyResult averse = BestPolicy(m, 0, 0.0);
+  EXPECT_EQ(averse.policy[0], 1);  // safe
+  EXPECT_EQ(averse.policy[1], 0);
+  EXPECT_NEAR(averse.figures.outlier_probability, 0.0, 1e-12);
+}
+
+TEST(PolicyTest, SwitchPointMatchesBruteForceCrossing) {
+  const TaskModel m = TwoWay();
+  const RiskCurve curve = ComputeRiskCurve(m, 11);
+  ASSERT_EQ(curve.switch_points.size(), 1u);
+  // Brute force: the r where cvar(fast) = cvar(safe), on a 1e-5 grid.
+  Policy fast{0, 0}, safe{1, 0};
+  double crossing = -1;
+  for (double r = 1e-4; r <= 1.0; r += 1e-5) {
+    const double cf = Figures(RemainingTime(m, fast, 0).mixture, r).cvar;
+    const double cs = Figures(RemainingTime(m, safe, 0).mixture, r).cvar;
+    if (cf <= cs) {
+      crossing = r;
+      break;
+    }
+  }
+  EXPECT_NEAR(curve.switch_points[0].risk, crossing, 1e-3);
+  EXPECT_EQ(curve.switch_points[0].from[0], 1);
+  EXPECT_EQ(curve.switch_points[0].to[0], 0);
+}
+
+TEST(PolicyTest, DecisionReportsEveryAlternative) {
+  const TaskModel m = TwoWay();
+  const DecisionResult d = Decide(m, 0, 0.0);
+  ASSERT_EQ(d.alternatives.size(), 2u);
+  EXPECT_EQ(d.approach, 1);
+  EXPECT_LT(d.alternatives[1].figures.cvar, d.alternatives[0].figures.cvar);
+}
+
+// A retry loop: `try` takes N(10, 1) and fails back to the same state with probability 0.5.
+TaskModel RetryLoop() {
+  TaskModel m;
+  m.states = {{"TRY", {{"try", {{1.0, 10.0, 1.0, false}}, {{0, 0.5}, {-1, 0.5}}}}}};
+  m.start = 0;
+  return m;
+}
+
+TEST(PolicyTest, CyclesAreUnrolledUntilTheRemainingMassIsNegligible) {
+  const TaskModel m = RetryLoop();
+  const Distribution d = RemainingTime(m, {0}, 0);
+  // The number of tries is geometric(1/2): E = 10 * 2; Var = 2 * 1 (within) + 100 * 2 (count).
+  EXPECT_NEAR(MixtureMean(d.mixture), 20.0, 1e-6);
+  // Pruning drops the paths of ~30 tries and more (mass 1e-9, but far out): 1e-3 of variance.
+  EXPECT_NEAR(MixtureVariance(d.mixture), 2.0 + 200.0, 1e-3);
+  EXPECT_LT(d.pruned + d.unfinished, 1e-8);
+  const StatusOr<TimeMoments> exact = ExactMoments(m, {0}, 0);
+  ASSERT_TRUE(exact.ok());
+  EXPECT_NEAR(exact->mean, 20.0, 1e-12);
+  EXPECT_NEAR(exact->variance, 202.0, 1e-9);
+}
+
+TEST(PolicyTest, LoopThatNeverEndsIsReportedNotHung) {
+  TaskModel m;
+  m.states = {{"SPIN", {{"spin", {{1.0, 1.0, 0.1, false}}, {{0, 1.0}}}}}};
+  m.start = 0;
+  PropagationOptions o;
+  o.max_steps = 100;
+  const Distribution d = RemainingTime(m, {0}, 0, o);
+  EXPECT_TRUE(d.mixture.empty());
+  EXPECT_NEAR(d.unfinished, 1.0, 1e-12);
+  EXPECT_FALSE(ExactMoments(m, {0}, 0).ok());
+}
+
+TEST(PolicyTest, LargeGraphsFallBackToCoordinateDescent) {
+  // 12 states of 3 approaches in a chain: 3^12 = 531441 policies, too many to enumerate.
+  TaskModel m;
+  for (int s = 0; s < 12; ++s) {
+    StateModel st{"S" + std::to_string(100 + s), {}};
+    const int next = s + 1 < 12 ? s + 1 : -1;
+    st.approaches = {{"a", {{1.0, 10.0, 1.0, false}}, {{next, 1.0}}},
+                     {"b", {{0.9, 5.0, 1.0, false}, {0.1, 60.0, 1.0, true}}, {{next, 1.0}}},
+                     {"c", {{1.0, 12.0, 0.5, false}}, {{next, 1.0}}}};
+    m.states.push_back(st);
+  }
+  m.start = 0;
+  const PolicyResult neutral = BestPolicy(m, 0, 1.0);
+  EXPECT_EQ(neutral.method, "coordinate-descent");
+  // b averages 0.9 * 5 + 0.1 * 60 = 10.5 s, a 10 s: a everywhere.
+  for (int s = 0; s < 12; ++s) EXPECT_EQ(neutral.policy[static_cast<std::size_t>(s)], 0);
+  EXPECT_NEAR(neutral.figures.expected_time, 120.0, 1e-9);
+}
+
+}  // namespace
+}  // namespace a3p::core

@@ -1,0 +1,104 @@
+#include "core/risk.h"
+
+#include <algorithm>
+#include <boost/math/distributions/normal.hpp>
+#include <boost/math/tools/roots.hpp>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+namespace a3p::core {
+namespace {
+
+const boost::math::normal kStdNormal(0.0, 1.0);
+
+double Sd(const Component& c) { return std::max(c.sd, 1e-12 * std::max(1.0, std::fabs(c.mean))); }
+
+double TotalWeight(std::span<const Component> mix) {
+  double w = 0.0;
+  for (const Component& c : mix) w += c.weight;
+  return w;
+}
+
+double Phi(double z) { return boost::math::cdf(kStdNormal, std::clamp(z, -40.0, 40.0)); }
+double PhiBar(double z) {
+  return boost::math::cdf(boost::math::complement(kStdNormal, std::clamp(z, -40.0, 40.0)));
+}
+double phi(double z) { return std::fabs(z) > 40.0 ? 0.0 : boost::math::pdf(kStdNormal, z); }
+
+}  // namespace
+
+double ClampRisk(double risk) { return std::clamp(risk, kMinRisk, 1.0); }
+
+double MixtureMean(std::span<const Component> mix) {
+  double s = 0.0;
+  for (const Component& c : mix) s += c.weight * c.mean;
+  return s / TotalWeight(mix);
+}
+
+double MixtureVariance(std::span<const Component> mix) {
+  const double m = MixtureMean(mix);
+  double s = 0.0;
+  for (const Component& c : mix) s += c.weight * (c.sd * c.sd + (c.mean - m) * (c.mean - m));
+  return s / TotalWeight(mix);
+}
+
+double MixtureCdf(std::span<const Component> mix, double t) {
+  double s = 0.0;
+  for (const Component& c : mix) s += c.weight * Phi((t - c.mean) / Sd(c));
+  return s / TotalWeight(mix);
+}
+
+double MixtureQuantile(std::span<const Component> mix, double p) {
+  const double zp = boost::math::quantile(kStdNormal, p);
+  double lo = std::numeric_limits<double>::infinity();
+  double hi = -lo;
+  for (const Component& c : mix) {
+    if (c.weight <= 0.0) continue;
+    lo = std::min(lo, c.mean + zp * Sd(c));
+    hi = std::max(hi, c.mean + zp * Sd(c));
+  }
+  if (!(hi > lo)) return lo;
+  auto f = [&](double t) { return MixtureCdf(mix, t) - p; };
+  const double flo = f(lo);
+  const double fhi = f(hi);
+  if (flo >= 0.0) return lo;
+  if (fhi <= 0.0) return hi;
+  std::uintmax_t iterations = 100;
+  const auto [a, b] = boost::math::tools::toms748_solve(
+      f, lo, hi, flo, fhi, boost::math::tools::eps_tolerance<double>(48), iterations);
+  return 0.5 * (a + b);
+}
+
+double MixturePartialTailMean(std::span<const Component> mix, double v) {
+  double s = 0.0;
+  for (const Component& c : mix) {
+    const double sd = Sd(c);
+    const double z = (v - c.mean) / sd;
+    s += c.weight * (c.mean * PhiBar(z) + sd * phi(z));
+  }
+  return s / TotalWeight(mix);
+}
+
+RiskFigures Figures(std::span<const Component> mix, double risk, std::optional<double> deadline) {
+  RiskFigures f;
+  const double r = ClampRisk(risk);
+  f.expected_time = MixtureMean(mix);
+  const double total = TotalWeight(mix);
+  for (const Component& c : mix) f.outlier_probability += c.outlier ? c.weight / total : 0.0;
+  if (r >= 1.0) {
+    f.var = MixtureQuantile(mix, kMinRisk);
+    f.cvar = f.expected_time;
+  } else {
+    f.var = MixtureQuantile(mix, 1.0 - r);
+    // The tail of a mixture at its own quantile has mass r up to the root's tolerance; dividing by
+    // the mass actually above var keeps cvar >= var even for near-step CDFs.
+    const double mass = 1.0 - MixtureCdf(mix, f.var);
+    f.cvar = MixturePartialTailMean(mix, f.var) / std::max(mass > 0.0 ? mass : r, 1e-300);
+    f.cvar = std::max(f.cvar, f.var);
+  }
+  if (deadline) f.deadline_probability = MixtureCdf(mix, *deadline);
+  return f;
+}
+
+}  // namespace a3p::core

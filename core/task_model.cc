@@ -1,0 +1,195 @@
+#include "core/task_model.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+namespace a3p::core {
+namespace {
+
+// Merges identical components, then closest neighbours by moments until at most `cap` remain.
+void Compact(std::vector<Component>& mix, int cap, bool* approximated) {
+  if (mix.size() <= 1) return;
+  std::sort(mix.begin(), mix.end(), [](const Component& a, const Component& b) {
+    if (a.mean != b.mean) return a.mean < b.mean;
+    if (a.sd != b.sd) return a.sd < b.sd;
+    return a.outlier < b.outlier;
+  });
+  std::size_t w = 0;
+  for (std::size_t i = 1; i < mix.size(); ++i) {
+    if (mix[i].mean == mix[w].mean && mix[i].sd == mix[w].sd && mix[i].outlier == mix[w].outlier) {
+      mix[w].weight += mix[i].weight;
+    } else {
+      mix[++w] = mix[i];
+    }
+  }
+  mix.resize(w + 1);
+  while (static_cast<int>(mix.size()) > cap) {
+    *approximated = true;
+    std::size_t best = 0;
+    double best_gap = INFINITY;
+    for (std::size_t i = 0; i + 1 < mix.size(); ++i) {
+      const double gap = (mix[i + 1].mean - mix[i].mean) /
+                         std::max(mix[i].sd + mix[i + 1].sd, 1e-300) *
+                         std::min(mix[i].weight, mix[i + 1].weight);
+      if (gap < best_gap) {
+        best_gap = gap;
+        best = i;
+      }
+    }
+    Component& a = mix[best];
+    const Component& b = mix[best + 1];
+    const double w2 = a.weight + b.weight;
+    const double m = (a.weight * a.mean + b.weight * b.mean) / w2;
+    const double v = (a.weight * (a.sd * a.sd + (a.mean - m) * (a.mean - m)) +
+                      b.weight * (b.sd * b.sd + (b.mean - m) * (b.mean - m))) /
+                     w2;
+    a = {w2, m, std::sqrt(v), a.outlier || b.outlier};
+    mix.erase(mix.begin() + static_cast<std::ptrdiff_t>(best + 1));
+  }
+}
+
+}  // namespace
+
+int TaskModel::Index(const std::string& state) const {
+  const auto it =
+      std::lower_bound(states.begin(), states.end(), state,
+                       [](const StateModel& s, const std::string& n) { return s.name < n; });
+  return it != states.end() && it->name == state ? static_cast<int>(it - states.begin()) : -1;
+}
+
+StatusOr<TaskModel> ModelFromTable(const Table& table, const std::optional<std::string>& start) {
+  if (table.states().empty()) return FailedPreconditionError("the table has no outcomes yet");
+  TaskModel model;
+  std::map<std::string, int> names;  // every state: reported, or named as a next state
+  for (const auto& [state, approaches] : table.states()) {
+    names[state] = 0;
+    for (const auto& [a, pair] : approaches) {
+      for (const auto& [next, count] : pair.next_counts()) {
+        if (next != kEnd) names[next] = 0;
+      }
+    }
+  }
+  for (auto& [name, index] : names) {
+    index = static_cast<int>(model.states.size());
+    model.states.push_back({name, {}});
+  }
+  for (const auto& [state, approaches] : table.states()) {
+    StateModel& s = model.states[static_cast<std::size_t>(names[state])];
+    for (const auto& [a, pair] : approaches) {
+      ApproachModel am{a, {}, {}};
+      for (const ModeInfo& m : pair.counted_modes()) {
+        am.duration.push_back({m.probability, m.mean, m.sd, m.outlier});
+      }
+      for (const auto& [next, p] : pair.next_probabilities()) {
+        am.next.emplace_back(next == kEnd ? -1 : names[next], p);
+      }
+      s.approaches.push_back(std::move(am));
+    }
+  }
+  if (start) {
+    model.start = model.Index(*start);
+    if (model.start < 0) return NotFoundError("no state '" + *start + "' in the table");
+    return model;
+  }
+  std::int64_t best_n = -1;
+  bool best_unnamed = false;
+  for (const auto& [state, approaches] : table.states()) {
+    std::int64_t n = 0;
+    for (const auto& [a, pair] : approaches) n += pair.n();
+    const bool unnamed = !table.IsNamedAsNext(state);
+    if ((unnamed && !best_unnamed) || (unnamed == best_unnamed && n > best_n)) {
+      best_n = n;
+      best_unnamed = unnamed;
+      model.start = names[state];
+    }
+  }
+  return model;
+}
+
+Distribution RemainingTime(const TaskModel& model, const Policy& policy, int from,
+                           const PropagationOptions& options) {
+  Distribution out;
+  const std::size_t n = model.states.size();
+  std::vector<std::vector<Component>> here(n), next(n);
+  here[static_cast<std::size_t>(from)].push_back({1.0, 0.0, 0.0, false});
+  bool in_flight = true;
+  for (int step = 0; step < options.max_steps && in_flight; ++step) {
+    in_flight = false;
+    for (std::size_t s = 0; s < n; ++s) {
+      if (here[s].empty()) continue;
+      const int choice = s < policy.size() ? policy[s] : -1;
+      const auto& approaches = model.states[s].approaches;
+      if (choice < 0 || static_cast<std::size_t>(choice) >= approaches.size()) {
+        out.mixture.insert(out.mixture.end(), here[s].begin(), here[s].end());  // ends here
+        here[s].clear();
+        continue;
+      }
+      const ApproachModel& a = approaches[static_cast<std::size_t>(choice)];
+      for (const Component& c : here[s]) {
+        for (const Component& d : a.duration) {
+          const double var = c.sd * c.sd + d.sd * d.sd;
+          for (const auto& [to, p] : a.next) {
+            const double w = c.weight * d.weight * p;
+            if (w < options.prune_weight) {
+              out.pruned += w;
+              continue;
+            }
+            const Component moved{w, c.mean + d.mean, std::sqrt(var), c.outlier || d.outlier};
+            if (to < 0) {
+              out.mixture.push_back(moved);
+            } else {
+              next[static_cast<std::size_t>(to)].push_back(moved);
+            }
+          }
+        }
+      }
+      here[s].clear();
+    }
+    for (std::size_t s = 0; s < n; ++s) {
+      if (next[s].empty()) continue;
+      Compact(next[s], options.max_components, &out.approximated);
+      in_flight = true;
+      std::swap(here[s], next[s]);
+      next[s].clear();
+    }
+  }
+  for (const auto& h : here) {
+    for (const Component& c : h) out.unfinished += c.weight;
+  }
+  Compact(out.mixture, options.max_components, &out.approximated);
+  return out;
+}
+
+StatusOr<TimeMoments> ExactMoments(const TaskModel& model, const Policy& policy, int from) {
+  const auto n = static_cast<Eigen::Index>(model.states.size());
+  Eigen::MatrixXd A = Eigen::MatrixXd::Identity(n, n);  // I - P
+  Eigen::VectorXd mu = Eigen::VectorXd::Zero(n);        // E[D] of the chosen approach
+  Eigen::VectorXd m2 = Eigen::VectorXd::Zero(n);        // E[D^2]
+  for (Eigen::Index s = 0; s < n; ++s) {
+    const auto i = static_cast<std::size_t>(s);
+    const int choice = i < policy.size() ? policy[i] : -1;
+    if (choice < 0 || static_cast<std::size_t>(choice) >= model.states[i].approaches.size())
+      continue;
+    const ApproachModel& a = model.states[i].approaches[static_cast<std::size_t>(choice)];
+    double w = 0.0;
+    for (const Component& c : a.duration) w += c.weight;
+    for (const Component& c : a.duration) {
+      mu(s) += c.weight / w * c.mean;
+      m2(s) += c.weight / w * (c.sd * c.sd + c.mean * c.mean);
+    }
+    for (const auto& [to, p] : a.next) {
+      if (to >= 0) A(s, to) -= p;
+    }
+  }
+  const Eigen::FullPivLU<Eigen::MatrixXd> lu(A);
+  if (!lu.isInvertible()) return FailedPreconditionError("a reachable loop never ends");
+  const Eigen::VectorXd e = lu.solve(mu);
+  const Eigen::MatrixXd P = Eigen::MatrixXd::Identity(n, n) - A;
+  const Eigen::VectorXd second = lu.solve(m2 + 2.0 * mu.cwiseProduct(P * e));
+  const double mean = e(from);
+  return TimeMoments{mean, std::max(0.0, second(from) - mean * mean)};
+}
+
+}  // namespace a3p::core

@@ -423,12 +423,15 @@ int main(int argc, char** argv) {
     g << "plot " << domain->TrueEntries() << " title 'true entries' lw 2 dt 2 lc 'black'";
     int col = 2;
     for (const auto& [name, c] : curves) {
+      const char* colour = name == "paper" ? "#d95f02" : "#1b6ac9";
       g << ", '" << args.out << "/fig5_entries.dat' using 1:" << col + 1 << ":" << col + 2
-        << " with filledcurves fs transparent solid 0.25 title '" << name << " min-max'"
-        << ", '' using 1:" << col << " with lines lw 2 title '" << name << " mean'";
+        << " with filledcurves fs transparent solid 0.25 lc '" << colour << "' title '" << name
+        << " min-max', '' using 1:" << col << " with lines lw 2 lc '" << colour << "' title '"
+        << name << " mean'";
       col += 3;
     }
-    g << "\nunset logscale x\nset logscale y\nset yrange [1e-6:1.5]\nset key top right\n";
+    g << "\nunset logscale x\nset logscale y\nset format y '10^{%T}'\nset yrange [1e-6:1.5]\n"
+         "set key top right\n";
     for (const auto& [name, runs] : fig6) {
       g << "set output '" << args.out << "/fig6_policies" << (fig6.size() > 1 ? "_" + name : "")
         << ".png'\nset title 'Fig. 6 (" << name

@@ -10,7 +10,10 @@
 namespace a3p::core {
 namespace {
 
-const boost::math::normal kStdNormal(0.0, 1.0);
+// Boost promotes double arithmetic to long double by default; for a CDF evaluated thousands of
+// times per policy query that costs ~4x, and double precision is all the figures carry.
+using NoPromotion = boost::math::policies::policy<boost::math::policies::promote_double<false>>;
+const boost::math::normal_distribution<double, NoPromotion> kStdNormal(0.0, 1.0);
 
 double Sd(const Component& c) { return std::max(c.sd, 1e-12 * std::max(1.0, std::fabs(c.mean))); }
 

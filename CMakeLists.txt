@@ -49,6 +49,7 @@ function(a3p_add_test name)
 endfunction()
 
 add_subdirectory(core)
+add_subdirectory(storage)
 add_subdirectory(clients)
 if(A3P_BUILD_BENCH)
   add_subdirectory(bench)

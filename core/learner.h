@@ -28,6 +28,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/bytes.h"
 #include "core/moments.h"
 
 namespace a3p::core {
@@ -81,6 +82,10 @@ class ModeLearner {
   virtual std::unique_ptr<ModeLearner> Clone() const = 0;
   virtual bool Equals(const ModeLearner& other) const = 0;
   virtual Profile profile() const = 0;
+  // Appends the learner's whole state; Decode restores it into a learner of the same profile
+  // and options (false on a truncated or inconsistent buffer).
+  virtual void Encode(internal::Writer& w) const = 0;
+  virtual bool Decode(internal::Reader& r) = 0;
 };
 
 std::unique_ptr<ModeLearner> MakeLearner(Profile profile, const LearnerOptions& options);

@@ -71,6 +71,20 @@ class PaperLearner final : public ModeLearner {
   }
   Profile profile() const override { return Profile::kPaper; }
 
+  void Encode(internal::Writer& w) const override {
+    w.Int(static_cast<std::int64_t>(modes_.size()));
+    for (const Moments& m : modes_) w.Moments(m);
+  }
+  bool Decode(internal::Reader& r) override {
+    std::int64_t n;
+    if (!r.Int(&n) || n < 0 || n > (1 << 24)) return false;
+    modes_.assign(static_cast<std::size_t>(n), Moments());
+    for (Moments& m : modes_) {
+      if (!r.Moments(&m) || m.n() < 1) return false;
+    }
+    return true;
+  }
+
  private:
   static double Sd(const Moments& m) { return m.n() == 1 ? 1.0 : m.sd(); }
 

@@ -124,6 +124,41 @@ class RobustLearner final : public ModeLearner {
   }
   Profile profile() const override { return Profile::kRobust; }
 
+  void Encode(internal::Writer& w) const override {
+    w.Int(n_);
+    w.Int(next_regroup_);
+    w.Int(static_cast<std::int64_t>(cells_.size()));
+    for (std::size_t i = 0; i < cells_.size(); ++i) {
+      w.Moments(cells_[i]);
+      w.Int(static_cast<std::int64_t>(group_of_[i]));
+    }
+    w.Int(static_cast<std::int64_t>(groups_.size()));
+    for (const Moments& g : groups_) w.Moments(g);
+  }
+  bool Decode(internal::Reader& r) override {
+    std::int64_t cells, groups;
+    if (!r.Int(&n_) || !r.Int(&next_regroup_) || !r.Int(&cells) || cells < 0 ||
+        cells > o_.robust_cells) {
+      return false;
+    }
+    cells_.assign(static_cast<std::size_t>(cells), Moments());
+    group_of_.assign(static_cast<std::size_t>(cells), 0);
+    for (std::size_t i = 0; i < cells_.size(); ++i) {
+      std::int64_t g;
+      if (!r.Moments(&cells_[i]) || !r.Int(&g) || g < 0 || g >= cells) return false;
+      group_of_[i] = static_cast<std::size_t>(g);
+    }
+    if (!r.Int(&groups) || groups < 0 || groups > cells) return false;
+    groups_.assign(static_cast<std::size_t>(groups), Moments());
+    for (Moments& g : groups_) {
+      if (!r.Moments(&g)) return false;
+    }
+    for (std::size_t g : group_of_) {
+      if (g >= groups_.size()) return false;
+    }
+    return true;
+  }
+
  private:
   static constexpr std::size_t kNoGroup = std::numeric_limits<std::size_t>::max();
 

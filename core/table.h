@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "a3p/status.h"
 #include "core/learner.h"
 
 namespace a3p::core {
@@ -57,6 +58,7 @@ class PairEntry {
  public:
   PairEntry(Profile profile, const LearnerOptions& options);
   PairEntry(const PairEntry& other);
+  PairEntry(PairEntry&&) = default;
   PairEntry& operator=(const PairEntry&) = delete;
 
   std::int64_t n() const { return n_; }
@@ -83,6 +85,7 @@ class Table {
  public:
   explicit Table(Profile profile, TableOptions options = {});
   Table(const Table& other) = default;
+  Table(Table&&) = default;
   Table& operator=(const Table&) = delete;
 
   // Learns one outcome; appends to *events the changes of counted modes it caused.
@@ -104,6 +107,10 @@ class Table {
   bool uses_next_states() const { return !named_next_.empty(); }
 
   bool Equals(const Table& other) const;
+
+  // Snapshots (core/codec.h): Decode(Encode()) equals this table bit for bit.
+  std::string Encode() const;
+  static StatusOr<Table> Decode(std::string_view bytes);
 
  private:
   Profile profile_;

@@ -1,0 +1,9 @@
+# a3p::storage - the durable log, tasks, snapshots and events, on SQLite.
+find_package(SQLite3 REQUIRED)
+add_library(a3p_storage sqlite_store.cc)
+add_library(a3p::storage ALIAS a3p_storage)
+target_link_libraries(a3p_storage PUBLIC a3p::base a3p::core PRIVATE SQLite::SQLite3 a3p::warnings)
+
+if(A3P_BUILD_TESTS)
+  a3p_add_test(storage_test SOURCES sqlite_store_test.cc LIBS a3p::storage LABELS unit)
+endif()

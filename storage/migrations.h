@@ -1,0 +1,80 @@
+// The database schema, versioned by PRAGMA user_version. Migrations run in order inside one
+// transaction at open; a database newer than this build is refused (FailedPrecondition).
+//
+// Schema (version 1):
+//
+//   robots(id, name UNIQUE)
+//   tasks(id, robot_id -> robots, name, profile, definition JSON?, created_ms; UNIQUE(robot_id, name))
+//   outcomes(id, task_id, state, approach?, duration, episode?, next_state?, is_end, report_id?,
+//            report_hash?, at?, received_ms)        -- the append-only log; index (task_id, id)
+//   snapshots(task_id PRIMARY KEY, upto, data BLOB)  -- derived: table state up to log id `upto`
+//   report_hashes(id, task_id, hashes BLOB)          -- derived: report-id hashes, one chunk per
+//                                                    -- snapshot (8 bytes each, little-endian)
+//   events(id, task_id, log_id, at_ms, kind, state, approach, mean, entries)  -- derived history
+//
+// Why no UNIQUE index on report ids: random keys dirty index pages all over the file on every
+// commit (batched inserts fell from ~800,000 to ~25,000 rows/s at a million rows). Idempotency is
+// kept in memory instead (a hash set per task, restored from report_hashes and the log tail), and
+// the log is indexed only by time-ordered keys.
+#pragma once
+
+#include <string_view>
+#include <vector>
+
+namespace a3p::storage {
+
+// migrations[i] takes the schema from version i to i + 1.
+inline const std::vector<std::string_view>& Migrations() {
+  static const std::vector<std::string_view> kMigrations = {
+      R"sql(
+CREATE TABLE robots(
+  id INTEGER PRIMARY KEY,
+  name TEXT NOT NULL UNIQUE);
+CREATE TABLE tasks(
+  id INTEGER PRIMARY KEY,
+  robot_id INTEGER NOT NULL REFERENCES robots(id),
+  name TEXT NOT NULL,
+  profile TEXT NOT NULL,
+  definition TEXT,
+  created_ms INTEGER NOT NULL,
+  UNIQUE(robot_id, name));
+CREATE TABLE outcomes(
+  id INTEGER PRIMARY KEY,
+  task_id INTEGER NOT NULL,
+  state TEXT NOT NULL,
+  approach TEXT,
+  duration REAL NOT NULL,
+  episode TEXT,
+  next_state TEXT,
+  is_end INTEGER NOT NULL,
+  report_id TEXT,
+  report_hash INTEGER,
+  at TEXT,
+  received_ms INTEGER NOT NULL);
+CREATE INDEX outcomes_by_task ON outcomes(task_id, id);
+CREATE TABLE snapshots(
+  task_id INTEGER PRIMARY KEY,
+  upto INTEGER NOT NULL,
+  data BLOB NOT NULL);
+CREATE TABLE report_hashes(
+  id INTEGER PRIMARY KEY,
+  task_id INTEGER NOT NULL,
+  hashes BLOB NOT NULL);
+CREATE INDEX report_hashes_by_task ON report_hashes(task_id, id);
+CREATE TABLE events(
+  id INTEGER PRIMARY KEY,
+  task_id INTEGER NOT NULL,
+  log_id INTEGER NOT NULL,
+  at_ms INTEGER NOT NULL,
+  kind TEXT NOT NULL,
+  state TEXT NOT NULL,
+  approach TEXT NOT NULL,
+  mean REAL NOT NULL,
+  entries INTEGER NOT NULL);
+CREATE INDEX events_by_task ON events(task_id, id);
+)sql",
+  };
+  return kMigrations;
+}
+
+}  // namespace a3p::storage

@@ -1,0 +1,411 @@
+// The SQLite implementation of Store: one connection, WAL, prepared statements only (no SQL text
+// is ever built from data), every SQLite result code mapped to a Status in one place.
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <cstring>
+
+#include "storage/migrations.h"
+#include "storage/store.h"
+
+namespace a3p::storage {
+namespace {
+
+Status FromSqlite(int rc, sqlite3* db, std::string_view what) {
+  if (rc == SQLITE_OK || rc == SQLITE_DONE || rc == SQLITE_ROW) return OkStatus();
+  std::string msg = std::string(what) + ": " + (db != nullptr ? sqlite3_errmsg(db) : sqlite3_errstr(rc));
+  switch (rc & 0xff) {
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED:
+    case SQLITE_IOERR:
+    case SQLITE_CANTOPEN:
+    case SQLITE_PROTOCOL:
+      return UnavailableError(std::move(msg));
+    case SQLITE_FULL:
+      return {StatusCode::kResourceExhausted, std::move(msg)};
+    case SQLITE_CORRUPT:
+    case SQLITE_NOTADB:
+      return DataLossError(std::move(msg));
+    case SQLITE_CONSTRAINT:
+      return {StatusCode::kAlreadyExists, std::move(msg)};
+    case SQLITE_READONLY:
+    case SQLITE_PERM:
+    case SQLITE_AUTH:
+      return FailedPreconditionError(std::move(msg));
+    default:
+      return InternalError(std::move(msg));
+  }
+}
+
+// A prepared statement, reset after each use.
+class Stmt {
+ public:
+  Stmt() = default;
+  Stmt(const Stmt&) = delete;
+  Stmt& operator=(const Stmt&) = delete;
+  ~Stmt() { sqlite3_finalize(s_); }
+
+  Status Prepare(sqlite3* db, const char* sql) {
+    db_ = db;
+    return FromSqlite(sqlite3_prepare_v3(db, sql, -1, SQLITE_PREPARE_PERSISTENT, &s_, nullptr), db,
+                      "prepare");
+  }
+  Stmt& Bind(int i, std::int64_t v) {
+    sqlite3_bind_int64(s_, i, v);
+    return *this;
+  }
+  Stmt& Bind(int i, double v) {
+    sqlite3_bind_double(s_, i, v);
+    return *this;
+  }
+  Stmt& Bind(int i, std::string_view v) {
+    sqlite3_bind_text(s_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
+    return *this;
+  }
+  Stmt& Bind(int i, const std::optional<std::string>& v) {
+    if (v) return Bind(i, std::string_view(*v));
+    sqlite3_bind_null(s_, i);
+    return *this;
+  }
+  Stmt& BindBlob(int i, const void* p, std::size_t n) {
+    sqlite3_bind_blob64(s_, i, p, n, SQLITE_TRANSIENT);
+    return *this;
+  }
+  // One step; SQLITE_ROW or SQLITE_DONE are OK.
+  int Step() { return sqlite3_step(s_); }
+  Status Run(std::string_view what) {
+    const int rc = sqlite3_step(s_);
+    Reset();
+    return FromSqlite(rc, db_, what);
+  }
+  void Reset() {
+    sqlite3_reset(s_);
+    sqlite3_clear_bindings(s_);
+  }
+  std::int64_t Int(int c) const { return sqlite3_column_int64(s_, c); }
+  double Double(int c) const { return sqlite3_column_double(s_, c); }
+  bool Null(int c) const { return sqlite3_column_type(s_, c) == SQLITE_NULL; }
+  std::string Text(int c) const {
+    const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(s_, c));
+    return p == nullptr ? std::string() : std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(s_, c)));
+  }
+  std::optional<std::string> OptText(int c) const {
+    return Null(c) ? std::nullopt : std::optional<std::string>(Text(c));
+  }
+  std::string_view Blob(int c) const {
+    const auto* p = static_cast<const char*>(sqlite3_column_blob(s_, c));
+    return p == nullptr ? std::string_view() : std::string_view(p, static_cast<std::size_t>(sqlite3_column_bytes(s_, c)));
+  }
+  sqlite3* db() const { return db_; }
+
+ private:
+  sqlite3* db_ = nullptr;
+  sqlite3_stmt* s_ = nullptr;
+};
+
+class SqliteStore final : public Store {
+ public:
+  ~SqliteStore() override {
+    stmts_.clear();
+    if (db_ != nullptr) sqlite3_close_v2(db_);
+  }
+
+  Status Open(const std::string& path, const StoreOptions& o) {
+    int rc = sqlite3_open_v2(path.c_str(), &db_,
+                             SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
+    if (rc != SQLITE_OK) return FromSqlite(rc, db_, "open " + path);
+    sqlite3_extended_result_codes(db_, 1);
+    sqlite3_busy_timeout(db_, 5000);
+    const std::string sync = o.durability == "full" ? "FULL" : "NORMAL";
+    const std::string pragmas = "PRAGMA journal_mode=WAL; PRAGMA synchronous=" + sync +
+                                "; PRAGMA foreign_keys=ON; PRAGMA cache_size=-" +
+                                std::to_string(o.cache_mb * 1024) + "; PRAGMA temp_store=MEMORY;";
+    if (Status s = Exec(pragmas.c_str(), "pragmas"); !s.ok()) return s;
+    if (Status s = Migrate(); !s.ok()) return s;
+    return PrepareAll();
+  }
+
+  Status Begin() override { return begin_.Run("begin"); }
+  Status Commit() override { return commit_.Run("commit"); }
+  void Rollback() override { (void)rollback_.Run("rollback"); }
+
+  Status InsertOutcome(LogRow* r) override {
+    insert_.Bind(1, r->task_id).Bind(2, std::string_view(r->state)).Bind(3, r->approach)
+        .Bind(4, r->duration).Bind(5, r->episode).Bind(6, r->next_state)
+        .Bind(7, static_cast<std::int64_t>(r->end ? 1 : 0)).Bind(8, r->report_id)
+        .Bind(10, r->at).Bind(11, r->received_ms);
+    if (r->report_id) insert_.Bind(9, static_cast<std::int64_t>(r->report_hash));
+    if (Status s = insert_.Run("insert outcome"); !s.ok()) return s;
+    r->id = sqlite3_last_insert_rowid(db_);
+    return OkStatus();
+  }
+
+  Status ScanOutcomes(std::int64_t task_id, std::int64_t after,
+                      const std::function<bool(const LogRow&)>& fn) override {
+    Stmt& q = scan_;
+    q.Bind(1, task_id).Bind(2, after);
+    LogRow r;
+    int rc;
+    while ((rc = q.Step()) == SQLITE_ROW) {
+      r.id = q.Int(0);
+      r.task_id = task_id;
+      r.state = q.Text(1);
+      r.approach = q.OptText(2);
+      r.duration = q.Double(3);
+      r.episode = q.OptText(4);
+      r.next_state = q.OptText(5);
+      r.end = q.Int(6) != 0;
+      r.report_id = q.OptText(7);
+      r.report_hash = static_cast<std::uint64_t>(q.Int(8));
+      r.at = q.OptText(9);
+      r.received_ms = q.Int(10);
+      if (!fn(r)) {
+        rc = SQLITE_DONE;
+        break;
+      }
+    }
+    q.Reset();
+    return FromSqlite(rc, db_, "scan outcomes");
+  }
+
+  StatusOr<std::int64_t> CountOutcomes(std::int64_t task_id) override {
+    count_.Bind(1, task_id);
+    const int rc = count_.Step();
+    const std::int64_t n = rc == SQLITE_ROW ? count_.Int(0) : 0;
+    count_.Reset();
+    if (rc != SQLITE_ROW) return FromSqlite(rc, db_, "count outcomes");
+    return n;
+  }
+
+  StatusOr<std::vector<TaskRecord>> Tasks() override {
+    std::vector<TaskRecord> out;
+    int rc;
+    while ((rc = tasks_.Step()) == SQLITE_ROW) {
+      out.push_back({tasks_.Int(0), tasks_.Text(1), tasks_.Text(2), tasks_.Text(3),
+                     tasks_.OptText(4), tasks_.Int(5)});
+    }
+    tasks_.Reset();
+    if (rc != SQLITE_DONE) return FromSqlite(rc, db_, "list tasks");
+    return out;
+  }
+
+  StatusOr<TaskRecord> EnsureTask(const std::string& robot, const std::string& task,
+                                  const std::string& profile, std::int64_t now_ms) override {
+    if (Status s = insert_robot_.Bind(1, std::string_view(robot)).Run("insert robot"); !s.ok()) return s;
+    insert_task_.Bind(1, std::string_view(robot)).Bind(2, std::string_view(task))
+        .Bind(3, std::string_view(profile)).Bind(4, now_ms);
+    if (Status s = insert_task_.Run("insert task"); !s.ok()) return s;
+    find_task_.Bind(1, std::string_view(robot)).Bind(2, std::string_view(task));
+    const int rc = find_task_.Step();
+    std::optional<TaskRecord> t;
+    if (rc == SQLITE_ROW) {
+      t = TaskRecord{find_task_.Int(0), robot, task, find_task_.Text(1), find_task_.OptText(2),
+                     find_task_.Int(3)};
+    }
+    find_task_.Reset();
+    if (!t) return FromSqlite(rc == SQLITE_DONE ? SQLITE_INTERNAL : rc, db_, "find task");
+    return *t;
+  }
+
+  Status SetTaskDefinition(std::int64_t task_id, const std::string& profile,
+                           const std::optional<std::string>& definition) override {
+    return set_definition_.Bind(1, std::string_view(profile)).Bind(2, definition).Bind(3, task_id)
+        .Run("set task definition");
+  }
+
+  Status DeleteTask(std::int64_t task_id) override {
+    for (Stmt* s : {&delete_outcomes_, &delete_snapshot_, &delete_hashes_, &delete_events_, &delete_task_}) {
+      if (Status st = s->Bind(1, task_id).Run("delete task"); !st.ok()) return st;
+    }
+    return OkStatus();
+  }
+
+  Status PutSnapshot(const SnapshotRecord& snap,
+                     std::span<const std::uint64_t> hashes) override {
+    if (Status s = put_snapshot_.Bind(1, snap.task_id).Bind(2, snap.upto)
+                       .BindBlob(3, snap.data.data(), snap.data.size()).Run("put snapshot");
+        !s.ok()) {
+      return s;
+    }
+    if (hashes.empty()) return OkStatus();
+    std::string bytes(hashes.size() * 8, '\0');
+    for (std::size_t i = 0; i < hashes.size(); ++i) {
+      for (int b = 0; b < 8; ++b) bytes[i * 8 + static_cast<std::size_t>(b)] = static_cast<char>((hashes[i] >> (8 * b)) & 0xff);
+    }
+    return put_hashes_.Bind(1, snap.task_id).BindBlob(2, bytes.data(), bytes.size()).Run("put report hashes");
+  }
+
+  StatusOr<std::optional<SnapshotRecord>> GetSnapshot(std::int64_t task_id) override {
+    get_snapshot_.Bind(1, task_id);
+    const int rc = get_snapshot_.Step();
+    std::optional<SnapshotRecord> out;
+    if (rc == SQLITE_ROW) {
+      out = SnapshotRecord{task_id, get_snapshot_.Int(0), std::string(get_snapshot_.Blob(1))};
+    }
+    get_snapshot_.Reset();
+    if (rc != SQLITE_ROW && rc != SQLITE_DONE) return FromSqlite(rc, db_, "get snapshot");
+    return out;
+  }
+
+  Status ScanReportHashes(std::int64_t task_id,
+                          const std::function<void(std::span<const std::uint64_t>)>& fn) override {
+    scan_hashes_.Bind(1, task_id);
+    std::vector<std::uint64_t> chunk;
+    int rc;
+    while ((rc = scan_hashes_.Step()) == SQLITE_ROW) {
+      const std::string_view b = scan_hashes_.Blob(0);
+      chunk.resize(b.size() / 8);
+      for (std::size_t i = 0; i < chunk.size(); ++i) {
+        std::uint64_t h = 0;
+        for (int k = 0; k < 8; ++k) h |= static_cast<std::uint64_t>(static_cast<unsigned char>(b[i * 8 + static_cast<std::size_t>(k)])) << (8 * k);
+        chunk[i] = h;
+      }
+      fn(chunk);
+    }
+    scan_hashes_.Reset();
+    return FromSqlite(rc, db_, "scan report hashes");
+  }
+
+  Status ClearDerived(std::int64_t task_id) override {
+    for (Stmt* s : {&delete_snapshot_, &delete_hashes_, &delete_events_}) {
+      if (Status st = s->Bind(1, task_id).Run("clear derived"); !st.ok()) return st;
+    }
+    return OkStatus();
+  }
+
+  Status InsertEvents(std::span<const EventRecord> events) override {
+    for (const EventRecord& e : events) {
+      insert_event_.Bind(1, e.task_id).Bind(2, e.log_id).Bind(3, e.at_ms)
+          .Bind(4, std::string_view(e.kind)).Bind(5, std::string_view(e.state))
+          .Bind(6, std::string_view(e.approach)).Bind(7, e.mean).Bind(8, e.entries);
+      if (Status s = insert_event_.Run("insert event"); !s.ok()) return s;
+    }
+    return OkStatus();
+  }
+
+  Status DeleteEventsAfter(std::int64_t task_id, std::int64_t after) override {
+    return delete_events_after_.Bind(1, task_id).Bind(2, after).Run("delete events");
+  }
+
+  StatusOr<std::vector<EventRecord>> Events(std::int64_t task_id, std::int64_t limit) override {
+    events_.Bind(1, task_id).Bind(2, limit);
+    std::vector<EventRecord> out;
+    int rc;
+    while ((rc = events_.Step()) == SQLITE_ROW) {
+      out.push_back({task_id, events_.Int(0), events_.Int(1), events_.Text(2), events_.Text(3),
+                     events_.Text(4), events_.Double(5), events_.Int(6)});
+    }
+    events_.Reset();
+    if (rc != SQLITE_DONE) return FromSqlite(rc, db_, "events");
+    std::reverse(out.begin(), out.end());
+    return out;
+  }
+
+ private:
+  Status Exec(const char* sql, std::string_view what) {
+    char* err = nullptr;
+    const int rc = sqlite3_exec(db_, sql, nullptr, nullptr, &err);
+    sqlite3_free(err);
+    return FromSqlite(rc, db_, what);
+  }
+
+  Status Migrate() {
+    Stmt v;
+    if (Status s = v.Prepare(db_, "PRAGMA user_version"); !s.ok()) return s;
+    if (v.Step() != SQLITE_ROW) return InternalError("cannot read user_version");
+    const std::int64_t version = v.Int(0);
+    v.Reset();
+    const auto& migrations = Migrations();
+    if (version > static_cast<std::int64_t>(migrations.size())) {
+      return FailedPreconditionError("database schema version " + std::to_string(version) +
+                                     " is newer than this a3pd (" +
+                                     std::to_string(migrations.size()) + ")");
+    }
+    if (version == static_cast<std::int64_t>(migrations.size())) return OkStatus();
+    if (Status s = Exec("BEGIN IMMEDIATE", "migrate"); !s.ok()) return s;
+    for (std::size_t i = static_cast<std::size_t>(version); i < migrations.size(); ++i) {
+      const std::string sql = std::string(migrations[i]) + "\nPRAGMA user_version=" + std::to_string(i + 1) + ";";
+      if (Status s = Exec(sql.c_str(), "migrate to version " + std::to_string(i + 1)); !s.ok()) {
+        (void)Exec("ROLLBACK", "rollback migration");
+        return s;
+      }
+    }
+    return Exec("COMMIT", "migrate");
+  }
+
+  Status PrepareAll() {
+    struct P {
+      Stmt* s;
+      const char* sql;
+    };
+    const P all[] = {
+        {&begin_, "BEGIN IMMEDIATE"},
+        {&commit_, "COMMIT"},
+        {&rollback_, "ROLLBACK"},
+        {&insert_, "INSERT INTO outcomes(task_id, state, approach, duration, episode, next_state, "
+                   "is_end, report_id, report_hash, at, received_ms) VALUES(?,?,?,?,?,?,?,?,?,?,?)"},
+        {&scan_, "SELECT id, state, approach, duration, episode, next_state, is_end, report_id, "
+                 "report_hash, at, received_ms FROM outcomes WHERE task_id = ? AND id > ? ORDER BY id"},
+        {&count_, "SELECT count(*) FROM outcomes WHERE task_id = ?"},
+        {&tasks_, "SELECT t.id, r.name, t.name, t.profile, t.definition, t.created_ms FROM tasks t "
+                  "JOIN robots r ON r.id = t.robot_id ORDER BY r.name, t.name"},
+        {&insert_robot_, "INSERT OR IGNORE INTO robots(name) VALUES(?)"},
+        {&insert_task_, "INSERT OR IGNORE INTO tasks(robot_id, name, profile, created_ms) "
+                        "SELECT id, ?2, ?3, ?4 FROM robots WHERE name = ?1"},
+        {&find_task_, "SELECT t.id, t.profile, t.definition, t.created_ms FROM tasks t JOIN robots r "
+                      "ON r.id = t.robot_id WHERE r.name = ? AND t.name = ?"},
+        {&set_definition_, "UPDATE tasks SET profile = ?, definition = ? WHERE id = ?"},
+        {&delete_outcomes_, "DELETE FROM outcomes WHERE task_id = ?"},
+        {&delete_snapshot_, "DELETE FROM snapshots WHERE task_id = ?"},
+        {&delete_hashes_, "DELETE FROM report_hashes WHERE task_id = ?"},
+        {&delete_events_, "DELETE FROM events WHERE task_id = ?"},
+        {&delete_task_, "DELETE FROM tasks WHERE id = ?"},
+        {&put_snapshot_, "INSERT INTO snapshots(task_id, upto, data) VALUES(?,?,?) "
+                         "ON CONFLICT(task_id) DO UPDATE SET upto = excluded.upto, data = excluded.data"},
+        {&put_hashes_, "INSERT INTO report_hashes(task_id, hashes) VALUES(?,?)"},
+        {&get_snapshot_, "SELECT upto, data FROM snapshots WHERE task_id = ?"},
+        {&scan_hashes_, "SELECT hashes FROM report_hashes WHERE task_id = ? ORDER BY id"},
+        {&insert_event_, "INSERT INTO events(task_id, log_id, at_ms, kind, state, approach, mean, "
+                         "entries) VALUES(?,?,?,?,?,?,?,?)"},
+        {&delete_events_after_, "DELETE FROM events WHERE task_id = ? AND log_id > ?"},
+        {&events_, "SELECT log_id, at_ms, kind, state, approach, mean, entries FROM events "
+                   "WHERE task_id = ? ORDER BY id DESC LIMIT ?"},
+    };
+    for (const P& p : all) {
+      if (Status s = p.s->Prepare(db_, p.sql); !s.ok()) return s;
+      stmts_.push_back(p.s);
+    }
+    return OkStatus();
+  }
+
+  sqlite3* db_ = nullptr;
+  std::vector<Stmt*> stmts_;
+  Stmt begin_, commit_, rollback_, insert_, scan_, count_, tasks_, insert_robot_, insert_task_,
+      find_task_, set_definition_, delete_outcomes_, delete_snapshot_, delete_hashes_,
+      delete_events_, delete_task_, put_snapshot_, put_hashes_, get_snapshot_, scan_hashes_,
+      insert_event_, delete_events_after_, events_;
+};
+
+}  // namespace
+
+StatusOr<std::unique_ptr<Store>> OpenSqliteStore(const std::string& path, const StoreOptions& options) {
+  auto store = std::make_unique<SqliteStore>();
+  if (Status s = store->Open(path, options); !s.ok()) return s;
+  return std::unique_ptr<Store>(std::move(store));
+}
+
+std::uint64_t HashReportId(std::string_view id) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (const char c : id) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 0x100000001b3ULL;
+  }
+  // Final avalanche (SplitMix64's): FNV's low bits alone mix poorly.
+  h ^= h >> 30;
+  h *= 0xbf58476d1ce4e5b9ULL;
+  h ^= h >> 27;
+  h *= 0x94d049bb133111ebULL;
+  return h ^ (h >> 31);
+}
+
+}  // namespace a3p::storage

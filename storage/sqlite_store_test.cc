@@ -1,0 +1,154 @@
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <filesystem>
+
+#include "storage/faulty_store.h"
+#include "storage/store.h"
+
+namespace a3p::storage {
+namespace {
+
+class SqliteStoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("a3p_store_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    path_ = (dir_ / "a3p.db").string();
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::filesystem::path dir_;
+  std::string path_;
+};
+
+LogRow Row(std::int64_t task, double d, std::optional<std::string> rid = std::nullopt) {
+  LogRow r;
+  r.task_id = task;
+  r.state = "NAV";
+  r.approach = "auto";
+  r.duration = d;
+  r.report_id = rid;
+  if (rid) r.report_hash = HashReportId(*rid);
+  r.received_ms = 1;
+  return r;
+}
+
+TEST_F(SqliteStoreTest, OpenCreatesSchemaAndSetsUserVersion) {
+  { ASSERT_TRUE(OpenSqliteStore(path_).ok()); }
+  sqlite3* db;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  sqlite3_stmt* s;
+  sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &s, nullptr);
+  ASSERT_EQ(sqlite3_step(s), SQLITE_ROW);
+  EXPECT_EQ(sqlite3_column_int(s, 0), 1);
+  sqlite3_finalize(s);
+  sqlite3_prepare_v2(db, "PRAGMA journal_mode", -1, &s, nullptr);
+  ASSERT_EQ(sqlite3_step(s), SQLITE_ROW);
+  EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)), "wal");
+  sqlite3_finalize(s);
+  sqlite3_close(db);
+  EXPECT_TRUE(OpenSqliteStore(path_).ok());  // reopening migrates nothing
+}
+
+TEST_F(SqliteStoreTest, RefusesDatabaseFromNewerVersion) {
+  { ASSERT_TRUE(OpenSqliteStore(path_).ok()); }
+  sqlite3* db;
+  sqlite3_open(path_.c_str(), &db);
+  sqlite3_exec(db, "PRAGMA user_version=99", nullptr, nullptr, nullptr);
+  sqlite3_close(db);
+  const auto s = OpenSqliteStore(path_);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.status().code(), StatusCode::kFailedPrecondition);
+}
+
+TEST_F(SqliteStoreTest, CommittedRowsAreScannedInLogOrder) {
+  auto store = std::move(*OpenSqliteStore(path_));
+  const TaskRecord t = *store->EnsureTask("r1", "corridor", "robust", 5);
+  EXPECT_EQ(store->EnsureTask("r1", "corridor", "paper", 6)->id, t.id);  // exists: unchanged
+  ASSERT_TRUE(store->Begin().ok());
+  for (int i = 0; i < 100; ++i) {
+    LogRow r = Row(t.id, 1.0 + i, i % 2 ? std::optional<std::string>("id-" + std::to_string(i)) : std::nullopt);
+    ASSERT_TRUE(store->InsertOutcome(&r).ok());
+  }
+  ASSERT_TRUE(store->Commit().ok());
+  std::vector<double> seen;
+  ASSERT_TRUE(store->ScanOutcomes(t.id, 0, [&](const LogRow& r) {
+    seen.push_back(r.duration);
+    if (r.report_id) {
+      EXPECT_EQ(r.report_hash, HashReportId(*r.report_id));
+    }
+    return true;
+  }).ok());
+  ASSERT_EQ(seen.size(), 100u);
+  for (int i = 0; i < 100; ++i) EXPECT_EQ(seen[static_cast<std::size_t>(i)], 1.0 + i);
+  EXPECT_EQ(*store->CountOutcomes(t.id), 100);
+}
+
+TEST_F(SqliteStoreTest, RolledBackRowsAreNotStored) {
+  auto store = std::move(*OpenSqliteStore(path_));
+  const TaskRecord t = *store->EnsureTask("r1", "t", "robust", 5);
+  ASSERT_TRUE(store->Begin().ok());
+  LogRow r = Row(t.id, 3.0);
+  ASSERT_TRUE(store->InsertOutcome(&r).ok());
+  store->Rollback();
+  EXPECT_EQ(*store->CountOutcomes(t.id), 0);
+}
+
+TEST_F(SqliteStoreTest, FaultyStoreFailsCommitAndStoresNothing) {
+  FaultyStore store(std::move(*OpenSqliteStore(path_)));
+  const TaskRecord t = *store.EnsureTask("r1", "t", "robust", 5);
+  store.FailCommits(1);
+  ASSERT_TRUE(store.Begin().ok());
+  LogRow r = Row(t.id, 3.0);
+  ASSERT_TRUE(store.InsertOutcome(&r).ok());
+  EXPECT_EQ(store.Commit().code(), StatusCode::kUnavailable);
+  EXPECT_EQ(*store.CountOutcomes(t.id), 0);
+  ASSERT_TRUE(store.Begin().ok());
+  ASSERT_TRUE(store.InsertOutcome(&r).ok());
+  EXPECT_TRUE(store.Commit().ok());
+  EXPECT_EQ(*store.CountOutcomes(t.id), 1);
+}
+
+TEST_F(SqliteStoreTest, SnapshotsAndReportHashesRoundTrip) {
+  auto store = std::move(*OpenSqliteStore(path_));
+  const TaskRecord t = *store->EnsureTask("r1", "t", "robust", 5);
+  const std::vector<std::uint64_t> a{1, 2, 0xffffffffffffffffULL}, b{42};
+  ASSERT_TRUE(store->PutSnapshot({t.id, 10, std::string("abc\0def", 7)}, a).ok());
+  ASSERT_TRUE(store->PutSnapshot({t.id, 20, "xyz"}, b).ok());
+  const auto snap = *store->GetSnapshot(t.id);
+  ASSERT_TRUE(snap.has_value());
+  EXPECT_EQ(snap->upto, 20);
+  EXPECT_EQ(snap->data, "xyz");
+  std::vector<std::uint64_t> all;
+  ASSERT_TRUE(store->ScanReportHashes(t.id, [&](std::span<const std::uint64_t> c) {
+    all.insert(all.end(), c.begin(), c.end());
+  }).ok());
+  EXPECT_EQ(all, (std::vector<std::uint64_t>{1, 2, 0xffffffffffffffffULL, 42}));
+  ASSERT_TRUE(store->ClearDerived(t.id).ok());
+  EXPECT_FALSE(store->GetSnapshot(t.id)->has_value());
+}
+
+TEST_F(SqliteStoreTest, DeleteTaskDropsItsLog) {
+  auto store = std::move(*OpenSqliteStore(path_));
+  const TaskRecord t = *store->EnsureTask("r1", "t", "robust", 5);
+  ASSERT_TRUE(store->Begin().ok());
+  LogRow r = Row(t.id, 3.0);
+  ASSERT_TRUE(store->InsertOutcome(&r).ok());
+  ASSERT_TRUE(store->Commit().ok());
+  ASSERT_TRUE(store->DeleteTask(t.id).ok());
+  EXPECT_EQ(*store->CountOutcomes(t.id), 0);
+  EXPECT_TRUE(store->Tasks()->empty());
+}
+
+TEST(HashReportIdTest, IsStableAndSpreads) {
+  EXPECT_EQ(HashReportId("a"), HashReportId("a"));
+  EXPECT_NE(HashReportId("a"), HashReportId("b"));
+  // Pinned: the hashes are stored in snapshots, so they must never change.
+  EXPECT_EQ(HashReportId("report-1"), 0xaf930cfb2e55578bULL);
+}
+
+}  // namespace
+}  // namespace a3p::storage

@@ -1,0 +1,118 @@
+// Store: the durable state of a3pd. The outcome log is the source of truth (append-only, ids in
+// log order); tables are derived from it, so snapshots and events can always be rebuilt.
+//
+// REQUIRES: one caller at a time (the daemon serialises all calls with one mutex); the
+// implementation is not safe for concurrent use. Writes between Begin() and Commit() are
+// atomic: after a failed Commit (or a Rollback) none of them is stored.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "a3p/status.h"
+
+namespace a3p::storage {
+
+// One reported step, as logged.
+struct LogRow {
+  std::int64_t id = 0;  // position in the log, assigned by InsertOutcome
+  std::int64_t task_id = 0;
+  std::string state;
+  std::optional<std::string> approach;  // absent for a plain state
+  double duration = 0.0;
+  std::optional<std::string> episode;
+  std::optional<std::string> next_state;
+  bool end = false;
+  std::optional<std::string> report_id;
+  std::uint64_t report_hash = 0;  // of report_id, when present
+  std::optional<std::string> at;  // RFC 3339, as the client sent it
+  std::int64_t received_ms = 0;   // when the daemon took it (Unix ms)
+};
+
+struct TaskRecord {
+  std::int64_t id = 0;
+  std::string robot;
+  std::string task;
+  std::string profile;                    // "paper" or "robust"
+  std::optional<std::string> definition;  // JSON text, as validated by the server
+  std::int64_t created_ms = 0;
+};
+
+struct SnapshotRecord {
+  std::int64_t task_id = 0;
+  std::int64_t upto = 0;  // the last log id the snapshot includes
+  std::string data;
+};
+
+struct EventRecord {
+  std::int64_t task_id = 0;
+  std::int64_t log_id = 0;  // the outcome that caused it
+  std::int64_t at_ms = 0;
+  std::string kind;
+  std::string state;
+  std::string approach;
+  double mean = 0.0;
+  std::int64_t entries = 0;
+};
+
+struct StoreOptions {
+  // "normal": a commit survives the process being killed (kill -9); "full": it also survives
+  // power loss (fsync per commit, shared by group commit).
+  std::string durability = "normal";
+  std::int64_t cache_mb = 64;
+};
+
+class Store {
+ public:
+  virtual ~Store() = default;
+
+  virtual Status Begin() = 0;
+  virtual Status Commit() = 0;
+  virtual void Rollback() = 0;
+
+  // Within a transaction: appends one row, sets row->id.
+  virtual Status InsertOutcome(LogRow* row) = 0;
+  // Log rows of a task with id > after, in log order, until fn returns false.
+  virtual Status ScanOutcomes(std::int64_t task_id, std::int64_t after,
+                              const std::function<bool(const LogRow&)>& fn) = 0;
+  virtual StatusOr<std::int64_t> CountOutcomes(std::int64_t task_id) = 0;
+
+  virtual StatusOr<std::vector<TaskRecord>> Tasks() = 0;
+  // Creates the task if it does not exist (with `profile`); returns it either way.
+  virtual StatusOr<TaskRecord> EnsureTask(const std::string& robot, const std::string& task,
+                                          const std::string& profile, std::int64_t now_ms) = 0;
+  virtual Status SetTaskDefinition(std::int64_t task_id, const std::string& profile,
+                                   const std::optional<std::string>& definition) = 0;
+  // Drops the task with its log, snapshots and events.
+  virtual Status DeleteTask(std::int64_t task_id) = 0;
+
+  // Replaces the task's snapshot and appends the report-id hashes logged since the previous one.
+  virtual Status PutSnapshot(const SnapshotRecord& snapshot,
+                             std::span<const std::uint64_t> new_report_hashes) = 0;
+  virtual StatusOr<std::optional<SnapshotRecord>> GetSnapshot(std::int64_t task_id) = 0;
+  // The report-id hashes of the task's snapshots, oldest first.
+  virtual Status ScanReportHashes(std::int64_t task_id,
+                                  const std::function<void(std::span<const std::uint64_t>)>& fn) = 0;
+  // Forgets everything derived from the log (snapshots, hashes, events): a rebuild starts here.
+  virtual Status ClearDerived(std::int64_t task_id) = 0;
+
+  virtual Status InsertEvents(std::span<const EventRecord> events) = 0;
+  // Drops the task's events caused by log ids > after (a replay of the tail makes them again).
+  virtual Status DeleteEventsAfter(std::int64_t task_id, std::int64_t after) = 0;
+  // The task's most recent `limit` events, oldest first.
+  virtual StatusOr<std::vector<EventRecord>> Events(std::int64_t task_id, std::int64_t limit) = 0;
+};
+
+// Opens (creating if needed) the SQLite database at `path` and migrates it to the current schema.
+StatusOr<std::unique_ptr<Store>> OpenSqliteStore(const std::string& path,
+                                                 const StoreOptions& options = {});
+
+// A stable 64-bit hash of a report id (FNV-1a with a final avalanche), the key of idempotency.
+std::uint64_t HashReportId(std::string_view id);
+
+}  // namespace a3p::storage

@@ -50,6 +50,7 @@ endfunction()
 
 add_subdirectory(core)
 add_subdirectory(storage)
+add_subdirectory(server)
 add_subdirectory(clients)
 if(A3P_BUILD_BENCH)
   add_subdirectory(bench)

@@ -6,7 +6,8 @@ namespace a3p::core {
 namespace internal {
 
 void Writer::Int(std::int64_t v) {
-  for (int i = 0; i < 8; ++i) out_->push_back(static_cast<char>((static_cast<std::uint64_t>(v) >> (8 * i)) & 0xff));
+  for (int i = 0; i < 8; ++i)
+    out_->push_back(static_cast<char>((static_cast<std::uint64_t>(v) >> (8 * i)) & 0xff));
 }
 void Writer::Double(double v) {
   std::int64_t bits;
@@ -26,7 +27,9 @@ void Writer::Moments(const core::Moments& m) {
 bool Reader::Int(std::int64_t* v) {
   if (in_.size() < 8) return false;
   std::uint64_t u = 0;
-  for (int i = 0; i < 8; ++i) u |= static_cast<std::uint64_t>(static_cast<unsigned char>(in_[static_cast<std::size_t>(i)])) << (8 * i);
+  for (int i = 0; i < 8; ++i)
+    u |= static_cast<std::uint64_t>(static_cast<unsigned char>(in_[static_cast<std::size_t>(i)]))
+         << (8 * i);
   *v = static_cast<std::int64_t>(u);
   in_.remove_prefix(8);
   return true;
@@ -137,7 +140,8 @@ StatusOr<Table> Table::Decode(std::string_view bytes) {
   const Status bad = DataLossError("table snapshot is truncated or corrupt");
   std::int64_t magic, version, profile;
   if (!r.Int(&magic) || magic != kMagic) return DataLossError("not a table snapshot");
-  if (!r.Int(&version) || version != kVersion) return DataLossError("unknown table snapshot version");
+  if (!r.Int(&version) || version != kVersion)
+    return DataLossError("unknown table snapshot version");
   if (!r.Int(&profile) || (profile != 0 && profile != 1)) return bad;
   TableOptions options;
   if (!DecodeOptions(r, &options)) return bad;

@@ -17,5 +17,4 @@ namespace a3p::core {
 std::string EncodeTable(const Table& table);
 StatusOr<Table> DecodeTable(std::string_view bytes);
 
-
 }  // namespace a3p::core

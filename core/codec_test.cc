@@ -12,7 +12,8 @@ Table Learned(Profile p) {
     x ^= x << 13, x ^= x >> 7, x ^= x << 17;
     const double u = static_cast<double>(x >> 11) * 0x1.0p-53;
     const bool tail = (x & 31) == 0;
-    t.Apply({(x & 64) ? "NAV" : "START", (x & 128) ? "auto" : "tele", (tail ? 240.0 : 60.0) + 8.0 * u,
+    t.Apply({(x & 64) ? "NAV" : "START", (x & 128) ? "auto" : "tele",
+             (tail ? 240.0 : 60.0) + 8.0 * u,
              (x & 64) ? std::nullopt : std::optional<std::string>("NAV"), (x & 64) != 0});
   }
   return t;

@@ -11,13 +11,30 @@ packages=(
   gnuplot-nox
 )
 
+# The schema checks of the integration tests run Ajv on Node.js; Debian's nodejs will do when the
+# machine has no node of its own.
+command -v node >/dev/null 2>&1 || packages+=(nodejs npm)
+
 missing=()
 for p in "${packages[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed'; then
     missing+=("$p")
   fi
 done
-[ ${#missing[@]} -eq 0 ] && exit 0
+install_node_modules() {
+  # Ajv and friends for tests/schema, pinned by its package-lock.json.
+  local dir
+  dir="$(cd "$(dirname "$0")/.." && pwd)/tests/schema"
+  if [ ! -d "$dir/node_modules/ajv" ]; then
+    echo "setup: installing the schema checker's npm packages" >&2
+    (cd "$dir" && npm ci --no-audit --no-fund --silent >/dev/null)
+  fi
+}
+
+if [ ${#missing[@]} -eq 0 ]; then
+  install_node_modules
+  exit 0
+fi
 
 echo "setup: installing ${missing[*]}" >&2
 sudo=()
@@ -28,3 +45,4 @@ fi
 export DEBIAN_FRONTEND=noninteractive
 "${sudo[@]}" apt-get update -qq
 "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+install_node_modules

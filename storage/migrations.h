@@ -4,8 +4,9 @@
 // Schema (version 1):
 //
 //   robots(id, name UNIQUE)
-//   tasks(id, robot_id -> robots, name, profile, definition JSON?, created_ms; UNIQUE(robot_id, name))
-//   outcomes(id, task_id, state, approach?, duration, episode?, next_state?, is_end, report_id?,
+//   tasks(id, robot_id -> robots, name, profile, definition JSON?, created_ms; UNIQUE(robot_id,
+//   name)) outcomes(id, task_id, state, approach?, duration, episode?, next_state?, is_end,
+//   report_id?,
 //            report_hash?, at?, received_ms)        -- the append-only log; index (task_id, id)
 //   snapshots(task_id PRIMARY KEY, upto, data BLOB)  -- derived: table state up to log id `upto`
 //   report_hashes(id, task_id, hashes BLOB)          -- derived: report-id hashes, one chunk per

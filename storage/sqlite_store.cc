@@ -13,7 +13,8 @@ namespace {
 
 Status FromSqlite(int rc, sqlite3* db, std::string_view what) {
   if (rc == SQLITE_OK || rc == SQLITE_DONE || rc == SQLITE_ROW) return OkStatus();
-  std::string msg = std::string(what) + ": " + (db != nullptr ? sqlite3_errmsg(db) : sqlite3_errstr(rc));
+  std::string msg =
+      std::string(what) + ": " + (db != nullptr ? sqlite3_errmsg(db) : sqlite3_errstr(rc));
   switch (rc & 0xff) {
     case SQLITE_BUSY:
     case SQLITE_LOCKED:
@@ -87,14 +88,17 @@ class Stmt {
   bool Null(int c) const { return sqlite3_column_type(s_, c) == SQLITE_NULL; }
   std::string Text(int c) const {
     const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(s_, c));
-    return p == nullptr ? std::string() : std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(s_, c)));
+    return p == nullptr ? std::string()
+                        : std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(s_, c)));
   }
   std::optional<std::string> OptText(int c) const {
     return Null(c) ? std::nullopt : std::optional<std::string>(Text(c));
   }
   std::string_view Blob(int c) const {
     const auto* p = static_cast<const char*>(sqlite3_column_blob(s_, c));
-    return p == nullptr ? std::string_view() : std::string_view(p, static_cast<std::size_t>(sqlite3_column_bytes(s_, c)));
+    return p == nullptr
+               ? std::string_view()
+               : std::string_view(p, static_cast<std::size_t>(sqlite3_column_bytes(s_, c)));
   }
   sqlite3* db() const { return db_; }
 
@@ -111,8 +115,9 @@ class SqliteStore final : public Store {
   }
 
   Status Open(const std::string& path, const StoreOptions& o) {
-    int rc = sqlite3_open_v2(path.c_str(), &db_,
-                             SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
+    int rc =
+        sqlite3_open_v2(path.c_str(), &db_,
+                        SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
     if (rc != SQLITE_OK) return FromSqlite(rc, db_, "open " + path);
     sqlite3_extended_result_codes(db_, 1);
     sqlite3_busy_timeout(db_, 5000);
@@ -130,10 +135,16 @@ class SqliteStore final : public Store {
   void Rollback() override { (void)rollback_.Run("rollback"); }
 
   Status InsertOutcome(LogRow* r) override {
-    insert_.Bind(1, r->task_id).Bind(2, std::string_view(r->state)).Bind(3, r->approach)
-        .Bind(4, r->duration).Bind(5, r->episode).Bind(6, r->next_state)
-        .Bind(7, static_cast<std::int64_t>(r->end ? 1 : 0)).Bind(8, r->report_id)
-        .Bind(10, r->at).Bind(11, r->received_ms);
+    insert_.Bind(1, r->task_id)
+        .Bind(2, std::string_view(r->state))
+        .Bind(3, r->approach)
+        .Bind(4, r->duration)
+        .Bind(5, r->episode)
+        .Bind(6, r->next_state)
+        .Bind(7, static_cast<std::int64_t>(r->end ? 1 : 0))
+        .Bind(8, r->report_id)
+        .Bind(10, r->at)
+        .Bind(11, r->received_ms);
     if (r->report_id) insert_.Bind(9, static_cast<std::int64_t>(r->report_hash));
     if (Status s = insert_.Run("insert outcome"); !s.ok()) return s;
     r->id = sqlite3_last_insert_rowid(db_);
@@ -191,9 +202,12 @@ class SqliteStore final : public Store {
 
   StatusOr<TaskRecord> EnsureTask(const std::string& robot, const std::string& task,
                                   const std::string& profile, std::int64_t now_ms) override {
-    if (Status s = insert_robot_.Bind(1, std::string_view(robot)).Run("insert robot"); !s.ok()) return s;
-    insert_task_.Bind(1, std::string_view(robot)).Bind(2, std::string_view(task))
-        .Bind(3, std::string_view(profile)).Bind(4, now_ms);
+    if (Status s = insert_robot_.Bind(1, std::string_view(robot)).Run("insert robot"); !s.ok())
+      return s;
+    insert_task_.Bind(1, std::string_view(robot))
+        .Bind(2, std::string_view(task))
+        .Bind(3, std::string_view(profile))
+        .Bind(4, now_ms);
     if (Status s = insert_task_.Run("insert task"); !s.ok()) return s;
     find_task_.Bind(1, std::string_view(robot)).Bind(2, std::string_view(task));
     const int rc = find_task_.Step();
@@ -209,30 +223,38 @@ class SqliteStore final : public Store {
 
   Status SetTaskDefinition(std::int64_t task_id, const std::string& profile,
                            const std::optional<std::string>& definition) override {
-    return set_definition_.Bind(1, std::string_view(profile)).Bind(2, definition).Bind(3, task_id)
+    return set_definition_.Bind(1, std::string_view(profile))
+        .Bind(2, definition)
+        .Bind(3, task_id)
         .Run("set task definition");
   }
 
   Status DeleteTask(std::int64_t task_id) override {
-    for (Stmt* s : {&delete_outcomes_, &delete_snapshot_, &delete_hashes_, &delete_events_, &delete_task_}) {
+    for (Stmt* s :
+         {&delete_outcomes_, &delete_snapshot_, &delete_hashes_, &delete_events_, &delete_task_}) {
       if (Status st = s->Bind(1, task_id).Run("delete task"); !st.ok()) return st;
     }
     return OkStatus();
   }
 
-  Status PutSnapshot(const SnapshotRecord& snap,
-                     std::span<const std::uint64_t> hashes) override {
-    if (Status s = put_snapshot_.Bind(1, snap.task_id).Bind(2, snap.upto)
-                       .BindBlob(3, snap.data.data(), snap.data.size()).Run("put snapshot");
+  Status PutSnapshot(const SnapshotRecord& snap, std::span<const std::uint64_t> hashes) override {
+    if (Status s = put_snapshot_.Bind(1, snap.task_id)
+                       .Bind(2, snap.upto)
+                       .BindBlob(3, snap.data.data(), snap.data.size())
+                       .Run("put snapshot");
         !s.ok()) {
       return s;
     }
     if (hashes.empty()) return OkStatus();
     std::string bytes(hashes.size() * 8, '\0');
     for (std::size_t i = 0; i < hashes.size(); ++i) {
-      for (int b = 0; b < 8; ++b) bytes[i * 8 + static_cast<std::size_t>(b)] = static_cast<char>((hashes[i] >> (8 * b)) & 0xff);
+      for (int b = 0; b < 8; ++b)
+        bytes[i * 8 + static_cast<std::size_t>(b)] =
+            static_cast<char>((hashes[i] >> (8 * b)) & 0xff);
     }
-    return put_hashes_.Bind(1, snap.task_id).BindBlob(2, bytes.data(), bytes.size()).Run("put report hashes");
+    return put_hashes_.Bind(1, snap.task_id)
+        .BindBlob(2, bytes.data(), bytes.size())
+        .Run("put report hashes");
   }
 
   StatusOr<std::optional<SnapshotRecord>> GetSnapshot(std::int64_t task_id) override {
@@ -257,7 +279,10 @@ class SqliteStore final : public Store {
       chunk.resize(b.size() / 8);
       for (std::size_t i = 0; i < chunk.size(); ++i) {
         std::uint64_t h = 0;
-        for (int k = 0; k < 8; ++k) h |= static_cast<std::uint64_t>(static_cast<unsigned char>(b[i * 8 + static_cast<std::size_t>(k)])) << (8 * k);
+        for (int k = 0; k < 8; ++k)
+          h |= static_cast<std::uint64_t>(
+                   static_cast<unsigned char>(b[i * 8 + static_cast<std::size_t>(k)]))
+               << (8 * k);
         chunk[i] = h;
       }
       fn(chunk);
@@ -275,9 +300,14 @@ class SqliteStore final : public Store {
 
   Status InsertEvents(std::span<const EventRecord> events) override {
     for (const EventRecord& e : events) {
-      insert_event_.Bind(1, e.task_id).Bind(2, e.log_id).Bind(3, e.at_ms)
-          .Bind(4, std::string_view(e.kind)).Bind(5, std::string_view(e.state))
-          .Bind(6, std::string_view(e.approach)).Bind(7, e.mean).Bind(8, e.entries);
+      insert_event_.Bind(1, e.task_id)
+          .Bind(2, e.log_id)
+          .Bind(3, e.at_ms)
+          .Bind(4, std::string_view(e.kind))
+          .Bind(5, std::string_view(e.state))
+          .Bind(6, std::string_view(e.approach))
+          .Bind(7, e.mean)
+          .Bind(8, e.entries);
       if (Status s = insert_event_.Run("insert event"); !s.ok()) return s;
     }
     return OkStatus();
@@ -324,7 +354,8 @@ class SqliteStore final : public Store {
     if (version == static_cast<std::int64_t>(migrations.size())) return OkStatus();
     if (Status s = Exec("BEGIN IMMEDIATE", "migrate"); !s.ok()) return s;
     for (std::size_t i = static_cast<std::size_t>(version); i < migrations.size(); ++i) {
-      const std::string sql = std::string(migrations[i]) + "\nPRAGMA user_version=" + std::to_string(i + 1) + ";";
+      const std::string sql =
+          std::string(migrations[i]) + "\nPRAGMA user_version=" + std::to_string(i + 1) + ";";
       if (Status s = Exec(sql.c_str(), "migrate to version " + std::to_string(i + 1)); !s.ok()) {
         (void)Exec("ROLLBACK", "rollback migration");
         return s;
@@ -342,34 +373,42 @@ class SqliteStore final : public Store {
         {&begin_, "BEGIN IMMEDIATE"},
         {&commit_, "COMMIT"},
         {&rollback_, "ROLLBACK"},
-        {&insert_, "INSERT INTO outcomes(task_id, state, approach, duration, episode, next_state, "
-                   "is_end, report_id, report_hash, at, received_ms) VALUES(?,?,?,?,?,?,?,?,?,?,?)"},
-        {&scan_, "SELECT id, state, approach, duration, episode, next_state, is_end, report_id, "
-                 "report_hash, at, received_ms FROM outcomes WHERE task_id = ? AND id > ? ORDER BY id"},
+        {&insert_,
+         "INSERT INTO outcomes(task_id, state, approach, duration, episode, next_state, "
+         "is_end, report_id, report_hash, at, received_ms) VALUES(?,?,?,?,?,?,?,?,?,?,?)"},
+        {&scan_,
+         "SELECT id, state, approach, duration, episode, next_state, is_end, report_id, "
+         "report_hash, at, received_ms FROM outcomes WHERE task_id = ? AND id > ? ORDER BY id"},
         {&count_, "SELECT count(*) FROM outcomes WHERE task_id = ?"},
-        {&tasks_, "SELECT t.id, r.name, t.name, t.profile, t.definition, t.created_ms FROM tasks t "
-                  "JOIN robots r ON r.id = t.robot_id ORDER BY r.name, t.name"},
+        {&tasks_,
+         "SELECT t.id, r.name, t.name, t.profile, t.definition, t.created_ms FROM tasks t "
+         "JOIN robots r ON r.id = t.robot_id ORDER BY r.name, t.name"},
         {&insert_robot_, "INSERT OR IGNORE INTO robots(name) VALUES(?)"},
-        {&insert_task_, "INSERT OR IGNORE INTO tasks(robot_id, name, profile, created_ms) "
-                        "SELECT id, ?2, ?3, ?4 FROM robots WHERE name = ?1"},
-        {&find_task_, "SELECT t.id, t.profile, t.definition, t.created_ms FROM tasks t JOIN robots r "
-                      "ON r.id = t.robot_id WHERE r.name = ? AND t.name = ?"},
+        {&insert_task_,
+         "INSERT OR IGNORE INTO tasks(robot_id, name, profile, created_ms) "
+         "SELECT id, ?2, ?3, ?4 FROM robots WHERE name = ?1"},
+        {&find_task_,
+         "SELECT t.id, t.profile, t.definition, t.created_ms FROM tasks t JOIN robots r "
+         "ON r.id = t.robot_id WHERE r.name = ? AND t.name = ?"},
         {&set_definition_, "UPDATE tasks SET profile = ?, definition = ? WHERE id = ?"},
         {&delete_outcomes_, "DELETE FROM outcomes WHERE task_id = ?"},
         {&delete_snapshot_, "DELETE FROM snapshots WHERE task_id = ?"},
         {&delete_hashes_, "DELETE FROM report_hashes WHERE task_id = ?"},
         {&delete_events_, "DELETE FROM events WHERE task_id = ?"},
         {&delete_task_, "DELETE FROM tasks WHERE id = ?"},
-        {&put_snapshot_, "INSERT INTO snapshots(task_id, upto, data) VALUES(?,?,?) "
-                         "ON CONFLICT(task_id) DO UPDATE SET upto = excluded.upto, data = excluded.data"},
+        {&put_snapshot_,
+         "INSERT INTO snapshots(task_id, upto, data) VALUES(?,?,?) "
+         "ON CONFLICT(task_id) DO UPDATE SET upto = excluded.upto, data = excluded.data"},
         {&put_hashes_, "INSERT INTO report_hashes(task_id, hashes) VALUES(?,?)"},
         {&get_snapshot_, "SELECT upto, data FROM snapshots WHERE task_id = ?"},
         {&scan_hashes_, "SELECT hashes FROM report_hashes WHERE task_id = ? ORDER BY id"},
-        {&insert_event_, "INSERT INTO events(task_id, log_id, at_ms, kind, state, approach, mean, "
-                         "entries) VALUES(?,?,?,?,?,?,?,?)"},
+        {&insert_event_,
+         "INSERT INTO events(task_id, log_id, at_ms, kind, state, approach, mean, "
+         "entries) VALUES(?,?,?,?,?,?,?,?)"},
         {&delete_events_after_, "DELETE FROM events WHERE task_id = ? AND log_id > ?"},
-        {&events_, "SELECT log_id, at_ms, kind, state, approach, mean, entries FROM events "
-                   "WHERE task_id = ? ORDER BY id DESC LIMIT ?"},
+        {&events_,
+         "SELECT log_id, at_ms, kind, state, approach, mean, entries FROM events "
+         "WHERE task_id = ? ORDER BY id DESC LIMIT ?"},
     };
     for (const P& p : all) {
       if (Status s = p.s->Prepare(db_, p.sql); !s.ok()) return s;
@@ -388,7 +427,8 @@ class SqliteStore final : public Store {
 
 }  // namespace
 
-StatusOr<std::unique_ptr<Store>> OpenSqliteStore(const std::string& path, const StoreOptions& options) {
+StatusOr<std::unique_ptr<Store>> OpenSqliteStore(const std::string& path,
+                                                 const StoreOptions& options) {
   auto store = std::make_unique<SqliteStore>();
   if (Status s = store->Open(path, options); !s.ok()) return s;
   return std::unique_ptr<Store>(std::move(store));

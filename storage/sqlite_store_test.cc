@@ -70,18 +70,22 @@ TEST_F(SqliteStoreTest, CommittedRowsAreScannedInLogOrder) {
   EXPECT_EQ(store->EnsureTask("r1", "corridor", "paper", 6)->id, t.id);  // exists: unchanged
   ASSERT_TRUE(store->Begin().ok());
   for (int i = 0; i < 100; ++i) {
-    LogRow r = Row(t.id, 1.0 + i, i % 2 ? std::optional<std::string>("id-" + std::to_string(i)) : std::nullopt);
+    LogRow r = Row(t.id, 1.0 + i,
+                   i % 2 ? std::optional<std::string>("id-" + std::to_string(i)) : std::nullopt);
     ASSERT_TRUE(store->InsertOutcome(&r).ok());
   }
   ASSERT_TRUE(store->Commit().ok());
   std::vector<double> seen;
-  ASSERT_TRUE(store->ScanOutcomes(t.id, 0, [&](const LogRow& r) {
-    seen.push_back(r.duration);
-    if (r.report_id) {
-      EXPECT_EQ(r.report_hash, HashReportId(*r.report_id));
-    }
-    return true;
-  }).ok());
+  ASSERT_TRUE(store
+                  ->ScanOutcomes(t.id, 0,
+                                 [&](const LogRow& r) {
+                                   seen.push_back(r.duration);
+                                   if (r.report_id) {
+                                     EXPECT_EQ(r.report_hash, HashReportId(*r.report_id));
+                                   }
+                                   return true;
+                                 })
+                  .ok());
   ASSERT_EQ(seen.size(), 100u);
   for (int i = 0; i < 100; ++i) EXPECT_EQ(seen[static_cast<std::size_t>(i)], 1.0 + i);
   EXPECT_EQ(*store->CountOutcomes(t.id), 100);
@@ -123,9 +127,12 @@ TEST_F(SqliteStoreTest, SnapshotsAndReportHashesRoundTrip) {
   EXPECT_EQ(snap->upto, 20);
   EXPECT_EQ(snap->data, "xyz");
   std::vector<std::uint64_t> all;
-  ASSERT_TRUE(store->ScanReportHashes(t.id, [&](std::span<const std::uint64_t> c) {
-    all.insert(all.end(), c.begin(), c.end());
-  }).ok());
+  ASSERT_TRUE(store
+                  ->ScanReportHashes(t.id,
+                                     [&](std::span<const std::uint64_t> c) {
+                                       all.insert(all.end(), c.begin(), c.end());
+                                     })
+                  .ok());
   EXPECT_EQ(all, (std::vector<std::uint64_t>{1, 2, 0xffffffffffffffffULL, 42}));
   ASSERT_TRUE(store->ClearDerived(t.id).ok());
   EXPECT_FALSE(store->GetSnapshot(t.id)->has_value());

@@ -96,8 +96,8 @@ class Store {
                              std::span<const std::uint64_t> new_report_hashes) = 0;
   virtual StatusOr<std::optional<SnapshotRecord>> GetSnapshot(std::int64_t task_id) = 0;
   // The report-id hashes of the task's snapshots, oldest first.
-  virtual Status ScanReportHashes(std::int64_t task_id,
-                                  const std::function<void(std::span<const std::uint64_t>)>& fn) = 0;
+  virtual Status ScanReportHashes(
+      std::int64_t task_id, const std::function<void(std::span<const std::uint64_t>)>& fn) = 0;
   // Forgets everything derived from the log (snapshots, hashes, events): a rebuild starts here.
   virtual Status ClearDerived(std::int64_t task_id) = 0;
 

@@ -1,2 +1,18 @@
 # Cross-layer tests: the paper's experiment end to end, in process.
 a3p_add_test(corridor_test SOURCES corridor_test.cc domains_test.cc LIBS a3p::experiment LABELS e2e)
+
+# Integration tests: the real a3pd on a temporary database and a free port, over HTTP. Every
+# response they receive is validated against schemas/ by tests/schema/validate.mjs (Ajv).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB_CLIENT REQUIRED IMPORTED_TARGET cpp-httplib)
+add_library(a3p_daemon_harness STATIC daemon.cc)
+target_link_libraries(a3p_daemon_harness PUBLIC PkgConfig::HTTPLIB_CLIENT nlohmann_json::nlohmann_json
+                      GTest::gtest a3p::base a3p::sim PRIVATE a3p::warnings)
+target_compile_definitions(a3p_daemon_harness PUBLIC A3P_DAEMON_PATH="$<TARGET_FILE:a3pd>"
+                           A3P_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(a3p_daemon_harness a3pd)
+a3p_add_test(daemon_test SOURCES api_test.cc bad_input_test.cc durability_test.cc import_test.cc
+             LIBS a3p_daemon_harness LABELS integration)
+add_test(NAME SchemaTest.OpenApiOperationsHaveTheirSchemas
+         COMMAND node ${PROJECT_SOURCE_DIR}/tests/schema/validate.mjs --check-spec)
+set_tests_properties(SchemaTest.OpenApiOperationsHaveTheirSchemas PROPERTIES LABELS unit)

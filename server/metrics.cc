@@ -1,0 +1,103 @@
+#include "server/metrics.h"
+
+#include <cstdio>
+#include <memory>
+
+namespace a3p::server {
+namespace {
+
+const std::vector<double> kLatencyBounds{0.0001, 0.00025, 0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025,
+                                         0.05,   0.1,     0.25,   0.5,   1,      2.5,   10};
+
+std::string Num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+}  // namespace
+
+Histogram::Histogram(std::vector<double> bounds)
+    : bounds_(std::move(bounds)), counts_(bounds_.size() + 1, 0) {}
+
+void Histogram::Observe(double v) {
+  std::lock_guard<std::mutex> l(mu_);
+  std::size_t i = 0;
+  while (i < bounds_.size() && v > bounds_[i]) ++i;
+  ++counts_[i];
+  sum_ += v;
+  ++count_;
+}
+
+void Histogram::Render(const std::string& name, const std::string& labels, std::string* out) const {
+  std::lock_guard<std::mutex> l(mu_);
+  const std::string sep = labels.empty() ? "" : labels + ",";
+  std::uint64_t cum = 0;
+  for (std::size_t i = 0; i < counts_.size(); ++i) {
+    cum += counts_[i];
+    const std::string le = i < bounds_.size() ? Num(bounds_[i]) : "+Inf";
+    *out += name + "_bucket{" + sep + "le=\"" + le + "\"} " + std::to_string(cum) + "\n";
+  }
+  const std::string braces = labels.empty() ? "" : "{" + labels + "}";
+  *out += name + "_sum" + braces + " " + Num(sum_) + "\n";
+  *out += name + "_count" + braces + " " + std::to_string(count_) + "\n";
+}
+
+Metrics::Metrics()
+    : commit_seconds_(kLatencyBounds),
+      commit_rows_({1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024, 4096, 16384, 65536}) {}
+
+void Metrics::Request(const std::string& route, const std::string& method, int status,
+                      double seconds) {
+  Histogram* h;
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    ++requests_[{route, method, status}];
+    auto& slot = latency_[route];
+    if (!slot) slot = std::make_unique<Histogram>(kLatencyBounds);
+    h = slot.get();
+  }
+  h->Observe(seconds);
+}
+
+void Metrics::Commit(double seconds, double rows) {
+  commit_seconds_.Observe(seconds);
+  commit_rows_.Observe(rows);
+}
+
+std::string Metrics::Render(
+    const std::vector<std::tuple<std::string, std::string, double>>& gauges) const {
+  std::string out;
+  out +=
+      "# HELP a3p_http_requests_total HTTP requests by route, method and status.\n"
+      "# TYPE a3p_http_requests_total counter\n";
+  std::lock_guard<std::mutex> l(mu_);
+  for (const auto& [key, n] : requests_) {
+    const auto& [route, method, status] = key;
+    out += "a3p_http_requests_total{route=\"" + route + "\",method=\"" + method + "\",status=\"" +
+           std::to_string(status) + "\"} " + std::to_string(n) + "\n";
+  }
+  out +=
+      "# HELP a3p_http_request_duration_seconds Time to answer a request, by route.\n"
+      "# TYPE a3p_http_request_duration_seconds histogram\n";
+  for (const auto& [route, h] : latency_) {
+    h->Render("a3p_http_request_duration_seconds", "route=\"" + route + "\"", &out);
+  }
+  out +=
+      "# HELP a3p_commit_duration_seconds Time of one group commit (insert + COMMIT).\n"
+      "# TYPE a3p_commit_duration_seconds histogram\n";
+  commit_seconds_.Render("a3p_commit_duration_seconds", "", &out);
+  out +=
+      "# HELP a3p_commit_batch_rows Outcomes per group commit.\n"
+      "# TYPE a3p_commit_batch_rows histogram\n";
+  commit_rows_.Render("a3p_commit_batch_rows", "", &out);
+  for (const auto& [name, help, value] : gauges) {
+    const bool counter = name.ends_with("_total");
+    out +=
+        "# HELP " + name + " " + help + "\n# TYPE " + name + (counter ? " counter\n" : " gauge\n");
+    out += name + " " + Num(value) + "\n";
+  }
+  return out;
+}
+
+}  // namespace a3p::server

@@ -1,0 +1,190 @@
+// The daemon end to end over HTTP: the corridor learned from reported outcomes, and every
+// endpoint's answers (all validated against the schemas when the binary ends).
+#include <gtest/gtest.h>
+
+#include "tests/corridor_feed.h"
+#include "tests/daemon.h"
+
+namespace a3p::testing {
+namespace {
+
+using nlohmann::json;
+
+std::string PolicyString(const json& policy) {
+  std::string s = policy["START"].get<std::string>();
+  const std::string nav = s == "tuck" ? "NAV_PACKED" : "NAV_UNPACKED";
+  return s + " -> " + policy[nav].get<std::string>() + " -> " + policy["TASK"].get<std::string>();
+}
+
+class ApiTest : public ::testing::Test {
+ protected:
+  TempDir dir;
+};
+
+TEST_F(ApiTest, CorridorFedOverHttpLearnsSeventeenEntriesAndBothPolicies) {
+  Daemon d((dir.path() / "a3p.db").string());
+  Api api(d.port());
+  FeedUniformEpisodes(api, "pr2", "corridor", 20000, 7);
+  const Response table = api.Get("/v1/robots/pr2/tasks/corridor/table");
+  ASSERT_EQ(table.status, 200);
+  EXPECT_EQ(table.json["entries"], 17) << table.body;
+  EXPECT_EQ(table.json["outcomes"], 60000);
+
+  const Response neutral = api.Get("/v1/robots/pr2/tasks/corridor/policy?risk=1");
+  ASSERT_EQ(neutral.status, 200) << neutral.body;
+  EXPECT_EQ(PolicyString(neutral.json["policy"]), "tuck -> auto -> auto");
+  EXPECT_EQ(neutral.json["start"], "START");
+  const Response averse = api.Get("/v1/robots/pr2/tasks/corridor/policy?risk=0");
+  ASSERT_EQ(averse.status, 200);
+  EXPECT_EQ(PolicyString(averse.json["policy"]), "keep -> auto -> auto");
+  EXPECT_NEAR(averse.json["expected_time"].get<double>(), 152.0, 1.0);
+  EXPECT_EQ(averse.json["outlier_probability"], 0.0);
+
+  const Response curve = api.Get("/v1/robots/pr2/tasks/corridor/risk-curve?steps=11");
+  ASSERT_EQ(curve.status, 200);
+  ASSERT_EQ(curve.json["switch_points"].size(), 1u);
+  EXPECT_NEAR(curve.json["switch_points"][0]["risk"].get<double>(), 0.215, 0.02);
+  EXPECT_EQ(curve.json["points"].size(), 11u);
+
+  const Response decision =
+      api.Get("/v1/robots/pr2/tasks/corridor/decision?state=NAV_PACKED&risk=1&deadline=100");
+  ASSERT_EQ(decision.status, 200) << decision.body;
+  EXPECT_EQ(decision.json["approach"], "auto");
+  EXPECT_EQ(decision.json["alternatives"].size(), 3u);
+  ASSERT_EQ(decision.json["outliers"].size(), 1u);
+  EXPECT_NEAR(decision.json["outliers"][0]["mean"].get<double>(), 240.0, 1.0);
+  EXPECT_NEAR(decision.json["outliers"][0]["probability"].get<double>(), 0.05, 0.01);
+  EXPECT_NEAR(decision.json["deadline_probability"].get<double>(), 0.95, 0.01);
+
+  const Response explore =
+      api.Get("/v1/robots/pr2/tasks/corridor/decision?state=START&risk=0&explore=true");
+  ASSERT_EQ(explore.status, 200);
+  EXPECT_TRUE(explore.json["explored"].is_boolean());
+}
+
+TEST_F(ApiTest, DuplicateReportIdsAreCountedOnce) {
+  Daemon d((dir.path() / "a3p.db").string());
+  Api api(d.port());
+  const std::string one = R"({"state":"S","approach":"a","duration":5,"report_id":"r-1"})";
+  EXPECT_EQ(api.Post("/v1/robots/r/tasks/t/outcomes", one).json["accepted"], 1);
+  const Response again = api.Post("/v1/robots/r/tasks/t/outcomes", one);
+  EXPECT_EQ(again.json["accepted"], 0);
+  EXPECT_EQ(again.json["duplicates"], 1);
+  const Response batch = api.Post(
+      "/v1/robots/r/tasks/t/outcomes",
+      R"({"outcomes":[{"state":"S","approach":"a","duration":5,"report_id":"r-2"},{"state":"S","approach":"a","duration":6,"report_id":"r-2"}]})");
+  EXPECT_EQ(batch.json["accepted"], 1);
+  EXPECT_EQ(batch.json["duplicates"], 1);
+  EXPECT_EQ(api.Get("/v1/robots/r/tasks/t/table").json["outcomes"], 2);
+}
+
+TEST_F(ApiTest, EpisodesApplyStateDelayedRewards) {
+  Daemon d((dir.path() / "a3p.db").string());
+  Api api(d.port());
+  const Response r = api.Post("/v1/robots/r/tasks/t/episodes", R"({"episode":"e1","steps":[
+      {"state":"NAV","approach":"auto","duration":60},
+      {"state":"OPEN_DOOR","duration":5},
+      {"state":"TASK","approach":"auto","duration":30},
+      {"state":"REPORT","duration":1}]})");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(r.json["accepted"], 4);
+  const json t = api.Get("/v1/robots/r/tasks/t/table").json;
+  EXPECT_EQ(t["outcomes"], 2);
+  ASSERT_EQ(t["states"].size(), 2u);
+  EXPECT_EQ(t["states"][0]["state"], "NAV");
+  EXPECT_EQ(t["states"][0]["approaches"][0]["modes"][0]["mean"], 65.0);
+  EXPECT_EQ(t["states"][0]["approaches"][0]["next_states"]["TASK"], 1.0);
+  EXPECT_EQ(t["states"][1]["approaches"][0]["modes"][0]["mean"], 31.0);
+  EXPECT_EQ(t["states"][1]["approaches"][0]["next_states"]["$end"], 1.0);
+}
+
+TEST_F(ApiTest, EpisodeSpreadOverRequestsKeepsItsPendingRewardAcrossARestart) {
+  const std::string db = (dir.path() / "a3p.db").string();
+  {
+    Daemon d(db, {"--snapshot-every", "1"});
+    Api api(d.port());
+    ASSERT_EQ(api.Post("/v1/robots/r/tasks/t/outcomes",
+                       R"({"state":"NAV","approach":"auto","duration":60,"episode":"e7"})")
+                  .status,
+              200);
+    ASSERT_EQ(
+        api.Post("/v1/robots/r/tasks/t/outcomes", R"({"state":"DOOR","duration":4,"episode":"e7"})")
+            .status,
+        200);
+    d.Kill9();
+  }
+  Daemon d(db);
+  Api api(d.port());
+  ASSERT_EQ(
+      api.Post("/v1/robots/r/tasks/t/outcomes",
+               R"({"state":"TASK","approach":"auto","duration":30,"episode":"e7","end":true})")
+          .status,
+      200);
+  const json t = api.Get("/v1/robots/r/tasks/t/table").json;
+  EXPECT_EQ(t["states"][0]["state"], "NAV");
+  EXPECT_EQ(t["states"][0]["approaches"][0]["modes"][0]["mean"], 64.0);
+}
+
+TEST_F(ApiTest, TaskDefinitionIsStoredAndChangesTheProfile) {
+  Daemon d((dir.path() / "a3p.db").string());
+  Api api(d.port());
+  FeedUniformEpisodes(api, "r", "corridor", 300, 3);
+  const Response put = api.Put("/v1/robots/r/tasks/corridor", R"({"profile":"paper","start":"START",
+      "states":[{"state":"START","approaches":["tuck","keep"]},{"state":"NAV_PACKED","approaches":["auto","shared","tele","new"]},
+                {"state":"NAV_UNPACKED","approaches":["auto","shared","tele"]},{"state":"TASK","approaches":["auto","tele"],"terminal":true}]})");
+  ASSERT_EQ(put.status, 200) << put.body;
+  EXPECT_EQ(put.json["profile"], "paper");
+  EXPECT_EQ(put.json["definition"]["start"], "START");
+  EXPECT_EQ(api.Get("/v1/robots/r/tasks/corridor/table").json["profile"], "paper");
+  EXPECT_EQ(api.Get("/v1/robots/r/tasks/corridor").json["definition"]["states"].size(), 4u);
+  // The untried approach of the definition is explored with urgency 1.
+  bool untried = false;
+  for (int i = 0; i < 50 && !untried; ++i) {
+    const Response r =
+        api.Get("/v1/robots/r/tasks/corridor/decision?state=NAV_PACKED&risk=1&explore=true");
+    ASSERT_EQ(r.status, 200);
+    untried = r.json.value("untried", false) && r.json["approach"] == "new";
+  }
+  EXPECT_TRUE(untried);
+  EXPECT_EQ(api.Delete("/v1/robots/r/tasks/corridor").status, 204);
+  EXPECT_EQ(api.Get("/v1/robots/r/tasks/corridor/table").status, 404);
+}
+
+TEST_F(ApiTest, ListingsSummaryHistoryHealthAndMetrics) {
+  Daemon d((dir.path() / "a3p.db").string());
+  Api api(d.port());
+  FeedUniformEpisodes(api, "r1", "corridor", 2000, 5);
+  FeedUniformEpisodes(api, "r2", "corridor", 100, 6);
+  EXPECT_EQ(api.Get("/healthz").status, 200);
+  EXPECT_EQ(api.Get("/readyz").status, 200);
+  const json robots = api.Get("/v1/robots").json;
+  ASSERT_EQ(robots["robots"].size(), 2u);
+  EXPECT_EQ(robots["robots"][0]["robot"], "r1");
+  EXPECT_EQ(api.Get("/v1/robots/r1/tasks").json["tasks"][0]["task"], "corridor");
+  EXPECT_EQ(api.Get("/v1/robots/nobody/tasks").status, 404);
+  const json summary = api.Get("/v1/summary").json;
+  EXPECT_EQ(summary["robots"], 2);
+  EXPECT_EQ(summary["outcomes"], 6300);
+  const json history = api.Get("/v1/robots/r1/tasks/corridor/history").json;
+  EXPECT_FALSE(history["points"].empty());
+  EXPECT_FALSE(history["events"].empty());
+  EXPECT_EQ(history["events"][0]["kind"], "mode_created");
+  const Response metrics = api.Get("/metrics");
+  EXPECT_EQ(metrics.status, 200);
+  EXPECT_NE(metrics.body.find("a3p_outcomes_ingested_total 6300"), std::string::npos)
+      << metrics.body;
+  EXPECT_NE(metrics.body.find("a3p_commit_duration_seconds_bucket"), std::string::npos);
+  EXPECT_NE(metrics.body.find("a3p_http_request_duration_seconds_bucket{route=\"/v1/robots/{robot}/"
+                              "tasks/{task}/outcomes\""),
+            std::string::npos);
+}
+
+TEST_F(ApiTest, SigtermStopsCleanly) {
+  Daemon d((dir.path() / "a3p.db").string());
+  Api api(d.port());
+  FeedUniformEpisodes(api, "r", "t", 100, 1);
+  EXPECT_EQ(d.Stop(), 0);
+}
+
+}  // namespace
+}  // namespace a3p::testing

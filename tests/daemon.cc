@@ -1,0 +1,164 @@
+#include "tests/daemon.h"
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <mutex>
+#include <random>
+#include <thread>
+
+namespace a3p::testing {
+namespace {
+
+std::mutex g_capture_mu;
+std::vector<std::string> g_captured;
+
+// At the end of the test binary: every captured answer must validate against the OpenAPI
+// document and its schemas (Ajv, run by node).
+class SchemaCheck : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::vector<std::string> lines;
+    {
+      std::lock_guard<std::mutex> l(g_capture_mu);
+      lines.swap(g_captured);
+    }
+    if (lines.empty()) return;
+    const auto file = std::filesystem::temp_directory_path() /
+                      ("a3p_capture_" + std::to_string(::getpid()) + ".jsonl");
+    {
+      std::ofstream out(file);
+      for (const std::string& l : lines) out << l << "\n";
+    }
+    const std::string cmd =
+        "node " A3P_SOURCE_DIR "/tests/schema/validate.mjs '" + file.string() + "' 2>&1";
+    FILE* p = ::popen(cmd.c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    std::string output;
+    char buf[4096];
+    while (std::fgets(buf, sizeof buf, p) != nullptr) output += buf;
+    const int rc = ::pclose(p);
+    std::filesystem::remove(file);
+    EXPECT_EQ(rc, 0) << "responses that do not match their schemas:\n" << output;
+  }
+};
+
+const auto* const kSchemaCheck = ::testing::AddGlobalTestEnvironment(new SchemaCheck);
+
+}  // namespace
+
+TempDir::TempDir() {
+  std::random_device rd;
+  path_ = std::filesystem::temp_directory_path() /
+          ("a3p_test_" + std::to_string(::getpid()) + "_" + std::to_string(rd()));
+  std::filesystem::create_directories(path_);
+}
+
+TempDir::~TempDir() {
+  std::error_code ec;
+  std::filesystem::remove_all(path_, ec);
+}
+
+Daemon::Daemon(std::string db, std::vector<std::string> extra)
+    : db_(std::move(db)), extra_(std::move(extra)) {
+  Start();
+}
+
+Daemon::~Daemon() {
+  if (pid_ > 0) Stop();
+}
+
+void Daemon::Start() {
+  int out[2];
+  ASSERT_EQ(::pipe(out), 0);
+  const std::string log = db_ + ".log";
+  pid_ = ::fork();
+  ASSERT_GE(pid_, 0);
+  if (pid_ == 0) {
+    ::dup2(out[1], STDOUT_FILENO);
+    FILE* err = std::fopen(log.c_str(), "a");
+    if (err != nullptr) ::dup2(fileno(err), STDERR_FILENO);
+    ::close(out[0]);
+    ::close(out[1]);
+    std::vector<std::string> args{A3P_DAEMON_PATH, "--listen", "127.0.0.1:0", "--db", db_};
+    args.insert(args.end(), extra_.begin(), extra_.end());
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    std::_Exit(127);
+  }
+  ::close(out[1]);
+  std::string line;
+  char c;
+  while (::read(out[0], &c, 1) == 1 && c != '\n') line += c;
+  ::close(out[0]);
+  const auto colon = line.rfind(':');
+  ASSERT_TRUE(line.rfind("listening on ", 0) == 0 && colon != std::string::npos)
+      << "a3pd did not start: '" << line << "' (log: " << log << ")";
+  port_ = std::stoi(line.substr(colon + 1));
+}
+
+void Daemon::Kill9() {
+  if (pid_ <= 0) return;
+  ::kill(pid_, SIGKILL);
+  int status;
+  ::waitpid(pid_, &status, 0);
+  pid_ = -1;
+}
+
+int Daemon::Stop() {
+  if (pid_ <= 0) return -1;
+  ::kill(pid_, SIGTERM);
+  int status = 0;
+  ::waitpid(pid_, &status, 0);
+  pid_ = -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+Api::Api(int port) : client_("127.0.0.1", port) {
+  client_.set_keep_alive(true);
+  client_.set_tcp_nodelay(true);
+  client_.set_connection_timeout(5, 0);
+  client_.set_read_timeout(60, 0);
+}
+
+Response Api::Finish(const std::string& method, const std::string& path, httplib::Result r) {
+  Response out;
+  if (!r) return out;
+  out.status = r->status;
+  out.type = r->get_header_value("Content-Type");
+  out.body = r->body;
+  out.json = nlohmann::json::parse(out.body, nullptr, false);
+  Capture(method, path, out);
+  return out;
+}
+
+Response Api::Get(const std::string& path) {
+  return Finish("GET", path, client_.Get(path.c_str()));
+}
+Response Api::Post(const std::string& path, const std::string& body, const std::string& type) {
+  return Finish("POST", path, client_.Post(path.c_str(), body, type.c_str()));
+}
+Response Api::Put(const std::string& path, const std::string& body, const std::string& type) {
+  return Finish("PUT", path, client_.Put(path.c_str(), body, type.c_str()));
+}
+Response Api::Delete(const std::string& path) {
+  return Finish("DELETE", path, client_.Delete(path.c_str()));
+}
+
+void Capture(const std::string& method, const std::string& path, const Response& r) {
+  const std::string bare = path.substr(0, path.find('?'));
+  nlohmann::json line = {
+      {"method", method}, {"path", bare}, {"status", r.status}, {"type", r.type}, {"body", r.body}};
+  std::lock_guard<std::mutex> l(g_capture_mu);
+  if (g_captured.size() < 20000) {
+    g_captured.push_back(line.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+  }
+}
+
+}  // namespace a3p::testing

@@ -1,0 +1,76 @@
+// Test harness: the real a3pd binary on a temporary database and a free port, and an HTTP client
+// that records every response so the run can be validated against schemas/openapi.yaml.
+#pragma once
+
+#include <httplib.h>
+#include <signal.h>
+#include <sys/types.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace a3p::testing {
+
+// A temporary directory removed at the end of the test.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+class Daemon {
+ public:
+  // Starts a3pd --listen 127.0.0.1:0 --db DB [extra...] and waits for "listening on".
+  explicit Daemon(std::string db, std::vector<std::string> extra = {});
+  ~Daemon();
+  Daemon(const Daemon&) = delete;
+  Daemon& operator=(const Daemon&) = delete;
+
+  void Start();
+  void Kill9();  // SIGKILL, then reap
+  int Stop();    // SIGTERM, then reap; the exit status
+  bool running() const { return pid_ > 0; }
+  int port() const { return port_; }
+  std::string url() const { return "http://127.0.0.1:" + std::to_string(port_); }
+
+ private:
+  std::string db_;
+  std::vector<std::string> extra_;
+  pid_t pid_ = -1;
+  int port_ = 0;
+};
+
+struct Response {
+  int status = 0;  // 0: no answer (transport error)
+  std::string type;
+  std::string body;
+  nlohmann::json json;  // parsed body, or discarded
+};
+
+// An HTTP client of one daemon; every answer is captured for the schema check.
+class Api {
+ public:
+  explicit Api(int port);
+  Response Get(const std::string& path);
+  Response Post(const std::string& path, const std::string& body,
+                const std::string& type = "application/json");
+  Response Put(const std::string& path, const std::string& body,
+               const std::string& type = "application/json");
+  Response Delete(const std::string& path);
+  httplib::Client& raw() { return client_; }
+
+ private:
+  Response Finish(const std::string& method, const std::string& path, httplib::Result r);
+  httplib::Client client_;
+};
+
+// Records one answer for the schema check (thread-safe).
+void Capture(const std::string& method, const std::string& path, const Response& r);
+
+}  // namespace a3p::testing

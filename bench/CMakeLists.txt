@@ -12,3 +12,14 @@ if(benchmark_FOUND)
   add_executable(core_bench core_bench.cc)
   target_link_libraries(core_bench PRIVATE a3p::experiment benchmark::benchmark a3p::warnings)
 endif()
+
+# HTTP figures of a3pd against a minimal cpp-httplib server measured in the same run.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB_BENCH REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(SQLite3 REQUIRED)
+add_executable(minimal_server minimal_server.cc)
+target_link_libraries(minimal_server PRIVATE PkgConfig::HTTPLIB_BENCH nlohmann_json::nlohmann_json)
+add_executable(http_bench http_bench.cc)
+target_link_libraries(http_bench PRIVATE PkgConfig::HTTPLIB_BENCH nlohmann_json::nlohmann_json
+                      SQLite::SQLite3 a3p::sim Threads::Threads)
+add_dependencies(http_bench a3pd minimal_server)

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <functional>
+#include <unordered_map>
 
 #include "core/explore.h"
 #include "core/policy.h"
@@ -134,11 +135,23 @@ struct HttpServer::Impl {
     const char* request_schema;   // schemas/<name>.json, or nullptr
     const char* response_schema;  // idem
     bool streams_body = false;
+    bool cacheable =
+        false;  // a pure query of one task: its answer depends only on the task's version
     std::vector<std::string> segments{};
   };
 
   Service* service;
   HttpOptions options;
+  // Answers of the pure queries (table, decision without exploration, policy, risk curve,
+  // history), keyed by the request and valid while the task's version is unchanged: robots ask
+  // the same question many times between two updates of a table.
+  struct CachedAnswer {
+    std::uint64_t version = 0;
+    std::string body;
+  };
+  std::mutex cache_mu;
+  std::unordered_map<std::string, CachedAnswer> cache;
+  static constexpr std::size_t kCacheEntries = 4096;
   httplib::Server http;
   Metrics metrics;
   std::vector<Route> routes;
@@ -169,7 +182,12 @@ struct HttpServer::Impl {
          "risk-curve"},
         {"GET", "/v1/robots/{robot}/tasks/{task}/history", &Impl::GetHistory, nullptr, "history"},
     };
-    for (Route& r : routes) r.segments = Split(r.pattern);
+    for (Route& r : routes) {
+      r.segments = Split(r.pattern);
+      r.cacheable = r.handler == &Impl::GetTable || r.handler == &Impl::GetDecision ||
+                    r.handler == &Impl::GetPolicy || r.handler == &Impl::GetRiskCurve ||
+                    r.handler == &Impl::GetHistory;
+    }
   }
 
   static std::vector<std::string> Split(std::string_view path) {
@@ -258,7 +276,33 @@ struct HttpServer::Impl {
       }
       reply.close = false;
     }
+    if (found->cacheable &&
+        !(req.has_param("explore") && req.get_param_value("explore") != "false")) {
+      return Cached(ctx, *found, reply, res);
+    }
     (this->*found->handler)(ctx, reply);
+    Send(reply, res);
+  }
+
+  void Cached(Ctx& ctx, const Route& route, Reply& reply, httplib::Response& res) {
+    const StatusOr<std::uint64_t> version = service->Version(ctx.params[0], ctx.params[1]);
+    std::string key;
+    if (version.ok()) {
+      key = ctx.req.path;
+      for (const auto& [k, v] : ctx.req.params) key += "\n" + k + "=" + v;  // params are sorted
+      std::lock_guard<std::mutex> l(cache_mu);
+      const auto it = cache.find(key);
+      if (it != cache.end() && it->second.version == *version) {
+        reply.body = it->second.body;
+        return Send(reply, res);
+      }
+    }
+    (this->*route.handler)(ctx, reply);
+    if (version.ok() && reply.status == 200) {
+      std::lock_guard<std::mutex> l(cache_mu);
+      if (cache.size() >= kCacheEntries) cache.clear();
+      cache[key] = {*version, reply.body};
+    }
     Send(reply, res);
   }
 
@@ -560,7 +604,7 @@ struct HttpServer::Impl {
         return reject(e->pointer, e->message);
       }
       if (mode == "strict" && answer.rejected_count > 0) return;  // nothing will be stored
-      if (Status s = session->Add(row); !s.ok()) store_error = s;
+      if (Status s = session->Add(std::move(row)); !s.ok()) store_error = s;
     };
     (*c.reader)([&](const char* data, std::size_t n) {
       std::string_view chunk(data, n);

@@ -2,6 +2,8 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -158,16 +160,25 @@ int main(int argc, char** argv) {
   a3p::server::HttpServer server(service->get(), http);
   const a3p::StatusOr<int> port = server.Bind();
   if (!port.ok()) Die(port.status().ToString());
+  std::atomic<bool> stopped{false};
   std::thread waiter([&] {
     int sig = 0;
     sigwait(&stop_signals, &sig);
-    server.Stop();
+    // A signal can come before Run() has started listening, when Stop() has nothing to stop yet:
+    // ask again until Run() returns.
+    while (!stopped.load()) {
+      server.Stop();
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
   });
   std::printf("listening on %s:%d\n", http.host.c_str(), *port);
   std::fflush(stdout);
   const a3p::Status run = server.Run();
-  // Run returned: either a signal stopped it (the waiter is done) or the listener failed.
-  if (waiter.joinable()) {
+  stopped = true;
+  // Run returned: either a signal stopped it, or the listener failed (then wake the waiter).
+  if (run.ok()) {
+    waiter.join();
+  } else {
     pthread_kill(waiter.native_handle(), SIGTERM);
     waiter.join();
   }

@@ -209,6 +209,7 @@ Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
     }
   }
   if (Status s = ReplayLog(*t, t->applied_upto); !s.ok()) return s;
+  t->version = next_version_++;
   if (rebuild) {
     t->since_snapshot = std::max<std::int64_t>(t->since_snapshot, 1);
     if (Status s = Snapshot(*t); !s.ok()) return s;
@@ -291,6 +292,7 @@ void Service::ApplyRow(TaskState& t, const LogRow& row, std::vector<EventRecord>
     t.table->Apply({row.state, *row.approach, row.duration, row.next_state, row.end}, &evs);
   }
   t.applied_upto = row.id;
+  t.version = next_version_++;
   ++t.log_rows;
   ++t.since_snapshot;
   t.history.Record(row.received_ms, t.table->outcomes(), t.table->entries());
@@ -325,6 +327,7 @@ StatusOr<std::shared_ptr<TaskState>> Service::FindOrCreate(const std::string& ro
   t->task = task;
   t->created_ms = rec->created_ms;
   t->table = std::make_unique<core::Table>(ProfileOf(rec->profile));
+  t->version = next_version_++;
   std::unique_lock<std::shared_mutex> wl(tasks_mu_);
   tasks_[{robot, task}] = t;
   return t;
@@ -473,6 +476,13 @@ Status Service::WithTask(const std::string& robot, const std::string& task,
   return OkStatus();
 }
 
+StatusOr<std::uint64_t> Service::Version(const std::string& robot, const std::string& task) const {
+  std::shared_ptr<TaskState> t = Find(robot, task);
+  if (!t) return NotFoundError("no task '" + task + "' of robot '" + robot + "'");
+  std::lock_guard<std::mutex> l(t->mu);
+  return t->version;
+}
+
 std::vector<TaskSummary> Service::Tasks(const std::optional<std::string>& robot) const {
   std::vector<std::shared_ptr<TaskState>> all;
   {
@@ -510,6 +520,7 @@ Status Service::PutDefinition(const std::string& robot, const std::string& task,
     std::lock_guard<std::mutex> tl((*t)->mu);
     rebuild = (*t)->table->profile() != def.profile;
     (*t)->definition = std::move(def);
+    (*t)->version = next_version_++;
   }
   if (!rebuild) return OkStatus();
   StatusOr<std::vector<storage::TaskRecord>> recs = store_->Tasks();
@@ -560,34 +571,42 @@ ImportSession::~ImportSession() {
   if (open_) Abort();
 }
 
-Status ImportSession::Add(const ImportRow& in) {
+Status ImportSession::Add(ImportRow in) {
   if (!open_) return UnavailableError("the import's transaction could not be opened");
   Service& s = *service_;
-  auto key = std::make_pair(in.robot, in.task);
-  auto it = tasks_.find(key);
-  if (it == tasks_.end()) {
-    StatusOr<storage::TaskRecord> rec = s.store_->EnsureTask(in.robot, in.task, "robust", NowMs());
-    if (!rec.ok()) return rec.status();
-    it = tasks_.emplace(key, Task{rec->id, std::nullopt}).first;
+  // Rows come in runs of one task: look the task up only when it changes.
+  if (last_ == nullptr || last_robot_ != in.robot || last_task_ != in.task) {
+    auto key = std::make_pair(in.robot, in.task);
+    auto it = tasks_.find(key);
+    if (it == tasks_.end()) {
+      StatusOr<storage::TaskRecord> rec =
+          s.store_->EnsureTask(in.robot, in.task, "robust", NowMs());
+      if (!rec.ok()) return rec.status();
+      it = tasks_.emplace(key, Task{rec->id, s.Find(in.robot, in.task), std::nullopt}).first;
+    }
+    last_ = &it->second;
+    last_robot_ = in.robot;
+    last_task_ = in.task;
   }
-  Task& task = it->second;
+  if ((result_.accepted & 1023) == 0) now_ms_ = NowMs();
+  Task& task = *last_;
   LogRow r;
   r.task_id = task.id;
-  r.state = in.step.state;
-  r.approach = in.step.approach;
+  r.state = std::move(in.step.state);
+  r.approach = std::move(in.step.approach);
   r.duration = in.step.duration;
-  r.episode = in.step.episode;
-  r.next_state = in.step.next_state;
+  r.episode = std::move(in.step.episode);
+  r.next_state = std::move(in.step.next_state);
   r.end = in.step.end;
-  r.report_id = in.step.report_id;
-  r.at = in.step.at;
-  r.received_ms = NowMs();
+  r.report_id = std::move(in.step.report_id);
+  r.at = std::move(in.step.at);
+  r.received_ms = now_ms_;
   if (r.report_id) {
     r.report_hash = storage::HashReportId(*r.report_id);
     bool known = false;
-    if (auto t = s.Find(in.robot, in.task)) {
-      std::lock_guard<std::mutex> tl(t->mu);
-      known = t->ids.Contains(r.report_hash);
+    if (task.state) {
+      std::lock_guard<std::mutex> tl(task.state->mu);
+      known = task.state->ids.Contains(r.report_hash);
     }
     if (known || !seen_[task.id].Insert(r.report_hash)) {
       ++result_.duplicates;

@@ -108,6 +108,9 @@ struct TaskState {
   std::int64_t log_rows = 0;      // rows of the log applied (steps, plain ones included)
   std::int64_t since_snapshot = 0;
   std::int64_t created_ms = 0;
+  // Changes whenever the task's memory does (unique across tasks and their re-creations): what
+  // answer caches key on.
+  std::uint64_t version = 0;
 };
 
 struct IngestResult {
@@ -158,7 +161,7 @@ class ImportSession {
   ImportSession(const ImportSession&) = delete;
   ImportSession& operator=(const ImportSession&) = delete;
   ~ImportSession();  // aborts if neither Finish nor Abort was called
-  Status Add(const ImportRow& row);
+  Status Add(ImportRow row);
   StatusOr<ImportResult> Finish();
   void Abort();
 
@@ -170,12 +173,16 @@ class ImportSession {
   bool open_ = false;
   struct Task {
     std::int64_t id = 0;
+    std::shared_ptr<TaskState> state;     // null for a task this import creates
     std::optional<storage::LogRow> held;  // the last row of an episode still open
   };
   Status Insert(storage::LogRow& row);
   std::map<std::pair<std::string, std::string>, Task> tasks_;
   std::map<std::int64_t, IdSet> seen_;  // report ids of this import, per task id
   ImportResult result_;
+  Task* last_ = nullptr;  // the task of the previous row
+  std::string last_robot_, last_task_;
+  std::int64_t now_ms_ = 0;
 };
 
 class Service {
@@ -212,6 +219,9 @@ class Service {
   std::pair<double, double> Uniforms();
 
   bool ready() const { return ready_; }
+
+  // The task's current version (TaskState::version); NotFound for an unknown task.
+  StatusOr<std::uint64_t> Version(const std::string& robot, const std::string& task) const;
 
   struct Stats {
     std::int64_t outcomes_ingested = 0;
@@ -265,6 +275,7 @@ class Service {
   mutable std::mutex stats_mu_;
   Stats stats_;
   std::atomic<bool> ready_{false};
+  std::atomic<std::uint64_t> next_version_{1};
 };
 
 // Milliseconds since the Unix epoch.

@@ -7,7 +7,8 @@
 //   tasks(id, robot_id -> robots, name, profile, definition JSON?, created_ms; UNIQUE(robot_id,
 //   name)) outcomes(id, task_id, state, approach?, duration, episode?, next_state?, is_end,
 //   report_id?,
-//            report_hash?, at?, received_ms)        -- the append-only log; index (task_id, id)
+//            report_hash?, at?, received_ms)        -- the append-only log, rowid order
+//                                                    -- (no other index: see below)
 //   snapshots(task_id PRIMARY KEY, upto, data BLOB)  -- derived: table state up to log id `upto`
 //   report_hashes(id, task_id, hashes BLOB)          -- derived: report-id hashes, one chunk per
 //                                                    -- snapshot (8 bytes each, little-endian)
@@ -16,7 +17,9 @@
 // Why no UNIQUE index on report ids: random keys dirty index pages all over the file on every
 // commit (batched inserts fell from ~800,000 to ~25,000 rows/s at a million rows). Idempotency is
 // kept in memory instead (a hash set per task, restored from report_hashes and the log tail), and
-// the log is indexed only by time-ordered keys.
+// the log has no index but its rowid: a task's tail is read as a rowid range (id > snapshot) with
+// the task filtered on the way, which costs the length of the tail, whatever the log's size. An
+// index on (task_id, id) cost a third of the import rate and would only speed up a rebuild.
 #pragma once
 
 #include <string_view>
@@ -52,7 +55,6 @@ CREATE TABLE outcomes(
   report_hash INTEGER,
   at TEXT,
   received_ms INTEGER NOT NULL);
-CREATE INDEX outcomes_by_task ON outcomes(task_id, id);
 CREATE TABLE snapshots(
   task_id INTEGER PRIMARY KEY,
   upto INTEGER NOT NULL,

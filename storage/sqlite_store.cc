@@ -59,8 +59,9 @@ class Stmt {
     sqlite3_bind_double(s_, i, v);
     return *this;
   }
+  // The text must outlive the statement's next Step (true of every caller: bound, stepped, reset).
   Stmt& Bind(int i, std::string_view v) {
-    sqlite3_bind_text(s_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
+    sqlite3_bind_text(s_, i, v.data(), static_cast<int>(v.size()), SQLITE_STATIC);
     return *this;
   }
   Stmt& Bind(int i, const std::optional<std::string>& v) {
@@ -93,6 +94,23 @@ class Stmt {
   }
   std::optional<std::string> OptText(int c) const {
     return Null(c) ? std::nullopt : std::optional<std::string>(Text(c));
+  }
+  // Into existing buffers, so a scan of millions of rows does not allocate per row.
+  void TextInto(int c, std::string* out) const {
+    const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(s_, c));
+    if (p == nullptr) {
+      out->clear();
+    } else {
+      out->assign(p, static_cast<std::size_t>(sqlite3_column_bytes(s_, c)));
+    }
+  }
+  void OptTextInto(int c, std::optional<std::string>* out) const {
+    if (Null(c)) {
+      out->reset();
+      return;
+    }
+    if (!out->has_value()) out->emplace();
+    TextInto(c, &**out);
   }
   std::string_view Blob(int c) const {
     const auto* p = static_cast<const char*>(sqlite3_column_blob(s_, c));
@@ -160,15 +178,15 @@ class SqliteStore final : public Store {
     while ((rc = q.Step()) == SQLITE_ROW) {
       r.id = q.Int(0);
       r.task_id = task_id;
-      r.state = q.Text(1);
-      r.approach = q.OptText(2);
+      q.TextInto(1, &r.state);
+      q.OptTextInto(2, &r.approach);
       r.duration = q.Double(3);
-      r.episode = q.OptText(4);
-      r.next_state = q.OptText(5);
+      q.OptTextInto(4, &r.episode);
+      q.OptTextInto(5, &r.next_state);
       r.end = q.Int(6) != 0;
-      r.report_id = q.OptText(7);
+      q.OptTextInto(7, &r.report_id);
       r.report_hash = static_cast<std::uint64_t>(q.Int(8));
-      r.at = q.OptText(9);
+      q.OptTextInto(9, &r.at);
       r.received_ms = q.Int(10);
       if (!fn(r)) {
         rc = SQLITE_DONE;
@@ -378,7 +396,7 @@ class SqliteStore final : public Store {
          "is_end, report_id, report_hash, at, received_ms) VALUES(?,?,?,?,?,?,?,?,?,?,?)"},
         {&scan_,
          "SELECT id, state, approach, duration, episode, next_state, is_end, report_id, "
-         "report_hash, at, received_ms FROM outcomes WHERE task_id = ? AND id > ? ORDER BY id"},
+         "report_hash, at, received_ms FROM outcomes WHERE id > ?2 AND task_id = ?1 ORDER BY id"},
         {&count_, "SELECT count(*) FROM outcomes WHERE task_id = ?"},
         {&tasks_,
          "SELECT t.id, r.name, t.name, t.profile, t.definition, t.created_ms FROM tasks t "

@@ -1,0 +1,432 @@
+// http_bench: a3pd's HTTP figures, each beside the same figure of bench/minimal_server measured in
+// the same run (client and servers share the machine).
+//
+//   http_bench [--seconds S] [--grow-to N] [--import-rows N] [--startup-outcomes N] [--quick]
+//
+// Scenarios (keep-alive clients, one thread per connection):
+//   post-1       one outcome per request, 16 and 64 connections     vs minimal POST
+//   post-100     100 outcomes per request, each with a report id, until the log holds --grow-to
+//                outcomes; outcomes/s per million logged
+//   decision     GET decision (corridor, r = 0), 16 and 64 connections  vs minimal GET
+//   policy       GET policy (corridor, r = 0)
+//   import       a CSV file of --import-rows rows, streamed; rows/s and a3pd's peak RSS, vs raw
+//                batched SQLite inserts (1000 rows per transaction) of the same rows
+//   startup      a3pd start-up time with --startup-outcomes logged outcomes
+#include <httplib.h>
+#include <signal.h>
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "clients/sim/sampler.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+namespace fs = std::filesystem;
+
+struct Proc {
+  pid_t pid = -1;
+  int port = 0;
+};
+
+Proc Spawn(std::vector<std::string> args) {
+  int out[2];
+  if (::pipe(out) != 0) std::abort();
+  Proc p;
+  p.pid = ::fork();
+  if (p.pid == 0) {
+    ::dup2(out[1], STDOUT_FILENO);
+    FILE* null = std::fopen("/dev/null", "w");
+    ::dup2(fileno(null), STDERR_FILENO);
+    ::close(out[0]);
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    std::_Exit(127);
+  }
+  ::close(out[1]);
+  std::string line;
+  char c;
+  while (::read(out[0], &c, 1) == 1 && c != '\n') line += c;
+  ::close(out[0]);
+  const auto colon = line.rfind(':');
+  if (colon == std::string::npos) {
+    std::fprintf(stderr, "http_bench: %s did not start: %s\n", args[0].c_str(), line.c_str());
+    std::exit(1);
+  }
+  p.port = std::stoi(line.substr(colon + 1));
+  return p;
+}
+
+void Stop(Proc& p) {
+  if (p.pid <= 0) return;
+  ::kill(p.pid, SIGTERM);
+  int st;
+  ::waitpid(p.pid, &st, 0);
+  p.pid = -1;
+}
+
+long PeakRssKb(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  }
+  return -1;
+}
+
+struct Load {
+  double seconds = 0;
+  long requests = 0;
+  long errors = 0;
+  double p50_ms = 0, p99_ms = 0;
+  double rate() const { return requests / seconds; }
+};
+
+// `conns` keep-alive connections for `seconds`, each sending request(i) in a loop.
+Load Run(int port, int conns, double seconds,
+         const std::function<httplib::Result(httplib::Client&, long)>& request) {
+  std::atomic<bool> stop{false};
+  std::vector<std::vector<float>> lat(static_cast<std::size_t>(conns));
+  std::vector<long> errs(static_cast<std::size_t>(conns), 0);
+  std::vector<std::thread> ts;
+  const auto t0 = Clock::now();
+  for (int c = 0; c < conns; ++c) {
+    ts.emplace_back([&, c] {
+      httplib::Client cli("127.0.0.1", port);
+      cli.set_keep_alive(true);
+      cli.set_tcp_nodelay(true);
+      cli.set_read_timeout(30, 0);
+      long i = static_cast<long>(c) << 32;
+      auto& l = lat[static_cast<std::size_t>(c)];
+      l.reserve(1 << 20);
+      while (!stop.load(std::memory_order_relaxed)) {
+        const auto a = Clock::now();
+        auto r = request(cli, i++);
+        const auto b = Clock::now();
+        if (!r || r->status != 200) {
+          ++errs[static_cast<std::size_t>(c)];
+          continue;
+        }
+        l.push_back(std::chrono::duration<float, std::milli>(b - a).count());
+      }
+    });
+  }
+  std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+  stop = true;
+  for (auto& t : ts) t.join();
+  Load out;
+  out.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  std::vector<float> all;
+  for (auto& l : lat) all.insert(all.end(), l.begin(), l.end());
+  for (long e : errs) out.errors += e;
+  out.requests = static_cast<long>(all.size());
+  if (!all.empty()) {
+    std::sort(all.begin(), all.end());
+    out.p50_ms = all[all.size() / 2];
+    out.p99_ms = all[std::min(all.size() - 1, all.size() * 99 / 100)];
+  }
+  return out;
+}
+
+void Row(const char* name, const Load& l, const Load* base, const char* unit = "req/s",
+         double per_request = 1.0) {
+  std::printf("  %-34s %10.0f %-10s p50 %6.2f ms  p99 %6.2f ms  errors %ld", name,
+              l.rate() * per_request, unit, l.p50_ms, l.p99_ms, l.errors);
+  if (base != nullptr) {
+    std::printf("   | rate %.0f%% of minimal, p99 %.2fx", 100.0 * l.rate() / base->rate(),
+                base->p99_ms > 0 ? l.p99_ms / base->p99_ms : 0.0);
+  }
+  std::printf("\n");
+  std::fflush(stdout);
+}
+
+std::string OneOutcome(long i) {
+  return R"({"state":"NAV_PACKED","approach":"auto","duration":)" +
+         std::to_string(60.0 + (i % 97) * 0.01) + R"(,"next_state":"TASK"})";
+}
+
+std::string HundredOutcomes(long i) {
+  std::string s = R"({"outcomes":[)";
+  for (int k = 0; k < 100; ++k) {
+    s += (k ? "," : "");
+    s += R"({"state":"NAV_PACKED","approach":"auto","duration":)" +
+         std::to_string(60.0 + ((i + k) % 97) * 0.01) + R"(,"next_state":"TASK","report_id":"b)" +
+         std::to_string(i) + "-" + std::to_string(k) + "\"}";
+  }
+  return s + "]}";
+}
+
+void FeedCorridor(int port, int episodes) {
+  const auto d = *a3p::sim::LoadDomain(a3p::sim::BundledDomainPath("corridor"));
+  a3p::sim::Sampler s(d, 1);
+  httplib::Client cli("127.0.0.1", port);
+  nlohmann::json batch = nlohmann::json::array();
+  for (int e = 0; e < episodes; ++e) {
+    for (const auto& st : s.Episode([&](int x) {
+           return static_cast<int>(s.rng().Next() %
+                                   d.states[static_cast<std::size_t>(x)].approaches.size());
+         })) {
+      const auto& spec = d.states[static_cast<std::size_t>(st.state)];
+      nlohmann::json o = {{"state", spec.name},
+                          {"approach", spec.approaches[static_cast<std::size_t>(st.approach)].name},
+                          {"duration", st.draw.duration}};
+      if (st.draw.next >= 0) {
+        o["next_state"] = d.states[static_cast<std::size_t>(st.draw.next)].name;
+      } else {
+        o["end"] = true;
+      }
+      batch.push_back(o);
+    }
+    if (batch.size() >= 3000) {
+      cli.Post("/v1/robots/pr2/tasks/corridor/outcomes", nlohmann::json{{"outcomes", batch}}.dump(),
+               "application/json");
+      batch = nlohmann::json::array();
+    }
+  }
+  if (!batch.empty()) {
+    cli.Post("/v1/robots/pr2/tasks/corridor/outcomes", nlohmann::json{{"outcomes", batch}}.dump(),
+             "application/json");
+  }
+}
+
+// Writes a CSV of `rows` corridor rows (with report ids when `ids`).
+void WriteCsv(const std::string& path, long rows, bool ids) {
+  std::ofstream out(path);
+  out << "robot,task,state,approach,duration" << (ids ? ",report_id" : "") << "\n";
+  std::mt19937_64 rng(5);
+  static const char* kStates[] = {"START", "NAV_PACKED", "TASK"};
+  static const char* kApproaches[] = {"tuck", "auto", "auto"};
+  char buf[160];
+  for (long i = 0; i < rows; ++i) {
+    const int k = static_cast<int>(i % 3);
+    const double d = (k == 0   ? 20.0
+                      : k == 1 ? 60.0
+                               : 30.0) +
+                     static_cast<double>(rng() % 1000) * 0.004;
+    const int n = ids ? std::snprintf(buf, sizeof buf, "robot-%ld,corridor,%s,%s,%.3f,imp-%ld\n",
+                                      i % 4, kStates[k], kApproaches[k], d, i)
+                      : std::snprintf(buf, sizeof buf, "robot-%ld,corridor,%s,%s,%.3f\n", i % 4,
+                                      kStates[k], kApproaches[k], d);
+    out.write(buf, n);
+  }
+}
+
+// Streams a file as the body of POST /v1/import.
+httplib::Result PostFile(httplib::Client& cli, const std::string& path,
+                         const std::string& query = "") {
+  auto in = std::make_shared<std::ifstream>(path, std::ios::binary);
+  const auto size = static_cast<std::size_t>(fs::file_size(path));
+  return cli.Post(("/v1/import" + query).c_str(), size,
+                  [in](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+                    std::vector<char> buf(std::min<std::size_t>(length, 1 << 16));
+                    in->seekg(static_cast<std::streamoff>(offset));
+                    in->read(buf.data(), static_cast<std::streamsize>(buf.size()));
+                    sink.write(buf.data(), static_cast<std::size_t>(in->gcount()));
+                    return true;
+                  },
+                  "text/csv");
+}
+
+// Raw batched SQLite inserts of the CSV's rows into a table of the log's shape: the baseline.
+double RawSqliteRowsPerSecond(const std::string& csv, const std::string& db) {
+  sqlite3* h;
+  sqlite3_open(db.c_str(), &h);
+  sqlite3_exec(
+      h,
+      "PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL;"
+      "CREATE TABLE outcomes(id INTEGER PRIMARY KEY, task_id INTEGER, state TEXT, approach TEXT,"
+      " duration REAL, report_id TEXT, received_ms INTEGER);",
+      nullptr, nullptr, nullptr);
+  sqlite3_stmt* st;
+  sqlite3_prepare_v2(h,
+                     "INSERT INTO outcomes(task_id, state, approach, duration, report_id, "
+                     "received_ms) VALUES(?,?,?,?,?,?)",
+                     -1, &st, nullptr);
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  const auto t0 = Clock::now();
+  long n = 0;
+  sqlite3_exec(h, "BEGIN", nullptr, nullptr, nullptr);
+  std::vector<std::string> f;
+  while (std::getline(in, line)) {
+    f.clear();
+    std::size_t a = 0;
+    for (std::size_t b; (b = line.find(',', a)) != std::string::npos; a = b + 1)
+      f.push_back(line.substr(a, b - a));
+    f.push_back(line.substr(a));
+    sqlite3_bind_int64(st, 1, f[0].back() - '0');
+    sqlite3_bind_text(st, 2, f[2].c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_text(st, 3, f[3].c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_double(st, 4, std::stod(f[4]));
+    if (f.size() > 5) sqlite3_bind_text(st, 5, f[5].c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int64(st, 6, 1);
+    sqlite3_step(st);
+    sqlite3_reset(st);
+    if (++n % 1000 == 0) {
+      sqlite3_exec(h, "COMMIT; BEGIN", nullptr, nullptr, nullptr);
+    }
+  }
+  sqlite3_exec(h, "COMMIT", nullptr, nullptr, nullptr);
+  const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+  sqlite3_finalize(st);
+  sqlite3_close(h);
+  return static_cast<double>(n) / s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  double seconds = 5;
+  long grow_to = 10'000'000, import_rows = 1'000'000, startup_outcomes = 10'000'000;
+  for (int i = 1; i < argc; ++i) {
+    const std::string f = argv[i];
+    auto next = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
+    if (f == "--seconds")
+      seconds = std::stod(next());
+    else if (f == "--grow-to")
+      grow_to = std::stol(next());
+    else if (f == "--import-rows")
+      import_rows = std::stol(next());
+    else if (f == "--startup-outcomes")
+      startup_outcomes = std::stol(next());
+    else if (f == "--quick")
+      seconds = 2, grow_to = 500'000, import_rows = 200'000, startup_outcomes = 1'000'000;
+    else {
+      std::fprintf(stderr,
+                   "usage: http_bench [--seconds S] [--grow-to N] [--import-rows N] "
+                   "[--startup-outcomes N] [--quick]\n");
+      return 2;
+    }
+  }
+  const fs::path bin = fs::path(argv[0]).parent_path();
+  const fs::path dir = fs::temp_directory_path() / ("a3p_bench_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::printf("http_bench: %u cores, %.0f s per scenario; client and servers share the machine\n",
+              std::thread::hardware_concurrency(), seconds);
+
+  Proc minimal = Spawn({(bin / "minimal_server").string()});
+  Proc a3pd = Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db",
+                     (dir / "bench.db").string(), "--no-request-log"});
+  FeedCorridor(a3pd.port, 5000);
+
+  std::printf("\nIngestion (POST, keep-alive):\n");
+  for (int conns : {16, 64}) {
+    const Load base = Run(minimal.port, conns, seconds, [](httplib::Client& c, long i) {
+      return c.Post("/ingest", OneOutcome(i), "application/json");
+    });
+    const Load ours = Run(a3pd.port, conns, seconds, [](httplib::Client& c, long i) {
+      return c.Post("/v1/robots/pr2/tasks/load/outcomes", OneOutcome(i), "application/json");
+    });
+    char name[64];
+    std::snprintf(name, sizeof name, "minimal POST, %d conns", conns);
+    Row(name, base, nullptr);
+    std::snprintf(name, sizeof name, "a3pd 1 outcome/request, %d conns", conns);
+    Row(name, ours, &base);
+  }
+
+  std::printf("\nQueries (GET, keep-alive, corridor table):\n");
+  for (int conns : {16, 64}) {
+    const Load base =
+        Run(minimal.port, conns, seconds, [](httplib::Client& c, long) { return c.Get("/query"); });
+    const Load dec = Run(a3pd.port, conns, seconds, [](httplib::Client& c, long) {
+      return c.Get("/v1/robots/pr2/tasks/corridor/decision?state=START&risk=0");
+    });
+    const Load pol = Run(a3pd.port, conns, seconds, [](httplib::Client& c, long) {
+      return c.Get("/v1/robots/pr2/tasks/corridor/policy?risk=0");
+    });
+    char name[64];
+    std::snprintf(name, sizeof name, "minimal GET, %d conns", conns);
+    Row(name, base, nullptr);
+    std::snprintf(name, sizeof name, "a3pd decision, %d conns", conns);
+    Row(name, dec, &base);
+    std::snprintf(name, sizeof name, "a3pd policy, %d conns", conns);
+    Row(name, pol, &base);
+  }
+
+  std::printf("\nBatches of 100 outcomes with report ids, 16 conns, until the log holds %ld:\n",
+              grow_to);
+  {
+    std::atomic<long> next_batch{0};
+    long logged = 0;
+    while (logged < grow_to) {
+      const double chunk = std::min(seconds, std::max(0.5, (grow_to - logged) / 150000.0));
+      const Load l = Run(a3pd.port, 16, chunk, [&](httplib::Client& c, long) {
+        return c.Post("/v1/robots/pr2/tasks/batch/outcomes", HundredOutcomes(next_batch++),
+                      "application/json");
+      });
+      logged += l.requests * 100;
+      char name[64];
+      std::snprintf(name, sizeof name, "log at %.1fM outcomes", static_cast<double>(logged) / 1e6);
+      Row(name, l, nullptr, "outcomes/s", 100.0);
+    }
+  }
+  Stop(a3pd);
+  Stop(minimal);
+
+  std::printf("\nCSV import of %ld rows (report ids), streamed:\n", import_rows);
+  {
+    const std::string csv = (dir / "import.csv").string();
+    WriteCsv(csv, import_rows, true);
+    const double raw = RawSqliteRowsPerSecond(csv, (dir / "raw.db").string());
+    Proc p = Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db",
+                    (dir / "import.db").string(), "--no-request-log"});
+    httplib::Client cli("127.0.0.1", p.port);
+    cli.set_read_timeout(600, 0);
+    const long rss_before = PeakRssKb(p.pid);
+    const auto t0 = Clock::now();
+    auto r = PostFile(cli, csv);
+    const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+    const long rss = PeakRssKb(p.pid);
+    std::printf(
+        "  file %.0f MB; a3pd %s in %.2f s: %.0f rows/s; raw batched SQLite inserts %.0f rows/s; "
+        "ratio %.0f%%\n",
+        static_cast<double>(fs::file_size(csv)) / 1e6,
+        r && r->status == 200 ? "imported" : "FAILED", s, import_rows / s, raw,
+        100.0 * (import_rows / s) / raw);
+    std::printf("  a3pd peak RSS %.0f MB (%.0f MB before the import)\n", rss / 1024.0,
+                rss_before / 1024.0);
+    Stop(p);
+  }
+
+  std::printf("\nStart-up with %ld logged outcomes:\n", startup_outcomes);
+  {
+    const std::string csv = (dir / "startup.csv").string();
+    WriteCsv(csv, startup_outcomes, false);
+    const std::string db = (dir / "startup.db").string();
+    Proc p =
+        Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db", db, "--no-request-log"});
+    httplib::Client cli("127.0.0.1", p.port);
+    cli.set_read_timeout(3600, 0);
+    auto r = PostFile(cli, csv);
+    if (!r || r->status != 200) std::printf("  import for start-up FAILED\n");
+    Stop(p);
+    fs::remove(csv);
+    for (int run = 0; run < 3; ++run) {
+      const auto t0 = Clock::now();
+      Proc q = Spawn(
+          {(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db", db, "--no-request-log"});
+      const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+      std::printf("  run %d: listening after %.3f s (tables loaded, ready)\n", run + 1, s);
+      Stop(q);
+    }
+  }
+  fs::remove_all(dir);
+  return 0;
+}

@@ -264,6 +264,48 @@ paths:
           $ref: '#/components/responses/Problem'
         '5XX':
           $ref: '#/components/responses/Problem'
+  /v1/robots/{robot}/tasks/{task}/explore:
+    parameters:
+      - $ref: '#/components/parameters/robot'
+      - $ref: '#/components/parameters/task'
+    get:
+      summary: "The behaviour decision: the greedy approach (least Q, or the policy's at risk r) with the exploration rule applied"
+      operationId: getV1RobotsRobotTasksTaskExplore
+      parameters:
+        - name: state
+          in: query
+          required: true
+          schema: {"$ref": "https://a3p.dev/schemas/common.json#/$defs/id"}
+        - name: approaches
+          in: query
+          required: false
+          schema: {"type": "string", "description": "candidate approaches in order, comma-separated"}
+        - name: greedy
+          in: query
+          required: false
+          schema: {"enum": ["q", "risk"], "default": "q"}
+        - name: risk
+          in: query
+          required: false
+          schema: {"type": "number", "minimum": 0, "maximum": 1}
+        - name: u1
+          in: query
+          required: false
+          schema: {"type": "number", "minimum": 0, "exclusiveMaximum": 1}
+        - name: u2
+          in: query
+          required: false
+          schema: {"type": "number", "minimum": 0, "exclusiveMaximum": 1}
+      responses:
+        '200':
+          description: OK
+          content:
+            application/json:
+              schema: {$ref: 'explore.json'}
+        '4XX':
+          $ref: '#/components/responses/Problem'
+        '5XX':
+          $ref: '#/components/responses/Problem'
   /v1/robots/{robot}/tasks/{task}/policy:
     parameters:
       - $ref: '#/components/parameters/robot'

@@ -177,6 +177,7 @@ struct HttpServer::Impl {
         {"GET", "/v1/robots/{robot}/tasks/{task}/table", &Impl::GetTable, nullptr, "table"},
         {"GET", "/v1/robots/{robot}/tasks/{task}/decision", &Impl::GetDecision, nullptr,
          "decision"},
+        {"GET", "/v1/robots/{robot}/tasks/{task}/explore", &Impl::GetExplore, nullptr, "explore"},
         {"GET", "/v1/robots/{robot}/tasks/{task}/policy", &Impl::GetPolicy, nullptr, "policy"},
         {"GET", "/v1/robots/{robot}/tasks/{task}/risk-curve", &Impl::GetRiskCurve, nullptr,
          "risk-curve"},
@@ -511,6 +512,114 @@ struct HttpServer::Impl {
       if (m.outlier) d.outliers.push_back({m.mean, m.sd, 0, m.weight, true, false});
     }
     r.body = wire::EncodeDecision(*model, d);
+  }
+
+  // The behaviour decision of a learning robot: the greedy approach (least Q, the paper's
+  // Q-learning, or the policy's at risk r) and the exploration rule applied to it. `approaches`
+  // fixes the candidates and their order (untried ones have Q = 0 and urgency 1); `u1`, `u2` are
+  // the rule's two uniforms, for a client that wants its runs reproducible. An unknown task is an
+  // empty table: a robot's first episode needs this answer too.
+  void GetExplore(Ctx& c, Reply& r) {
+    Query q(c.req, {"state", "approaches", "greedy", "risk", "u1", "u2"});
+    const auto state = q.Id("state", true);
+    const auto risk = q.Number("risk", false, 0.0, 1.0, false, "must be a number in [0, 1]");
+    const auto u1 = q.Number("u1", false, 0.0, 1.0, false, "must be a number in [0, 1)");
+    const auto u2 = q.Number("u2", false, 0.0, 1.0, false, "must be a number in [0, 1)");
+    std::vector<wire::FieldError> errors;
+    const std::string greedy = c.req.has_param("greedy") ? c.req.get_param_value("greedy") : "q";
+    if (greedy != "q" && greedy != "risk") errors.push_back({"/query/greedy", "must be q or risk"});
+    if (greedy == "risk" && !risk)
+      errors.push_back({"/query/risk", "is required with greedy=risk"});
+    if ((u1 && *u1 >= 1.0) || (u2 && *u2 >= 1.0) || (u1.has_value() != u2.has_value())) {
+      errors.push_back({"/query/u1", "u1 and u2 go together, each in [0, 1)"});
+    }
+    std::vector<std::string> names;
+    if (c.req.has_param("approaches")) {
+      const std::string list = c.req.get_param_value("approaches");
+      std::size_t at = 0;
+      while (at <= list.size()) {
+        const std::size_t comma = std::min(list.find(',', at), list.size());
+        const std::string a = list.substr(at, comma - at);
+        if (!ValidId(a) || std::find(names.begin(), names.end(), a) != names.end()) {
+          errors.push_back({"/query/approaches", "must be distinct ids separated by commas"});
+          break;
+        }
+        names.push_back(a);
+        at = comma + 1;
+      }
+      if (names.size() > 256) errors.push_back({"/query/approaches", "at most 256 approaches"});
+    }
+    if (!q.OkOrReply(r)) return;
+    if (!errors.empty()) {
+      return ReplyProblem(r, wire::BadRequest(errors[0].pointer + " " + errors[0].message, errors));
+    }
+    std::optional<std::string> risk_choice;
+    if (greedy == "risk") {
+      StatusOr<core::TaskModel> model = Model(c);
+      const int s = model.ok() ? model->Index(*state) : -1;
+      if (s >= 0 && !model->states[static_cast<std::size_t>(s)].approaches.empty()) {
+        const core::DecisionResult d = core::Decide(*model, s, *risk);
+        risk_choice = model->states[static_cast<std::size_t>(s)]
+                          .approaches[static_cast<std::size_t>(d.approach)]
+                          .name;
+      }
+    }
+    const auto uniforms = u1 ? std::make_pair(*u1, *u2) : service->Uniforms();
+    wire::ExploreAnswer answer;
+    answer.state = *state;
+    answer.greedy_rule = greedy;
+    auto decide = [&](const core::Table& table, const std::optional<TaskDefinition>& def) {
+      if (names.empty()) {
+        const auto it = table.states().find(*state);
+        if (it != table.states().end()) {
+          for (const auto& [a, p] : it->second) names.push_back(a);
+        }
+        if (def) {
+          for (const StateDefinition& sd : def->states) {
+            if (sd.state != *state) continue;
+            for (const std::string& a : sd.approaches) {
+              if (std::find(names.begin(), names.end(), a) == names.end()) names.push_back(a);
+            }
+          }
+        }
+      }
+      if (names.empty()) return;
+      std::string greedy_name = names.front();
+      if (risk_choice && std::find(names.begin(), names.end(), *risk_choice) != names.end()) {
+        greedy_name = *risk_choice;
+      } else if (greedy == "q") {
+        double best = 0.0;
+        bool first = true;
+        for (const std::string& a : names) {
+          const core::PairEntry* p = table.Find(*state, a);
+          const double qv = p == nullptr ? 0.0 : p->q();  // untried: 0, optimistic
+          if (first || qv < best) {
+            best = qv;
+            greedy_name = a;
+            first = false;
+          }
+        }
+      }
+      const core::ExploreChoice choice =
+          core::Explore(table, *state, names, greedy_name, uniforms.first, uniforms.second);
+      answer.greedy = greedy_name;
+      answer.approach = choice.approach;
+      answer.explored = choice.explored;
+      for (const std::string& a : names) {
+        answer.urgency.emplace_back(a, core::ExplorationUrgency(table, *state, a));
+      }
+    };
+    const Status s = service->WithTask(c.params[0], c.params[1],
+                                       [&](const TaskState& t) { decide(*t.table, t.definition); });
+    if (!s.ok()) {
+      static const core::Table kEmpty(core::Profile::kRobust);
+      decide(kEmpty, std::nullopt);
+    }
+    if (names.empty()) {
+      return ReplyStatus(r, NotFoundError("no approaches known for state '" + *state +
+                                          "': name them with ?approaches="));
+    }
+    r.body = wire::EncodeExplore(answer);
   }
 
   void GetPolicy(Ctx& c, Reply& r) {

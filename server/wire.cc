@@ -704,6 +704,14 @@ std::string EncodeRiskCurve(const core::TaskModel& m, const core::RiskCurve& c) 
   return j.dump();
 }
 
+std::string EncodeExplore(const ExploreAnswer& a) {
+  ojson u = ojson::object();
+  for (const auto& [name, v] : a.urgency) u[name] = v;
+  return ojson{{"state", a.state},   {"approach", a.approach}, {"explored", a.explored},
+               {"greedy", a.greedy}, {"rule", a.greedy_rule},  {"urgency", std::move(u)}}
+      .dump();
+}
+
 std::string EncodeImport(const ImportAnswer& a) {
   ojson j;
   j["mode"] = a.mode;

@@ -84,6 +84,16 @@ std::string EncodeDecision(const core::TaskModel& m, const DecisionAnswer& d);
 std::string EncodePolicy(const core::TaskModel& m, double risk, const core::PolicyResult& p);
 std::string EncodeRiskCurve(const core::TaskModel& m, const core::RiskCurve& c);
 
+struct ExploreAnswer {
+  std::string state;
+  std::string approach;
+  std::string greedy;       // the approach the greedy rule chose
+  std::string greedy_rule;  // "q" or "risk"
+  bool explored = false;
+  std::vector<std::pair<std::string, double>> urgency;  // per candidate, in order
+};
+std::string EncodeExplore(const ExploreAnswer& a);
+
 struct ImportAnswer {
   std::string mode;
   std::int64_t rows = 0;

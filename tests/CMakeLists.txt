@@ -16,3 +16,8 @@ a3p_add_test(daemon_test SOURCES api_test.cc bad_input_test.cc durability_test.c
 add_test(NAME SchemaTest.OpenApiOperationsHaveTheirSchemas
          COMMAND node ${PROJECT_SOURCE_DIR}/tests/schema/validate.mjs --check-spec)
 set_tests_properties(SchemaTest.OpenApiOperationsHaveTheirSchemas PROPERTIES LABELS unit)
+
+a3p_add_test(clients_test SOURCES clients_test.cc LIBS a3p_daemon_harness a3p::client a3p::experiment
+             LABELS e2e)
+target_compile_definitions(clients_test PRIVATE A3P_CORRIDOR_PATH="$<TARGET_FILE:a3p-corridor>")
+add_dependencies(clients_test a3p-corridor)

@@ -84,7 +84,7 @@ void Daemon::Start() {
     if (err != nullptr) ::dup2(fileno(err), STDERR_FILENO);
     ::close(out[0]);
     ::close(out[1]);
-    std::vector<std::string> args{A3P_DAEMON_PATH, "--listen", "127.0.0.1:0", "--db", db_};
+    std::vector<std::string> args{A3P_DAEMON_PATH, "--listen", listen_, "--db", db_};
     args.insert(args.end(), extra_.begin(), extra_.end());
     std::vector<char*> argv;
     for (std::string& a : args) argv.push_back(a.data());
@@ -101,6 +101,11 @@ void Daemon::Start() {
   ASSERT_TRUE(line.rfind("listening on ", 0) == 0 && colon != std::string::npos)
       << "a3pd did not start: '" << line << "' (log: " << log << ")";
   port_ = std::stoi(line.substr(colon + 1));
+}
+
+void Daemon::Restart() {
+  listen_ = "127.0.0.1:" + std::to_string(port_);
+  Start();
 }
 
 void Daemon::Kill9() {

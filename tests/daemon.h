@@ -33,6 +33,8 @@ class Daemon {
   Daemon& operator=(const Daemon&) = delete;
 
   void Start();
+  // Starts again on the port it had (clients reconnect to the same address).
+  void Restart();
   void Kill9();  // SIGKILL, then reap
   int Stop();    // SIGTERM, then reap; the exit status
   bool running() const { return pid_ > 0; }
@@ -44,6 +46,7 @@ class Daemon {
   std::vector<std::string> extra_;
   pid_t pid_ = -1;
   int port_ = 0;
+  std::string listen_ = "127.0.0.1:0";
 };
 
 struct Response {

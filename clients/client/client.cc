@@ -1,0 +1,390 @@
+#include "a3p/client.h"
+
+#include <httplib.h>
+
+#include <atomic>
+#include <chrono>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <thread>
+#include <unordered_map>
+
+namespace a3p::client {
+namespace {
+
+using nlohmann::json;
+
+std::atomic<std::uint64_t> g_next_id{1};
+
+StatusCode CodeFromName(const std::string& name, int http) {
+  static const std::pair<const char*, StatusCode> kNames[] = {
+      {"invalid_argument", StatusCode::kInvalidArgument},
+      {"not_found", StatusCode::kNotFound},
+      {"already_exists", StatusCode::kAlreadyExists},
+      {"failed_precondition", StatusCode::kFailedPrecondition},
+      {"out_of_range", StatusCode::kOutOfRange},
+      {"resource_exhausted", StatusCode::kResourceExhausted},
+      {"unavailable", StatusCode::kUnavailable},
+      {"deadline_exceeded", StatusCode::kDeadlineExceeded},
+      {"data_loss", StatusCode::kDataLoss},
+      {"unimplemented", StatusCode::kUnimplemented},
+  };
+  for (const auto& [n, c] : kNames) {
+    if (name == n) return c;
+  }
+  if (http == 404) return StatusCode::kNotFound;
+  if (http == 409) return StatusCode::kFailedPrecondition;
+  if (http == 413) return StatusCode::kResourceExhausted;
+  if (http == 503) return StatusCode::kUnavailable;
+  if (http >= 400 && http < 500) return StatusCode::kInvalidArgument;
+  return StatusCode::kInternal;
+}
+
+Status FromAnswer(const httplib::Result& r) {
+  if (!r) return UnavailableError("no answer from the daemon: " + httplib::to_string(r.error()));
+  if (r->status >= 200 && r->status < 300) return OkStatus();
+  const json p = json::parse(r->body, nullptr, false);
+  std::string msg = "HTTP " + std::to_string(r->status);
+  std::string code;
+  if (p.is_object()) {
+    if (p.contains("detail") && p["detail"].is_string()) msg = p["detail"].get<std::string>();
+    if (p.contains("code") && p["code"].is_string()) code = p["code"].get<std::string>();
+    if (p.contains("errors") && p["errors"].is_array() && !p["errors"].empty()) {
+      const json& e = p["errors"][0];
+      if (e.contains("pointer") && e.contains("message")) {
+        const std::string detail =
+            e["pointer"].get<std::string>() + " " + e["message"].get<std::string>();
+        if (msg.find(detail) == std::string::npos) msg += " (" + detail + ")";
+      }
+    }
+  }
+  return {CodeFromName(code, r->status), msg};
+}
+
+double Num(const json& j, const char* k) {
+  return j.contains(k) && j[k].is_number() ? j[k].get<double>() : 0.0;
+}
+
+Figures FiguresOf(const json& j) {
+  Figures f;
+  f.expected_time = Num(j, "expected_time");
+  f.cvar = Num(j, "cvar");
+  f.var = Num(j, "var");
+  f.outlier_probability = Num(j, "outlier_probability");
+  if (j.contains("deadline_probability"))
+    f.deadline_probability = j["deadline_probability"].get<double>();
+  return f;
+}
+
+std::map<std::string, std::string> PolicyOf(const json& j) {
+  std::map<std::string, std::string> m;
+  if (!j.is_object()) return m;
+  for (const auto& [k, v] : j.items()) m[k] = v.get<std::string>();
+  return m;
+}
+
+json OutcomeJson(const Outcome& o) {
+  json j = {{"state", o.state}, {"duration", o.duration}};
+  if (o.approach) j["approach"] = *o.approach;
+  if (o.report_id) j["report_id"] = *o.report_id;
+  if (o.episode) j["episode"] = *o.episode;
+  if (o.next_state) j["next_state"] = *o.next_state;
+  if (o.end) j["end"] = true;
+  if (o.at) j["at"] = *o.at;
+  return j;
+}
+
+IngestAck AckOf(const json& j) {
+  IngestAck a;
+  a.accepted = j.value("accepted", 0);
+  a.duplicates = j.value("duplicates", 0);
+  for (const json& e : j.value("events", json::array())) {
+    a.events.push_back({e.value("kind", ""), e.value("state", ""), e.value("approach", ""),
+                        e.value("mean", 0.0), e.value("entries", 0)});
+  }
+  return a;
+}
+
+}  // namespace
+
+std::string UrlEncode(const std::string& s) {
+  static const char* kHex = "0123456789ABCDEF";
+  std::string out;
+  for (unsigned char c : s) {
+    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~') {
+      out += static_cast<char>(c);
+    } else {
+      out += '%';
+      out += kHex[c >> 4];
+      out += kHex[c & 15];
+    }
+  }
+  return out;
+}
+
+const PairView* TableView::Find(const std::string& state, const std::string& approach) const {
+  for (const StateView& s : states) {
+    if (s.state != state) continue;
+    for (const PairView& p : s.approaches) {
+      if (p.approach == approach) return &p;
+    }
+  }
+  return nullptr;
+}
+
+struct Client::Impl {
+  std::uint64_t id = g_next_id++;
+  std::string host;
+  int port = 7433;
+
+  httplib::Client& Http(const ClientOptions& o) {
+    thread_local std::unordered_map<std::uint64_t, std::unique_ptr<httplib::Client>> clients;
+    auto& c = clients[id];
+    if (!c) {
+      c = std::make_unique<httplib::Client>(host, port);
+      c->set_keep_alive(true);
+      c->set_tcp_nodelay(true);
+      const auto secs = static_cast<time_t>(o.timeout_seconds);
+      const auto usecs = static_cast<time_t>((o.timeout_seconds - static_cast<double>(secs)) * 1e6);
+      c->set_connection_timeout(secs, usecs);
+      c->set_read_timeout(secs, usecs);
+      c->set_write_timeout(secs, usecs);
+    }
+    return *c;
+  }
+
+  // Runs `call` and retries transport failures when `retry` (answers, even errors, are final).
+  httplib::Result Call(const ClientOptions& o, bool retry,
+                       const std::function<httplib::Result(httplib::Client&)>& call) {
+    double backoff = o.backoff_seconds;
+    for (int attempt = 0;; ++attempt) {
+      httplib::Result r = call(Http(o));
+      if (r || !retry || attempt >= o.retries) return r;
+      std::this_thread::sleep_for(std::chrono::duration<double>(backoff));
+      backoff *= 2;
+    }
+  }
+};
+
+Client::Client(ClientOptions options)
+    : options_(std::move(options)), impl_(std::make_unique<Impl>()) {
+  std::string s = options_.server;
+  if (s.rfind("http://", 0) == 0) s = s.substr(7);
+  while (!s.empty() && s.back() == '/') s.pop_back();
+  const auto colon = s.rfind(':');
+  impl_->host = colon == std::string::npos ? s : s.substr(0, colon);
+  if (colon != std::string::npos) impl_->port = std::atoi(s.c_str() + colon + 1);
+}
+
+Client::~Client() = default;
+
+Status Client::Health() {
+  return FromAnswer(
+      impl_->Call(options_, true, [](httplib::Client& c) { return c.Get("/readyz"); }));
+}
+
+StatusOr<IngestAck> Client::Report(const std::string& robot, const std::string& task,
+                                   const std::vector<Outcome>& outcomes) {
+  json list = json::array();
+  bool idempotent = true;
+  for (const Outcome& o : outcomes) {
+    list.push_back(OutcomeJson(o));
+    idempotent &= o.report_id.has_value();
+  }
+  const std::string body = json{{"outcomes", std::move(list)}}.dump();
+  const std::string path = "/v1/robots/" + robot + "/tasks/" + task + "/outcomes";
+  httplib::Result r = impl_->Call(options_, idempotent, [&](httplib::Client& c) {
+    return c.Post(path.c_str(), body, "application/json");
+  });
+  if (Status s = FromAnswer(r); !s.ok()) return s;
+  return AckOf(json::parse(r->body, nullptr, false));
+}
+
+StatusOr<IngestAck> Client::ReportEpisode(const std::string& robot, const std::string& task,
+                                          const std::string& episode,
+                                          const std::vector<Outcome>& steps) {
+  json list = json::array();
+  bool idempotent = true;
+  for (const Outcome& o : steps) {
+    json j = {{"state", o.state}, {"duration", o.duration}};
+    if (o.approach) j["approach"] = *o.approach;
+    if (o.report_id) j["report_id"] = *o.report_id;
+    if (o.at) j["at"] = *o.at;
+    idempotent &= o.report_id.has_value();
+    list.push_back(std::move(j));
+  }
+  const std::string body = json{{"episode", episode}, {"steps", std::move(list)}}.dump();
+  const std::string path = "/v1/robots/" + robot + "/tasks/" + task + "/episodes";
+  httplib::Result r = impl_->Call(options_, idempotent, [&](httplib::Client& c) {
+    return c.Post(path.c_str(), body, "application/json");
+  });
+  if (Status s = FromAnswer(r); !s.ok()) return s;
+  return AckOf(json::parse(r->body, nullptr, false));
+}
+
+Status Client::PutDefinition(const std::string& robot, const std::string& task,
+                             const std::string& definition_json) {
+  const std::string path = "/v1/robots/" + robot + "/tasks/" + task;
+  return FromAnswer(impl_->Call(options_, true, [&](httplib::Client& c) {
+    return c.Put(path.c_str(), definition_json, "application/json");
+  }));
+}
+
+StatusOr<std::string> Client::GetJson(const std::string& path) {
+  httplib::Result r =
+      impl_->Call(options_, true, [&](httplib::Client& c) { return c.Get(path.c_str()); });
+  if (Status s = FromAnswer(r); !s.ok()) return s;
+  return r->body;
+}
+
+StatusOr<TableView> Client::Table(const std::string& robot, const std::string& task) {
+  StatusOr<std::string> body = GetJson("/v1/robots/" + robot + "/tasks/" + task + "/table");
+  if (!body.ok()) return body.status();
+  const json j = json::parse(*body, nullptr, false);
+  if (!j.is_object()) return InternalError("the daemon's table is not JSON");
+  TableView t;
+  t.robot = j.value("robot", "");
+  t.task = j.value("task", "");
+  t.profile = j.value("profile", "");
+  t.entries = j.value("entries", 0);
+  t.outcomes = j.value("outcomes", 0);
+  for (const json& s : j.value("states", json::array())) {
+    StateView sv{s.value("state", ""), {}};
+    for (const json& a : s.value("approaches", json::array())) {
+      PairView p;
+      p.approach = a.value("approach", "");
+      p.n = a.value("n", 0);
+      p.q = a.value("q", 0.0);
+      for (const json& m : a.value("modes", json::array())) {
+        p.modes.push_back({m.value("mean", 0.0), m.value("sd", 0.0), m.value("probability", 0.0),
+                           m.value("n", 0), m.value("outlier", false),
+                           m.value("tentative", false)});
+      }
+      const json next = a.value("next_states", json::object());  // items() must not outlive it
+      for (const auto& [k, v] : next.items()) p.next_states[k] = v.get<double>();
+      sv.approaches.push_back(std::move(p));
+    }
+    t.states.push_back(std::move(sv));
+  }
+  t.json = std::move(body).value();
+  return t;
+}
+
+StatusOr<Decision> Client::Decide(const std::string& robot, const std::string& task,
+                                  const std::string& state, double risk,
+                                  std::optional<double> deadline) {
+  std::string path = "/v1/robots/" + robot + "/tasks/" + task +
+                     "/decision?state=" + UrlEncode(state) + "&risk=" + std::to_string(risk);
+  if (deadline) path += "&deadline=" + std::to_string(*deadline);
+  StatusOr<std::string> body = GetJson(path);
+  if (!body.ok()) return body.status();
+  const json j = json::parse(*body, nullptr, false);
+  Decision d;
+  d.state = j.value("state", "");
+  d.approach = j.value("approach", "");
+  d.explored = j.value("explored", false);
+  d.figures = FiguresOf(j);
+  for (const json& a : j.value("alternatives", json::array()))
+    d.alternatives.emplace_back(a.value("approach", ""), FiguresOf(a));
+  d.json = std::move(body).value();
+  return d;
+}
+
+StatusOr<PolicyAnswer> Client::Policy(const std::string& robot, const std::string& task,
+                                      double risk, std::optional<double> deadline) {
+  std::string path =
+      "/v1/robots/" + robot + "/tasks/" + task + "/policy?risk=" + std::to_string(risk);
+  if (deadline) path += "&deadline=" + std::to_string(*deadline);
+  StatusOr<std::string> body = GetJson(path);
+  if (!body.ok()) return body.status();
+  const json j = json::parse(*body, nullptr, false);
+  PolicyAnswer p;
+  p.risk = j.value("risk", 0.0);
+  p.start = j.value("start", "");
+  p.method = j.value("method", "");
+  p.policy = PolicyOf(j.value("policy", json::object()));
+  p.figures = FiguresOf(j);
+  p.json = std::move(body).value();
+  return p;
+}
+
+StatusOr<RiskCurveAnswer> Client::RiskCurve(const std::string& robot, const std::string& task,
+                                            int steps) {
+  StatusOr<std::string> body = GetJson("/v1/robots/" + robot + "/tasks/" + task +
+                                       "/risk-curve?steps=" + std::to_string(steps));
+  if (!body.ok()) return body.status();
+  const json j = json::parse(*body, nullptr, false);
+  RiskCurveAnswer c;
+  for (const json& p : j.value("points", json::array())) {
+    c.points.push_back(
+        {p.value("risk", 0.0), PolicyOf(p.value("policy", json::object())), FiguresOf(p)});
+  }
+  for (const json& s : j.value("switch_points", json::array())) {
+    c.switch_points.push_back({s.value("risk", 0.0), PolicyOf(s.value("from", json::object())),
+                               PolicyOf(s.value("to", json::object()))});
+  }
+  c.json = std::move(body).value();
+  return c;
+}
+
+StatusOr<ExploreAnswer> Client::Explore(const std::string& robot, const std::string& task,
+                                        const std::string& state,
+                                        const std::vector<std::string>& approaches,
+                                        std::optional<std::pair<double, double>> uniforms,
+                                        std::optional<double> risk) {
+  std::string path =
+      "/v1/robots/" + robot + "/tasks/" + task + "/explore?state=" + UrlEncode(state);
+  if (!approaches.empty()) {
+    std::string list;
+    for (const std::string& a : approaches) list += (list.empty() ? "" : ",") + a;
+    path += "&approaches=" + UrlEncode(list);
+  }
+  if (risk) path += "&greedy=risk&risk=" + std::to_string(*risk);
+  if (uniforms) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "&u1=%.17g&u2=%.17g", uniforms->first, uniforms->second);
+    path += buf;
+  }
+  StatusOr<std::string> body = GetJson(path);
+  if (!body.ok()) return body.status();
+  const json j = json::parse(*body, nullptr, false);
+  return ExploreAnswer{j.value("approach", ""), j.value("greedy", ""), j.value("explored", false)};
+}
+
+StatusOr<ImportAnswer> Client::Import(
+    const std::string& path, const std::string& content_type, const std::string& mode,
+    const std::function<void(std::uint64_t, std::uint64_t)>& progress) {
+  auto in = std::make_shared<std::ifstream>(path, std::ios::binary);
+  if (!*in) return NotFoundError("cannot open " + path);
+  in->seekg(0, std::ios::end);
+  const auto size = static_cast<std::size_t>(in->tellg());
+  in->seekg(0);
+  httplib::Client& c = impl_->Http(options_);
+  c.set_read_timeout(3600, 0);
+  c.set_write_timeout(3600, 0);
+  httplib::Result r =
+      c.Post(("/v1/import?mode=" + UrlEncode(mode)).c_str(), size,
+             [in, size, progress](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+               std::vector<char> buf(std::min<std::size_t>(length, 1 << 16));
+               in->seekg(static_cast<std::streamoff>(offset));
+               in->read(buf.data(), static_cast<std::streamsize>(buf.size()));
+               sink.write(buf.data(), static_cast<std::size_t>(in->gcount()));
+               if (progress) progress(offset + static_cast<std::size_t>(in->gcount()), size);
+               return true;
+             },
+             content_type.c_str());
+  if (Status s = FromAnswer(r); !s.ok()) return s;
+  const json j = json::parse(r->body, nullptr, false);
+  ImportAnswer a;
+  a.rows = j.value("rows", 0);
+  a.accepted = j.value("accepted", 0);
+  a.duplicates = j.value("duplicates", 0);
+  a.rejected_count = j.value("rejected_count", 0);
+  for (const json& x : j.value("rejected", json::array())) {
+    a.rejected.push_back({x.value("line", 0), x.value("field", ""), x.value("reason", "")});
+  }
+  a.json = r->body;
+  return a;
+}
+
+}  // namespace a3p::client

@@ -1,0 +1,5 @@
+# The programs of clients/: the corridor simulator and the a3p CLI. HTTP only, through a3p::client.
+add_executable(a3p-corridor corridor.cc)
+target_link_libraries(a3p-corridor PRIVATE a3p::client a3p::sim a3p::warnings)
+add_executable(a3p cli.cc)
+target_link_libraries(a3p PRIVATE a3p::client nlohmann_json::nlohmann_json a3p::warnings)

@@ -1,0 +1,182 @@
+// The a3p client library: the v1 HTTP API as typed calls, results as Status / StatusOr.
+//
+// Errors: a transport failure (no daemon, connection reset, timeout) is Unavailable; an answer of
+// the daemon's is mapped back from its problem+json `code` (InvalidArgument for 400, NotFound for
+// 404, ...), with the daemon's detail and first field error in the message.
+//
+// Retries: a transport failure is retried (options.retries times, with backoff) only where a
+// retry cannot count anything twice: reads, and reports whose every outcome has a report id.
+//
+// Thread safety: a Client may be used from several threads (each call opens or reuses a
+// keep-alive connection of its own thread).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "a3p/status.h"
+
+namespace a3p::client {
+
+struct ClientOptions {
+  std::string server = "http://127.0.0.1:7433";  // http://HOST:PORT
+  double timeout_seconds = 10.0;
+  int retries = 3;
+  double backoff_seconds = 0.05;  // doubled after each retry
+};
+
+struct Outcome {
+  std::string state;
+  std::optional<std::string> approach;  // absent for a plain state (then an episode is needed)
+  double duration = 0.0;
+  std::optional<std::string> report_id;
+  std::optional<std::string> episode;
+  std::optional<std::string> next_state;
+  bool end = false;
+  std::optional<std::string> at;
+};
+
+struct Event {
+  std::string kind, state, approach;
+  double mean = 0.0;
+  std::int64_t entries = 0;
+};
+
+struct IngestAck {
+  std::int64_t accepted = 0;
+  std::int64_t duplicates = 0;
+  std::vector<Event> events;
+};
+
+struct Mode {
+  double mean = 0, sd = 0, probability = 0;
+  std::int64_t n = 0;
+  bool outlier = false, tentative = false;
+};
+
+struct PairView {
+  std::string approach;
+  std::int64_t n = 0;
+  double q = 0;
+  std::vector<Mode> modes;
+  std::map<std::string, double> next_states;  // "$end" for the end of the task
+};
+
+struct StateView {
+  std::string state;
+  std::vector<PairView> approaches;
+};
+
+struct TableView {
+  std::string robot, task, profile;
+  std::int64_t entries = 0, outcomes = 0;
+  std::vector<StateView> states;
+  std::string json;  // the answer as received
+  const PairView* Find(const std::string& state, const std::string& approach) const;
+};
+
+struct Figures {
+  double expected_time = 0, cvar = 0, var = 0, outlier_probability = 0;
+  std::optional<double> deadline_probability;
+};
+
+struct Decision {
+  std::string state, approach;
+  bool explored = false;
+  Figures figures;
+  std::vector<std::pair<std::string, Figures>> alternatives;
+  std::string json;
+};
+
+struct PolicyAnswer {
+  double risk = 0;
+  std::string start, method;
+  std::map<std::string, std::string> policy;
+  Figures figures;
+  std::string json;
+};
+
+struct RiskCurveAnswer {
+  struct Point {
+    double risk = 0;
+    std::map<std::string, std::string> policy;
+    Figures figures;
+  };
+  struct Switch {
+    double risk = 0;
+    std::map<std::string, std::string> from, to;
+  };
+  std::vector<Point> points;
+  std::vector<Switch> switch_points;
+  std::string json;
+};
+
+struct ExploreAnswer {
+  std::string approach, greedy;
+  bool explored = false;
+};
+
+struct ImportAnswer {
+  std::int64_t rows = 0, accepted = 0, duplicates = 0, rejected_count = 0;
+  struct Rejected {
+    std::int64_t line = 0;
+    std::string field, reason;
+  };
+  std::vector<Rejected> rejected;
+  std::string json;
+};
+
+class Client {
+ public:
+  explicit Client(ClientOptions options = {});
+  ~Client();
+  Client(const Client&) = delete;
+  Client& operator=(const Client&) = delete;
+
+  const ClientOptions& options() const { return options_; }
+
+  Status Health();
+  StatusOr<IngestAck> Report(const std::string& robot, const std::string& task,
+                             const std::vector<Outcome>& outcomes);
+  StatusOr<IngestAck> ReportEpisode(const std::string& robot, const std::string& task,
+                                    const std::string& episode, const std::vector<Outcome>& steps);
+  Status PutDefinition(const std::string& robot, const std::string& task,
+                       const std::string& definition_json);
+  StatusOr<TableView> Table(const std::string& robot, const std::string& task);
+  StatusOr<Decision> Decide(const std::string& robot, const std::string& task,
+                            const std::string& state, double risk,
+                            std::optional<double> deadline = std::nullopt);
+  StatusOr<PolicyAnswer> Policy(const std::string& robot, const std::string& task, double risk,
+                                std::optional<double> deadline = std::nullopt);
+  StatusOr<RiskCurveAnswer> RiskCurve(const std::string& robot, const std::string& task,
+                                      int steps = 21);
+  // The behaviour decision (greedy on Q, or the policy at `risk`, with the exploration rule);
+  // `uniforms` makes it reproducible.
+  StatusOr<ExploreAnswer> Explore(const std::string& robot, const std::string& task,
+                                  const std::string& state,
+                                  const std::vector<std::string>& approaches,
+                                  std::optional<std::pair<double, double>> uniforms = std::nullopt,
+                                  std::optional<double> risk = std::nullopt);
+  // Streams a CSV or NDJSON file to POST /v1/import; `progress(bytes_sent, total)`.
+  StatusOr<ImportAnswer> Import(
+      const std::string& path, const std::string& content_type, const std::string& mode,
+      const std::function<void(std::uint64_t, std::uint64_t)>& progress = {});
+  // GET of any path; the body as received (the CLI's --json).
+  StatusOr<std::string> GetJson(const std::string& path_and_query);
+
+ private:
+  struct Impl;
+  ClientOptions options_;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Percent-encodes a query value.
+std::string UrlEncode(const std::string& s);
+
+}  // namespace a3p::client

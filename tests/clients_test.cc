@@ -1,0 +1,139 @@
+// The clients end to end: the corridor simulator (the real a3p-corridor binary) against a real
+// daemon, the over-HTTP run against the in-process one, and the TaskMachine through a daemon
+// that is killed in the middle of an episode.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdio>
+#include <thread>
+
+#include "a3p/task_machine.h"
+#include "bench/experiment.h"
+#include "tests/daemon.h"
+
+namespace a3p::testing {
+namespace {
+
+using nlohmann::json;
+
+int RunSimulator(int port, const std::string& args) {
+  const std::string cmd = std::string(A3P_CORRIDOR_PATH) +
+                          " --server http://127.0.0.1:" + std::to_string(port) + " --quiet " +
+                          args + " > /dev/null";
+  return std::system(cmd.c_str());
+}
+
+TEST(ClientsTest, SimulatorAgainstDaemonLearnsThePapersPolicies) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string());
+  ASSERT_EQ(RunSimulator(d.port(), "--episodes 3000 --seed 3 --robots 2 --robot pr2"), 0);
+  Api api(d.port());
+  for (const char* robot : {"pr2-1", "pr2-2"}) {
+    const json t = api.Get(std::string("/v1/robots/") + robot + "/tasks/corridor/table").json;
+    EXPECT_EQ(t["entries"], 17) << robot;
+    EXPECT_EQ(t["outcomes"], 9000) << robot;
+    const json neutral =
+        api.Get(std::string("/v1/robots/") + robot + "/tasks/corridor/policy?risk=1").json;
+    EXPECT_EQ(neutral["policy"]["START"], "tuck");
+    EXPECT_EQ(neutral["policy"]["NAV_PACKED"], "auto");
+    const json averse =
+        api.Get(std::string("/v1/robots/") + robot + "/tasks/corridor/policy?risk=0").json;
+    EXPECT_EQ(averse["policy"]["START"], "keep");
+    EXPECT_EQ(averse["policy"]["NAV_UNPACKED"], "auto");
+    EXPECT_EQ(averse["policy"]["TASK"], "auto");
+  }
+}
+
+TEST(ClientsTest, OverHttpTheSameSeedLearnsTheSameTableAsInProcess) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string());
+  ASSERT_EQ(RunSimulator(d.port(), "--episodes 2000 --seed 5 --robot r --task same"), 0);
+  bench::ExperimentOptions o;
+  o.seed = 5;
+  o.episodes = 2000;
+  const sim::Domain corridor = *sim::LoadDomain(sim::BundledDomainPath("corridor"));
+  const auto in_process = bench::RunExperiment(corridor, o);
+  Api api(d.port());
+  const json t = api.Get("/v1/robots/r/tasks/same/table").json;
+  EXPECT_EQ(t["entries"], in_process.table->entries());
+  EXPECT_EQ(t["outcomes"], in_process.table->outcomes());
+  int pairs = 0;
+  for (const json& s : t["states"]) {
+    for (const json& a : s["approaches"]) {
+      const core::PairEntry* p = in_process.table->Find(s["state"], a["approach"]);
+      ASSERT_NE(p, nullptr);
+      ++pairs;
+      EXPECT_EQ(a["n"].get<std::int64_t>(), p->n());
+      EXPECT_EQ(a["q"].get<double>(), p->q());  // bit for bit: JSON doubles round-trip
+      const auto modes = p->modes();
+      ASSERT_EQ(a["modes"].size(), modes.size());
+      for (std::size_t k = 0; k < modes.size(); ++k) {
+        EXPECT_EQ(a["modes"][k]["mean"].get<double>(), modes[k].mean);
+        EXPECT_EQ(a["modes"][k]["sd"].get<double>(), modes[k].sd);
+        EXPECT_EQ(a["modes"][k]["n"].get<std::int64_t>(), modes[k].n);
+      }
+    }
+  }
+  EXPECT_EQ(pairs, 10);
+}
+
+TEST(ClientsTest, MachineKeepsRunningWhileTheDaemonIsDownAndDeliversEveryStepOnce) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string());
+  client::ClientOptions co;
+  co.server = d.url();
+  co.timeout_seconds = 1.0;
+  co.retries = 0;
+  client::Client c(co);
+  client::TaskMachine m(&c, "r", "resilient");
+  std::atomic<int> ticks{0};
+  auto step = [&](double secs) {
+    return [&, secs] {
+      ++ticks;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      return client::StepResult{"done", secs};
+    };
+  };
+  m.AddLearningState("NAV", {{"auto", step(60)}, {"tele", step(120)}}, {{"done", "DOOR"}});
+  m.AddPlainState("DOOR", step(3), {{"done", "TASK"}});
+  m.AddLearningState("TASK", {{"auto", step(30)}}, {{"done", ""}});
+  m.SetStart("NAV");
+  const int episodes = 120;
+  int fallbacks = 0;
+  std::thread chaos([&] {
+    while (ticks < 100) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    d.Kill9();  // in the middle of an episode, with reports in flight
+    std::this_thread::sleep_for(std::chrono::milliseconds(400));
+    d.Restart();
+  });
+  for (int e = 0; e < episodes; ++e) {
+    client::RunOptions o;
+    o.risk = 0.5;
+    StatusOr<client::Trace> t = m.Run(o);
+    ASSERT_TRUE(t.ok()) << t.status().ToString();
+    ASSERT_EQ(t->steps.size(), 3u);
+    for (const auto& s : t->steps) fallbacks += s.fallback ? 1 : 0;
+  }
+  chaos.join();
+  ASSERT_TRUE(m.Flush().ok());
+  EXPECT_EQ(m.queued(), 0u);
+  EXPECT_GT(fallbacks, 0) << "the daemon was never seen down: the test did not test anything";
+  Api api(d.port());
+  const json t = api.Get("/v1/robots/r/tasks/resilient/table").json;
+  // Every episode: NAV (with DOOR's 3 s added) and TASK, each learned exactly once.
+  EXPECT_EQ(t["outcomes"], 2 * episodes);
+  std::int64_t nav = 0;
+  for (const json& s : t["states"]) {
+    for (const json& a : s["approaches"]) {
+      if (s["state"] == "NAV") nav += a["n"].get<std::int64_t>();
+      if (s["state"] == "NAV") {
+        for (const json& mo : a["modes"])
+          EXPECT_TRUE(mo["mean"] == 63.0 || mo["mean"] == 123.0) << mo;
+      }
+    }
+  }
+  EXPECT_EQ(nav, episodes);
+}
+
+}  // namespace
+}  // namespace a3p::testing

@@ -1,8 +1,34 @@
 #!/usr/bin/env bash
-# The main job: install what is missing, build, and reproduce the paper's corridor experiment
-# (both learning profiles, 10 seeds), printing what was learned and writing figures to
-# out/reproduction/. Arguments go to bench/reproduce (try --episodes 100000 for a quick run).
+# The main job: install what is missing, build, start a3pd on ./a3p.db, run the corridor simulator
+# against it (a robot learning the paper's corridor over HTTP), print what it learned, and leave
+# the daemon serving until Ctrl-C (when not on a terminal, it stops by itself after the demo).
+#   EPISODES=N scripts/demo.sh    (default 10000)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/build.sh
-exec build/bin/reproduce --out out/reproduction "$@"
+episodes="${EPISODES:-10000}"
+bin=build/bin
+log=$(mktemp)
+out=$(mktemp)
+start_daemon() {
+  "$bin/a3pd" --listen "$1" --db ./a3p.db --no-request-log >"$out" 2>"$log" &
+  daemon=$!
+  for _ in $(seq 100); do
+    grep -q '^listening on' "$out" 2>/dev/null && return 0
+    kill -0 "$daemon" 2>/dev/null || return 1
+    sleep 0.05
+  done
+  return 1
+}
+start_daemon "${A3P_LISTEN:-127.0.0.1:7433}" || start_daemon 127.0.0.1:0 || { cat "$log" >&2; exit 1; }
+trap 'kill "$daemon" 2>/dev/null; wait "$daemon" 2>/dev/null; rm -f "$log" "$out"' EXIT
+url="http://$(sed -n 's/^listening on //p' "$out")"
+echo "a3pd is serving $url (database ./a3p.db)"
+echo "simulating $episodes corridor episodes of robot pr2 over HTTP..."
+"$bin/a3p-corridor" --server "$url" --robot pr2 --task corridor --episodes "$episodes"
+echo
+echo "the CLI asks the same daemon:  A3P_SERVER=$url $bin/a3p risk-curve --robot pr2 --task corridor"
+if [ -t 0 ] && [ -t 1 ]; then
+  echo "a3pd keeps serving $url - Ctrl-C stops it."
+  wait "$daemon" || true
+fi

@@ -30,76 +30,20 @@ int GreedyByQ(const sim::Domain& d, const core::Table& table, int state) {
   return best;
 }
 
-PairError ErrorsOf(const sim::StateSpec& s, const sim::ApproachSpec& a,
-                   const std::vector<ModeInfo>& estimates) {
-  PairError e{s.name, a.name, 0, 0, 0};
-  std::vector<std::size_t> order(a.modes.size());
-  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
-    return a.modes[x].probability > a.modes[y].probability;
-  });
-  std::vector<char> used(estimates.size(), 0);
-  for (std::size_t k : order) {
-    const sim::ModeSpec& t = a.modes[k];
-    auto nearest = [&](bool unused_only) {
-      std::size_t best = estimates.size();
-      for (std::size_t i = 0; i < estimates.size(); ++i) {
-        if (unused_only && used[i]) continue;
-        if (best == estimates.size() ||
-            std::fabs(estimates[i].mean - t.mean) < std::fabs(estimates[best].mean - t.mean)) {
-          best = i;
-        }
-      }
-      return best;
-    };
-    std::size_t i = nearest(true);
-    double p = 0.0;
-    if (i < estimates.size()) {
-      used[i] = 1;
-      p = estimates[i].probability;
-    } else {
-      i = nearest(false);
-    }
-    const double mean = i < estimates.size() ? estimates[i].mean : 0.0;
-    const double sd = i < estimates.size() ? estimates[i].sd : 0.0;
-    e.mse_prob += (p - t.probability) * (p - t.probability);
-    e.mse_mean += (mean - t.mean) * (mean - t.mean);
-    e.mse_sd += (sd - t.sd) * (sd - t.sd);
-  }
-  const double m = static_cast<double>(a.modes.size());
-  e.mse_prob /= m;
-  e.mse_mean /= m;
-  e.mse_sd /= m;
-  return e;
-}
-
 }  // namespace
 
-bool IsCheckpoint(std::int64_t episode) {
-  return episode <= 1000 ? episode % 10 == 0 : episode % 1000 == 0;
-}
-
-bool IsTrueOutlier(const sim::ApproachSpec& a, int mode) {
-  std::size_t main = 0;
-  for (std::size_t k = 1; k < a.modes.size(); ++k) {
-    if (a.modes[k].probability > a.modes[main].probability) main = k;
-  }
-  return static_cast<std::size_t>(mode) != main &&
-         a.modes[static_cast<std::size_t>(mode)].mean > a.modes[main].mean + 4.0 * a.modes[main].sd;
-}
-
-std::vector<PairError> TableErrors(const sim::Domain& domain, const core::Table& table) {
-  std::vector<PairError> out;
+std::vector<sim::PairError> TableErrors(const sim::Domain& domain, const core::Table& table) {
+  std::vector<sim::PairError> out;
   for (const sim::StateSpec& s : domain.states) {
     for (const sim::ApproachSpec& a : s.approaches) {
       const core::PairEntry* p = table.Find(s.name, a.name);
-      std::vector<ModeInfo> modes;
+      std::vector<sim::ModeEstimate> modes;
       if (p != nullptr) {
         for (const ModeInfo& m : p->modes()) {
-          if (!m.tentative) modes.push_back(m);
+          if (!m.tentative) modes.push_back({m.mean, m.sd, m.probability});
         }
       }
-      out.push_back(ErrorsOf(s, a, modes));
+      out.push_back(sim::ErrorsOf(s, a, modes));
     }
   }
   return out;
@@ -112,8 +56,7 @@ ExperimentResult RunExperiment(const sim::Domain& domain, const ExperimentOption
   sim::Sampler sampler(domain, o.seed);
   sim::Rng choice_rng(o.seed ^ 0xa3a3a3a3a3a3a3a3ULL);
 
-  // Oracle: the moments of each true mode's own samples, keyed (state, approach, mode).
-  std::map<std::tuple<int, int, int>, Moments> oracle;
+  sim::Oracle oracle;
   std::vector<std::vector<std::string>> names(domain.states.size());
   for (std::size_t s = 0; s < domain.states.size(); ++s) {
     for (const auto& a : domain.states[s].approaches) names[s].push_back(a.name);
@@ -147,13 +90,17 @@ ExperimentResult RunExperiment(const sim::Domain& domain, const ExperimentOption
       // A learning step releases the previous outcome first, then (at the end) its own.
       std::size_t next = 0;
       if (st.approach >= 0) {
-        if (had_pending) oracle[key].Add(released[next++].duration);
+        if (had_pending)
+          oracle.Add(std::get<0>(key), std::get<1>(key), std::get<2>(key),
+                     released[next++].duration);
         key = {st.state, st.approach, st.draw.mode};
       }
-      for (; next < released.size(); ++next) oracle[key].Add(released[next].duration);
+      for (; next < released.size(); ++next) {
+        oracle.Add(std::get<0>(key), std::get<1>(key), std::get<2>(key), released[next].duration);
+      }
       for (const core::Outcome& out : released) table.Apply(out);
     }
-    if (IsCheckpoint(e)) {
+    if (sim::IsCheckpoint(e)) {
       r.entries.emplace_back(e, table.entries());
       if (table.entries() == true_entries) {
         if (converged_from < 0) converged_from = e;
@@ -167,40 +114,20 @@ ExperimentResult RunExperiment(const sim::Domain& domain, const ExperimentOption
   r.entries_final = table.entries();
   r.learned = TableErrors(domain, table);
 
-  for (std::size_t s = 0; s < domain.states.size(); ++s) {
-    const sim::StateSpec& spec = domain.states[s];
-    for (std::size_t a = 0; a < spec.approaches.size(); ++a) {
-      std::vector<ModeInfo> est;
-      std::int64_t total = 0;
-      for (std::size_t k = 0; k < spec.approaches[a].modes.size(); ++k) {
-        const auto it =
-            oracle.find({static_cast<int>(s), static_cast<int>(a), static_cast<int>(k)});
-        if (it != oracle.end()) total += it->second.n();
-      }
-      for (std::size_t k = 0; k < spec.approaches[a].modes.size(); ++k) {
-        const auto it =
-            oracle.find({static_cast<int>(s), static_cast<int>(a), static_cast<int>(k)});
-        if (it == oracle.end() || total == 0) continue;
-        est.push_back({it->second.mean(), it->second.sd(), it->second.n(),
-                       static_cast<double>(it->second.n()) / static_cast<double>(total), false,
-                       false});
-      }
-      r.oracle.push_back(ErrorsOf(spec, spec.approaches[a], est));
-    }
-  }
+  r.oracle = oracle.Errors(domain);
   return r;
 }
 
-DomainPolicy QLearningPolicy(const sim::Domain& domain, const core::Table& table) {
-  DomainPolicy p(domain.states.size(), -1);
+sim::DomainPolicy QLearningPolicy(const sim::Domain& domain, const core::Table& table) {
+  sim::DomainPolicy p(domain.states.size(), -1);
   for (std::size_t s = 0; s < domain.states.size(); ++s) {
     if (domain.states[s].learning()) p[s] = GreedyByQ(domain, table, static_cast<int>(s));
   }
   return p;
 }
 
-DomainPolicy RiskPolicy(const sim::Domain& domain, const core::Table& table, double risk) {
-  DomainPolicy p = QLearningPolicy(domain, table);  // for states the risk policy never reaches
+sim::DomainPolicy RiskPolicy(const sim::Domain& domain, const core::Table& table, double risk) {
+  sim::DomainPolicy p = QLearningPolicy(domain, table);  // for states the risk policy never reaches
   StatusOr<core::TaskModel> model =
       core::ModelFromTable(table, domain.states[static_cast<std::size_t>(domain.start)].name);
   if (!model.ok()) return p;
@@ -213,29 +140,6 @@ DomainPolicy RiskPolicy(const sim::Domain& domain, const core::Table& table, dou
         s, model->states[i].approaches[static_cast<std::size_t>(best.policy[i])].name);
   }
   return p;
-}
-
-PolicyRun RunPolicy(const sim::Domain& domain, const DomainPolicy& policy, std::int64_t episodes,
-                    std::uint64_t seed) {
-  PolicyRun run;
-  sim::Sampler sampler(domain, seed);
-  run.totals.reserve(static_cast<std::size_t>(episodes));
-  for (std::int64_t e = 0; e < episodes; ++e) {
-    const auto steps = sampler.Episode([&](int s) { return policy[static_cast<std::size_t>(s)]; });
-    double total = 0.0;
-    bool outlier = false;
-    for (const sim::SimStep& st : steps) {
-      total += st.draw.duration;
-      if (st.approach >= 0) {
-        const auto& a = domain.states[static_cast<std::size_t>(st.state)]
-                            .approaches[static_cast<std::size_t>(st.approach)];
-        outlier |= IsTrueOutlier(a, st.draw.mode);
-      }
-    }
-    run.totals.push_back(total);
-    run.outlier_episodes += outlier ? 1 : 0;
-  }
-  return run;
 }
 
 core::TaskModel TrueModel(const sim::Domain& domain) {
@@ -255,7 +159,7 @@ core::TaskModel TrueModel(const sim::Domain& domain) {
       core::ApproachModel am{a.name, {}, {}};
       for (std::size_t m = 0; m < a.modes.size(); ++m) {
         am.duration.push_back({a.modes[m].probability, a.modes[m].mean, a.modes[m].sd,
-                               IsTrueOutlier(a, static_cast<int>(m))});
+                               sim::IsTrueOutlier(a, static_cast<int>(m))});
       }
       for (const sim::Transition& t : a.next) {
         am.next.emplace_back(t.state < 0 ? -1 : index_of[static_cast<std::size_t>(t.state)],

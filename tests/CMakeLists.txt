@@ -19,5 +19,6 @@ set_tests_properties(SchemaTest.OpenApiOperationsHaveTheirSchemas PROPERTIES LAB
 
 a3p_add_test(clients_test SOURCES clients_test.cc LIBS a3p_daemon_harness a3p::client a3p::experiment
              LABELS e2e)
-target_compile_definitions(clients_test PRIVATE A3P_CORRIDOR_PATH="$<TARGET_FILE:a3p-corridor>")
-add_dependencies(clients_test a3p-corridor)
+target_compile_definitions(clients_test PRIVATE A3P_CORRIDOR_PATH="$<TARGET_FILE:a3p-corridor>"
+                           A3P_REPRODUCE_PATH="$<TARGET_FILE:reproduce>")
+add_dependencies(clients_test a3p-corridor reproduce)

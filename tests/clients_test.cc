@@ -5,6 +5,8 @@
 
 #include <atomic>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <thread>
 
 #include "a3p/task_machine.h"
@@ -75,6 +77,30 @@ TEST(ClientsTest, OverHttpTheSameSeedLearnsTheSameTableAsInProcess) {
     }
   }
   EXPECT_EQ(pairs, 10);
+}
+
+TEST(ClientsTest, ReproductionOverHttpWritesTheSameResultsAsInProcess) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string());
+  const std::string http = (dir.path() / "http").string(), local = (dir.path() / "local").string();
+  const std::string args = " --seeds 2 --episodes 1500 --policy-episodes 1000 --profile both";
+  ASSERT_EQ(RunSimulator(d.port(), "--reproduce --out " + http + args), 0);
+  ASSERT_EQ(
+      std::system((std::string(A3P_REPRODUCE_PATH) + " --out " + local + args + " > /dev/null 2>&1")
+                      .c_str()),
+      0);
+  auto load = [](const std::string& path) {
+    std::ifstream in(path);
+    return json::parse(in, nullptr, false);
+  };
+  const json a = load(http + "/results.json"), b = load(local + "/results.json");
+  ASSERT_TRUE(a.is_object() && b.is_object());
+  EXPECT_EQ(a["how"], "over HTTP");
+  EXPECT_EQ(b["how"], "in process");
+  for (const char* key : {"profiles", "oracle", "paper", "true_entries"}) {
+    EXPECT_EQ(a[key], b[key]) << key;
+  }
+  EXPECT_TRUE(std::filesystem::exists(http + "/fig5_entries.dat"));
 }
 
 TEST(ClientsTest, MachineKeepsRunningWhileTheDaemonIsDownAndDeliversEveryStepOnce) {

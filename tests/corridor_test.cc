@@ -96,7 +96,7 @@ TEST(CorridorTest, RobustReachesSeventeenEntriesAndStaysThereForAMillionEpisodes
       {"NAV_PACKED", "auto", 0.00015, 0.94, 0.10}, {"NAV_PACKED", "shared", 0.00043, 3.85, 0.69},
       {"NAV_PACKED", "tele", 0.00027, 9.73, 2.20}, {"NAV_UNPACKED", "auto", 0.0, 0.01, 0.00},
       {"NAV_UNPACKED", "shared", 0.0, 0.06, 0.07}, {"NAV_UNPACKED", "tele", 0.00039, 7.87, 1.79}};
-  std::vector<bench::PairError> learned_sum, oracle_sum;
+  std::vector<sim::PairError> learned_sum, oracle_sum;
   for (std::uint64_t seed = 1; seed <= 10; ++seed) {
     bench::ExperimentOptions o;
     o.seed = seed;

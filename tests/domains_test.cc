@@ -11,7 +11,7 @@ namespace {
 
 void ExpectRecoversExactly(const char* name, std::int64_t episodes) {
   const sim::Domain d = *sim::LoadDomain(sim::BundledDomainPath(name));
-  std::vector<bench::PairError> learned, oracle;
+  std::vector<sim::PairError> learned, oracle;
   const int seeds = 5;
   for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
     bench::ExperimentOptions o;

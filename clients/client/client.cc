@@ -230,6 +230,12 @@ Status Client::PutDefinition(const std::string& robot, const std::string& task,
   }));
 }
 
+Status Client::DeleteTask(const std::string& robot, const std::string& task) {
+  const std::string path = "/v1/robots/" + robot + "/tasks/" + task;
+  return FromAnswer(
+      impl_->Call(options_, true, [&](httplib::Client& c) { return c.Delete(path.c_str()); }));
+}
+
 StatusOr<std::string> Client::GetJson(const std::string& path) {
   httplib::Result r =
       impl_->Call(options_, true, [&](httplib::Client& c) { return c.Get(path.c_str()); });

@@ -2,6 +2,8 @@
 //
 //   a3p-corridor [--server URL] [--robot ID] [--task ID] [--episodes N] [--seed S]
 //                [--domain FILE] [--robots N] [--quiet]
+//   a3p-corridor --reproduce --out DIR [--seeds N] [--episodes N] [--profile paper|robust|both]
+//                [--policy-episodes N] [--server URL] [--domain FILE]
 //
 // Each simulated robot runs the domain's task as a TaskMachine: its approaches draw their
 // durations from the domain (so the time reported is simulated, not waited for), and every
@@ -10,17 +12,29 @@
 // reproducible and, for one robot, learns the same table as bench/reproduce in process). With
 // --robots N the fleet runs in parallel, robot i as ID-i. At the end it prints what the first
 // robot's table learned: entries, the policies at r = 1 and r = 0, and the risk curve.
+//
+// --reproduce runs the paper's experiment end to end over HTTP: per profile and seed, a fresh task
+// (robot "reproduce", task PROFILE-seedS, its profile set by a definition) learns from the
+// episodes, its entries are read at the checkpoints, its table is measured against the truth and
+// the oracle, and its two policies are run; the same results.json and figures as bench/reproduce
+// are written to DIR, through the same report code. With the same seeds and episodes they agree.
 #include <unistd.h>
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
+#include <map>
+#include <optional>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "a3p/client.h"
 #include "a3p/task_machine.h"
 #include "clients/sim/domain.h"
+#include "clients/sim/report.h"
 #include "clients/sim/sampler.h"
 
 namespace {
@@ -30,7 +44,9 @@ using namespace a3p;
 [[noreturn]] void Usage(const std::string& why) {
   std::fprintf(stderr,
                "a3p-corridor: %s\nusage: a3p-corridor [--server URL] [--robot ID] [--task ID] "
-               "[--episodes N] [--seed S] [--domain FILE] [--robots N] [--quiet]\n",
+               "[--episodes N] [--seed S] [--domain FILE] [--robots N] [--quiet]\n"
+               "       a3p-corridor --reproduce --out DIR [--seeds N] [--episodes N] "
+               "[--profile paper|robust|both] [--policy-episodes N]\n",
                why.c_str());
   std::exit(2);
 }
@@ -42,23 +58,30 @@ long PositiveInt(const std::string& flag, const char* v) {
   return x;
 }
 
-// The machine of one simulated robot over `domain`.
+// What a simulated step drew: the approach's index (-1 for a plain state) and the draw.
+using StepObserver = std::function<void(int state, int approach, const sim::Draw& draw)>;
+
+// The machine of one simulated robot over `domain`: its approaches draw their durations from
+// `sampler`; `observe` (optional) sees every draw, in order.
 client::TaskMachine BuildMachine(client::Client* c, const std::string& robot,
                                  const std::string& task, const sim::Domain& d,
-                                 sim::Sampler* sampler) {
+                                 sim::Sampler* sampler, StepObserver observe = {}) {
   client::TaskMachine m(c, robot, task);
+  std::map<std::string, std::string> transitions{{"$end", ""}};
+  for (const sim::StateSpec& other : d.states) transitions[other.name] = other.name;
+  auto label = [&d](int next) {
+    return next < 0 ? std::string("$end") : d.states[static_cast<std::size_t>(next)].name;
+  };
   for (std::size_t s = 0; s < d.states.size(); ++s) {
     const sim::StateSpec& spec = d.states[s];
-    std::map<std::string, std::string> transitions{{"$end", ""}};
-    for (const sim::StateSpec& other : d.states) transitions[other.name] = other.name;
-    auto label = [&d](int next) {
-      return next < 0 ? std::string("$end") : d.states[static_cast<std::size_t>(next)].name;
-    };
+    const int si = static_cast<int>(s);
     if (spec.learning()) {
       std::vector<std::pair<std::string, client::Action>> approaches;
       for (std::size_t a = 0; a < spec.approaches.size(); ++a) {
-        approaches.emplace_back(spec.approaches[a].name, [sampler, s, a, label] {
-          const sim::Draw draw = sampler->DrawApproach(static_cast<int>(s), static_cast<int>(a));
+        const int ai = static_cast<int>(a);
+        approaches.emplace_back(spec.approaches[a].name, [sampler, si, ai, label, observe] {
+          const sim::Draw draw = sampler->DrawApproach(si, ai);
+          if (observe) observe(si, ai, draw);
           return client::StepResult{label(draw.next), draw.duration};
         });
       }
@@ -66,8 +89,9 @@ client::TaskMachine BuildMachine(client::Client* c, const std::string& robot,
     } else {
       m.AddPlainState(
           spec.name,
-          [sampler, s, label] {
-            const sim::Draw draw = sampler->DrawPlain(static_cast<int>(s));
+          [sampler, si, label, observe] {
+            const sim::Draw draw = sampler->DrawPlain(si);
+            if (observe) observe(si, -1, draw);
             return client::StepResult{label(draw.next), draw.duration};
           },
           transitions);
@@ -94,6 +118,148 @@ std::string PolicyLine(const std::map<std::string, std::string>& p, const sim::D
   return out;
 }
 
+struct Reproduction {
+  std::string out;
+  int seeds = 10;
+  long episodes = 20000;
+  long policy_episodes = 20000;
+  std::vector<std::string> profiles{"paper", "robust"};
+};
+
+// The greedy-on-Q policy of a table read over HTTP (an approach never tried has Q = 0).
+sim::DomainPolicy QPolicy(const sim::Domain& d, const client::TableView& t) {
+  sim::DomainPolicy p(d.states.size(), -1);
+  for (std::size_t s = 0; s < d.states.size(); ++s) {
+    if (!d.states[s].learning()) continue;
+    double best = 0.0;
+    for (std::size_t a = 0; a < d.states[s].approaches.size(); ++a) {
+      const client::PairView* pair = t.Find(d.states[s].name, d.states[s].approaches[a].name);
+      const double q = pair == nullptr ? 0.0 : pair->q;
+      if (a == 0 || q < best) {
+        best = q;
+        p[s] = static_cast<int>(a);
+      }
+    }
+  }
+  return p;
+}
+
+int Reproduce(client::Client& c, const sim::Domain& d, const Reproduction& rep) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::printf("Reproducing the paper's experiment over HTTP on '%s': %d seeds x %ld episodes\n",
+              d.name.c_str(), rep.seeds, rep.episodes);
+  std::vector<sim::ProfileReport> reports;
+  for (const std::string& profile : rep.profiles) {
+    sim::ProfileReport pr;
+    pr.name = profile;
+    pr.episodes = rep.episodes;
+    for (int seed = 1; seed <= rep.seeds; ++seed) {
+      const std::string robot = "reproduce", task = profile + "-seed" + std::to_string(seed);
+      // A fresh task with the profile under test.
+      if (Status s = c.DeleteTask(robot, task); !s.ok() && s.code() != StatusCode::kNotFound) {
+        std::fprintf(stderr, "a3p-corridor: %s\n", s.ToString().c_str());
+        return 1;
+      }
+      if (Status s = c.PutDefinition(robot, task, "{\"profile\":\"" + profile + "\"}"); !s.ok()) {
+        std::fprintf(stderr, "a3p-corridor: %s\n", s.ToString().c_str());
+        return 1;
+      }
+      sim::Sampler sampler(d, static_cast<std::uint64_t>(seed));
+      sim::Rng choice(static_cast<std::uint64_t>(seed) ^ 0xa3a3a3a3a3a3a3a3ULL);
+      sim::Oracle oracle;
+      struct Pending {
+        int state = -1, approach = -1, mode = -1;
+        double duration = 0.0;
+      } pending;
+      auto flush = [&] {
+        if (pending.state >= 0)
+          oracle.Add(pending.state, pending.approach, pending.mode, pending.duration);
+        pending = Pending{};
+      };
+      client::TaskMachine m =
+          BuildMachine(&c, robot, task, d, &sampler, [&](int s, int a, const sim::Draw& draw) {
+            if (a < 0) {
+              if (pending.state >= 0)
+                pending.duration += draw.duration;  // a plain state's delayed reward
+              return;
+            }
+            flush();
+            pending = {s, a, draw.mode, draw.duration};
+          });
+      client::RunOptions o;
+      o.greedy_q = true;
+      o.uniforms = [&choice] {
+        const double u1 = choice.Uniform();
+        return std::make_pair(u1, choice.Uniform());
+      };
+      std::vector<std::pair<std::int64_t, std::int64_t>> curve;
+      std::int64_t converged_from = -1;
+      for (long e = 1; e <= rep.episodes; ++e) {
+        StatusOr<client::Trace> t = m.Run(o);
+        flush();
+        if (!t.ok() || m.queued() > 0) {
+          std::fprintf(stderr, "a3p-corridor: the daemon went away during the reproduction\n");
+          return 1;
+        }
+        if (sim::IsCheckpoint(e)) {
+          StatusOr<client::TableView> table = c.Table(robot, task);
+          if (!table.ok()) return 1;
+          curve.emplace_back(e, table->entries);
+          if (table->entries == d.TrueEntries()) {
+            if (converged_from < 0) converged_from = e;
+          } else {
+            converged_from = -1;
+          }
+        }
+        if (e % std::max<long>(1, rep.episodes / 4) == 0) {
+          std::fprintf(stderr, "  %s seed %d/%d %ld%%\n", profile.c_str(), seed, rep.seeds,
+                       100 * e / rep.episodes);
+        }
+      }
+      StatusOr<client::TableView> table = c.Table(robot, task);
+      if (!table.ok()) return 1;
+      pr.entries_final.push_back(table->entries);
+      pr.converged_at.push_back(converged_from >= 0 ? std::optional<std::int64_t>(converged_from)
+                                                    : std::nullopt);
+      pr.curves.push_back(std::move(curve));
+      std::vector<sim::PairError> learned;
+      for (const sim::StateSpec& s : d.states) {
+        for (const sim::ApproachSpec& a : s.approaches) {
+          std::vector<sim::ModeEstimate> est;
+          if (const client::PairView* p = table->Find(s.name, a.name)) {
+            for (const client::Mode& mo : p->modes) {
+              if (!mo.tentative) est.push_back({mo.mean, mo.sd, mo.probability});
+            }
+          }
+          learned.push_back(sim::ErrorsOf(s, a, est));
+        }
+      }
+      pr.learned.push_back(std::move(learned));
+      pr.oracle.push_back(oracle.Errors(d));
+      const sim::DomainPolicy qp = QPolicy(d, *table);
+      sim::DomainPolicy risk_policy = qp;  // for states the risk policy never reaches
+      if (StatusOr<client::PolicyAnswer> p = c.Policy(robot, task, 0.0); p.ok()) {
+        for (const auto& [state, approach] : p->policy) {
+          const int s = d.Index(state);
+          if (s >= 0) risk_policy[static_cast<std::size_t>(s)] = d.ApproachIndex(s, approach);
+        }
+      }
+      const sim::DomainPolicy& rp = risk_policy;
+      const std::uint64_t run_seed = 1000003ULL * static_cast<std::uint64_t>(seed);
+      for (auto [policy, run, seen] : {std::tuple{&qp, &pr.q_learning, &pr.q_policies},
+                                       std::tuple{&rp, &pr.risk_averse, &pr.risk_policies}}) {
+        sim::PolicyRun one = sim::RunPolicy(d, *policy, rep.policy_episodes, run_seed);
+        run->totals.insert(run->totals.end(), one.totals.begin(), one.totals.end());
+        run->outlier_episodes += one.outlier_episodes;
+        ++(*seen)[sim::PolicyText(d, *policy)];
+      }
+    }
+    reports.push_back(std::move(pr));
+  }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return sim::WriteReport(rep.out, d, reports, secs, "over HTTP") ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -103,8 +269,15 @@ int main(int argc, char** argv) {
   long episodes = 2000, robots = 1;
   std::uint64_t seed = 1;
   bool quiet = false;
+  bool reproduce = false;
+  Reproduction rep;
+  bool episodes_given = false;
   for (int i = 1; i < argc; ++i) {
     const std::string f = argv[i];
+    if (f == "--reproduce") {
+      reproduce = true;
+      continue;
+    }
     if (f == "--help" || f == "-h") {
       std::printf(
           "usage: a3p-corridor [--server URL] [--robot ID] [--task ID] [--episodes N] [--seed S] "
@@ -124,8 +297,19 @@ int main(int argc, char** argv) {
     else if (f == "--task")
       task = v;
     else if (f == "--episodes")
-      episodes = PositiveInt(f, v);
-    else if (f == "--seed")
+      episodes = PositiveInt(f, v), episodes_given = true;
+    else if (f == "--out")
+      rep.out = v;
+    else if (f == "--seeds")
+      rep.seeds = static_cast<int>(PositiveInt(f, v));
+    else if (f == "--policy-episodes")
+      rep.policy_episodes = PositiveInt(f, v);
+    else if (f == "--profile") {
+      const std::string p = v;
+      if (p != "paper" && p != "robust" && p != "both") Usage("--profile is paper, robust or both");
+      rep.profiles =
+          p == "both" ? std::vector<std::string>{"paper", "robust"} : std::vector<std::string>{p};
+    } else if (f == "--seed")
       seed = static_cast<std::uint64_t>(PositiveInt(f, v));
     else if (f == "--domain")
       domain_path = v;
@@ -146,6 +330,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "a3p-corridor: no daemon at %s: %s\n", server.c_str(),
                  s.ToString().c_str());
     return 1;
+  }
+  if (reproduce) {
+    if (rep.out.empty()) Usage("--reproduce needs --out DIR");
+    if (episodes_given) rep.episodes = episodes;
+    return Reproduce(c, *domain, rep);
   }
   const bool tty = isatty(STDERR_FILENO) != 0;
   std::atomic<long> done{0};

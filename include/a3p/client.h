@@ -148,6 +148,8 @@ class Client {
                                     const std::string& episode, const std::vector<Outcome>& steps);
   Status PutDefinition(const std::string& robot, const std::string& task,
                        const std::string& definition_json);
+  // Drops the task with its whole log (DELETE /v1/robots/{r}/tasks/{t}).
+  Status DeleteTask(const std::string& robot, const std::string& task);
   StatusOr<TableView> Table(const std::string& robot, const std::string& task);
   StatusOr<Decision> Decide(const std::string& robot, const std::string& task,
                             const std::string& state, double risk,

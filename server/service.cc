@@ -582,7 +582,26 @@ Status ImportSession::Add(ImportRow in) {
       StatusOr<storage::TaskRecord> rec =
           s.store_->EnsureTask(in.robot, in.task, "robust", NowMs());
       if (!rec.ok()) return rec.status();
-      it = tasks_.emplace(key, Task{rec->id, s.Find(in.robot, in.task), std::nullopt}).first;
+      Task t{rec->id, s.Find(in.robot, in.task), std::make_unique<TaskState>(), std::nullopt};
+      TaskState& staged = *t.staged;
+      staged.id = rec->id;
+      staged.robot = in.robot;
+      staged.task = in.task;
+      if (t.state) {
+        std::lock_guard<std::mutex> tl(t.state->mu);
+        staged.table = std::make_unique<core::Table>(*t.state->table);
+        staged.definition = t.state->definition;
+        staged.episodes = t.state->episodes;
+        staged.history = t.state->history;
+        staged.applied_upto = t.state->applied_upto;
+        staged.log_rows = t.state->log_rows;
+        staged.since_snapshot = t.state->since_snapshot;
+        staged.created_ms = t.state->created_ms;
+      } else {
+        staged.table = std::make_unique<core::Table>(ProfileOf(rec->profile));
+        staged.created_ms = rec->created_ms;
+      }
+      it = tasks_.emplace(key, std::move(t)).first;
     }
     last_ = &it->second;
     last_robot_ = in.robot;
@@ -608,25 +627,30 @@ Status ImportSession::Add(ImportRow in) {
       std::lock_guard<std::mutex> tl(task.state->mu);
       known = task.state->ids.Contains(r.report_hash);
     }
-    if (known || !seen_[task.id].Insert(r.report_hash)) {
+    // Seen in this import: applied to the staged memory already, or the row held back.
+    const bool seen =
+        task.staged->ids.Contains(r.report_hash) ||
+        (task.held && task.held->report_id && task.held->report_hash == r.report_hash);
+    if (known || seen) {
       ++result_.duplicates;
       return OkStatus();
     }
   }
   if (task.held) {
     if (task.held->episode != r.episode) task.held->end = true;  // the next row left the episode
-    if (Status st = Insert(*task.held); !st.ok()) return st;
+    if (Status st = Insert(task, *task.held); !st.ok()) return st;
     task.held.reset();
   }
   if (r.episode && !r.end) {
     task.held = std::move(r);
     return OkStatus();
   }
-  return Insert(r);
+  return Insert(task, r);
 }
 
-Status ImportSession::Insert(LogRow& row) {
+Status ImportSession::Insert(Task& task, LogRow& row) {
   if (Status st = service_->store_->InsertOutcome(&row); !st.ok()) return st;
+  service_->ApplyRow(*task.staged, row, &events_);
   ++result_.accepted;
   return OkStatus();
 }
@@ -644,7 +668,7 @@ StatusOr<ImportResult> ImportSession::Finish() {
   for (auto& [key, task] : tasks_) {
     if (!task.held) continue;
     task.held->end = true;  // the import ends every episode it holds open
-    if (Status st = Insert(*task.held); !st.ok()) {
+    if (Status st = Insert(task, *task.held); !st.ok()) {
       Abort();
       return st;
     }
@@ -655,25 +679,42 @@ StatusOr<ImportResult> ImportSession::Finish() {
     return st;
   }
   open_ = false;
-  // Committed: bring each touched task's memory up to date by replaying its log tail.
+  // Committed: the staged memories become the tasks' own.
   for (auto& [key, task] : tasks_) {
-    std::shared_ptr<TaskState> t = s.Find(key.first, key.second);
+    std::shared_ptr<TaskState> t = task.state ? task.state : s.Find(key.first, key.second);
     if (!t) {
       t = std::make_shared<TaskState>();
       t->id = task.id;
       t->robot = key.first;
       t->task = key.second;
-      t->created_ms = NowMs();
-      t->table = std::make_unique<core::Table>(core::Profile::kRobust);
       std::unique_lock<std::shared_mutex> wl(s.tasks_mu_);
       s.tasks_[key] = t;
     }
     std::lock_guard<std::mutex> tl(t->mu);
-    if (Status st = s.ReplayLog(*t, t->applied_upto); !st.ok()) {
-      lock_.unlock();
-      return st;
+    TaskState& st = *task.staged;
+    t->table = std::move(st.table);
+    t->episodes = std::move(st.episodes);
+    t->history = std::move(st.history);
+    t->applied_upto = st.applied_upto;
+    t->log_rows = st.log_rows;
+    t->since_snapshot = st.since_snapshot;
+    t->created_ms = st.created_ms;
+    if (t->ids.size() == 0) {
+      t->ids = std::move(st.ids);  // the common case, a first import: no rehashing
+    } else {
+      for (std::uint64_t h : st.new_ids) t->ids.Insert(h);
     }
+    t->new_ids.insert(t->new_ids.end(), st.new_ids.begin(), st.new_ids.end());
+    t->version = s.next_version_++;
     if (t->since_snapshot >= s.options_.snapshot_every) (void)s.Snapshot(*t);
+  }
+  if (!events_.empty() && s.store_->Begin().ok()) {
+    // Derived data: a failure here loses nothing a replay would not make again.
+    if (s.store_->InsertEvents(events_).ok()) {
+      (void)s.store_->Commit();
+    } else {
+      s.store_->Rollback();
+    }
   }
   result_.tasks = static_cast<std::int64_t>(tasks_.size());
   lock_.unlock();

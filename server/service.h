@@ -157,6 +157,7 @@ class Service;
 // order: an episode ends where the next row of its task names another episode, or at the end of
 // the import (its last row is held back one row to mark it so).
 class ImportSession {
+  // The rows are applied to a staged copy of each task's memory while they stream in.
  public:
   ImportSession(const ImportSession&) = delete;
   ImportSession& operator=(const ImportSession&) = delete;
@@ -173,12 +174,15 @@ class ImportSession {
   bool open_ = false;
   struct Task {
     std::int64_t id = 0;
-    std::shared_ptr<TaskState> state;     // null for a task this import creates
+    std::shared_ptr<TaskState> state;  // null for a task this import creates
+    // The task's memory with the imported rows applied as they are inserted: swapped in at
+    // Finish (after the commit), dropped on Abort, so nothing is read back from the log.
+    std::unique_ptr<TaskState> staged;
     std::optional<storage::LogRow> held;  // the last row of an episode still open
   };
-  Status Insert(storage::LogRow& row);
+  Status Insert(Task& task, storage::LogRow& row);
+  std::vector<storage::EventRecord> events_;  // caused by the staged rows
   std::map<std::pair<std::string, std::string>, Task> tasks_;
-  std::map<std::int64_t, IdSet> seen_;  // report ids of this import, per task id
   ImportResult result_;
   Task* last_ = nullptr;  // the task of the previous row
   std::string last_robot_, last_task_;

@@ -1,6 +1,7 @@
 #include "clients/sim/domain.h"
 
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -187,7 +188,10 @@ StatusOr<Domain> LoadDomain(const std::string& path) {
 }
 
 std::string BundledDomainPath(std::string_view name) {
-  return std::string(A3P_DOMAINS_DIR) + "/" + std::string(name) + ".json";
+  // An installed copy (the container's) names its folder; a build tree uses the source's.
+  const char* env = std::getenv("A3P_DOMAINS");
+  const std::string dir = env != nullptr && *env != '\0' ? env : A3P_DOMAINS_DIR;
+  return dir + "/" + std::string(name) + ".json";
 }
 
 }  // namespace a3p::sim

@@ -57,7 +57,8 @@ struct Domain {
 // Parses and validates a domain. InvalidArgument names the offending field as a JSON pointer.
 StatusOr<Domain> ParseDomain(std::string_view json);
 StatusOr<Domain> LoadDomain(const std::string& path);
-// The path of a bundled domain file ("corridor" -> <source>/domains/corridor.json).
+// The path of a bundled domain file ("corridor" -> <source>/domains/corridor.json, or
+// $A3P_DOMAINS/corridor.json when that is set).
 std::string BundledDomainPath(std::string_view name);
 
 }  // namespace a3p::sim

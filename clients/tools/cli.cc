@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "a3p/client.h"
+#include "clients/tools/print_table.h"
 
 namespace {
 
@@ -154,19 +155,7 @@ int main(int argc, char** argv) {
     std::printf("%s/%s (%s): %lld outcomes, %lld entries\n", robot.c_str(), task.c_str(),
                 t->profile.c_str(), static_cast<long long>(t->outcomes),
                 static_cast<long long>(t->entries));
-    std::printf("  %-16s %-10s %8s %9s  modes: mean +- sd (probability)\n", "state", "approach",
-                "n", "Q (s)");
-    for (const auto& s : t->states) {
-      for (const auto& p : s.approaches) {
-        std::printf("  %-16s %-10s %8lld %9.2f ", s.state.c_str(), p.approach.c_str(),
-                    static_cast<long long>(p.n), p.q);
-        for (const auto& m : p.modes) {
-          std::printf(" %.2f+-%.2f (%.3f%s%s)", m.mean, m.sd, m.probability,
-                      m.outlier ? " outlier" : "", m.tentative ? " tentative" : "");
-        }
-        std::printf("\n");
-      }
-    }
+    tools::PrintTable(*t);
     return 0;
   }
   if (cmd == "decision") {

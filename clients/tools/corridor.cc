@@ -36,6 +36,7 @@
 #include "clients/sim/domain.h"
 #include "clients/sim/report.h"
 #include "clients/sim/sampler.h"
+#include "clients/tools/print_table.h"
 
 namespace {
 
@@ -384,19 +385,7 @@ int main(int argc, char** argv) {
               task.c_str(), static_cast<long long>(table->outcomes),
               static_cast<long long>(table->entries), domain->TrueEntries(),
               fallbacks > 0 ? " - some steps ran without the daemon" : "");
-  std::printf("  %-14s %-8s %7s %9s  modes: mean +- sd (probability)\n", "state", "approach", "n",
-              "Q (s)");
-  for (const auto& s : table->states) {
-    for (const auto& p : s.approaches) {
-      std::printf("  %-14s %-8s %7lld %9.1f ", s.state.c_str(), p.approach.c_str(),
-                  static_cast<long long>(p.n), p.q);
-      for (const auto& m : p.modes) {
-        std::printf(" %.1f+-%.1f (%.3f%s%s)", m.mean, m.sd, m.probability,
-                    m.outlier ? ", outlier" : "", m.tentative ? ", tentative" : "");
-      }
-      std::printf("\n");
-    }
-  }
+  tools::PrintTable(*table);
   for (double r : {1.0, 0.0}) {
     StatusOr<client::PolicyAnswer> p = c.Policy(first, task, r);
     if (!p.ok()) continue;

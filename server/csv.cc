@@ -5,35 +5,40 @@
 namespace a3p::server {
 
 bool SplitCsv(std::string_view line, std::vector<std::string>* fields) {
-  fields->clear();
-  std::string cur;
+  // Reuses the strings already in `fields`: their buffers outlive the call.
+  std::size_t n = 0;
+  auto next = [&]() -> std::string& {
+    if (n == fields->size()) fields->emplace_back();
+    std::string& s = (*fields)[n++];
+    s.clear();
+    return s;
+  };
+  std::string* cur = &next();
   bool quoted = false, was_quoted = false;
   for (std::size_t i = 0; i < line.size(); ++i) {
     const char c = line[i];
     if (quoted) {
       if (c == '"') {
         if (i + 1 < line.size() && line[i + 1] == '"') {
-          cur += '"';
+          *cur += '"';
           ++i;
         } else {
           quoted = false;
         }
       } else {
-        cur += c;
+        *cur += c;
       }
-    } else if (c == '"' && cur.empty() && !was_quoted) {
+    } else if (c == '"' && cur->empty() && !was_quoted) {
       quoted = was_quoted = true;
     } else if (c == ',') {
-      fields->push_back(std::move(cur));
-      cur.clear();
+      cur = &next();
       was_quoted = false;
     } else {
-      cur += c;
+      *cur += c;
     }
   }
-  if (quoted) return false;
-  fields->push_back(std::move(cur));
-  return true;
+  fields->resize(n);
+  return !quoted;
 }
 
 std::optional<std::string> CsvLayout::Parse(std::string_view header, CsvLayout* out) {
@@ -69,7 +74,9 @@ std::optional<std::string> CsvLayout::Parse(std::string_view header, CsvLayout* 
 
 bool CsvLayout::Row(std::string_view line, ImportRow* out, std::string* field,
                     std::string* reason) const {
-  std::vector<std::string> f;
+  // One buffer per thread: its strings keep their capacity from row to row (no allocation per
+  // field on a million-row import).
+  thread_local std::vector<std::string> f;
   if (!SplitCsv(line, &f)) {
     *reason = "unterminated quote";
     return false;

@@ -171,7 +171,8 @@ int main(int argc, char** argv) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
   });
-  std::printf("listening on %s:%d\n", http.host.c_str(), *port);
+  const bool v6 = http.host.find(':') != std::string::npos;  // printed as [::1]:PORT
+  std::printf("listening on %s%s%s:%d\n", v6 ? "[" : "", http.host.c_str(), v6 ? "]" : "", *port);
   std::fflush(stdout);
   const a3p::Status run = server.Run();
   stopped = true;

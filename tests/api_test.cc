@@ -1,6 +1,10 @@
 // The daemon end to end over HTTP: the corridor learned from reported outcomes, and every
 // endpoint's answers (all validated against the schemas when the binary ends).
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <fstream>
 
 #include "tests/corridor_feed.h"
 #include "tests/daemon.h"
@@ -177,6 +181,26 @@ TEST_F(ApiTest, ListingsSummaryHistoryHealthAndMetrics) {
   EXPECT_NE(metrics.body.find("a3p_http_request_duration_seconds_bucket{route=\"/v1/robots/{robot}/"
                               "tasks/{task}/outcomes\""),
             std::string::npos);
+}
+
+TEST_F(ApiTest, ConfigFileFlagsAndEnvironmentAreHonouredAndCheckedAtStart) {
+  const std::string cfg = (dir.path() / "a3pd.json").string();
+  std::ofstream(cfg) << R"({"threads": 4, "log_requests": false, "snapshot_every": 10})";
+  Daemon d((dir.path() / "a3p.db").string(), {"--config", cfg});
+  Api api(d.port());
+  EXPECT_EQ(api.Get("/readyz").status, 200);
+  const std::string bad = (dir.path() / "bad.json").string();
+  std::ofstream(bad) << R"({"thread": 4})";
+  const std::string bin = A3P_DAEMON_PATH;
+  auto exit_code = [](const std::string& cmd) {
+    const int rc = std::system((cmd + " > /dev/null 2>&1").c_str());
+    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  };
+  EXPECT_EQ(exit_code(bin + " --config " + bad), 2);  // an unknown setting is refused
+  EXPECT_EQ(exit_code(bin + " --listen nowhere"), 2);
+  EXPECT_EQ(exit_code(bin + " --durability sometimes"), 2);
+  EXPECT_EQ(exit_code(bin + " --help"), 0);
+  EXPECT_EQ(exit_code("A3P_LISTEN=bad " + bin), 2);  // the environment is read, and checked
 }
 
 TEST_F(ApiTest, SigtermStopsCleanly) {

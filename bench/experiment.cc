@@ -11,7 +11,6 @@ namespace a3p::bench {
 namespace {
 
 using core::ModeInfo;
-using core::Moments;
 
 // The approach of `state` with the least Q (an approach never tried has Q = 0: optimistic).
 int GreedyByQ(const sim::Domain& d, const core::Table& table, int state) {

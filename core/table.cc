@@ -63,6 +63,14 @@ std::string_view EventKindName(EventKind k) {
   return "unknown";
 }
 
+std::optional<EventKind> ParseEventKind(std::string_view name) {
+  for (EventKind k : {EventKind::kModeCreated, EventKind::kModeMerged, EventKind::kModeSplit,
+                      EventKind::kModeRetired}) {
+    if (EventKindName(k) == name) return k;
+  }
+  return std::nullopt;
+}
+
 PairEntry::PairEntry(Profile profile, const LearnerOptions& options)
     : learner_(MakeLearner(profile, options)) {}
 

@@ -38,6 +38,8 @@ struct Outcome {
 
 enum class EventKind { kModeCreated, kModeMerged, kModeSplit, kModeRetired };
 std::string_view EventKindName(EventKind k);
+// The kind of a name EventKindName gives; nullopt for any other text.
+std::optional<EventKind> ParseEventKind(std::string_view name);
 
 // A change of a pair's counted modes, as reported to clients and kept for dashboards.
 struct Event {

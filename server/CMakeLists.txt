@@ -15,6 +15,7 @@ add_executable(a3pd main.cc)
 target_link_libraries(a3pd PRIVATE a3p::server a3p::warnings)
 
 if(A3P_BUILD_TESTS)
-  a3p_add_test(server_test SOURCES validate_test.cc wire_test.cc service_test.cc
+  a3p_add_test(server_test SOURCES validate_test.cc wire_test.cc service_test.cc routes_test.cc
                LIBS a3p::server nlohmann_json::nlohmann_json LABELS unit)
+  target_compile_definitions(server_test PRIVATE A3P_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

@@ -165,7 +165,7 @@ struct HttpServer::Impl {
         {"GET", "/metrics", &Impl::MetricsText, nullptr, nullptr},
         {"GET", "/v1/robots", &Impl::Robots, nullptr, "robots"},
         {"GET", "/v1/summary", &Impl::Summary, nullptr, "summary"},
-        {"POST", "/v1/import", &Impl::Import, nullptr, "import-result", true},
+        {"POST", "/v1/import", &Impl::Import, "import-row", "import-result", true},
         {"GET", "/v1/robots/{robot}/tasks", &Impl::TaskList, nullptr, "task-list"},
         {"PUT", "/v1/robots/{robot}/tasks/{task}", &Impl::PutTask, "task-definition", "task"},
         {"GET", "/v1/robots/{robot}/tasks/{task}", &Impl::GetTask, nullptr, "task"},
@@ -852,5 +852,14 @@ Status HttpServer::Run() {
 }
 
 void HttpServer::Stop() { impl_->http.stop(); }
+
+std::vector<HttpServer::RouteInfo> HttpServer::Routes() const {
+  std::vector<RouteInfo> out;
+  for (const Impl::Route& r : impl_->routes) {
+    out.push_back({r.method, r.pattern, r.request_schema ? r.request_schema : "",
+                   r.response_schema ? r.response_schema : ""});
+  }
+  return out;
+}
 
 }  // namespace a3p::server

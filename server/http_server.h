@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "a3p/status.h"
 #include "server/metrics.h"
@@ -47,6 +48,13 @@ class HttpServer {
   // Serves until Stop(); in-flight requests finish.
   Status Run();
   void Stop();
+
+  struct RouteInfo {
+    std::string method, pattern;
+    std::string request_schema, response_schema;  // schemas/NAME.json; empty: none
+  };
+  // The route table, for the test that ties it to schemas/openapi.yaml.
+  std::vector<RouteInfo> Routes() const;
 
  private:
   struct Impl;

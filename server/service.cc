@@ -79,6 +79,11 @@ Status DecodeSnapshot(std::string_view bytes, TaskState* t) {
   return r.done() ? OkStatus() : bad;
 }
 
+core::Event EventOf(const EventRecord& r) {
+  return {core::ParseEventKind(r.kind).value_or(core::EventKind::kModeCreated), r.state, r.approach,
+          r.mean, r.entries};
+}
+
 core::Profile ProfileOf(const std::string& name) {
   return core::ParseProfile(name).value_or(core::Profile::kRobust);
 }
@@ -200,12 +205,7 @@ Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
     StatusOr<std::vector<EventRecord>> events = store_->Events(t->id, History::kMaxEvents);
     if (!events.ok()) return events.status();
     for (const EventRecord& e : *events) {
-      core::Event ev{core::EventKind::kModeCreated, e.state, e.approach, e.mean, e.entries};
-      for (auto k : {core::EventKind::kModeCreated, core::EventKind::kModeMerged,
-                     core::EventKind::kModeSplit, core::EventKind::kModeRetired}) {
-        if (core::EventKindName(k) == e.kind) ev.kind = k;
-      }
-      t->history.AddEvent({e.at_ms, e.log_id, std::move(ev)});
+      t->history.AddEvent({e.at_ms, e.log_id, EventOf(e)});
     }
   }
   if (Status s = ReplayLog(*t, t->applied_upto); !s.ok()) return s;
@@ -434,13 +434,7 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
       if (keep[j][i]) ApplyRow(t, jobs[j]->rows[i], &events);
     }
     for (std::size_t e = before; e < events.size(); ++e) {
-      const EventRecord& r = events[e];
-      core::Event ev{core::EventKind::kModeCreated, r.state, r.approach, r.mean, r.entries};
-      for (auto k : {core::EventKind::kModeCreated, core::EventKind::kModeMerged,
-                     core::EventKind::kModeSplit, core::EventKind::kModeRetired}) {
-        if (core::EventKindName(k) == r.kind) ev.kind = k;
-      }
-      results[j].events.push_back(std::move(ev));
+      results[j].events.push_back(EventOf(events[e]));
     }
     if (t.since_snapshot >= options_.snapshot_every) (void)Snapshot(t);
   }
@@ -500,12 +494,6 @@ std::vector<TaskSummary> Service::Tasks(const std::optional<std::string>& robot)
                    t->history.points().empty() ? t->created_ms : t->history.points().back().at_ms});
   }
   return out;
-}
-
-std::int64_t Service::TotalEntries() const {
-  std::int64_t n = 0;
-  for (const TaskSummary& s : Tasks()) n += s.entries;
-  return n;
 }
 
 Status Service::PutDefinition(const std::string& robot, const std::string& task, TaskDefinition def,

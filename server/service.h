@@ -235,7 +235,6 @@ class Service {
   };
   // Counters for /metrics; drains the per-commit samples.
   Stats TakeStats();
-  std::int64_t TotalEntries() const;
 
  private:
   friend class ImportSession;

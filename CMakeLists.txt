@@ -14,13 +14,18 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
-# SPEC §7: built binaries land in build/bin/.
+# Built binaries land in build/bin/ (docs/contract.md §7).
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 find_package(Boost 1.74 REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(CLI11 2.1 REQUIRED CONFIG)
+# Debian's cpp-httplib is a split build: its implementation is in libcpp-httplib.so, so compile
+# with its pkg-config flags or the ABI differs silently. One imported target for every layer.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 
 # Warnings live on an interface target so no global flags are edited.
 add_library(a3p_warnings INTERFACE)
@@ -28,9 +33,11 @@ target_compile_options(a3p_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow 
                        -Wno-sign-conversion $<$<BOOL:${A3P_WERROR}>:-Werror>)
 add_library(a3p::warnings ALIAS a3p_warnings)
 
-# The public face shared by every layer (Status, StatusOr).
+# The public face shared by every layer (include/a3p: Status, the error table, the client API).
+# Only include/ is exported: each layer target adds the repository root for its own headers,
+# and tests/layering_test.sh checks that includes point one way.
 add_library(a3p_base INTERFACE)
-target_include_directories(a3p_base INTERFACE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/include)
+target_include_directories(a3p_base INTERFACE ${PROJECT_SOURCE_DIR}/include)
 add_library(a3p::base ALIAS a3p_base)
 
 if(A3P_BUILD_TESTS)
@@ -53,9 +60,9 @@ add_subdirectory(core)
 add_subdirectory(storage)
 add_subdirectory(server)
 add_subdirectory(clients)
-if(A3P_BUILD_BENCH)
-  add_subdirectory(bench)
-endif()
+# bench/ always: the in-process experiment library it defines is shared with the tests; its
+# programs are built with A3P_BUILD_BENCH.
+add_subdirectory(bench)
 if(A3P_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

@@ -4,6 +4,10 @@ add_library(a3p_experiment experiment.cc)
 add_library(a3p::experiment ALIAS a3p_experiment)
 target_link_libraries(a3p_experiment PUBLIC a3p::core a3p::sim PRIVATE a3p::warnings)
 
+if(NOT A3P_BUILD_BENCH)
+  return()
+endif()
+
 add_executable(reproduce reproduce.cc)
 target_link_libraries(reproduce PRIVATE a3p::experiment nlohmann_json::nlohmann_json a3p::warnings)
 
@@ -14,12 +18,10 @@ if(benchmark_FOUND)
 endif()
 
 # HTTP figures of a3pd against a minimal cpp-httplib server measured in the same run.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(HTTPLIB_BENCH REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(SQLite3 REQUIRED)
 add_executable(minimal_server minimal_server.cc)
-target_link_libraries(minimal_server PRIVATE PkgConfig::HTTPLIB_BENCH nlohmann_json::nlohmann_json)
+target_link_libraries(minimal_server PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 add_executable(http_bench http_bench.cc)
-target_link_libraries(http_bench PRIVATE PkgConfig::HTTPLIB_BENCH nlohmann_json::nlohmann_json
+target_link_libraries(http_bench PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
                       SQLite::SQLite3 a3p::sim Threads::Threads)
 add_dependencies(http_bench a3pd minimal_server)

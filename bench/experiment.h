@@ -2,7 +2,7 @@
 // against the truth and against an oracle.
 //
 // The behaviour policy is the paper's: greedy on the Q-values (expected time-to-go) with the
-// exploration rule of SPEC §2 rule 6. The oracle knows which true mode produced each duration, so
+// exploration rule of docs/learning.md. The oracle knows which true mode produced each duration, so
 // the proportion, mean and sd of each true mode's own samples are the best any estimator can do
 // with the same data; its error is the floor the learner is compared with.
 //

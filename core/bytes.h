@@ -1,6 +1,7 @@
-// Byte-level writer and reader for snapshots (little-endian int64, IEEE-754 doubles,
-// length-prefixed strings). The reader never reads past its buffer: every call says whether it
-// had the bytes.
+// The one byte codec of every stored blob: table and task snapshots (core/codec.h,
+// server/snapshot.h) and the report-id hash chunks (storage/). Little-endian 64-bit integers,
+// IEEE-754 doubles as their bits, length-prefixed strings. The reader never reads past its
+// buffer: every call says whether it had the bytes.
 #pragma once
 
 #include <cstdint>
@@ -11,12 +12,11 @@
 
 namespace a3p::core {
 
-namespace internal {
-
-class Writer {
+class ByteWriter {
  public:
-  explicit Writer(std::string* out) : out_(out) {}
+  explicit ByteWriter(std::string* out) : out_(out) {}
   void Int(std::int64_t v);
+  void Uint64(std::uint64_t v);
   void Double(double v);
   void String(std::string_view s);
   void Moments(const core::Moments& m);
@@ -25,10 +25,12 @@ class Writer {
   std::string* out_;
 };
 
-class Reader {
+class ByteReader {
  public:
-  explicit Reader(std::string_view in) : in_(in) {}
+  explicit ByteReader(std::string_view in) : in_(in) {}
   bool Int(std::int64_t* v);
+  bool Uint64(std::uint64_t* v);
+  std::size_t remaining() const { return in_.size(); }
   bool Double(double* v);
   bool String(std::string* s);
   bool Moments(core::Moments* m);
@@ -37,7 +39,5 @@ class Reader {
  private:
   std::string_view in_;
 };
-
-}  // namespace internal
 
 }  // namespace a3p::core

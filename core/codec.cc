@@ -3,65 +3,12 @@
 #include <cstring>
 
 namespace a3p::core {
-namespace internal {
-
-void Writer::Int(std::int64_t v) {
-  for (int i = 0; i < 8; ++i)
-    out_->push_back(static_cast<char>((static_cast<std::uint64_t>(v) >> (8 * i)) & 0xff));
-}
-void Writer::Double(double v) {
-  std::int64_t bits;
-  std::memcpy(&bits, &v, sizeof bits);
-  Int(bits);
-}
-void Writer::String(std::string_view s) {
-  Int(static_cast<std::int64_t>(s.size()));
-  out_->append(s);
-}
-void Writer::Moments(const core::Moments& m) {
-  Int(m.n());
-  Double(m.mean());
-  Double(m.m2());
-}
-
-bool Reader::Int(std::int64_t* v) {
-  if (in_.size() < 8) return false;
-  std::uint64_t u = 0;
-  for (int i = 0; i < 8; ++i)
-    u |= static_cast<std::uint64_t>(static_cast<unsigned char>(in_[static_cast<std::size_t>(i)]))
-         << (8 * i);
-  *v = static_cast<std::int64_t>(u);
-  in_.remove_prefix(8);
-  return true;
-}
-bool Reader::Double(double* v) {
-  std::int64_t bits;
-  if (!Int(&bits)) return false;
-  std::memcpy(v, &bits, sizeof bits);
-  return true;
-}
-bool Reader::String(std::string* s) {
-  std::int64_t n;
-  if (!Int(&n) || n < 0 || static_cast<std::uint64_t>(n) > in_.size()) return false;
-  s->assign(in_.substr(0, static_cast<std::size_t>(n)));
-  in_.remove_prefix(static_cast<std::size_t>(n));
-  return true;
-}
-bool Reader::Moments(core::Moments* m) {
-  std::int64_t n;
-  double mean, m2;
-  if (!Int(&n) || !Double(&mean) || !Double(&m2) || n < 0) return false;
-  *m = core::Moments::FromParts(n, mean, m2);
-  return true;
-}
-
-}  // namespace internal
 
 namespace {
 constexpr std::int64_t kMagic = 0x54503341;  // "A3PT"
 constexpr std::int64_t kVersion = 1;
 
-void EncodeOptions(const TableOptions& o, internal::Writer& w) {
+void EncodeOptions(const TableOptions& o, ByteWriter& w) {
   w.Double(o.q_alpha);
   w.Double(o.q_gamma);
   const LearnerOptions& l = o.learner;
@@ -75,7 +22,7 @@ void EncodeOptions(const TableOptions& o, internal::Writer& w) {
   w.Double(l.robust_prior_weight);
 }
 
-bool DecodeOptions(internal::Reader& r, TableOptions* o) {
+bool DecodeOptions(ByteReader& r, TableOptions* o) {
   LearnerOptions& l = o->learner;
   std::int64_t cells, confirm;
   const bool ok = r.Double(&o->q_alpha) && r.Double(&o->q_gamma) && r.Double(&l.paper_outlier_z) &&
@@ -96,7 +43,7 @@ StatusOr<Table> DecodeTable(std::string_view bytes) { return Table::Decode(bytes
 
 std::string Table::Encode() const {
   std::string out;
-  internal::Writer w(&out);
+  ByteWriter w(&out);
   w.Int(kMagic);
   w.Int(kVersion);
   w.Int(profile_ == Profile::kPaper ? 0 : 1);
@@ -136,7 +83,7 @@ std::string Table::Encode() const {
 }
 
 StatusOr<Table> Table::Decode(std::string_view bytes) {
-  internal::Reader r(bytes);
+  ByteReader r(bytes);
   const Status bad = DataLossError("table snapshot is truncated or corrupt");
   std::int64_t magic, version, profile;
   if (!r.Int(&magic) || magic != kMagic) return DataLossError("not a table snapshot");

@@ -1,5 +1,5 @@
 // EpisodeAccumulator: turns the steps of one episode into learning outcomes, applying the paper's
-// "state-delayed" rewards (SPEC §2 rule 7).
+// "state-delayed" rewards (docs/learning.md).
 //
 // A step of a learning state (one with an approach) opens a pending outcome. The durations of the
 // plain states that follow are added to it, until the next learning step or the end of the

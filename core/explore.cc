@@ -12,6 +12,23 @@ double ExplorationUrgency(const Table& table, const std::string& state, const st
   return std::clamp(1.0 - least / options.target_samples, 0.0, 1.0);
 }
 
+std::string GreedyByQ(const Table& table, const std::string& state,
+                      const std::vector<std::string>& approaches) {
+  std::string best = approaches.front();
+  double best_q = 0.0;
+  bool first = true;
+  for (const std::string& a : approaches) {
+    const PairEntry* p = table.Find(state, a);
+    const double q = p == nullptr ? 0.0 : p->q();
+    if (first || q < best_q) {
+      best_q = q;
+      best = a;
+      first = false;
+    }
+  }
+  return best;
+}
+
 ExploreChoice Explore(const Table& table, const std::string& state,
                       const std::vector<std::string>& approaches, const std::string& greedy,
                       double u1, double u2, const ExploreOptions& options) {

@@ -1,4 +1,4 @@
-// The exploration rule (SPEC §2 rule 6), as a pure function of the table and two uniform draws.
+// The exploration rule (docs/learning.md), as a pure function of the table and two uniform draws.
 //
 // epsilon-greedy with epsilon = 0.1, raised for under-sampled pairs: an approach whose least
 // sampled counted mode has n < N (N = 1000, the paper's figure) has urgency u = 1 - n / N, an
@@ -33,6 +33,12 @@ struct ExploreChoice {
 // The urgency u_a of one approach in `state` (1 when the table has no outcome for it).
 double ExplorationUrgency(const Table& table, const std::string& state, const std::string& approach,
                           const ExploreOptions& options = {});
+
+// The greedy choice of the paper's Q-learning among `approaches` (REQUIRES: not empty): the least
+// Q (expected time-to-go); an untried approach has Q = 0, optimistic, so it is tried first. Ties
+// go to the first in order.
+std::string GreedyByQ(const Table& table, const std::string& state,
+                      const std::vector<std::string>& approaches);
 
 // Chooses among `approaches` (REQUIRES: not empty; contains `greedy`): explores with the
 // probability above, else returns `greedy`. u1, u2 are independent uniforms in [0, 1).

@@ -1,9 +1,10 @@
 // The outcome-mode learners: one per (state, approach), fed the durations reported for that pair.
 //
-// A³P (the paper in shared/seed) models the time an approach takes as a small set of Gaussian
-// *modes*: the usual outcome and its rare outliers (a blocked door, a failed grasp). The paper
-// learns them online: a duration within 4 sd of a mode updates it, a farther one starts a new mode
-// N(x, 1), and modes whose means a t-test cannot tell apart are merged. SPEC §2 names two profiles:
+// A³P (the paper named in docs/contract.md) models the time an approach takes as a small set of
+// Gaussian *modes*: the usual outcome and its rare outliers (a blocked door, a failed grasp). The
+// paper learns them online: a duration within 4 sd of a mode updates it, a farther one starts a new
+// mode N(x, 1), and modes whose means a t-test cannot tell apart are merged. docs/contract.md §2
+// names two profiles:
 //
 //   paper   those rules as written (paper_learner.cc), for reproduction;
 //   robust  the default (robust_learner.cc): the same table, without the paper's failure modes
@@ -42,7 +43,7 @@ std::optional<Profile> ParseProfile(std::string_view name);
 struct LearnerOptions {
   // paper: a duration farther than this many sd from every mode starts a new mode.
   double paper_outlier_z = 4.0;
-  // paper: two modes merge when Welch's p is at least this (see SPEC §2 rule 3 on the direction).
+  // paper: two modes merge when Welch's p is at least this (see docs/learning.md on the direction).
   double paper_merge_p = 0.01;
 
   // robust: the number of cells (fine clusters) kept per pair; bounds memory and update cost.
@@ -84,8 +85,8 @@ class ModeLearner {
   virtual Profile profile() const = 0;
   // Appends the learner's whole state; Decode restores it into a learner of the same profile
   // and options (false on a truncated or inconsistent buffer).
-  virtual void Encode(internal::Writer& w) const = 0;
-  virtual bool Decode(internal::Reader& r) = 0;
+  virtual void Encode(ByteWriter& w) const = 0;
+  virtual bool Decode(ByteReader& r) = 0;
 };
 
 std::unique_ptr<ModeLearner> MakeLearner(Profile profile, const LearnerOptions& options);

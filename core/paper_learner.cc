@@ -1,4 +1,4 @@
-// The `paper` profile: SPEC §2 rules 1-4, the paper's rules as written.
+// The `paper` profile: docs/contract.md §2 rules 1-4, the paper's rules as written.
 //
 //   1. each mode keeps Moments (n, mean, M2), updated with Welford's method;
 //   2. z_k = |x - mean_k| / sd_k (sd 1 for a mode of one sample, the paper's N(x, 1)); x joins the
@@ -71,11 +71,11 @@ class PaperLearner final : public ModeLearner {
   }
   Profile profile() const override { return Profile::kPaper; }
 
-  void Encode(internal::Writer& w) const override {
+  void Encode(ByteWriter& w) const override {
     w.Int(static_cast<std::int64_t>(modes_.size()));
     for (const Moments& m : modes_) w.Moments(m);
   }
-  bool Decode(internal::Reader& r) override {
+  bool Decode(ByteReader& r) override {
     std::int64_t n;
     if (!r.Int(&n) || n < 0 || n > (1 << 24)) return false;
     modes_.assign(static_cast<std::size_t>(n), Moments());

@@ -1,4 +1,4 @@
-// Each rule of the `paper` profile (SPEC §2 rules 1-4) on hand-made sequences.
+// Each rule of the `paper` profile (docs/contract.md §2 rules 1-4) on hand-made sequences.
 #include <gtest/gtest.h>
 
 #include <cmath>

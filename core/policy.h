@@ -1,9 +1,9 @@
 // Choosing approaches at a risk level: the whole-task policy, one decision, the risk curve.
 //
-// The policy at risk r minimises cvar_r of the time from the current state to the end (SPEC §3).
-// CVaR is not time-consistent - the best choice in a later state depends on the mixture of what
-// came before - so Bellman's recursion does not give it; the search is over whole deterministic
-// policies instead:
+// The policy at risk r minimises cvar_r of the time from the current state to the end
+// (docs/contract.md §3). CVaR is not time-consistent - the best choice in a later state depends on
+// the mixture of what came before - so Bellman's recursion does not give it; the search is over
+// whole deterministic policies instead:
 //
 //   exhaustive           when the policies that differ on reachable states are at most
 //                        max_exhaustive (4096), every one is evaluated: exact;

@@ -1,5 +1,5 @@
 // Risk of a Gaussian mixture: expected time, VaR, CVaR, deadline and outlier probabilities
-// (SPEC §3).
+// (docs/contract.md §3).
 //
 // The remaining time T of a task is a mixture {(w_i, m_i, s_i)}. At risk level r (a tail
 // fraction, clamped to [1e-4, 1]):

@@ -124,7 +124,7 @@ class RobustLearner final : public ModeLearner {
   }
   Profile profile() const override { return Profile::kRobust; }
 
-  void Encode(internal::Writer& w) const override {
+  void Encode(ByteWriter& w) const override {
     w.Int(n_);
     w.Int(next_regroup_);
     w.Int(static_cast<std::int64_t>(cells_.size()));
@@ -135,7 +135,7 @@ class RobustLearner final : public ModeLearner {
     w.Int(static_cast<std::int64_t>(groups_.size()));
     for (const Moments& g : groups_) w.Moments(g);
   }
-  bool Decode(internal::Reader& r) override {
+  bool Decode(ByteReader& r) override {
     std::int64_t cells, groups;
     if (!r.Int(&n_) || !r.Int(&next_regroup_) || !r.Int(&cells) || cells < 0 ||
         cells > o_.robust_cells) {

@@ -127,8 +127,9 @@ void Table::Apply(const Outcome& o, std::vector<Event>* events) {
   }
   PairEntry& pair = it->second;
 
-  // An outcome with neither next_state nor end counts as the end: SPEC §3 says so for tasks that
-  // name next states elsewhere, and a task that never does has no graph, which is the same.
+  // An outcome with neither next_state nor end counts as the end: docs/contract.md §3 says so for
+  // tasks that name next states elsewhere, and a task that never does has no graph, which is the
+  // same.
   const bool ends = o.end || !o.next_state.has_value();
   const std::string& next = ends ? kEnd : *o.next_state;
   if (!ends) ++named_next_[next];

@@ -1,7 +1,7 @@
 // Table: the A³P table of one (robot, task), the paper's "Q-table" grown with outcome modes.
 //
 // Per (state, approach) it keeps the outcome-mode learner of the task's profile, the number of
-// outcomes, the Q-value of tabular Q-learning (SPEC §2 rule 5, the "traditional" baseline: reward
+// outcomes, the Q-value of tabular Q-learning (docs/learning.md, the "traditional" baseline: reward
 // = -duration, reported as expected time-to-go, Q <- Q + alpha (d + min_a' Q(s', a') - Q)) and the
 // observed next-state counts that make the task graph.
 //
@@ -27,7 +27,7 @@ namespace a3p::core {
 inline const std::string kEnd;
 
 // One learning outcome: a duration of an approach in a learning state. REQUIRES (validated at
-// the edge): ids match SPEC §1; 0 < duration <= 1e7; finite.
+// the edge): ids match docs/contract.md §1; 0 < duration <= 1e7; finite.
 struct Outcome {
   std::string state;
   std::string approach;
@@ -105,7 +105,8 @@ class Table {
   double StateValue(const std::string& state) const;
   // States reported as some outcome's next state.
   bool IsNamedAsNext(const std::string& state) const { return named_next_.contains(state); }
-  // Whether any outcome so far named a next state (SPEC §3: then a step without one ends the task).
+  // Whether any outcome so far named a next state (docs/contract.md §3: then a step without one
+  // ends the task).
   bool uses_next_states() const { return !named_next_.empty(); }
 
   bool Equals(const Table& other) const;

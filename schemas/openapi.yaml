@@ -3,7 +3,7 @@ info:
   title: a3p
   version: 1.0.0
   description: >-
-    A3P tables per robot and task over HTTP (SPEC §4). Every body is described by a JSON
+    A3P tables per robot and task over HTTP (docs/contract.md §4). Every body is described by a JSON
     Schema (2020-12) in this folder; errors are RFC 9457 problem+json (problem.json).
 jsonSchemaDialect: https://json-schema.org/draft/2020-12/schema
 servers:

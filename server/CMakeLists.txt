@@ -1,18 +1,21 @@
-# a3p::server - the HTTP API (a3pd) on cpp-httplib and nlohmann_json.
-# Debian's cpp-httplib is a split build: its implementation is in libcpp-httplib.so, so compile
-# with its pkg-config flags or the ABI differs silently.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
-find_package(Threads REQUIRED)
-
-add_library(a3p_server service.cc wire.cc validate.cc csv.cc metrics.cc http_server.cc)
+# a3p::server - the HTTP API (a3pd) on cpp-httplib and nlohmann_json. The map of its files is in
+# docs/architecture.md.
+add_library(a3p_server
+  # The service: memory, the writer, imports.
+  history.cc task_state.cc snapshot.cc service.cc import_session.cc queries.cc
+  # The edge: field rules, the JSON and CSV codecs, problems.
+  validate.cc csv.cc json_fields.cc wire_parse.cc wire_encode.cc problem.cc config.cc
+  # HTTP: the route table, handlers, the answer cache, metrics and the transport.
+  query_params.cc routes.cc handlers.cc model_handlers.cc import_handler.cc answer_cache.cc
+  metrics.cc http_server.cc)
 add_library(a3p::server ALIAS a3p_server)
+target_include_directories(a3p_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(a3p_server
-  PUBLIC a3p::storage a3p::core PkgConfig::HTTPLIB Threads::Threads
-  PRIVATE nlohmann_json::nlohmann_json a3p::warnings)
+  PUBLIC a3p::storage a3p::core Threads::Threads
+  PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json a3p::warnings)
 
 add_executable(a3pd main.cc)
-target_link_libraries(a3pd PRIVATE a3p::server a3p::warnings)
+target_link_libraries(a3pd PRIVATE a3p::server CLI11::CLI11 a3p::warnings)
 
 if(A3P_BUILD_TESTS)
   a3p_add_test(server_test SOURCES validate_test.cc wire_test.cc service_test.cc routes_test.cc

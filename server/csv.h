@@ -6,7 +6,7 @@
 #include <string_view>
 #include <vector>
 
-#include "server/service.h"
+#include "server/types.h"
 
 namespace a3p::server {
 

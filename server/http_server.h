@@ -1,42 +1,35 @@
-// HttpServer: the v1 API of SPEC §4 on cpp-httplib.
-//
-// One route table (method, path pattern, handler, request and response schema names) is the
-// whole API; requests are dispatched by it, not by cpp-httplib's regexes. Before any handler runs:
-// the route is matched and its path ids validated, the body's size and content type checked;
-// handlers see typed values and answer errors through one mapping (Status -> problem+json).
+// HttpServer: the transport of the v1 API (docs/api.md) on cpp-httplib. Requests are dispatched
+// by the route table (server/routes.h), not by cpp-httplib's regexes. Before a handler runs,
+// the dispatcher matches the route (404, or 405 with Allow), validates the path ids, refuses
+// unknown or repeated query parameters, and reads a JSON body (content type 415, size 413);
+// answers of cacheable routes come from the answer cache when the task has not changed. Every
+// error is problem+json, a handler's exception too (500).
 //
 // Connections: cpp-httplib serves one open connection per pool thread, so the pool is sized for
-// the robots one daemon serves (`threads`, default 128): with keep-alive, connection 129 waits
-// until another closes or idles out (keep-alive timeout). The accept backlog is raised to 1024.
+// the robots one daemon serves (`threads`): with keep-alive, connection threads + 1 waits until
+// another closes or idles out (keep-alive timeout). The accept backlog is raised to 1024.
 //
 // Thread safety: Run() blocks; Stop() may be called from any thread (e.g. a signal handler thread).
 #pragma once
 
-#include <atomic>
-#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "a3p/status.h"
-#include "server/metrics.h"
+#include "server/limits.h"
 #include "server/service.h"
-#include "server/wire.h"
-
-namespace httplib {
-class Server;
-}
 
 namespace a3p::server {
 
 struct HttpOptions {
   std::string host = "127.0.0.1";
-  int port = 7433;  // 0: any free port
-  int threads = 128;
-  std::size_t max_body = 16 << 20;  // bytes; larger bodies get 413 (imports are streamed)
-  int keep_alive_seconds = 2;       // also bounds how long SIGTERM waits for idle connections
+  int port = 7433;              // 0: any free port
+  int threads = 128;            // concurrent connections served
+  int keep_alive_seconds = 2;   // also bounds how long SIGTERM waits for idle connections
+  int io_timeout_seconds = 30;  // read and write timeouts of a connection
   bool log_requests = true;
-  wire::Limits limits;
+  Limits limits;
 };
 
 class HttpServer {

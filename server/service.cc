@@ -3,7 +3,8 @@
 #include <algorithm>
 #include <chrono>
 
-#include "core/bytes.h"
+#include "server/import_session.h"
+#include "server/snapshot.h"
 #include "server/wire.h"
 
 namespace a3p::server {
@@ -12,124 +13,21 @@ namespace {
 using storage::EventRecord;
 using storage::LogRow;
 
-constexpr std::int64_t kSnapshotMagic = 0x53505333;  // "3SPS"
-constexpr std::int64_t kSnapshotVersion = 1;
-
-// The snapshot of a task's memory: what replaying its log up to applied_upto leaves behind.
-std::string EncodeSnapshot(const TaskState& t) {
-  std::string out;
-  core::internal::Writer w(&out);
-  w.Int(kSnapshotMagic);
-  w.Int(kSnapshotVersion);
-  w.String(t.table->Encode());
-  w.Int(t.applied_upto);
-  w.Int(t.log_rows);
-  w.Int(static_cast<std::int64_t>(t.episodes.size()));
-  for (const auto& [id, acc] : t.episodes) {
-    w.String(id);
-    const auto& p = acc.pending();
-    w.Int(p ? 1 : 0);
-    if (p) {
-      w.String(p->state);
-      w.String(p->approach);
-      w.Double(p->duration);
-    }
-  }
-  w.Int(static_cast<std::int64_t>(t.history.points().size()));
-  for (const HistoryPoint& h : t.history.points()) {
-    w.Int(h.at_ms);
-    w.Int(h.outcomes);
-    w.Int(h.entries);
-  }
-  return out;
-}
-
-Status DecodeSnapshot(std::string_view bytes, TaskState* t) {
-  core::internal::Reader r(bytes);
-  const Status bad = DataLossError("snapshot of task " + std::to_string(t->id) + " is corrupt");
-  std::int64_t magic, version, n;
-  std::string table;
-  if (!r.Int(&magic) || magic != kSnapshotMagic || !r.Int(&version) ||
-      version != kSnapshotVersion || !r.String(&table)) {
-    return bad;
-  }
-  StatusOr<core::Table> decoded = core::Table::Decode(table);
-  if (!decoded.ok()) return decoded.status();
-  t->table = std::make_unique<core::Table>(std::move(decoded).value());
-  if (!r.Int(&t->applied_upto) || !r.Int(&t->log_rows) || !r.Int(&n) || n < 0) return bad;
-  t->episodes.clear();
-  for (std::int64_t i = 0; i < n; ++i) {
-    std::string id;
-    std::int64_t has;
-    if (!r.String(&id) || !r.Int(&has)) return bad;
-    core::EpisodeAccumulator acc;
-    if (has != 0) {
-      core::Outcome o;
-      if (!r.String(&o.state) || !r.String(&o.approach) || !r.Double(&o.duration)) return bad;
-      acc.Restore(std::move(o));
-    }
-    t->episodes.emplace(std::move(id), std::move(acc));
-  }
-  if (!r.Int(&n) || n < 0) return bad;
-  std::vector<HistoryPoint> points(static_cast<std::size_t>(n));
-  for (HistoryPoint& h : points) {
-    if (!r.Int(&h.at_ms) || !r.Int(&h.outcomes) || !r.Int(&h.entries)) return bad;
-  }
-  t->history.set_points(std::move(points));
-  return r.done() ? OkStatus() : bad;
-}
-
 core::Event EventOf(const EventRecord& r) {
   return {core::ParseEventKind(r.kind).value_or(core::EventKind::kModeCreated), r.state, r.approach,
           r.mean, r.entries};
 }
 
-core::Profile ProfileOf(const std::string& name) {
-  return core::ParseProfile(name).value_or(core::Profile::kRobust);
-}
-
 }  // namespace
-
-std::int64_t NowMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
-// ---------------------------------------------------------------------------------------------
-// History
-
-void History::Record(std::int64_t at_ms, std::int64_t outcomes, std::int64_t entries) {
-  const std::int64_t minute = at_ms / 60000;
-  if (!points_.empty() && points_.back().at_ms / 60000 == minute &&
-      points_.back().entries == entries) {
-    points_.back().outcomes = outcomes;  // same minute, same entries: refresh the last point
-    return;
-  }
-  points_.push_back({at_ms, outcomes, entries});
-  if (points_.size() > kMaxPoints) {
-    // Halve the resolution of the older half: keep every other point, and the newest ones whole.
-    std::vector<HistoryPoint> kept;
-    const std::size_t half = points_.size() / 2;
-    for (std::size_t i = 0; i < points_.size(); ++i) {
-      if (i >= half || i % 2 == 0) kept.push_back(points_[i]);
-    }
-    points_ = std::move(kept);
-  }
-}
-
-void History::AddEvent(HistoryEvent e) {
-  events_.push_back(std::move(e));
-  if (events_.size() > kMaxEvents) events_.pop_front();
-}
 
 // ---------------------------------------------------------------------------------------------
 // Opening, loading, rebuilding
 
 Service::Service(std::unique_ptr<storage::Store> store, ServiceOptions options)
     : store_(std::move(store)), options_(options) {
-  rng_.seed(options_.explore_seed != 0 ? options_.explore_seed
-                                       : static_cast<std::uint64_t>(NowMs()) ^ 0x5eed5eed5eedULL);
+  rng_.seed(options_.explore_seed != 0
+                ? options_.explore_seed
+                : static_cast<std::uint64_t>(options_.clock()) ^ 0x5eed5eed5eedULL);
 }
 
 StatusOr<std::unique_ptr<Service>> Service::Open(std::unique_ptr<storage::Store> store,
@@ -153,24 +51,21 @@ Service::~Service() {
 
 Status Service::Load() {
   std::lock_guard<std::mutex> l(store_mu_);
-  StatusOr<std::vector<storage::TaskRecord>> recs = store_->Tasks();
-  if (!recs.ok()) return recs.status();
-  for (const storage::TaskRecord& rec : *recs) {
-    if (Status s = LoadTask(rec, /*rebuild=*/false); !s.ok()) return s;
-  }
+  ASSIGN_OR_RETURN(const std::vector<storage::TaskRecord> recs, store_->Tasks());
+  for (const storage::TaskRecord& rec : recs) RETURN_IF_ERROR(LoadTask(rec, /*rebuild=*/false));
   return OkStatus();
 }
 
 // REQUIRES: store_mu_ held.
 Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
   std::shared_ptr<TaskState> t = Find(rec.robot, rec.task);
-  if (!t) {
-    t = std::make_shared<TaskState>();
-    t->id = rec.id;
-    t->robot = rec.robot;
-    t->task = rec.task;
-  }
+  if (!t) t = NewTaskState(rec);
   std::lock_guard<std::mutex> tl(t->mu);
+  {
+    // Start from nothing: the memory is what the snapshot and the log say.
+    std::unique_ptr<TaskState> fresh = NewTaskState(rec);
+    static_cast<TaskMemory&>(*t) = std::move(static_cast<TaskMemory&>(*fresh));
+  }
   t->created_ms = rec.created_ms;
   t->definition.reset();
   if (rec.definition) {
@@ -179,44 +74,38 @@ Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
       return DataLossError("task " + rec.robot + "/" + rec.task + ": " + def.status().message());
     t->definition = std::move(def).value();
   }
-  t->table = std::make_unique<core::Table>(ProfileOf(rec.profile));
   t->ids = IdSet();
   t->new_ids.clear();
-  t->episodes.clear();
-  t->history = History();
-  t->applied_upto = t->log_rows = t->since_snapshot = 0;
   if (rebuild) {
-    if (Status s = store_->ClearDerived(t->id); !s.ok()) return s;
+    RETURN_IF_ERROR(store_->ClearDerived(t->id));
   } else {
-    StatusOr<std::optional<storage::SnapshotRecord>> snap = store_->GetSnapshot(t->id);
-    if (!snap.ok()) return snap.status();
-    if (snap->has_value()) {
-      if (Status s = DecodeSnapshot((*snap)->data, t.get()); !s.ok()) return s;
-      if ((*snap)->upto != t->applied_upto) return DataLossError("snapshot position mismatch");
+    ASSIGN_OR_RETURN(const std::optional<storage::SnapshotRecord> snap, store_->GetSnapshot(t->id));
+    if (snap) {
+      RETURN_IF_ERROR(DecodeSnapshot(snap->data, t.get()));
+      if (snap->upto != t->applied_upto) return DataLossError("snapshot position mismatch");
     }
-    if (Status s = store_->ScanReportHashes(t->id,
-                                            [&](std::span<const std::uint64_t> c) {
-                                              for (std::uint64_t h : c) t->ids.Insert(h);
-                                            });
-        !s.ok()) {
-      return s;
-    }
-    if (Status s = store_->DeleteEventsAfter(t->id, t->applied_upto); !s.ok()) return s;
-    StatusOr<std::vector<EventRecord>> events = store_->Events(t->id, History::kMaxEvents);
-    if (!events.ok()) return events.status();
-    for (const EventRecord& e : *events) {
-      t->history.AddEvent({e.at_ms, e.log_id, EventOf(e)});
-    }
+    RETURN_IF_ERROR(store_->ScanReportHashes(t->id, [&](std::span<const std::uint64_t> c) {
+      for (std::uint64_t h : c) t->ids.Insert(h);
+    }));
+    RETURN_IF_ERROR(store_->DeleteEventsAfter(t->id, t->applied_upto));
+    ASSIGN_OR_RETURN(const std::vector<EventRecord> events,
+                     store_->Events(t->id, History::kMaxEvents));
+    for (const EventRecord& e : events) t->history.AddEvent({e.at_ms, e.log_id, EventOf(e)});
   }
-  if (Status s = ReplayLog(*t, t->applied_upto); !s.ok()) return s;
+  RETURN_IF_ERROR(ReplayLog(*t, t->applied_upto));
   t->version = next_version_++;
   if (rebuild) {
     t->since_snapshot = std::max<std::int64_t>(t->since_snapshot, 1);
-    if (Status s = Snapshot(*t); !s.ok()) return s;
+    RETURN_IF_ERROR(Snapshot(*t));
   }
-  std::unique_lock<std::shared_mutex> wl(tasks_mu_);
-  tasks_[{t->robot, t->task}] = t;
+  Publish(t);
   return OkStatus();
+}
+
+void Service::Publish(std::shared_ptr<TaskState> t) {
+  std::unique_lock<std::shared_mutex> wl(tasks_mu_);
+  auto key = std::make_pair(t->robot, t->task);
+  tasks_[std::move(key)] = std::move(t);
 }
 
 // REQUIRES: store_mu_ and t.mu held.
@@ -226,9 +115,9 @@ Status Service::ReplayLog(TaskState& t, std::int64_t after) {
     ApplyRow(t, row, &events);
     return true;
   });
-  if (!s.ok()) return s;
+  RETURN_IF_ERROR(s);
   if (events.empty()) return OkStatus();
-  if (Status b = store_->Begin(); !b.ok()) return b;
+  RETURN_IF_ERROR(store_->Begin());
   if (Status e = store_->InsertEvents(events); !e.ok()) {
     store_->Rollback();
     return e;
@@ -238,11 +127,8 @@ Status Service::ReplayLog(TaskState& t, std::int64_t after) {
 
 Status Service::Rebuild() {
   std::lock_guard<std::mutex> l(store_mu_);
-  StatusOr<std::vector<storage::TaskRecord>> recs = store_->Tasks();
-  if (!recs.ok()) return recs.status();
-  for (const storage::TaskRecord& rec : *recs) {
-    if (Status s = LoadTask(rec, /*rebuild=*/true); !s.ok()) return s;
-  }
+  ASSIGN_OR_RETURN(const std::vector<storage::TaskRecord> recs, store_->Tasks());
+  for (const storage::TaskRecord& rec : recs) RETURN_IF_ERROR(LoadTask(rec, /*rebuild=*/true));
   return OkStatus();
 }
 
@@ -250,10 +136,29 @@ Status Service::Rebuild() {
 Status Service::Snapshot(TaskState& t) {
   if (t.since_snapshot == 0) return OkStatus();
   const storage::SnapshotRecord snap{t.id, t.applied_upto, EncodeSnapshot(t)};
-  if (Status s = store_->PutSnapshot(snap, t.new_ids); !s.ok()) return s;
+  RETURN_IF_ERROR(store_->PutSnapshot(snap, t.new_ids));
   t.new_ids.clear();
   t.since_snapshot = 0;
   return OkStatus();
+}
+
+void Service::SnapshotIfDue(TaskState& t) {
+  if (t.since_snapshot < options_.snapshot_every) return;
+  if (Status s = Snapshot(t); !s.ok()) {
+    std::fprintf(stderr, "a3pd: snapshot of task %s/%s failed (retried later): %s\n",
+                 t.robot.c_str(), t.task.c_str(), s.ToString().c_str());
+    std::lock_guard<std::mutex> sl(stats_mu_);
+    ++stats_.snapshot_failures;
+  }
+}
+
+void Service::StoreEvents(const std::vector<EventRecord>& events) {
+  if (events.empty() || !store_->Begin().ok()) return;
+  if (store_->InsertEvents(events).ok()) {
+    (void)store_->Commit();
+  } else {
+    store_->Rollback();
+  }
 }
 
 Status Service::SnapshotAll() {
@@ -319,43 +224,21 @@ StatusOr<std::shared_ptr<TaskState>> Service::FindOrCreate(const std::string& ro
   if (auto t = Find(robot, task)) return t;
   std::lock_guard<std::mutex> l(store_mu_);
   if (auto t = Find(robot, task)) return t;
-  StatusOr<storage::TaskRecord> rec = store_->EnsureTask(robot, task, "robust", NowMs());
-  if (!rec.ok()) return rec.status();
-  auto t = std::make_shared<TaskState>();
-  t->id = rec->id;
-  t->robot = robot;
-  t->task = task;
-  t->created_ms = rec->created_ms;
-  t->table = std::make_unique<core::Table>(ProfileOf(rec->profile));
+  ASSIGN_OR_RETURN(const storage::TaskRecord rec,
+                   store_->EnsureTask(robot, task, "robust", options_.clock()));
+  std::shared_ptr<TaskState> t = NewTaskState(rec);
   t->version = next_version_++;
-  std::unique_lock<std::shared_mutex> wl(tasks_mu_);
-  tasks_[{robot, task}] = t;
+  Publish(t);
   return t;
 }
 
 StatusOr<IngestResult> Service::Ingest(const std::string& robot, const std::string& task,
                                        std::vector<StepIn> steps) {
-  StatusOr<std::shared_ptr<TaskState>> t = FindOrCreate(robot, task);
-  if (!t.ok()) return t.status();
   Job job;
-  job.task = *t;
+  ASSIGN_OR_RETURN(job.task, FindOrCreate(robot, task));
   job.rows.reserve(steps.size());
-  const std::int64_t now = NowMs();
-  for (StepIn& s : steps) {
-    LogRow r;
-    r.task_id = job.task->id;
-    r.state = std::move(s.state);
-    r.approach = std::move(s.approach);
-    r.duration = s.duration;
-    r.episode = std::move(s.episode);
-    r.next_state = std::move(s.next_state);
-    r.end = s.end;
-    if (s.report_id) r.report_hash = storage::HashReportId(*s.report_id);
-    r.report_id = std::move(s.report_id);
-    r.at = std::move(s.at);
-    r.received_ms = now;
-    job.rows.push_back(std::move(r));
-  }
+  const std::int64_t now = options_.clock();
+  for (StepIn& s : steps) job.rows.push_back(ToLogRow(std::move(s), job.task->id, now));
   std::future<StatusOr<IngestResult>> done = job.done.get_future();
   {
     std::lock_guard<std::mutex> l(queue_mu_);
@@ -436,16 +319,9 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
     for (std::size_t e = before; e < events.size(); ++e) {
       results[j].events.push_back(EventOf(events[e]));
     }
-    if (t.since_snapshot >= options_.snapshot_every) (void)Snapshot(t);
+    SnapshotIfDue(t);
   }
-  if (!events.empty() && store_->Begin().ok()) {
-    // Events are derived (a replay makes them again); losing this write loses nothing.
-    if (store_->InsertEvents(events).ok()) {
-      (void)store_->Commit();
-    } else {
-      store_->Rollback();
-    }
-  }
+  StoreEvents(events);
   {
     std::lock_guard<std::mutex> sl(stats_mu_);
     stats_.outcomes_ingested += static_cast<std::int64_t>(total);
@@ -477,6 +353,21 @@ StatusOr<std::uint64_t> Service::Version(const std::string& robot, const std::st
   return t->version;
 }
 
+StatusOr<core::TaskModel> Service::Model(const std::string& robot, const std::string& task) const {
+  StatusOr<core::TaskModel> model = FailedPreconditionError("no outcomes yet");
+  RETURN_IF_ERROR(WithTask(robot, task, [&](const TaskState& t) {
+    std::optional<std::string> start;
+    if (t.definition && t.definition->start && t.table->states().contains(*t.definition->start)) {
+      start = t.definition->start;
+    }
+    model = core::ModelFromTable(*t.table, start);
+  }));
+  if (!model.ok()) {
+    return FailedPreconditionError("task " + robot + "/" + task + ": " + model.status().message());
+  }
+  return model;
+}
+
 std::vector<TaskSummary> Service::Tasks(const std::optional<std::string>& robot) const {
   std::vector<std::shared_ptr<TaskState>> all;
   {
@@ -498,23 +389,21 @@ std::vector<TaskSummary> Service::Tasks(const std::optional<std::string>& robot)
 
 Status Service::PutDefinition(const std::string& robot, const std::string& task, TaskDefinition def,
                               const std::string& canonical_json) {
-  StatusOr<std::shared_ptr<TaskState>> t = FindOrCreate(robot, task);
-  if (!t.ok()) return t.status();
+  ASSIGN_OR_RETURN(const std::shared_ptr<TaskState> t, FindOrCreate(robot, task));
   std::lock_guard<std::mutex> l(store_mu_);
   const std::string profile(core::ProfileName(def.profile));
-  if (Status s = store_->SetTaskDefinition((*t)->id, profile, canonical_json); !s.ok()) return s;
+  RETURN_IF_ERROR(store_->SetTaskDefinition(t->id, profile, canonical_json));
   bool rebuild;
   {
-    std::lock_guard<std::mutex> tl((*t)->mu);
-    rebuild = (*t)->table->profile() != def.profile;
-    (*t)->definition = std::move(def);
-    (*t)->version = next_version_++;
+    std::lock_guard<std::mutex> tl(t->mu);
+    rebuild = t->table->profile() != def.profile;
+    t->definition = std::move(def);
+    t->version = next_version_++;
   }
   if (!rebuild) return OkStatus();
-  StatusOr<std::vector<storage::TaskRecord>> recs = store_->Tasks();
-  if (!recs.ok()) return recs.status();
-  for (const storage::TaskRecord& rec : *recs) {
-    if (rec.id == (*t)->id) return LoadTask(rec, /*rebuild=*/true);
+  ASSIGN_OR_RETURN(const std::vector<storage::TaskRecord> recs, store_->Tasks());
+  for (const storage::TaskRecord& rec : recs) {
+    if (rec.id == t->id) return LoadTask(rec, /*rebuild=*/true);
   }
   return InternalError("task vanished during PUT");
 }
@@ -549,164 +438,6 @@ Service::Stats Service::TakeStats() {
 
 std::unique_ptr<ImportSession> Service::BeginImport() {
   return std::unique_ptr<ImportSession>(new ImportSession(this));
-}
-
-ImportSession::ImportSession(Service* s) : service_(s), lock_(s->store_mu_) {
-  open_ = service_->store_->Begin().ok();
-}
-
-ImportSession::~ImportSession() {
-  if (open_) Abort();
-}
-
-Status ImportSession::Add(ImportRow in) {
-  if (!open_) return UnavailableError("the import's transaction could not be opened");
-  Service& s = *service_;
-  // Rows come in runs of one task: look the task up only when it changes.
-  if (last_ == nullptr || last_robot_ != in.robot || last_task_ != in.task) {
-    auto key = std::make_pair(in.robot, in.task);
-    auto it = tasks_.find(key);
-    if (it == tasks_.end()) {
-      StatusOr<storage::TaskRecord> rec =
-          s.store_->EnsureTask(in.robot, in.task, "robust", NowMs());
-      if (!rec.ok()) return rec.status();
-      Task t{rec->id, s.Find(in.robot, in.task), std::make_unique<TaskState>(), std::nullopt};
-      TaskState& staged = *t.staged;
-      staged.id = rec->id;
-      staged.robot = in.robot;
-      staged.task = in.task;
-      if (t.state) {
-        std::lock_guard<std::mutex> tl(t.state->mu);
-        staged.table = std::make_unique<core::Table>(*t.state->table);
-        staged.definition = t.state->definition;
-        staged.episodes = t.state->episodes;
-        staged.history = t.state->history;
-        staged.applied_upto = t.state->applied_upto;
-        staged.log_rows = t.state->log_rows;
-        staged.since_snapshot = t.state->since_snapshot;
-        staged.created_ms = t.state->created_ms;
-      } else {
-        staged.table = std::make_unique<core::Table>(ProfileOf(rec->profile));
-        staged.created_ms = rec->created_ms;
-      }
-      it = tasks_.emplace(key, std::move(t)).first;
-    }
-    last_ = &it->second;
-    last_robot_ = in.robot;
-    last_task_ = in.task;
-  }
-  if ((result_.accepted & 1023) == 0) now_ms_ = NowMs();
-  Task& task = *last_;
-  LogRow r;
-  r.task_id = task.id;
-  r.state = std::move(in.step.state);
-  r.approach = std::move(in.step.approach);
-  r.duration = in.step.duration;
-  r.episode = std::move(in.step.episode);
-  r.next_state = std::move(in.step.next_state);
-  r.end = in.step.end;
-  r.report_id = std::move(in.step.report_id);
-  r.at = std::move(in.step.at);
-  r.received_ms = now_ms_;
-  if (r.report_id) {
-    r.report_hash = storage::HashReportId(*r.report_id);
-    bool known = false;
-    if (task.state) {
-      std::lock_guard<std::mutex> tl(task.state->mu);
-      known = task.state->ids.Contains(r.report_hash);
-    }
-    // Seen in this import: applied to the staged memory already, or the row held back.
-    const bool seen =
-        task.staged->ids.Contains(r.report_hash) ||
-        (task.held && task.held->report_id && task.held->report_hash == r.report_hash);
-    if (known || seen) {
-      ++result_.duplicates;
-      return OkStatus();
-    }
-  }
-  if (task.held) {
-    if (task.held->episode != r.episode) task.held->end = true;  // the next row left the episode
-    if (Status st = Insert(task, *task.held); !st.ok()) return st;
-    task.held.reset();
-  }
-  if (r.episode && !r.end) {
-    task.held = std::move(r);
-    return OkStatus();
-  }
-  return Insert(task, r);
-}
-
-Status ImportSession::Insert(Task& task, LogRow& row) {
-  if (Status st = service_->store_->InsertOutcome(&row); !st.ok()) return st;
-  service_->ApplyRow(*task.staged, row, &events_);
-  ++result_.accepted;
-  return OkStatus();
-}
-
-void ImportSession::Abort() {
-  if (!open_) return;
-  service_->store_->Rollback();
-  open_ = false;
-  lock_.unlock();
-}
-
-StatusOr<ImportResult> ImportSession::Finish() {
-  if (!open_) return UnavailableError("the import's transaction is not open");
-  Service& s = *service_;
-  for (auto& [key, task] : tasks_) {
-    if (!task.held) continue;
-    task.held->end = true;  // the import ends every episode it holds open
-    if (Status st = Insert(task, *task.held); !st.ok()) {
-      Abort();
-      return st;
-    }
-    task.held.reset();
-  }
-  if (Status st = s.store_->Commit(); !st.ok()) {
-    Abort();
-    return st;
-  }
-  open_ = false;
-  // Committed: the staged memories become the tasks' own.
-  for (auto& [key, task] : tasks_) {
-    std::shared_ptr<TaskState> t = task.state ? task.state : s.Find(key.first, key.second);
-    if (!t) {
-      t = std::make_shared<TaskState>();
-      t->id = task.id;
-      t->robot = key.first;
-      t->task = key.second;
-      std::unique_lock<std::shared_mutex> wl(s.tasks_mu_);
-      s.tasks_[key] = t;
-    }
-    std::lock_guard<std::mutex> tl(t->mu);
-    TaskState& st = *task.staged;
-    t->table = std::move(st.table);
-    t->episodes = std::move(st.episodes);
-    t->history = std::move(st.history);
-    t->applied_upto = st.applied_upto;
-    t->log_rows = st.log_rows;
-    t->since_snapshot = st.since_snapshot;
-    t->created_ms = st.created_ms;
-    if (t->ids.size() == 0) {
-      t->ids = std::move(st.ids);  // the common case, a first import: no rehashing
-    } else {
-      for (std::uint64_t h : st.new_ids) t->ids.Insert(h);
-    }
-    t->new_ids.insert(t->new_ids.end(), st.new_ids.begin(), st.new_ids.end());
-    t->version = s.next_version_++;
-    if (t->since_snapshot >= s.options_.snapshot_every) (void)s.Snapshot(*t);
-  }
-  if (!events_.empty() && s.store_->Begin().ok()) {
-    // Derived data: a failure here loses nothing a replay would not make again.
-    if (s.store_->InsertEvents(events_).ok()) {
-      (void)s.store_->Commit();
-    } else {
-      s.store_->Rollback();
-    }
-  }
-  result_.tasks = static_cast<std::int64_t>(tasks_.size());
-  lock_.unlock();
-  return result_;
 }
 
 }  // namespace a3p::server

@@ -8,7 +8,7 @@
 
 namespace a3p::server {
 
-// SPEC §1: ^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$
+// docs/contract.md §1: ^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$
 bool ValidId(std::string_view s);
 // 1-128 printable ASCII characters, no spaces (UUIDs, "robot7:2024-05-01:17", ...).
 bool ValidReportId(std::string_view s);

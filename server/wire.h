@@ -1,6 +1,7 @@
-// The JSON codec: the only place that knows nlohmann_json. Requests are parsed (non-throwing) and
-// validated field by field into typed values, with every problem named by JSON pointer; responses
-// are encoded from typed values. The shapes are those of schemas/*.json (SPEC §4).
+// The JSON codec of the API: with server/json_fields.h and server/problem.cc, the only code that
+// knows nlohmann_json. Requests are parsed (non-throwing) and validated field by field into the
+// typed values of server/types.h, with every problem named by JSON pointer; answers are encoded
+// from typed values. The shapes are those of schemas/*.json (docs/api.md).
 #pragma once
 
 #include <optional>
@@ -10,32 +11,15 @@
 
 #include "a3p/status.h"
 #include "core/policy.h"
-#include "server/service.h"
+#include "server/limits.h"
+#include "server/problem.h"
+#include "server/queries.h"
+#include "server/task_state.h"
+#include "server/types.h"
 
 namespace a3p::server::wire {
 
-struct FieldError {
-  std::string pointer;
-  std::string message;
-};
-
-// An error answer (RFC 9457 problem+json).
-struct Problem {
-  int http = 400;
-  StatusCode code = StatusCode::kInvalidArgument;
-  std::string title;
-  std::string detail;
-  std::vector<FieldError> errors;
-};
-
-struct Limits {
-  std::size_t max_batch = 10000;  // outcomes or steps per request
-  int max_depth = 32;             // JSON nesting
-};
-
-Problem ProblemFrom(const Status& s);
-Problem BadRequest(std::string detail, std::vector<FieldError> errors = {});
-std::string EncodeProblem(const Problem& p);
+// --- Requests (wire_parse.cc) ---
 
 // POST .../outcomes: one outcome object or {"outcomes": [...]}.
 std::optional<Problem> ParseOutcomes(std::string_view body, const Limits& limits,
@@ -51,6 +35,8 @@ StatusOr<TaskDefinition> ParseStoredDefinition(std::string_view json);
 std::optional<FieldError> ParseImportLine(std::string_view line, const Limits& limits,
                                           ImportRow* out);
 
+// --- Answers (wire_encode.cc) ---
+
 std::string EncodeIngest(const IngestResult& r);
 std::string EncodeTable(const TaskState& t);
 std::string EncodeTaskInfo(const TaskState& t);
@@ -59,39 +45,9 @@ std::string EncodeTaskList(const std::optional<std::string>& robot,
                            const std::vector<TaskSummary>& tasks);
 std::string EncodeRobots(const std::vector<TaskSummary>& tasks);
 std::string EncodeSummary(const std::vector<TaskSummary>& tasks);
-
-struct DecisionAnswer {
-  std::string state;
-  double risk = 0.0;
-  std::optional<double> deadline;
-  bool explored = false;
-  int chosen = -1;  // approach index in the state's model
-  core::DecisionResult result;
-  std::vector<core::ModeInfo> outliers;  // the chosen approach's outlier modes
-  // Set when exploration chose an approach the definition names but nobody has tried: the
-  // figures are then those of the best approach, and the answer says `untried`.
-  std::optional<std::string> untried;
-};
-
-// a3pd's settings from --config FILE (JSON); unknown keys are errors.
-struct Config {
-  std::optional<std::string> listen, db, durability;
-  std::optional<std::int64_t> threads, max_body, snapshot_every, max_batch;
-  std::optional<bool> log_requests;
-};
-std::optional<std::string> ParseConfig(std::string_view text, Config* out);
-std::string EncodeDecision(const core::TaskModel& m, const DecisionAnswer& d);
+std::string EncodeDecision(const DecisionAnswer& d);
 std::string EncodePolicy(const core::TaskModel& m, double risk, const core::PolicyResult& p);
 std::string EncodeRiskCurve(const core::TaskModel& m, const core::RiskCurve& c);
-
-struct ExploreAnswer {
-  std::string state;
-  std::string approach;
-  std::string greedy;       // the approach the greedy rule chose
-  std::string greedy_rule;  // "q" or "risk"
-  bool explored = false;
-  std::vector<std::pair<std::string, double>> urgency;  // per candidate, in order
-};
 std::string EncodeExplore(const ExploreAnswer& a);
 
 struct ImportAnswer {

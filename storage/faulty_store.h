@@ -4,6 +4,7 @@
 // Thread safety: as the Store it wraps (callers serialise).
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <memory>
 
@@ -15,14 +16,17 @@ class FaultyStore final : public Store {
  public:
   explicit FaultyStore(std::unique_ptr<Store> inner) : inner_(std::move(inner)) {}
 
-  // The next `n` commits (or inserts) fail with Unavailable; 0 turns the fault off.
-  void FailCommits(int n) { fail_commits_ = n; }
-  void FailInserts(int n) { fail_inserts_ = n; }
+  // The calls that can be made to fail.
+  enum class Op { kCommit, kInsertOutcome, kWriteSnapshotRow, kAppendReportHashes, kDeleteRows };
+  // The next `n` calls of `op` fail with Unavailable (a commit that fails rolls back); 0 turns
+  // the fault off.
+  void Fail(Op op, int n) { fail_[static_cast<std::size_t>(op)] = n; }
+  void FailCommits(int n) { Fail(Op::kCommit, n); }
+  void FailInserts(int n) { Fail(Op::kInsertOutcome, n); }
 
   Status Begin() override { return inner_->Begin(); }
   Status Commit() override {
-    if (fail_commits_ > 0) {
-      --fail_commits_;
+    if (Injected(Op::kCommit)) {
       inner_->Rollback();
       return UnavailableError("injected commit failure");
     }
@@ -30,10 +34,7 @@ class FaultyStore final : public Store {
   }
   void Rollback() override { inner_->Rollback(); }
   Status InsertOutcome(LogRow* row) override {
-    if (fail_inserts_ > 0) {
-      --fail_inserts_;
-      return UnavailableError("injected insert failure");
-    }
+    if (Injected(Op::kInsertOutcome)) return UnavailableError("injected insert failure");
     return inner_->InsertOutcome(row);
   }
   Status ScanOutcomes(std::int64_t t, std::int64_t after,
@@ -50,10 +51,6 @@ class FaultyStore final : public Store {
                            const std::optional<std::string>& d) override {
     return inner_->SetTaskDefinition(t, p, d);
   }
-  Status DeleteTask(std::int64_t t) override { return inner_->DeleteTask(t); }
-  Status PutSnapshot(const SnapshotRecord& s, std::span<const std::uint64_t> h) override {
-    return inner_->PutSnapshot(s, h);
-  }
   StatusOr<std::optional<SnapshotRecord>> GetSnapshot(std::int64_t t) override {
     return inner_->GetSnapshot(t);
   }
@@ -61,7 +58,21 @@ class FaultyStore final : public Store {
                           const std::function<void(std::span<const std::uint64_t>)>& fn) override {
     return inner_->ScanReportHashes(t, fn);
   }
-  Status ClearDerived(std::int64_t t) override { return inner_->ClearDerived(t); }
+  Status Savepoint() override { return inner_->Savepoint(); }
+  Status ReleaseSavepoint() override { return inner_->ReleaseSavepoint(); }
+  void RollbackToSavepoint() override { inner_->RollbackToSavepoint(); }
+  Status WriteSnapshotRow(const SnapshotRecord& s) override {
+    if (Injected(Op::kWriteSnapshotRow)) return UnavailableError("injected snapshot failure");
+    return inner_->WriteSnapshotRow(s);
+  }
+  Status AppendReportHashes(std::int64_t t, std::span<const std::uint64_t> h) override {
+    if (Injected(Op::kAppendReportHashes)) return UnavailableError("injected hashes failure");
+    return inner_->AppendReportHashes(t, h);
+  }
+  Status DeleteRows(Rows rows, std::int64_t t) override {
+    if (Injected(Op::kDeleteRows)) return UnavailableError("injected delete failure");
+    return inner_->DeleteRows(rows, t);
+  }
   Status InsertEvents(std::span<const EventRecord> e) override { return inner_->InsertEvents(e); }
   Status DeleteEventsAfter(std::int64_t t, std::int64_t after) override {
     return inner_->DeleteEventsAfter(t, after);
@@ -71,9 +82,15 @@ class FaultyStore final : public Store {
   }
 
  private:
+  bool Injected(Op op) {
+    std::atomic<int>& left = fail_[static_cast<std::size_t>(op)];
+    int n = left.load();
+    while (n > 0 && !left.compare_exchange_weak(n, n - 1)) {
+    }
+    return n > 0;
+  }
   std::unique_ptr<Store> inner_;
-  std::atomic<int> fail_commits_{0};
-  std::atomic<int> fail_inserts_{0};
+  std::array<std::atomic<int>, 5> fail_{};
 };
 
 }  // namespace a3p::storage

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstring>
 
+#include "core/bytes.h"
 #include "storage/migrations.h"
 #include "storage/store.h"
 
@@ -247,30 +248,49 @@ class SqliteStore final : public Store {
         .Run("set task definition");
   }
 
-  Status DeleteTask(std::int64_t task_id) override {
-    for (Stmt* s :
-         {&delete_outcomes_, &delete_snapshot_, &delete_hashes_, &delete_events_, &delete_task_}) {
-      if (Status st = s->Bind(1, task_id).Run("delete task"); !st.ok()) return st;
-    }
-    return OkStatus();
+  Status Savepoint() override { return savepoint_.Run("savepoint"); }
+  Status ReleaseSavepoint() override { return release_.Run("release savepoint"); }
+  void RollbackToSavepoint() override {
+    // ROLLBACK TO keeps the savepoint open; RELEASE then ends it (and a transaction it began).
+    (void)rollback_to_.Run("rollback to savepoint");
+    (void)release_.Run("release savepoint");
   }
 
-  Status PutSnapshot(const SnapshotRecord& snap, std::span<const std::uint64_t> hashes) override {
-    if (Status s = put_snapshot_.Bind(1, snap.task_id)
-                       .Bind(2, snap.upto)
-                       .BindBlob(3, snap.data.data(), snap.data.size())
-                       .Run("put snapshot");
-        !s.ok()) {
-      return s;
+  Status DeleteRows(Rows rows, std::int64_t task_id) override {
+    Stmt* s = nullptr;
+    switch (rows) {
+      case Rows::kOutcomes:
+        s = &delete_outcomes_;
+        break;
+      case Rows::kSnapshot:
+        s = &delete_snapshot_;
+        break;
+      case Rows::kReportHashes:
+        s = &delete_hashes_;
+        break;
+      case Rows::kEvents:
+        s = &delete_events_;
+        break;
+      case Rows::kTask:
+        s = &delete_task_;
+        break;
     }
-    if (hashes.empty()) return OkStatus();
-    std::string bytes(hashes.size() * 8, '\0');
-    for (std::size_t i = 0; i < hashes.size(); ++i) {
-      for (int b = 0; b < 8; ++b)
-        bytes[i * 8 + static_cast<std::size_t>(b)] =
-            static_cast<char>((hashes[i] >> (8 * b)) & 0xff);
-    }
-    return put_hashes_.Bind(1, snap.task_id)
+    return s->Bind(1, task_id).Run("delete rows");
+  }
+
+  Status WriteSnapshotRow(const SnapshotRecord& snap) override {
+    return put_snapshot_.Bind(1, snap.task_id)
+        .Bind(2, snap.upto)
+        .BindBlob(3, snap.data.data(), snap.data.size())
+        .Run("put snapshot");
+  }
+
+  Status AppendReportHashes(std::int64_t task_id, std::span<const std::uint64_t> hashes) override {
+    std::string bytes;
+    bytes.reserve(hashes.size() * 8);
+    core::ByteWriter w(&bytes);
+    for (std::uint64_t h : hashes) w.Uint64(h);
+    return put_hashes_.Bind(1, task_id)
         .BindBlob(2, bytes.data(), bytes.size())
         .Run("put report hashes");
   }
@@ -293,27 +313,13 @@ class SqliteStore final : public Store {
     std::vector<std::uint64_t> chunk;
     int rc;
     while ((rc = scan_hashes_.Step()) == SQLITE_ROW) {
-      const std::string_view b = scan_hashes_.Blob(0);
-      chunk.resize(b.size() / 8);
-      for (std::size_t i = 0; i < chunk.size(); ++i) {
-        std::uint64_t h = 0;
-        for (int k = 0; k < 8; ++k)
-          h |= static_cast<std::uint64_t>(
-                   static_cast<unsigned char>(b[i * 8 + static_cast<std::size_t>(k)]))
-               << (8 * k);
-        chunk[i] = h;
-      }
+      core::ByteReader r(scan_hashes_.Blob(0));
+      chunk.resize(r.remaining() / 8);
+      for (std::uint64_t& h : chunk) (void)r.Uint64(&h);  // the size was checked above
       fn(chunk);
     }
     scan_hashes_.Reset();
     return FromSqlite(rc, db_, "scan report hashes");
-  }
-
-  Status ClearDerived(std::int64_t task_id) override {
-    for (Stmt* s : {&delete_snapshot_, &delete_hashes_, &delete_events_}) {
-      if (Status st = s->Bind(1, task_id).Run("clear derived"); !st.ok()) return st;
-    }
-    return OkStatus();
   }
 
   Status InsertEvents(std::span<const EventRecord> events) override {
@@ -391,6 +397,9 @@ class SqliteStore final : public Store {
         {&begin_, "BEGIN IMMEDIATE"},
         {&commit_, "COMMIT"},
         {&rollback_, "ROLLBACK"},
+        {&savepoint_, "SAVEPOINT a3p_atomic"},
+        {&release_, "RELEASE a3p_atomic"},
+        {&rollback_to_, "ROLLBACK TO a3p_atomic"},
         {&insert_,
          "INSERT INTO outcomes(task_id, state, approach, duration, episode, next_state, "
          "is_end, report_id, report_hash, at, received_ms) VALUES(?,?,?,?,?,?,?,?,?,?,?)"},
@@ -437,10 +446,10 @@ class SqliteStore final : public Store {
 
   sqlite3* db_ = nullptr;
   std::vector<Stmt*> stmts_;
-  Stmt begin_, commit_, rollback_, insert_, scan_, count_, tasks_, insert_robot_, insert_task_,
-      find_task_, set_definition_, delete_outcomes_, delete_snapshot_, delete_hashes_,
-      delete_events_, delete_task_, put_snapshot_, put_hashes_, get_snapshot_, scan_hashes_,
-      insert_event_, delete_events_after_, events_;
+  Stmt begin_, commit_, rollback_, savepoint_, release_, rollback_to_, insert_, scan_, count_,
+      tasks_, insert_robot_, insert_task_, find_task_, set_definition_, delete_outcomes_,
+      delete_snapshot_, delete_hashes_, delete_events_, delete_task_, put_snapshot_, put_hashes_,
+      get_snapshot_, scan_hashes_, insert_event_, delete_events_after_, events_;
 };
 
 }  // namespace

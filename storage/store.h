@@ -2,8 +2,13 @@
 // log order); tables are derived from it, so snapshots and events can always be rebuilt.
 //
 // REQUIRES: one caller at a time (the daemon serialises all calls with one mutex); the
-// implementation is not safe for concurrent use. Writes between Begin() and Commit() are
-// atomic: after a failed Commit (or a Rollback) none of them is stored.
+// implementation is not safe for concurrent use.
+//
+// Atomicity: writes between Begin() and Commit() are atomic: after a failed Commit (or a
+// Rollback) none of them is stored. Every other write is atomic on its own, inside or outside
+// a transaction: the primitives are one statement each, and the operations made of several
+// (PutSnapshot, DeleteTask, ClearDerived) are implemented once, here, inside a savepoint over
+// the primitives, so a failure (or a crash) between their statements leaves nothing half done.
 #pragma once
 
 #include <cstdint>
@@ -88,24 +93,42 @@ class Store {
                                           const std::string& profile, std::int64_t now_ms) = 0;
   virtual Status SetTaskDefinition(std::int64_t task_id, const std::string& profile,
                                    const std::optional<std::string>& definition) = 0;
-  // Drops the task with its log, snapshots and events.
-  virtual Status DeleteTask(std::int64_t task_id) = 0;
+  // Drops the task with its log, snapshots and events. Atomic.
+  Status DeleteTask(std::int64_t task_id);
 
   // Replaces the task's snapshot and appends the report-id hashes logged since the previous one.
-  virtual Status PutSnapshot(const SnapshotRecord& snapshot,
-                             std::span<const std::uint64_t> new_report_hashes) = 0;
+  // Atomic: a snapshot is never stored without the hashes it covers.
+  Status PutSnapshot(const SnapshotRecord& snapshot,
+                     std::span<const std::uint64_t> new_report_hashes);
   virtual StatusOr<std::optional<SnapshotRecord>> GetSnapshot(std::int64_t task_id) = 0;
   // The report-id hashes of the task's snapshots, oldest first.
   virtual Status ScanReportHashes(
       std::int64_t task_id, const std::function<void(std::span<const std::uint64_t>)>& fn) = 0;
   // Forgets everything derived from the log (snapshots, hashes, events): a rebuild starts here.
-  virtual Status ClearDerived(std::int64_t task_id) = 0;
+  // Atomic.
+  Status ClearDerived(std::int64_t task_id);
+
+  // Primitives of the composite operations above: one statement each. Savepoints nest inside
+  // an open transaction and make one of their own outside it.
+  virtual Status Savepoint() = 0;
+  virtual Status ReleaseSavepoint() = 0;
+  virtual void RollbackToSavepoint() = 0;
+  virtual Status WriteSnapshotRow(const SnapshotRecord& snapshot) = 0;
+  virtual Status AppendReportHashes(std::int64_t task_id,
+                                    std::span<const std::uint64_t> hashes) = 0;
+  enum class Rows { kOutcomes, kSnapshot, kReportHashes, kEvents, kTask };
+  // Deletes the task's rows of one kind (kTask: the task itself).
+  virtual Status DeleteRows(Rows rows, std::int64_t task_id) = 0;
 
   virtual Status InsertEvents(std::span<const EventRecord> events) = 0;
   // Drops the task's events caused by log ids > after (a replay of the tail makes them again).
   virtual Status DeleteEventsAfter(std::int64_t task_id, std::int64_t after) = 0;
   // The task's most recent `limit` events, oldest first.
   virtual StatusOr<std::vector<EventRecord>> Events(std::int64_t task_id, std::int64_t limit) = 0;
+
+ private:
+  // Runs `body` inside a savepoint: released when it succeeds, rolled back when it fails.
+  Status Atomically(const std::function<Status()>& body);
 };
 
 // Opens (creating if needed) the SQLite database at `path` and migrates it to the current schema.

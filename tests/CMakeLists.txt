@@ -3,10 +3,8 @@ a3p_add_test(corridor_test SOURCES corridor_test.cc domains_test.cc LIBS a3p::ex
 
 # Integration tests: the real a3pd on a temporary database and a free port, over HTTP. Every
 # response they receive is validated against schemas/ by tests/schema/validate.mjs (Ajv).
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(HTTPLIB_CLIENT REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(a3p_daemon_harness STATIC daemon.cc)
-target_link_libraries(a3p_daemon_harness PUBLIC PkgConfig::HTTPLIB_CLIENT nlohmann_json::nlohmann_json
+target_link_libraries(a3p_daemon_harness PUBLIC PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
                       GTest::gtest a3p::base a3p::sim PRIVATE a3p::warnings)
 target_compile_definitions(a3p_daemon_harness PUBLIC A3P_DAEMON_PATH="$<TARGET_FILE:a3pd>"
                            A3P_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -19,6 +17,9 @@ set_tests_properties(SchemaTest.OpenApiOperationsHaveTheirSchemas PROPERTIES LAB
 
 a3p_add_test(clients_test SOURCES clients_test.cc LIBS a3p_daemon_harness a3p::client a3p::experiment
              LABELS e2e)
-target_compile_definitions(clients_test PRIVATE A3P_CORRIDOR_PATH="$<TARGET_FILE:a3p-corridor>"
-                           A3P_REPRODUCE_PATH="$<TARGET_FILE:reproduce>")
-add_dependencies(clients_test a3p-corridor reproduce)
+target_compile_definitions(clients_test PRIVATE A3P_CORRIDOR_PATH="$<TARGET_FILE:a3p-corridor>")
+add_dependencies(clients_test a3p-corridor)
+if(TARGET reproduce)  # A3P_BUILD_BENCH
+  target_compile_definitions(clients_test PRIVATE A3P_REPRODUCE_PATH="$<TARGET_FILE:reproduce>")
+  add_dependencies(clients_test reproduce)
+endif()

@@ -80,6 +80,9 @@ TEST(ClientsTest, OverHttpTheSameSeedLearnsTheSameTableAsInProcess) {
 }
 
 TEST(ClientsTest, ReproductionOverHttpWritesTheSameResultsAsInProcess) {
+#ifndef A3P_REPRODUCE_PATH
+  GTEST_SKIP() << "bench/reproduce is not built (A3P_BUILD_BENCH=OFF)";
+#else
   TempDir dir;
   Daemon d((dir.path() / "a3p.db").string());
   const std::string http = (dir.path() / "http").string(), local = (dir.path() / "local").string();
@@ -101,6 +104,7 @@ TEST(ClientsTest, ReproductionOverHttpWritesTheSameResultsAsInProcess) {
     EXPECT_EQ(a[key], b[key]) << key;
   }
   EXPECT_TRUE(std::filesystem::exists(http + "/fig5_entries.dat"));
+#endif
 }
 
 TEST(ClientsTest, MachineKeepsRunningWhileTheDaemonIsDownAndDeliversEveryStepOnce) {

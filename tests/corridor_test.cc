@@ -1,4 +1,4 @@
-// The paper's corridor (SPEC §6) end to end in process: what issue #2 says must hold.
+// The paper's corridor (docs/contract.md §6) end to end in process: what issue #2 says must hold.
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -2,6 +2,7 @@
 # Used by the in-process reproduction and by the simulator clients; it does not link core.
 add_library(a3p_sim domain.cc sampler.cc report.cc)
 add_library(a3p::sim ALIAS a3p_sim)
+target_include_directories(a3p_sim PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(a3p_sim PUBLIC a3p::base PRIVATE nlohmann_json::nlohmann_json a3p::warnings)
 target_compile_definitions(a3p_sim PUBLIC A3P_DOMAINS_DIR="${PROJECT_SOURCE_DIR}/domains")
 

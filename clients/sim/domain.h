@@ -2,7 +2,7 @@
 //
 // A domain is the ground truth a simulator draws from: per learning state, per approach, the true
 // outcome modes (probability, N(mean, sd)) and where the approach leads; plain states have one
-// duration distribution. The corridor of SPEC §6 is domains/corridor.json.
+// duration distribution. The corridor of docs/contract.md §6 is domains/corridor.json.
 //
 // Thread safety: an immutable value once parsed.
 #pragma once

@@ -38,7 +38,7 @@ struct PairError {
 };
 
 PairError ErrorsOf(const StateSpec& s, const ApproachSpec& a, const std::vector<ModeEstimate>& est);
-// Whether true mode `mode` of an approach is an outlier mode (SPEC §1).
+// Whether true mode `mode` of an approach is an outlier mode (docs/contract.md §1).
 bool IsTrueOutlier(const ApproachSpec& a, int mode);
 // The checkpoints at which entries are recorded: every 10 episodes to 1000, then every 1000.
 bool IsCheckpoint(std::int64_t episode);

@@ -6,3 +6,6 @@ target_link_libraries(a3p PRIVATE a3p::client nlohmann_json::nlohmann_json a3p::
 # docs/examples/fig2.cc: the paper's Fig. 2 in the client library, kept compiling.
 add_executable(fig2_example ${PROJECT_SOURCE_DIR}/docs/examples/fig2.cc)
 target_link_libraries(fig2_example PRIVATE a3p::client a3p::warnings)
+foreach(tool a3p a3p-corridor)
+  target_include_directories(${tool} PRIVATE ${PROJECT_SOURCE_DIR})  # clients/tools/print_table.h
+endforeach()

@@ -1,4 +1,4 @@
-// a3p: the command-line client of a3pd, for people and scripts (SPEC §7).
+// a3p: the command-line client of a3pd, for people and scripts (docs/contract.md §7).
 #include <unistd.h>
 
 #include <cstdio>

@@ -1,4 +1,4 @@
-// a3p-corridor: the corridor simulator, a client of a3pd over HTTP (SPEC §7).
+// a3p-corridor: the corridor simulator, a client of a3pd over HTTP (docs/contract.md §7).
 //
 //   a3p-corridor [--server URL] [--robot ID] [--task ID] [--episodes N] [--seed S]
 //                [--domain FILE] [--robots N] [--quiet]

@@ -1,0 +1,75 @@
+#include "server/config.h"
+
+#include <cstdlib>
+#include <nlohmann/json.hpp>
+
+namespace a3p::server {
+
+std::optional<std::string> ApplyConfigFile(std::string_view text,
+                                           const std::function<bool(std::string_view)>& given,
+                                           DaemonSettings* s) {
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return "the config file must be a JSON object";
+  for (const auto& [k, v] : j.items()) {
+    const std::string at = "/" + k;
+    auto str = [&](std::string* f) -> std::optional<std::string> {
+      if (!v.is_string()) return at + " must be a string";
+      if (!given(k)) *f = v.get<std::string>();
+      return std::nullopt;
+    };
+    auto positive = [&](auto* f) -> std::optional<std::string> {
+      if (!v.is_number_integer() || v.get<std::int64_t>() <= 0)
+        return at + " must be a positive integer";
+      if (!given(k)) *f = static_cast<std::remove_reference_t<decltype(*f)>>(v.get<std::int64_t>());
+      return std::nullopt;
+    };
+    std::optional<std::string> e;
+    if (k == "listen") {
+      e = str(&s->listen);
+    } else if (k == "db") {
+      e = str(&s->db);
+    } else if (k == "durability") {
+      e = str(&s->store.durability);
+    } else if (k == "threads") {
+      e = positive(&s->http.threads);
+    } else if (k == "max_body") {
+      e = positive(&s->http.limits.max_body);
+    } else if (k == "snapshot_every") {
+      e = positive(&s->service.snapshot_every);
+    } else if (k == "max_batch") {
+      e = positive(&s->http.limits.max_batch);
+    } else if (k == "log_requests") {
+      if (!v.is_boolean()) return at + " must be true or false";
+      if (!given(k)) s->http.log_requests = v.get<bool>();
+    } else {
+      e = at + " is not a known setting";
+    }
+    if (e) return e;
+  }
+  return std::nullopt;
+}
+
+std::optional<std::string> CheckSettings(const DaemonSettings& s) {
+  std::string host;
+  int port = 0;
+  if (!SplitListen(s.listen, &host, &port))
+    return "--listen needs HOST:PORT, got '" + s.listen + "'";
+  if (s.store.durability != "normal" && s.store.durability != "full")
+    return "--durability is normal or full";
+  return std::nullopt;
+}
+
+bool SplitListen(const std::string& listen, std::string* host, int* port) {
+  const auto colon = listen.rfind(':');
+  if (colon == std::string::npos || colon == 0) return false;
+  *host = listen.substr(0, colon);
+  if (host->size() > 2 && host->front() == '[' && host->back() == ']')
+    *host = host->substr(1, host->size() - 2);
+  char* end = nullptr;
+  const long p = std::strtol(listen.c_str() + colon + 1, &end, 10);
+  if (end == listen.c_str() + colon + 1 || *end != '\0' || p < 0 || p > 65535) return false;
+  *port = static_cast<int>(p);
+  return true;
+}
+
+}  // namespace a3p::server

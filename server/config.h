@@ -1,0 +1,49 @@
+// a3pd's settings. Every default is defined once, in the option structs of the layer it
+// configures (HttpOptions, Limits, ServiceOptions, StoreOptions) and the members below; the
+// command line (server/main.cc, CLI11) is built on these values, so `a3pd --help` prints them.
+//
+// Precedence: a flag, then the environment (A3P_LISTEN, A3P_DB), then --config FILE (a JSON
+// object), then the default.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "server/http_server.h"
+#include "server/service.h"
+#include "storage/store.h"
+
+namespace a3p::server {
+
+struct DaemonSettings {
+  std::string listen = "127.0.0.1:7433";  // HOST:PORT; port 0 picks a free one
+  std::string db = "./a3p.db";
+  std::optional<std::string> config;  // --config FILE
+  bool rebuild = false;
+  HttpOptions http;
+  ServiceOptions service;
+  storage::StoreOptions store;
+};
+
+// The keys a config file may set, each named as its flag without the dashes (log_requests is the
+// inverse of --no-request-log).
+inline constexpr std::string_view kConfigKeys[] = {"listen",         "db",          "threads",
+                                                   "max_body",       "max_batch",   "durability",
+                                                   "snapshot_every", "log_requests"};
+
+// Applies a config file's JSON object to `s`, skipping the keys for which `given(key)` says a
+// flag or the environment set them already. The reason when the file is not valid (not an
+// object, an unknown key, a value of the wrong type).
+std::optional<std::string> ApplyConfigFile(std::string_view text,
+                                           const std::function<bool(std::string_view)>& given,
+                                           DaemonSettings* s);
+
+// Checks the merged settings; the reason when they are not valid.
+std::optional<std::string> CheckSettings(const DaemonSettings& s);
+
+// Splits HOST:PORT ([v6]:PORT too); false when it is not that.
+bool SplitListen(const std::string& listen, std::string* host, int* port);
+
+}  // namespace a3p::server

@@ -1,0 +1,41 @@
+// What a handler sees of a request and fills in of its answer: no transport types, so handlers
+// are plain functions of values (server/handlers.h); server/http_server.cc translates.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "server/problem.h"
+
+namespace a3p::server {
+
+// Feeds the body to `sink` chunk by chunk until it is read or `sink` returns false; false when
+// the body was not read to its end.
+using BodyReader = std::function<bool(const std::function<bool(const char*, std::size_t)>& sink)>;
+
+struct Request {
+  std::string method;
+  std::string path;
+  const std::multimap<std::string, std::string>* query = nullptr;  // decoded, sorted by name
+  std::string media_type;        // of the body: lower case, without parameters
+  std::vector<std::string> ids;  // path ids, in the route pattern's order
+  std::string body;              // read by the dispatcher unless the route streams it
+  BodyReader read_body;          // routes that stream their body only
+};
+
+struct Reply {
+  int status = 200;
+  std::string body;
+  std::string type = "application/json";
+  bool close = false;     // the request's body was not read to its end: close the connection
+  bool no_store = false;  // the answer is not a function of the task's version (random draws)
+  std::vector<std::pair<std::string, std::string>> headers;
+
+  void Problem(const server::Problem& p);
+  void Error(const Status& s) { Problem(ProblemFrom(s)); }
+};
+
+}  // namespace a3p::server

@@ -1,0 +1,47 @@
+// The API's handlers: one member per route of server/routes.h. By the time one runs, the route
+// and its path ids are valid, unknown query parameters refused, and a JSON body read (or, for a
+// streamed route, ready to read). Each reads its parameters (server/query_params.h), calls the
+// Service or the model queries (server/queries.h), and fills the Reply: its answer, or its
+// problem. Definitions: handlers.cc (health, listings, tasks, writes), model_handlers.cc
+// (decision, explore, policy, risk curve), import_handler.cc (the streamed import).
+#pragma once
+
+#include "server/exchange.h"
+#include "server/limits.h"
+#include "server/metrics.h"
+#include "server/service.h"
+
+namespace a3p::server {
+
+class Handlers {
+ public:
+  Handlers(Service* service, Metrics* metrics, const Limits& limits)
+      : service_(service), metrics_(metrics), limits_(limits) {}
+
+  void Healthz(Request& q, Reply& r);
+  void Readyz(Request& q, Reply& r);
+  void MetricsText(Request& q, Reply& r);
+  void Robots(Request& q, Reply& r);
+  void Summary(Request& q, Reply& r);
+  void TaskList(Request& q, Reply& r);
+  void PutTask(Request& q, Reply& r);
+  void GetTask(Request& q, Reply& r);
+  void DeleteTask(Request& q, Reply& r);
+  void PostOutcomes(Request& q, Reply& r);
+  void PostEpisode(Request& q, Reply& r);
+  void GetTable(Request& q, Reply& r);
+  void GetHistory(Request& q, Reply& r);
+  void GetDecision(Request& q, Reply& r);
+  void GetExplore(Request& q, Reply& r);
+  void GetPolicy(Request& q, Reply& r);
+  void GetRiskCurve(Request& q, Reply& r);
+  void Import(Request& q, Reply& r);
+
+ private:
+  void Ingest(Request& q, std::vector<StepIn> steps, Reply& r);
+  Service* service_;
+  Metrics* metrics_;
+  Limits limits_;
+};
+
+}  // namespace a3p::server

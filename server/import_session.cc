@@ -1,0 +1,129 @@
+#include "server/import_session.h"
+
+#include "server/service.h"
+
+namespace a3p::server {
+
+ImportSession::ImportSession(Service* s) : service_(s), lock_(s->store_mu_) {
+  open_ = service_->store_->Begin().ok();
+}
+
+ImportSession::~ImportSession() {
+  if (open_) Abort();
+}
+
+StatusOr<ImportSession::Task*> ImportSession::TaskOf(const std::string& robot,
+                                                     const std::string& task) {
+  // Rows come in runs of one task: look the task up only when it changes.
+  if (last_ != nullptr && last_->staged->robot == robot && last_->staged->task == task) {
+    return last_;
+  }
+  auto key = std::make_pair(robot, task);
+  auto it = tasks_.find(key);
+  if (it == tasks_.end()) {
+    Service& s = *service_;
+    ASSIGN_OR_RETURN(const storage::TaskRecord rec,
+                     s.store_->EnsureTask(robot, task, "robust", s.options_.clock()));
+    Task t{rec.id, s.Find(robot, task), NewTaskState(rec), std::nullopt};
+    if (t.live) {
+      std::lock_guard<std::mutex> tl(t.live->mu);
+      static_cast<TaskMemory&>(*t.staged) = t.live->Clone();
+      t.staged->definition = t.live->definition;
+      t.staged->created_ms = t.live->created_ms;
+    }
+    it = tasks_.emplace(std::move(key), std::move(t)).first;
+  }
+  last_ = &it->second;
+  return last_;
+}
+
+// Whether the row's report id is known: in the live task, applied to the staged memory already,
+// or the row held back.
+bool ImportSession::Seen(const Task& task, const storage::LogRow& row) const {
+  if (!row.report_id) return false;
+  if (task.live) {
+    std::lock_guard<std::mutex> tl(task.live->mu);
+    if (task.live->ids.Contains(row.report_hash)) return true;
+  }
+  return task.staged->ids.Contains(row.report_hash) ||
+         (task.held && task.held->report_id && task.held->report_hash == row.report_hash);
+}
+
+Status ImportSession::Add(ImportRow in) {
+  if (!open_) return UnavailableError("the import's transaction could not be opened");
+  ASSIGN_OR_RETURN(Task* const task, TaskOf(in.robot, in.task));
+  if ((result_.accepted & 1023) == 0) now_ms_ = service_->options_.clock();
+  storage::LogRow r = ToLogRow(std::move(in.step), task->id, now_ms_);
+  if (Seen(*task, r)) {
+    ++result_.duplicates;
+    return OkStatus();
+  }
+  if (task->held) {
+    if (task->held->episode != r.episode) task->held->end = true;  // the next row left the episode
+    RETURN_IF_ERROR(Insert(*task, *task->held));
+    task->held.reset();
+  }
+  if (r.episode && !r.end) {
+    task->held = std::move(r);
+    return OkStatus();
+  }
+  return Insert(*task, r);
+}
+
+Status ImportSession::Insert(Task& task, storage::LogRow& row) {
+  RETURN_IF_ERROR(service_->store_->InsertOutcome(&row));
+  service_->ApplyRow(*task.staged, row, &events_);
+  ++result_.accepted;
+  return OkStatus();
+}
+
+void ImportSession::Abort() {
+  if (!open_) return;
+  service_->store_->Rollback();
+  open_ = false;
+  lock_.unlock();
+}
+
+StatusOr<ImportResult> ImportSession::Finish() {
+  if (!open_) return UnavailableError("the import's transaction is not open");
+  Service& s = *service_;
+  for (auto& [key, task] : tasks_) {
+    if (!task.held) continue;
+    task.held->end = true;  // the import ends every episode it holds open
+    if (Status st = Insert(task, *task.held); !st.ok()) {
+      Abort();
+      return st;
+    }
+    task.held.reset();
+  }
+  if (Status st = s.store_->Commit(); !st.ok()) {
+    Abort();
+    return st;
+  }
+  open_ = false;
+  // Committed: the staged memories become the tasks' own.
+  for (auto& [key, task] : tasks_) {
+    std::shared_ptr<TaskState> t = task.live ? task.live : s.Find(key.first, key.second);
+    TaskState& staged = *task.staged;
+    if (!t) {
+      t = NewTaskState({task.id, key.first, key.second, "robust", std::nullopt, staged.created_ms});
+      s.Publish(t);
+    }
+    std::lock_guard<std::mutex> tl(t->mu);
+    static_cast<TaskMemory&>(*t) = std::move(static_cast<TaskMemory&>(staged));
+    if (t->ids.size() == 0) {
+      t->ids = std::move(staged.ids);  // the common case, a first import: no rehashing
+    } else {
+      for (std::uint64_t h : staged.new_ids) t->ids.Insert(h);
+    }
+    t->new_ids.insert(t->new_ids.end(), staged.new_ids.begin(), staged.new_ids.end());
+    t->version = s.next_version_++;
+    s.SnapshotIfDue(*t);
+  }
+  s.StoreEvents(events_);
+  result_.tasks = static_cast<std::int64_t>(tasks_.size());
+  lock_.unlock();
+  return result_;
+}
+
+}  // namespace a3p::server

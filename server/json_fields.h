@@ -1,0 +1,100 @@
+// Reading JSON request bodies field by field, for the parsers of server/wire.h: a depth check
+// before the recursive parser sees the text, and typed field readers that record one error per
+// field with its JSON pointer. Internal to server/.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "server/limits.h"
+#include "server/problem.h"
+#include "server/validate.h"
+
+namespace a3p::server::wire {
+
+using nlohmann::json;
+
+// The deepest nesting of a JSON text, counted outside strings.
+int Depth(std::string_view s);
+// Parses a body (non-throwing) after checking its depth; the problem when it is not JSON.
+std::optional<Problem> ParseJson(std::string_view body, const Limits& limits, json* out);
+// `base` + "/" + `key`, escaped as RFC 6901 says.
+std::string Ptr(const std::string& base, std::string_view key);
+
+// Field readers: each records at most one error per field.
+class Fields {
+ public:
+  Fields(const json& obj, std::string base, std::vector<FieldError>* errors)
+      : obj_(obj), base_(std::move(base)), errors_(errors) {}
+
+  // Rejects members not in `known` (typos must not pass silently).
+  void Only(std::initializer_list<std::string_view> known) {
+    for (const auto& [k, v] : obj_.items()) {
+      bool ok = false;
+      for (std::string_view n : known) ok |= k == n;
+      if (!ok) Error(k, "is not a known field");
+    }
+  }
+  std::optional<std::string> Id(std::string_view key, bool required) {
+    return String(
+        key, required, [](std::string_view s) { return ValidId(s); }, kIdRule);
+  }
+  std::optional<std::string> String(std::string_view key, bool required,
+                                    bool (*valid)(std::string_view), const char* rule) {
+    const auto it = obj_.find(key);
+    if (it == obj_.end()) {
+      if (required) Error(key, "is required");
+      return std::nullopt;
+    }
+    if (!it->is_string()) {
+      Error(key, "must be a string");
+      return std::nullopt;
+    }
+    const std::string& s = it->get_ref<const std::string&>();
+    if (!valid(s)) {
+      Error(key, rule);
+      return std::nullopt;
+    }
+    return s;
+  }
+  std::optional<double> Duration(std::string_view key) {
+    const auto it = obj_.find(key);
+    if (it == obj_.end()) {
+      Error(key, "is required");
+      return std::nullopt;
+    }
+    if (!it->is_number()) {
+      Error(key, "must be a number of seconds");
+      return std::nullopt;
+    }
+    const double d = it->get<double>();
+    if (auto why = DurationProblem(d)) {
+      Error(key, *why);
+      return std::nullopt;
+    }
+    return d;
+  }
+  std::optional<bool> Bool(std::string_view key) {
+    const auto it = obj_.find(key);
+    if (it == obj_.end()) return std::nullopt;
+    if (!it->is_boolean()) {
+      Error(key, "must be true or false");
+      return std::nullopt;
+    }
+    return it->get<bool>();
+  }
+  void Error(std::string_view key, std::string message) {
+    errors_->push_back({Ptr(base_, key), std::move(message)});
+  }
+  const std::string& base() const { return base_; }
+
+ private:
+  const json& obj_;
+  std::string base_;
+  std::vector<FieldError>* errors_;
+};
+
+}  // namespace a3p::server::wire

@@ -1,0 +1,42 @@
+#include "storage/store.h"
+
+namespace a3p::storage {
+
+Status Store::Atomically(const std::function<Status()>& body) {
+  RETURN_IF_ERROR(Savepoint());
+  if (Status s = body(); !s.ok()) {
+    RollbackToSavepoint();
+    return s;
+  }
+  return ReleaseSavepoint();
+}
+
+Status Store::DeleteTask(std::int64_t task_id) {
+  return Atomically([&]() -> Status {
+    for (Rows r :
+         {Rows::kOutcomes, Rows::kSnapshot, Rows::kReportHashes, Rows::kEvents, Rows::kTask}) {
+      RETURN_IF_ERROR(DeleteRows(r, task_id));
+    }
+    return OkStatus();
+  });
+}
+
+Status Store::PutSnapshot(const SnapshotRecord& snapshot,
+                          std::span<const std::uint64_t> new_report_hashes) {
+  return Atomically([&]() -> Status {
+    RETURN_IF_ERROR(WriteSnapshotRow(snapshot));
+    if (new_report_hashes.empty()) return OkStatus();
+    return AppendReportHashes(snapshot.task_id, new_report_hashes);
+  });
+}
+
+Status Store::ClearDerived(std::int64_t task_id) {
+  return Atomically([&]() -> Status {
+    for (Rows r : {Rows::kSnapshot, Rows::kReportHashes, Rows::kEvents}) {
+      RETURN_IF_ERROR(DeleteRows(r, task_id));
+    }
+    return OkStatus();
+  });
+}
+
+}  // namespace a3p::storage

@@ -9,7 +9,8 @@ if(NOT A3P_BUILD_BENCH)
 endif()
 
 add_executable(reproduce reproduce.cc)
-target_link_libraries(reproduce PRIVATE a3p::experiment nlohmann_json::nlohmann_json a3p::warnings)
+target_link_libraries(reproduce PRIVATE a3p::experiment nlohmann_json::nlohmann_json CLI11::CLI11
+                      a3p::warnings)
 
 find_package(benchmark QUIET)
 if(benchmark_FOUND)
@@ -23,5 +24,5 @@ add_executable(minimal_server minimal_server.cc)
 target_link_libraries(minimal_server PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 add_executable(http_bench http_bench.cc)
 target_link_libraries(http_bench PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
-                      SQLite::SQLite3 a3p::sim Threads::Threads)
+                      SQLite::SQLite3 a3p::sim Threads::Threads CLI11::CLI11)
 add_dependencies(http_bench a3pd minimal_server)

@@ -31,6 +31,7 @@
 #include <thread>
 #include <vector>
 
+#include "a3p/command_line.h"
 #include "clients/sim/sampler.h"
 
 namespace {
@@ -295,26 +296,18 @@ double RawSqliteRowsPerSecond(const std::string& csv, const std::string& db) {
 int main(int argc, char** argv) {
   double seconds = 5;
   long grow_to = 10'000'000, import_rows = 1'000'000, startup_outcomes = 10'000'000;
-  for (int i = 1; i < argc; ++i) {
-    const std::string f = argv[i];
-    auto next = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
-    if (f == "--seconds")
-      seconds = std::stod(next());
-    else if (f == "--grow-to")
-      grow_to = std::stol(next());
-    else if (f == "--import-rows")
-      import_rows = std::stol(next());
-    else if (f == "--startup-outcomes")
-      startup_outcomes = std::stol(next());
-    else if (f == "--quick")
-      seconds = 2, grow_to = 500'000, import_rows = 200'000, startup_outcomes = 1'000'000;
-    else {
-      std::fprintf(stderr,
-                   "usage: http_bench [--seconds S] [--grow-to N] [--import-rows N] "
-                   "[--startup-outcomes N] [--quick]\n");
-      return 2;
-    }
-  }
+  bool quick = false;
+  CLI::App app{"http_bench: a3pd against a minimal cpp-httplib server, measured in one run",
+               "http_bench"};
+  app.add_option("--seconds", seconds, "seconds per load phase")->capture_default_str();
+  app.add_option("--grow-to", grow_to, "outcomes the growth phase stores")->capture_default_str();
+  app.add_option("--import-rows", import_rows, "rows of the import phase")->capture_default_str();
+  app.add_option("--startup-outcomes", startup_outcomes,
+                 "outcomes logged before the start-up phase")
+      ->capture_default_str();
+  app.add_flag("--quick", quick, "a short run: 2 s, 500,000 / 200,000 / 1,000,000");
+  a3p::ParseOrExit(app, argc, argv);
+  if (quick) seconds = 2, grow_to = 500'000, import_rows = 200'000, startup_outcomes = 1'000'000;
   const fs::path bin = fs::path(argv[0]).parent_path();
   const fs::path dir = fs::temp_directory_path() / ("a3p_bench_" + std::to_string(::getpid()));
   fs::create_directories(dir);

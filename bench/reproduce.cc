@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "a3p/command_line.h"
 #include "bench/experiment.h"
 #include "clients/sim/report.h"
 
@@ -37,54 +38,27 @@ struct Args {
   std::string domain = a3p::sim::BundledDomainPath("corridor");
 };
 
-[[noreturn]] void Usage(const char* why) {
-  std::fprintf(stderr,
-               "reproduce: %s\nusage: reproduce [--out DIR] [--seeds N] [--episodes N] "
-               "[--profile paper|robust|both] [--policy-episodes N] [--domain FILE]\n",
-               why);
-  std::exit(2);
-}
-
-std::int64_t PositiveInt(const char* flag, const char* v) {
-  char* end = nullptr;
-  const long long x = std::strtoll(v, &end, 10);
-  if (end == v || *end != '\0' || x <= 0)
-    Usage((std::string(flag) + " needs a positive integer").c_str());
-  return x;
-}
-
 Args Parse(int argc, char** argv) {
   Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string f = argv[i];
-    if (f == "--help" || f == "-h") {
-      std::printf(
-          "usage: reproduce [--out DIR] [--seeds N] [--episodes N] [--profile "
-          "paper|robust|both] [--policy-episodes N] [--domain FILE]\n");
-      std::exit(0);
-    }
-    if (i + 1 >= argc) Usage((f + " needs a value").c_str());
-    const char* v = argv[++i];
-    if (f == "--out") {
-      a.out = v;
-    } else if (f == "--seeds") {
-      a.seeds = static_cast<int>(PositiveInt("--seeds", v));
-    } else if (f == "--episodes") {
-      a.episodes = PositiveInt("--episodes", v);
-    } else if (f == "--policy-episodes") {
-      a.policy_episodes = PositiveInt("--policy-episodes", v);
-    } else if (f == "--domain") {
-      a.domain = v;
-    } else if (f == "--profile") {
-      const std::string p = v;
-      if (p == "both") continue;
-      const auto parsed = a3p::core::ParseProfile(p);
-      if (!parsed) Usage("--profile is paper, robust or both");
-      a.profiles = {*parsed};
-    } else {
-      Usage(("unknown flag " + f).c_str());
-    }
-  }
+  std::string profile = "both";
+  CLI::App app{"reproduce: the paper's corridor experiment in process (docs/reproduction.md)",
+               "reproduce"};
+  app.add_option("--out", a.out, "the results' folder")->capture_default_str();
+  app.add_option("--seeds", a.seeds, "seeds per profile")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--episodes", a.episodes, "learning episodes per seed")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--policy-episodes", a.policy_episodes, "episodes each policy is run")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--profile", profile, "the learning profiles")
+      ->check(CLI::IsMember({"paper", "robust", "both"}))
+      ->capture_default_str();
+  app.add_option("--domain", a.domain, "domain file (docs/domains.md)")->capture_default_str();
+  a3p::ParseOrExit(app, argc, argv);
+  if (profile != "both") a.profiles = {*a3p::core::ParseProfile(profile)};
   return a;
 }
 

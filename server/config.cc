@@ -10,7 +10,11 @@ std::optional<std::string> ApplyConfigFile(std::string_view text,
                                            DaemonSettings* s) {
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.is_object()) return "the config file must be a JSON object";
-  for (const auto& [k, v] : j.items()) {
+  for (const auto& item : j.items()) {
+    // Named copies, not structured bindings: lambdas below use them (clang 14 cannot capture
+    // structured bindings).
+    const std::string& k = item.key();
+    const nlohmann::json& v = item.value();
     const std::string at = "/" + k;
     auto str = [&](std::string* f) -> std::optional<std::string> {
       if (!v.is_string()) return at + " must be a string";

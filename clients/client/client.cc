@@ -9,36 +9,14 @@
 #include <thread>
 #include <unordered_map>
 
+#include "a3p/errors.h"
+
 namespace a3p::client {
 namespace {
 
 using nlohmann::json;
 
 std::atomic<std::uint64_t> g_next_id{1};
-
-StatusCode CodeFromName(const std::string& name, int http) {
-  static const std::pair<const char*, StatusCode> kNames[] = {
-      {"invalid_argument", StatusCode::kInvalidArgument},
-      {"not_found", StatusCode::kNotFound},
-      {"already_exists", StatusCode::kAlreadyExists},
-      {"failed_precondition", StatusCode::kFailedPrecondition},
-      {"out_of_range", StatusCode::kOutOfRange},
-      {"resource_exhausted", StatusCode::kResourceExhausted},
-      {"unavailable", StatusCode::kUnavailable},
-      {"deadline_exceeded", StatusCode::kDeadlineExceeded},
-      {"data_loss", StatusCode::kDataLoss},
-      {"unimplemented", StatusCode::kUnimplemented},
-  };
-  for (const auto& [n, c] : kNames) {
-    if (name == n) return c;
-  }
-  if (http == 404) return StatusCode::kNotFound;
-  if (http == 409) return StatusCode::kFailedPrecondition;
-  if (http == 413) return StatusCode::kResourceExhausted;
-  if (http == 503) return StatusCode::kUnavailable;
-  if (http >= 400 && http < 500) return StatusCode::kInvalidArgument;
-  return StatusCode::kInternal;
-}
 
 Status FromAnswer(const httplib::Result& r) {
   if (!r) return UnavailableError("no answer from the daemon: " + httplib::to_string(r.error()));
@@ -58,7 +36,7 @@ Status FromAnswer(const httplib::Result& r) {
       }
     }
   }
-  return {CodeFromName(code, r->status), msg};
+  return {StatusCodeOfAnswer(code, r->status), msg};
 }
 
 double Num(const json& j, const char* k) {

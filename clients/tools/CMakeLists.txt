@@ -9,3 +9,5 @@ target_link_libraries(fig2_example PRIVATE a3p::client a3p::warnings)
 foreach(tool a3p a3p-corridor)
   target_include_directories(${tool} PRIVATE ${PROJECT_SOURCE_DIR})  # clients/tools/print_table.h
 endforeach()
+target_link_libraries(a3p-corridor PRIVATE CLI11::CLI11)
+target_link_libraries(a3p PRIVATE CLI11::CLI11)

@@ -9,31 +9,12 @@
 #include <vector>
 
 #include "a3p/client.h"
+#include "a3p/command_line.h"
 #include "clients/tools/print_table.h"
 
 namespace {
 
 using namespace a3p;
-
-constexpr const char* kUsage = R"(usage: a3p [--server URL] [--json] COMMAND [options]
-
-commands:
-  import FILE [--mode strict|skip]     stream a .csv or .ndjson file of logged durations
-  table --robot R --task T             the learned A3P table
-  decision --robot R --task T --state S --risk r [--deadline D]
-  policy --robot R --task T --risk r [--deadline D]
-  risk-curve --robot R --task T [--steps N]
-
-options:
-  --server URL   the daemon (default $A3P_SERVER, else http://127.0.0.1:7433)
-  --json         print the daemon's JSON answer as it is
-exit codes: 0 done; 2 usage; 3 daemon unreachable; 4 request refused (4xx); 5 daemon error
-)";
-
-[[noreturn]] void Usage(const std::string& why) {
-  std::fprintf(stderr, "a3p: %s\n%s", why.c_str(), kUsage);
-  std::exit(2);
-}
 
 int Fail(const Status& s) {
   std::fprintf(stderr, "a3p: %s\n", s.ToString().c_str());
@@ -52,13 +33,6 @@ int Fail(const Status& s) {
   }
 }
 
-double Number(const std::string& flag, const std::string& v) {
-  char* end = nullptr;
-  const double x = std::strtod(v.c_str(), &end);
-  if (v.empty() || *end != '\0') Usage(flag + " needs a number");
-  return x;
-}
-
 void PrintFigures(const client::Figures& f) {
   std::printf("expected %.2f s, VaR %.2f s, CVaR %.2f s, outlier probability %.4f", f.expected_time,
               f.var, f.cvar, f.outlier_probability);
@@ -72,52 +46,74 @@ std::string PolicyText(const std::map<std::string, std::string>& p) {
   return s;
 }
 
+// The options shared by the commands that name a task.
+struct TaskArgs {
+  std::string robot, task;
+};
+void AddTask(CLI::App* cmd, TaskArgs* t) {
+  cmd->add_option("--robot", t->robot, "robot id")->required();
+  cmd->add_option("--task", t->task, "task id")->required();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string server =
-      std::getenv("A3P_SERVER") != nullptr ? std::getenv("A3P_SERVER") : "http://127.0.0.1:7433";
+  std::string server = "http://127.0.0.1:7433";
   bool as_json = false;
-  std::vector<std::string> positional;
-  std::map<std::string, std::string> opt;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--help" || a == "-h") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    }
-    if (a == "--json") {
-      as_json = true;
-    } else if (a.rfind("--", 0) == 0) {
-      if (i + 1 >= argc) Usage(a + " needs a value");
-      (a == "--server" ? server : opt[a]) = argv[++i];
-    } else {
-      positional.push_back(a);
-    }
-  }
-  if (positional.empty()) Usage("no command");
-  const std::string cmd = positional[0];
+  CLI::App app{
+      "a3p: the command-line client of a3pd (docs/clients.md)\n"
+      "exit codes: 0 done; 2 usage; 3 daemon unreachable; 4 request refused (4xx); "
+      "5 daemon error",
+      "a3p"};
+  app.fallthrough();  // --server and --json may follow the command
+  app.require_subcommand(1);
+  app.add_option("--server", server, "the daemon")->envname("A3P_SERVER")->capture_default_str();
+  app.add_flag("--json", as_json, "print the daemon's JSON answer as it is");
+
+  std::string file, mode = "strict";
+  CLI::App* import =
+      app.add_subcommand("import", "stream a .csv or .ndjson file of logged durations");
+  import->add_option("FILE", file, "the file")->required();
+  import
+      ->add_option("--mode", mode,
+                   "strict: one bad row and nothing is imported; skip: bad rows "
+                   "are listed")
+      ->check(CLI::IsMember({"strict", "skip"}))
+      ->capture_default_str();
+
+  TaskArgs task_args;
+  std::string state;
+  double risk = 1.0;
+  std::optional<double> deadline;
+  int steps = 21;
+  CLI::App* table = app.add_subcommand("table", "the learned A3P table");
+  AddTask(table, &task_args);
+  CLI::App* decision = app.add_subcommand("decision", "the approach to take in a state at risk r");
+  AddTask(decision, &task_args);
+  decision->add_option("--state", state, "the state")->required();
+  decision->add_option("--risk", risk, "risk level in [0, 1]")
+      ->required()
+      ->check(CLI::Range(0.0, 1.0));
+  decision->add_option("--deadline", deadline, "seconds; adds P(on time)");
+  CLI::App* policy = app.add_subcommand("policy", "the whole-task policy at risk r");
+  AddTask(policy, &task_args);
+  policy->add_option("--risk", risk, "risk level in [0, 1]")
+      ->required()
+      ->check(CLI::Range(0.0, 1.0));
+  policy->add_option("--deadline", deadline, "seconds; adds P(on time)");
+  CLI::App* curve = app.add_subcommand("risk-curve", "policies and figures over a grid of r");
+  AddTask(curve, &task_args);
+  curve->add_option("--steps", steps, "grid points")
+      ->check(CLI::Range(2, 1001))
+      ->capture_default_str();
+  ParseOrExit(app, argc, argv);
+
   client::ClientOptions options;
   options.server = server;
   client::Client c(options);
-  auto need = [&](const char* flag) {
-    const auto it = opt.find(flag);
-    if (it == opt.end()) Usage(cmd + " needs " + flag);
-    return it->second;
-  };
-  const std::vector<std::string> known_flags = {"--robot",    "--task",  "--state", "--risk",
-                                                "--deadline", "--steps", "--mode"};
-  for (const auto& [k, v] : opt) {
-    bool ok = false;
-    for (const auto& n : known_flags) ok |= k == n;
-    if (!ok) Usage("unknown option " + k);
-  }
 
-  if (cmd == "import") {
-    if (positional.size() != 2) Usage("import needs one FILE");
-    const std::string& file = positional[1];
+  if (import->parsed()) {
     const bool ndjson = file.size() > 7 && (file.ends_with(".ndjson") || file.ends_with(".jsonl"));
-    const std::string mode = opt.contains("--mode") ? opt["--mode"] : "strict";
     const bool tty = isatty(STDERR_FILENO) != 0;
     auto progress = [tty](std::uint64_t sent, std::uint64_t total) {
       if (!tty || total == 0) return;
@@ -147,8 +143,9 @@ int main(int argc, char** argv) {
     return 0;
   }
 
-  const std::string robot = need("--robot"), task = need("--task");
-  if (cmd == "table") {
+  const std::string& robot = task_args.robot;
+  const std::string& task = task_args.task;
+  if (table->parsed()) {
     StatusOr<client::TableView> t = c.Table(robot, task);
     if (!t.ok()) return Fail(t.status());
     if (as_json) return std::printf("%s\n", t->json.c_str()) < 0 ? 5 : 0;
@@ -158,11 +155,7 @@ int main(int argc, char** argv) {
     tools::PrintTable(*t);
     return 0;
   }
-  if (cmd == "decision") {
-    const std::string state = need("--state");
-    const double risk = Number("--risk", need("--risk"));
-    std::optional<double> deadline;
-    if (opt.contains("--deadline")) deadline = Number("--deadline", opt["--deadline"]);
+  if (decision->parsed()) {
     StatusOr<client::Decision> d = c.Decide(robot, task, state, risk, deadline);
     if (!d.ok()) return Fail(d.status());
     if (as_json) return std::printf("%s\n", d->json.c_str()) < 0 ? 5 : 0;
@@ -174,10 +167,7 @@ int main(int argc, char** argv) {
     }
     return 0;
   }
-  if (cmd == "policy") {
-    const double risk = Number("--risk", need("--risk"));
-    std::optional<double> deadline;
-    if (opt.contains("--deadline")) deadline = Number("--deadline", opt["--deadline"]);
+  if (policy->parsed()) {
     StatusOr<client::PolicyAnswer> p = c.Policy(robot, task, risk, deadline);
     if (!p.ok()) return Fail(p.status());
     if (as_json) return std::printf("%s\n", p->json.c_str()) < 0 ? 5 : 0;
@@ -186,9 +176,7 @@ int main(int argc, char** argv) {
     PrintFigures(p->figures);
     return 0;
   }
-  if (cmd == "risk-curve") {
-    const int steps =
-        opt.contains("--steps") ? static_cast<int>(Number("--steps", opt["--steps"])) : 21;
+  if (curve->parsed()) {
     StatusOr<client::RiskCurveAnswer> rc = c.RiskCurve(robot, task, steps);
     if (!rc.ok()) return Fail(rc.status());
     if (as_json) return std::printf("%s\n", rc->json.c_str()) < 0 ? 5 : 0;
@@ -203,5 +191,5 @@ int main(int argc, char** argv) {
     }
     return 0;
   }
-  Usage("unknown command " + cmd);
+  return kUsageExit;  // require_subcommand(1): not reached
 }

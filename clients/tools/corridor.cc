@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "a3p/client.h"
+#include "a3p/command_line.h"
 #include "a3p/task_machine.h"
 #include "clients/sim/domain.h"
 #include "clients/sim/report.h"
@@ -43,20 +44,8 @@ namespace {
 using namespace a3p;
 
 [[noreturn]] void Usage(const std::string& why) {
-  std::fprintf(stderr,
-               "a3p-corridor: %s\nusage: a3p-corridor [--server URL] [--robot ID] [--task ID] "
-               "[--episodes N] [--seed S] [--domain FILE] [--robots N] [--quiet]\n"
-               "       a3p-corridor --reproduce --out DIR [--seeds N] [--episodes N] "
-               "[--profile paper|robust|both] [--policy-episodes N]\n",
-               why.c_str());
-  std::exit(2);
-}
-
-long PositiveInt(const std::string& flag, const char* v) {
-  char* end = nullptr;
-  const long x = std::strtol(v, &end, 10);
-  if (end == v || *end != '\0' || x <= 0) Usage(flag + " needs a positive integer");
-  return x;
+  std::fprintf(stderr, "a3p-corridor: %s (see --help)\n", why.c_str());
+  std::exit(kUsageExit);
 }
 
 // What a simulated step drew: the approach's index (-1 for a plain state) and the draw.
@@ -264,61 +253,48 @@ int Reproduce(client::Client& c, const sim::Domain& d, const Reproduction& rep) 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string server =
-      std::getenv("A3P_SERVER") != nullptr ? std::getenv("A3P_SERVER") : "http://127.0.0.1:7433";
+  std::string server = "http://127.0.0.1:7433";
   std::string robot = "pr2", task = "corridor", domain_path = sim::BundledDomainPath("corridor");
   long episodes = 2000, robots = 1;
   std::uint64_t seed = 1;
   bool quiet = false;
   bool reproduce = false;
   Reproduction rep;
-  bool episodes_given = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string f = argv[i];
-    if (f == "--reproduce") {
-      reproduce = true;
-      continue;
-    }
-    if (f == "--help" || f == "-h") {
-      std::printf(
-          "usage: a3p-corridor [--server URL] [--robot ID] [--task ID] [--episodes N] [--seed S] "
-          "[--domain FILE] [--robots N] [--quiet]\n");
-      return 0;
-    }
-    if (f == "--quiet") {
-      quiet = true;
-      continue;
-    }
-    if (i + 1 >= argc) Usage(f + " needs a value");
-    const char* v = argv[++i];
-    if (f == "--server")
-      server = v;
-    else if (f == "--robot")
-      robot = v;
-    else if (f == "--task")
-      task = v;
-    else if (f == "--episodes")
-      episodes = PositiveInt(f, v), episodes_given = true;
-    else if (f == "--out")
-      rep.out = v;
-    else if (f == "--seeds")
-      rep.seeds = static_cast<int>(PositiveInt(f, v));
-    else if (f == "--policy-episodes")
-      rep.policy_episodes = PositiveInt(f, v);
-    else if (f == "--profile") {
-      const std::string p = v;
-      if (p != "paper" && p != "robust" && p != "both") Usage("--profile is paper, robust or both");
-      rep.profiles =
-          p == "both" ? std::vector<std::string>{"paper", "robust"} : std::vector<std::string>{p};
-    } else if (f == "--seed")
-      seed = static_cast<std::uint64_t>(PositiveInt(f, v));
-    else if (f == "--domain")
-      domain_path = v;
-    else if (f == "--robots")
-      robots = PositiveInt(f, v);
-    else
-      Usage("unknown option " + f);
-  }
+  std::string profile = "both";
+  CLI::App app{"a3p-corridor: the corridor simulator, a client of a3pd over HTTP", "a3p-corridor"};
+  app.add_option("--server", server, "the daemon")->envname("A3P_SERVER")->capture_default_str();
+  app.add_option("--robot", robot, "robot id (with --robots N: ID-1 ... ID-N)")
+      ->capture_default_str();
+  app.add_option("--task", task, "task id")->capture_default_str();
+  CLI::Option* episodes_opt =
+      app.add_option("--episodes", episodes,
+                     "episodes per robot (with --reproduce: per seed, default " +
+                         std::to_string(rep.episodes) + ")")
+          ->check(CLI::PositiveNumber)
+          ->capture_default_str();
+  app.add_option("--seed", seed, "the exploration and sampling seed")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--domain", domain_path, "domain file (docs/domains.md)")->capture_default_str();
+  app.add_option("--robots", robots, "robots run in parallel")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_flag("--quiet", quiet, "print no progress and no table");
+  app.add_flag("--reproduce", reproduce, "run the paper's experiment over HTTP into --out DIR");
+  app.add_option("--out", rep.out, "--reproduce: the results' folder");
+  app.add_option("--seeds", rep.seeds, "--reproduce: seeds per profile")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--policy-episodes", rep.policy_episodes,
+                 "--reproduce: episodes each policy is run")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--profile", profile, "--reproduce: the learning profiles")
+      ->check(CLI::IsMember({"paper", "robust", "both"}))
+      ->capture_default_str();
+  ParseOrExit(app, argc, argv);
+  if (profile != "both") rep.profiles = {profile};
+  const bool episodes_given = episodes_opt->count() > 0;
   const StatusOr<sim::Domain> domain = sim::LoadDomain(domain_path);
   if (!domain.ok()) {
     std::fprintf(stderr, "a3p-corridor: %s\n", domain.status().ToString().c_str());

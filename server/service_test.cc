@@ -96,5 +96,53 @@ TEST_F(ServiceTest, ReopeningGivesTheSameTableWithAndWithoutSnapshots) {
   EXPECT_EQ(again->duplicates, 13);  // report ids survive the snapshot and the rebuild
 }
 
+// A snapshot whose report-id hashes cannot be written is not stored at all (as after a crash
+// between its two statements), is counted, and is tried again at the next chance: after a
+// restart every acknowledged report id is still known.
+TEST_F(ServiceTest, FailedSnapshotIsRetriedAndForgetsNoReportId) {
+  {
+    auto faulty =
+        std::make_unique<storage::FaultyStore>(std::move(*storage::OpenSqliteStore(Db())));
+    storage::FaultyStore* f = faulty.get();
+    ServiceOptions o;
+    o.snapshot_every = 10;
+    auto service = std::move(*Service::Open(std::move(faulty), o));
+    f->Fail(storage::FaultyStore::Op::kAppendReportHashes, 1000);  // for the service's life
+    ASSERT_TRUE(service->Ingest("r", "t", Steps(12, 0)).ok());     // its snapshot fails
+    EXPECT_EQ(service->TakeStats().snapshot_failures, 1);
+    ASSERT_TRUE(service->Ingest("r", "t", Steps(3, 12)).ok());  // and is tried again
+    EXPECT_EQ(service->TakeStats().snapshot_failures, 2);
+  }  // the shutdown snapshot fails too
+  auto service = std::move(*Service::Open(std::move(*storage::OpenSqliteStore(Db()))));
+  const StatusOr<IngestResult> again = service->Ingest("r", "t", Steps(15, 0));
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->duplicates, 15);
+  EXPECT_EQ(again->accepted, 0);
+}
+
+// What the service stamps (created_at, received_ms, history points) comes from its clock.
+TEST_F(ServiceTest, TimesComeFromTheInjectedClock) {
+  std::int64_t now = 1'700'000'000'000;
+  ServiceOptions o;
+  o.clock = [&now] { return now; };
+  auto service = std::move(*Service::Open(std::move(*storage::OpenSqliteStore(Db())), o));
+  ASSERT_TRUE(service->Ingest("r", "t", Steps(2, 0)).ok());
+  now += 120'000;  // two minutes later: a new history point
+  ASSERT_TRUE(service->Ingest("r", "t", Steps(2, 2)).ok());
+  ASSERT_TRUE(service
+                  ->WithTask("r", "t",
+                             [&](const TaskState& t) {
+                               EXPECT_EQ(t.created_ms, 1'700'000'000'000);
+                               ASSERT_EQ(t.history.points().size(), 2u);
+                               EXPECT_EQ(t.history.points()[0].at_ms, 1'700'000'000'000);
+                               EXPECT_EQ(t.history.points()[1].at_ms, 1'700'000'120'000);
+                               EXPECT_EQ(t.history.points()[1].outcomes, 4);
+                             })
+                  .ok());
+  const std::vector<TaskSummary> tasks = service->Tasks();
+  ASSERT_EQ(tasks.size(), 1u);
+  EXPECT_EQ(tasks[0].last_ms, 1'700'000'120'000);
+}
+
 }  // namespace
 }  // namespace a3p::server

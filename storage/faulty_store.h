@@ -18,9 +18,13 @@ class FaultyStore final : public Store {
 
   // The calls that can be made to fail.
   enum class Op { kCommit, kInsertOutcome, kWriteSnapshotRow, kAppendReportHashes, kDeleteRows };
-  // The next `n` calls of `op` fail with Unavailable (a commit that fails rolls back); 0 turns
-  // the fault off.
-  void Fail(Op op, int n) { fail_[static_cast<std::size_t>(op)] = n; }
+  // After `after` more calls of `op` succeed, the next `n` fail with Unavailable (a commit that
+  // fails rolls back); n = 0 turns the fault off.
+  void Fail(Op op, int n, int after = 0) {
+    const auto i = static_cast<std::size_t>(op);
+    pass_[i] = after;
+    fail_[i] = n;
+  }
   void FailCommits(int n) { Fail(Op::kCommit, n); }
   void FailInserts(int n) { Fail(Op::kInsertOutcome, n); }
 
@@ -82,15 +86,20 @@ class FaultyStore final : public Store {
   }
 
  private:
+  // Counts one call of `op`; whether it is to fail. REQUIRES: one caller at a time (Store's).
   bool Injected(Op op) {
-    std::atomic<int>& left = fail_[static_cast<std::size_t>(op)];
-    int n = left.load();
-    while (n > 0 && !left.compare_exchange_weak(n, n - 1)) {
+    const auto i = static_cast<std::size_t>(op);
+    if (fail_[i] == 0) return false;
+    if (pass_[i] > 0) {
+      --pass_[i];
+      return false;
     }
-    return n > 0;
+    --fail_[i];
+    return true;
   }
   std::unique_ptr<Store> inner_;
-  std::array<std::atomic<int>, 5> fail_{};
+  std::array<std::atomic<int>, 5> fail_{};  // set from the test's thread, read by the writer's
+  std::array<std::atomic<int>, 5> pass_{};
 };
 
 }  // namespace a3p::storage

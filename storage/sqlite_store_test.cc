@@ -152,6 +152,78 @@ TEST_F(SqliteStoreTest, DeleteTaskDropsItsLog) {
   EXPECT_TRUE(store->Tasks()->empty());
 }
 
+std::vector<std::uint64_t> Hashes(Store& store, std::int64_t task) {
+  std::vector<std::uint64_t> all;
+  EXPECT_TRUE(store
+                  .ScanReportHashes(task,
+                                    [&](std::span<const std::uint64_t> c) {
+                                      all.insert(all.end(), c.begin(), c.end());
+                                    })
+                  .ok());
+  return all;
+}
+
+// A failure between the two statements of PutSnapshot leaves the previous snapshot and its
+// hashes exactly as they were, outside a transaction and inside one (where the transaction's
+// other writes stay).
+TEST_F(SqliteStoreTest, PutSnapshotIsAtomicWhenItsSecondStatementFails) {
+  FaultyStore store(std::move(*OpenSqliteStore(path_)));
+  const TaskRecord t = *store.EnsureTask("r1", "t", "robust", 5);
+  ASSERT_TRUE(store.PutSnapshot({t.id, 10, "first"}, std::vector<std::uint64_t>{1, 2}).ok());
+  store.Fail(FaultyStore::Op::kAppendReportHashes, 1);
+  EXPECT_EQ(store.PutSnapshot({t.id, 20, "second"}, std::vector<std::uint64_t>{3}).code(),
+            StatusCode::kUnavailable);
+  EXPECT_EQ((*store.GetSnapshot(t.id))->upto, 10);
+  EXPECT_EQ((*store.GetSnapshot(t.id))->data, "first");
+  EXPECT_EQ(Hashes(store, t.id), (std::vector<std::uint64_t>{1, 2}));
+
+  ASSERT_TRUE(store.Begin().ok());
+  LogRow r = Row(t.id, 3.0);
+  ASSERT_TRUE(store.InsertOutcome(&r).ok());
+  store.Fail(FaultyStore::Op::kAppendReportHashes, 1);
+  EXPECT_FALSE(store.PutSnapshot({t.id, 30, "third"}, std::vector<std::uint64_t>{4}).ok());
+  ASSERT_TRUE(store.Commit().ok());
+  EXPECT_EQ(*store.CountOutcomes(t.id), 1);
+  EXPECT_EQ((*store.GetSnapshot(t.id))->data, "first");
+  EXPECT_EQ(Hashes(store, t.id), (std::vector<std::uint64_t>{1, 2}));
+
+  // With the fault gone, the same call stores both.
+  ASSERT_TRUE(store.PutSnapshot({t.id, 20, "second"}, std::vector<std::uint64_t>{3}).ok());
+  EXPECT_EQ(Hashes(store, t.id), (std::vector<std::uint64_t>{1, 2, 3}));
+}
+
+TEST_F(SqliteStoreTest, DeleteTaskAndClearDerivedAreAtomicWhenAStatementFails) {
+  FaultyStore store(std::move(*OpenSqliteStore(path_)));
+  const TaskRecord t = *store.EnsureTask("r1", "t", "robust", 5);
+  ASSERT_TRUE(store.Begin().ok());
+  LogRow r = Row(t.id, 3.0, "rid");
+  ASSERT_TRUE(store.InsertOutcome(&r).ok());
+  ASSERT_TRUE(store.Commit().ok());
+  ASSERT_TRUE(store.PutSnapshot({t.id, r.id, "snap"}, std::vector<std::uint64_t>{7}).ok());
+  auto intact = [&] {
+    EXPECT_EQ(*store.CountOutcomes(t.id), 1);
+    EXPECT_EQ(store.Tasks()->size(), 1u);
+    EXPECT_TRUE(store.GetSnapshot(t.id)->has_value());
+    EXPECT_EQ(Hashes(store, t.id), (std::vector<std::uint64_t>{7}));
+  };
+  // DeleteTask is five statements, ClearDerived three: fail each one in turn, after the ones
+  // before it succeeded.
+  for (int after = 0; after < 5; ++after) {
+    SCOPED_TRACE("DeleteTask, statement " + std::to_string(after + 1));
+    store.Fail(FaultyStore::Op::kDeleteRows, 1, after);
+    EXPECT_FALSE(store.DeleteTask(t.id).ok());
+    intact();
+  }
+  for (int after = 0; after < 3; ++after) {
+    SCOPED_TRACE("ClearDerived, statement " + std::to_string(after + 1));
+    store.Fail(FaultyStore::Op::kDeleteRows, 1, after);
+    EXPECT_FALSE(store.ClearDerived(t.id).ok());
+    intact();
+  }
+  ASSERT_TRUE(store.DeleteTask(t.id).ok());
+  EXPECT_TRUE(store.Tasks()->empty());
+}
+
 TEST(HashReportIdTest, IsStableAndSpreads) {
   EXPECT_EQ(HashReportId("a"), HashReportId("a"));
   EXPECT_NE(HashReportId("a"), HashReportId("b"));

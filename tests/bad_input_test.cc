@@ -2,6 +2,7 @@
 // gets a 4xx problem+json naming the field and the reason, and the tables stay as they were.
 #include <gtest/gtest.h>
 
+#include "a3p/errors.h"
 #include "tests/corridor_feed.h"
 #include "tests/daemon.h"
 
@@ -161,6 +162,8 @@ std::vector<Bad> Cases() {
       {"import unknown mode", "POST", "/v1/import?mode=maybe",
        "robot,task,state,approach,duration\n", "text/csv", 400, "/query/mode"},
       {"method not allowed", "DELETE", kTask + "/table", "", "", 405, ""},
+      {"outcomes with an unknown parameter", "POST", kOut + "?dry_run=1", Ok(), j, 400,
+       "/query/dry_run"},
       {"unknown route", "GET", "/v2/everything", "", "", 404, ""},
   };
 }
@@ -203,6 +206,42 @@ TEST(BadInputTest, EveryMalformedRequestGetsProblemJsonAndChangesNothing) {
   }
   EXPECT_EQ(api.Get(kTask + "/table").body, table_before);
   EXPECT_EQ(api.Get("/v1/summary").body, summary_before);
+}
+
+// The status, title and code of every refusal are a row of the one error table
+// (include/a3p/errors.h); 405 names the allowed methods; 204 has no body and no body type.
+TEST(BadInputTest, RefusalsFollowTheErrorTable) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string());
+  Api api(d.port());
+  FeedUniformEpisodes(api, "r1", "corridor", 20, 2);
+  auto expect_row = [](const Response& r, const HttpError& row) {
+    EXPECT_EQ(r.status, row.http);
+    EXPECT_EQ(r.json["status"], row.http);
+    EXPECT_EQ(r.json["title"], std::string(row.title));
+    EXPECT_EQ(r.json["code"], std::string(StatusCodeName(row.code)));
+  };
+  expect_row(api.Delete(kTask + "/table"), http_errors::kMethodNotAllowed);
+  expect_row(api.Get("/v2/everything"), http_errors::kNotFound);
+  expect_row(api.Post(kOut, Ok(), "text/plain"), http_errors::kUnsupportedMediaType);
+  expect_row(api.Post(kOut, std::string(17 << 20, ' '), "application/json"),
+             http_errors::kPayloadTooLarge);
+  expect_row(api.Get(kTask + "/decision?state=START"), http_errors::kBadRequest);
+  expect_row(api.Get("/v1/robots/r1/tasks/empty/policy?risk=0"), http_errors::kNotFound);
+
+  const httplib::Result not_allowed = api.raw().Delete((kTask + "/table").c_str());
+  ASSERT_TRUE(not_allowed);
+  EXPECT_EQ(not_allowed->get_header_value("Allow"), "GET");
+  const httplib::Result task_not_allowed = api.raw().Post(kTask.c_str(), "{}", "application/json");
+  ASSERT_TRUE(task_not_allowed);
+  EXPECT_EQ(task_not_allowed->status, 405);
+  EXPECT_EQ(task_not_allowed->get_header_value("Allow"), "PUT, GET, DELETE");
+
+  const httplib::Result deleted = api.raw().Delete(kTask.c_str());
+  ASSERT_TRUE(deleted);
+  EXPECT_EQ(deleted->status, 204);
+  EXPECT_TRUE(deleted->body.empty());
+  EXPECT_FALSE(deleted->has_header("Content-Type"));
 }
 
 }  // namespace

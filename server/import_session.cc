@@ -52,7 +52,8 @@ bool ImportSession::Seen(const Task& task, const storage::LogRow& row) const {
 Status ImportSession::Add(ImportRow in) {
   if (!open_) return UnavailableError("the import's transaction could not be opened");
   ASSIGN_OR_RETURN(Task* const task, TaskOf(in.robot, in.task));
-  if ((result_.accepted & 1023) == 0) now_ms_ = service_->options_.clock();
+  // One clock read per 1024 rows: a row's received_ms is the import's, not the row's own time.
+  if (result_.accepted % 1024 == 0) now_ms_ = service_->options_.clock();
   storage::LogRow r = ToLogRow(std::move(in.step), task->id, now_ms_);
   if (Seen(*task, r)) {
     ++result_.duplicates;

@@ -63,8 +63,9 @@ std::map<std::string, CLI::Option*> Options(CLI::App& app, DaemonSettings& s) {
                                             "rows per task between table snapshots")
                                  ->check(CLI::PositiveNumber)
                                  ->capture_default_str();
-  by_key["log_requests"] = app.add_flag("--no-request-log{false}", s.http.log_requests,
-                                        "do not write one JSON line per request to stderr");
+  by_key["log_requests"] = app.add_flag_function(
+      "--no-request-log", [&s](std::int64_t) { s.http.log_requests = false; },
+      "do not write one JSON line per request to stderr");
   app.add_flag("--rebuild", s.rebuild, "rebuild every table from the outcome log, then serve");
   return by_key;
 }

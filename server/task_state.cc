@@ -19,6 +19,11 @@ core::Profile ProfileOf(std::string_view name) {
   return core::ParseProfile(name).value_or(core::Profile::kRobust);
 }
 
+core::Event EventOf(const storage::EventRecord& r) {
+  return {core::ParseEventKind(r.kind).value_or(core::EventKind::kModeCreated), r.state, r.approach,
+          r.mean, r.entries};
+}
+
 std::unique_ptr<TaskState> NewTaskState(const storage::TaskRecord& rec) {
   auto t = std::make_unique<TaskState>();
   t->id = rec.id;

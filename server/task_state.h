@@ -58,6 +58,9 @@ storage::LogRow ToLogRow(StepIn step, std::int64_t task_id, std::int64_t receive
 
 core::Profile ProfileOf(std::string_view name);
 
+// The table event a stored event record describes.
+core::Event EventOf(const storage::EventRecord& r);
+
 // The approaches to weigh in `state`: those the table has seen, then those the definition
 // declares (in its order), each once.
 std::vector<std::string> CandidateApproaches(const core::Table& table,

@@ -5,6 +5,10 @@ project(a3p VERSION 0.1.0 LANGUAGES CXX)
 option(A3P_WERROR "Treat compiler warnings as errors" OFF)
 option(A3P_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(A3P_BUILD_BENCH "Build bench/ (reproduction and micro-benchmarks)" ON)
+# The repository checks run as tests: clang-format drift, include layering, every option
+# combination configuring, and (A3P_CLANG_CHECK) a second, clang build of everything.
+option(A3P_CHECKS "Register the repository checks as tests" ON)
+option(A3P_CLANG_CHECK "Register the clang build as a test (scripts/test.sh turns it on)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)

@@ -23,3 +23,16 @@ if(TARGET reproduce)  # A3P_BUILD_BENCH
   target_compile_definitions(clients_test PRIVATE A3P_REPRODUCE_PATH="$<TARGET_FILE:reproduce>")
   add_dependencies(clients_test reproduce)
 endif()
+
+# Repository checks (scripts/check-*.sh), as tests so the suite's summary reports them.
+if(A3P_CHECKS)
+  foreach(check format layering configure)
+    add_test(NAME RepoCheck.${check} COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-${check}.sh)
+    set_tests_properties(RepoCheck.${check} PROPERTIES LABELS repo)
+  endforeach()
+  if(A3P_CLANG_CHECK)
+    add_test(NAME RepoCheck.clang COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-clang.sh)
+    # Alone, so its build does not slow the timed tests down.
+    set_tests_properties(RepoCheck.clang PROPERTIES LABELS repo RUN_SERIAL TRUE TIMEOUT 2400)
+  endif()
+endif()

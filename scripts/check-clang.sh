@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Builds everything (tests and bench included) with clang, warnings as errors, in build-clang/:
+# the code must compile with both of Debian's compilers (gcc 12 and clang 14). Tests run once,
+# in the gcc build.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cxx=$(command -v clang++-14 || command -v clang++)
+CXX="$cxx" cmake -S . -B build-clang -DCMAKE_BUILD_TYPE=Debug -DA3P_WERROR=ON \
+  -DA3P_BUILD_TESTS=ON -DA3P_BUILD_BENCH=ON -DA3P_CHECKS=OFF >/dev/null
+cmake --build build-clang -j"$(nproc)" 2>&1 | grep -v '^\[' || true
+test "${PIPESTATUS[0]}" -eq 0
+echo "clang build clean"

@@ -6,7 +6,8 @@
 //   policy    the whole-policy query of the corridor at r = 0 and r = 1;
 //   baseline  Welford's update alone, measured in the same run, so that the update's figure can
 //             be read as a ratio to the cheapest possible work per sample.
-// Targets (issue #2): update <= 2 us median, corridor policy <= 100 us.
+// Targets: an update <= 2 us median, the corridor policy <= 100 us (small against the HTTP
+// round trip that docs/ops.md measures).
 #include <benchmark/benchmark.h>
 
 #include "bench/experiment.h"

@@ -103,25 +103,23 @@ RouteTable::Match RouteTable::Find(std::string_view method, std::string_view pat
   for (std::size_t r = 0; r < routes_.size(); ++r) {
     const std::vector<std::string>& pattern = segments_[r];
     if (pattern.size() != segs.size()) continue;
-    std::vector<std::string> ids, names;
     bool ok = true;
     for (std::size_t i = 0; i < segs.size() && ok; ++i) {
-      if (pattern[i].front() == '{') {
-        ids.push_back(segs[i]);
-        names.push_back(pattern[i].substr(1, pattern[i].size() - 2));
-      } else {
-        ok = pattern[i] == segs[i];
-      }
+      ok = pattern[i].front() == '{' || pattern[i] == segs[i];
     }
     if (!ok) continue;
-    if (routes_[r].method == method) {
-      m.route = &routes_[r];
-      m.ids = std::move(ids);
-      m.id_names = std::move(names);
-      m.allowed.clear();
-      return m;
+    if (routes_[r].method != method) {
+      m.allowed.emplace_back(routes_[r].method);
+      continue;
     }
-    m.allowed.emplace_back(routes_[r].method);
+    m.route = &routes_[r];
+    m.allowed.clear();
+    for (std::size_t i = 0; i < segs.size(); ++i) {
+      if (pattern[i].front() != '{') continue;
+      m.ids.push_back(segs[i]);
+      m.id_names.push_back(pattern[i].substr(1, pattern[i].size() - 2));
+    }
+    return m;
   }
   return m;
 }

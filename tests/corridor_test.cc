@@ -1,4 +1,5 @@
-// The paper's corridor (docs/contract.md §6) end to end in process: what issue #2 says must hold.
+// The paper's corridor (docs/contract.md §6) end to end in process: the entry counts, long-run
+// stability and Table II errors that docs/reproduction.md reports.
 #include <gtest/gtest.h>
 
 #include <cmath>

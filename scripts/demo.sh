@@ -5,7 +5,7 @@
 #   EPISODES=N scripts/demo.sh    (default 10000)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-A3P_TARGETS="a3pd a3p a3p-corridor reproduce" scripts/build.sh
+A3P_TARGETS="a3pd a3p a3p-corridor" scripts/build.sh
 episodes="${EPISODES:-10000}"
 bin=build/bin
 log=$(mktemp)

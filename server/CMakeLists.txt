@@ -4,7 +4,7 @@ add_library(a3p_server
   # The service: memory, the writer, imports.
   history.cc task_state.cc snapshot.cc service.cc service_load.cc import_session.cc queries.cc
   # The edge: field rules, the JSON and CSV codecs, problems.
-  validate.cc csv.cc json_fields.cc wire_parse.cc wire_encode.cc problem.cc config.cc
+  validate.cc csv.cc wire_parse.cc wire_encode.cc problem.cc config.cc
   # HTTP: the route table, handlers, the answer cache, metrics and the transport.
   query_params.cc routes.cc handlers.cc model_handlers.cc import_handler.cc answer_cache.cc
   metrics.cc http_server.cc)

@@ -1,6 +1,7 @@
 // Reading JSON request bodies field by field, for the parsers of server/wire.h: a depth check
 // before the recursive parser sees the text, and typed field readers that record one error per
-// field with its JSON pointer. Internal to server/.
+// field with its JSON pointer. Internal to the request parsers (wire_parse.cc); header-only so
+// nlohmann's templates are compiled in the one file that reads JSON bodies.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -18,11 +19,56 @@ namespace a3p::server::wire {
 using nlohmann::json;
 
 // The deepest nesting of a JSON text, counted outside strings.
-int Depth(std::string_view s);
-// Parses a body (non-throwing) after checking its depth; the problem when it is not JSON.
-std::optional<Problem> ParseJson(std::string_view body, const Limits& limits, json* out);
-// `base` + "/" + `key`, escaped as RFC 6901 says.
-std::string Ptr(const std::string& base, std::string_view key);
+inline int Depth(std::string_view s) {
+  int depth = 0, max = 0;
+  bool in_string = false, escaped = false;
+  for (char c : s) {
+    if (in_string) {
+      if (escaped) {
+        escaped = false;
+      } else if (c == '\\') {
+        escaped = true;
+      } else if (c == '"') {
+        in_string = false;
+      }
+      continue;
+    }
+    if (c == '"') {
+      in_string = true;
+    } else if (c == '{' || c == '[') {
+      max = std::max(max, ++depth);
+    } else if (c == '}' || c == ']') {
+      --depth;
+    }
+  }
+  return max;
+}
+
+inline std::optional<Problem> ParseJson(std::string_view body, const Limits& limits, json* out) {
+  if (Depth(body) > limits.max_depth) {
+    return BadRequest(
+        "the JSON body nests deeper than " + std::to_string(limits.max_depth) + " levels",
+        {{"", "too deeply nested"}});
+  }
+  *out = json::parse(body, nullptr, /*allow_exceptions=*/false);
+  if (out->is_discarded())
+    return BadRequest("the body is not valid JSON", {{"", "not valid JSON"}});
+  return std::nullopt;
+}
+
+inline std::string Ptr(const std::string& base, std::string_view key) {
+  std::string out = base + "/";
+  for (char c : key) {  // RFC 6901 escaping
+    if (c == '~') {
+      out += "~0";
+    } else if (c == '/') {
+      out += "~1";
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
 
 // Field readers: each records at most one error per field.
 class Fields {

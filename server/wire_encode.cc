@@ -299,3 +299,24 @@ std::string EncodeHealth(bool ok, std::string_view what) {
 }
 
 }  // namespace a3p::server::wire
+
+namespace a3p::server {
+
+// Declared in server/problem.h; here with the other encoders, in the file that compiles nlohmann.
+std::string EncodeProblem(const Problem& p) {
+  nlohmann::ordered_json j;
+  j["type"] = "urn:a3p:problem:" + std::string(StatusCodeName(p.code));
+  j["title"] = p.title;
+  j["status"] = p.http;
+  j["detail"] = p.detail;
+  j["code"] = StatusCodeName(p.code);
+  if (!p.errors.empty()) {
+    nlohmann::ordered_json e = nlohmann::ordered_json::array();
+    for (const FieldError& f : p.errors)
+      e.push_back({{"pointer", f.pointer}, {"message", f.message}});
+    j["errors"] = std::move(e);
+  }
+  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
+}  // namespace a3p::server

@@ -13,6 +13,7 @@
 #include <string>
 #include <thread>
 
+#include "a3p/command_line.h"
 #include "server/config.h"
 #include "server/http_server.h"
 #include "server/service.h"
@@ -24,7 +25,7 @@ using a3p::server::DaemonSettings;
 
 [[noreturn]] void Die(const std::string& why) {
   std::fprintf(stderr, "a3pd: %s\n", why.c_str());
-  std::exit(2);
+  std::exit(a3p::kUsageExit);
 }
 
 // The command line over the settings' own defaults; returns the option of each config key.
@@ -74,14 +75,7 @@ DaemonSettings Settings(int argc, char** argv) {
   DaemonSettings s;
   CLI::App app{"a3pd: the a3p daemon (docs/ops.md)", "a3pd"};
   const std::map<std::string, CLI::Option*> by_key = Options(app, s);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    std::exit(app.exit(e));
-  } catch (const CLI::ParseError& e) {
-    (void)app.exit(e);
-    std::exit(2);
-  }
+  a3p::ParseOrExit(app, argc, argv);
   if (s.config) {
     std::ifstream in(*s.config);
     if (!in) Die("cannot read config file " + *s.config);

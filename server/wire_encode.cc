@@ -54,6 +54,25 @@ ojson SummaryJson(const TaskSummary& s) {
           {"last_at", Rfc3339(s.last_ms)}};
 }
 
+ojson EventJson(const core::Event& e) {
+  return {{"kind", core::EventKindName(e.kind)},
+          {"state", e.state},
+          {"approach", e.approach},
+          {"mean", e.mean},
+          {"entries", e.entries}};
+}
+
+// The members every answer about one task opens with.
+ojson TaskHeader(const TaskState& t) {
+  ojson j;
+  j["robot"] = t.robot;
+  j["task"] = t.task;
+  j["profile"] = core::ProfileName(t.table->profile());
+  j["outcomes"] = t.table->outcomes();
+  j["entries"] = t.table->entries();
+  return j;
+}
+
 }  // namespace
 
 std::string Rfc3339(std::int64_t ms) {
@@ -73,23 +92,14 @@ std::string EncodeIngest(const IngestResult& r) {
   j["duplicates"] = r.duplicates;
   ojson ev = ojson::array();
   for (const core::Event& e : r.events) {
-    ev.push_back({{"kind", core::EventKindName(e.kind)},
-                  {"state", e.state},
-                  {"approach", e.approach},
-                  {"mean", e.mean},
-                  {"entries", e.entries}});
+    ev.push_back(EventJson(e));
   }
   j["events"] = std::move(ev);
   return j.dump();
 }
 
 std::string EncodeTable(const TaskState& t) {
-  ojson j;
-  j["robot"] = t.robot;
-  j["task"] = t.task;
-  j["profile"] = core::ProfileName(t.table->profile());
-  j["entries"] = t.table->entries();
-  j["outcomes"] = t.table->outcomes();
+  ojson j = TaskHeader(t);
   ojson states = ojson::array();
   for (const auto& [state, approaches] : t.table->states()) {
     ojson as = ojson::array();
@@ -118,12 +128,7 @@ std::string EncodeTable(const TaskState& t) {
 }
 
 std::string EncodeTaskInfo(const TaskState& t) {
-  ojson j;
-  j["robot"] = t.robot;
-  j["task"] = t.task;
-  j["profile"] = core::ProfileName(t.table->profile());
-  j["outcomes"] = t.table->outcomes();
-  j["entries"] = t.table->entries();
+  ojson j = TaskHeader(t);
   j["created_at"] = Rfc3339(t.created_ms);
   if (t.definition) {
     ojson d;
@@ -155,12 +160,9 @@ std::string EncodeHistory(const TaskState& t) {
   j["points"] = std::move(points);
   ojson events = ojson::array();
   for (const HistoryEvent& e : t.history.events()) {
-    events.push_back({{"at", Rfc3339(e.at_ms)},
-                      {"kind", core::EventKindName(e.event.kind)},
-                      {"state", e.event.state},
-                      {"approach", e.event.approach},
-                      {"mean", e.event.mean},
-                      {"entries", e.event.entries}});
+    ojson ev = {{"at", Rfc3339(e.at_ms)}};
+    ev.update(EventJson(e.event));
+    events.push_back(std::move(ev));
   }
   j["events"] = std::move(events);
   return j.dump();

@@ -7,6 +7,7 @@ option(A3P_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(A3P_BUILD_BENCH "Build bench/ (reproduction and micro-benchmarks)" ON)
 # The repository checks run as tests: clang-format drift, include layering, every option
 # combination configuring, and (A3P_CLANG_CHECK) a second, clang build of everything.
+option(A3P_UNITY "Build the server's files in batches (faster; see server/CMakeLists.txt)" ON)
 option(A3P_CHECKS "Register the repository checks as tests" ON)
 option(A3P_CLANG_CHECK "Register the clang build as a test (scripts/test.sh turns it on)" OFF)
 

@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Builds everything (tests and bench included) with clang, warnings as errors, in build-clang/:
 # the code must compile with both of Debian's compilers (gcc 12 and clang 14). Tests run once,
-# in the gcc build.
+# in the gcc build. Every file is compiled alone here (A3P_UNITY=OFF), which checks that each
+# includes what it uses.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cxx=$(command -v clang++-14 || command -v clang++)
 CXX="$cxx" cmake -S . -B build-clang -DCMAKE_BUILD_TYPE=Debug -DA3P_WERROR=ON \
-  -DA3P_BUILD_TESTS=ON -DA3P_BUILD_BENCH=ON -DA3P_CHECKS=OFF >/dev/null
+  -DA3P_BUILD_TESTS=ON -DA3P_BUILD_BENCH=ON -DA3P_CHECKS=OFF -DA3P_UNITY=OFF >/dev/null
 cmake --build build-clang -j"$(nproc)" 2>&1 | grep -v '^\[' || true
 test "${PIPESTATUS[0]}" -eq 0
 echo "clang build clean"

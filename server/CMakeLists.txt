@@ -9,6 +9,10 @@ add_library(a3p_server
   query_params.cc routes.cc handlers.cc model_handlers.cc import_handler.cc answer_cache.cc
   metrics.cc http_server.cc)
 add_library(a3p::server ALIAS a3p_server)
+# Its files share most of their headers: compiled in batches (CMake's unity build) they build
+# in about half the time. A3P_UNITY=OFF (the clang check) compiles each file alone, which checks
+# that each includes what it uses.
+set_target_properties(a3p_server PROPERTIES UNITY_BUILD ${A3P_UNITY} UNITY_BUILD_BATCH_SIZE 8)
 target_include_directories(a3p_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(a3p_server
   PUBLIC a3p::storage a3p::core Threads::Threads

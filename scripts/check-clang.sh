@@ -8,6 +8,11 @@ cd "$(dirname "$0")/.."
 cxx=$(command -v clang++-14 || command -v clang++)
 CXX="$cxx" cmake -S . -B build-clang -DCMAKE_BUILD_TYPE=Debug -DA3P_WERROR=ON \
   -DA3P_BUILD_TESTS=ON -DA3P_BUILD_BENCH=ON -DA3P_CHECKS=OFF -DA3P_UNITY=OFF >/dev/null
-cmake --build build-clang -j"$(nproc)" 2>&1 | grep -v '^\[' || true
-test "${PIPESTATUS[0]}" -eq 0
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
+if ! cmake --build build-clang -j"$(nproc)" >"$log" 2>&1; then
+  grep -v '^\[' "$log" >&2  # the diagnostics, without the progress lines
+  echo "clang build failed" >&2
+  exit 1
+fi
 echo "clang build clean"

@@ -27,13 +27,8 @@ struct DaemonSettings {
   storage::StoreOptions store;
 };
 
-// The keys a config file may set, each named as its flag without the dashes (log_requests is the
-// inverse of --no-request-log).
-inline constexpr std::string_view kConfigKeys[] = {"listen",         "db",          "threads",
-                                                   "max_body",       "max_batch",   "durability",
-                                                   "snapshot_every", "log_requests"};
-
-// Applies a config file's JSON object to `s`, skipping the keys for which `given(key)` says a
+// Applies a config file's JSON object to `s` (its keys: the flags' names without dashes, with
+// log_requests the inverse of --no-request-log), skipping the keys for which `given(key)` says a
 // flag or the environment set them already. The reason when the file is not valid (not an
 // object, an unknown key, a value of the wrong type).
 std::optional<std::string> ApplyConfigFile(std::string_view text,

@@ -17,7 +17,6 @@ namespace a3p::server {
 using BodyReader = std::function<bool(const std::function<bool(const char*, std::size_t)>& sink)>;
 
 struct Request {
-  std::string method;
   std::string path;
   const std::multimap<std::string, std::string>* query = nullptr;  // decoded, sorted by name
   std::string media_type;        // of the body: lower case, without parameters

@@ -113,7 +113,6 @@ struct HttpServer::Impl {
       }
     }
     if (!errors.empty()) return BadRequest(errors[0].pointer + " " + errors[0].message, errors);
-    q->method = req.method;
     q->path = req.path;
     q->query = &req.params;
     q->media_type = MediaType(req);

@@ -101,9 +101,7 @@ class Importer {
     }
     StatusOr<ImportResult> done = session_->Finish();
     if (!done.ok()) return r.Error(done.status());
-    answer_.accepted = done->accepted;
-    answer_.duplicates = done->duplicates;
-    answer_.tasks = done->tasks;
+    answer_.stored = *done;
     r.body = wire::EncodeImport(answer_);
   }
   wire::ImportAnswer& answer() { return answer_; }

@@ -53,10 +53,8 @@ std::string EncodeExplore(const ExploreAnswer& a);
 struct ImportAnswer {
   std::string mode;
   std::int64_t rows = 0;
-  std::int64_t accepted = 0;
-  std::int64_t duplicates = 0;
+  ImportResult stored;  // what the session stored (accepted, duplicates, tasks)
   std::int64_t rejected_count = 0;
-  std::int64_t tasks = 0;
   struct Rejected {
     std::int64_t line = 0;
     std::string field;

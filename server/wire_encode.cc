@@ -282,10 +282,10 @@ std::string EncodeImport(const ImportAnswer& a) {
   ojson j;
   j["mode"] = a.mode;
   j["rows"] = a.rows;
-  j["accepted"] = a.accepted;
-  j["duplicates"] = a.duplicates;
+  j["accepted"] = a.stored.accepted;
+  j["duplicates"] = a.stored.duplicates;
   j["rejected_count"] = a.rejected_count;
-  j["tasks"] = a.tasks;
+  j["tasks"] = a.stored.tasks;
   ojson r = ojson::array();
   for (const auto& x : a.rejected) {
     ojson e = {{"line", x.line}, {"reason", x.reason}};

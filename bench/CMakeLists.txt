@@ -8,6 +8,10 @@ if(NOT A3P_BUILD_BENCH)
   return()
 endif()
 
+add_executable(fidelity fidelity.cc fidelity_checks.cc fidelity_plot.cc shapes.cc)
+target_link_libraries(fidelity PRIVATE a3p::core nlohmann_json::nlohmann_json CLI11::CLI11
+                      a3p::warnings)
+
 add_executable(reproduce reproduce.cc)
 target_link_libraries(reproduce PRIVATE a3p::experiment nlohmann_json::nlohmann_json CLI11::CLI11
                       a3p::warnings)

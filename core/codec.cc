@@ -6,7 +6,7 @@ namespace a3p::core {
 
 namespace {
 constexpr std::int64_t kMagic = 0x54503341;  // "A3PT"
-constexpr std::int64_t kVersion = 1;
+constexpr std::int64_t kVersion = 2;         // 2: cells with ranges, resolution, drift
 
 void EncodeOptions(const TableOptions& o, ByteWriter& w) {
   w.Double(o.q_alpha);
@@ -20,16 +20,31 @@ void EncodeOptions(const TableOptions& o, ByteWriter& w) {
   w.Int(l.robust_confirm_n);
   w.Double(l.robust_prior_cv);
   w.Double(l.robust_prior_weight);
+  w.Double(l.robust_gaussian_tolerance);
+  w.Double(l.robust_failure_gap_ratio);
+  w.Double(l.resolution);
+  w.Int(static_cast<std::int64_t>(l.drift.mode));
+  w.Double(l.drift.k);
+  w.Double(l.drift.h);
+  w.Int(l.drift.warmup);
+  w.Int(l.drift.max_replay);
 }
 
 bool DecodeOptions(ByteReader& r, TableOptions* o) {
   LearnerOptions& l = o->learner;
-  std::int64_t cells, confirm;
+  std::int64_t cells, confirm, mode;
   const bool ok = r.Double(&o->q_alpha) && r.Double(&o->q_gamma) && r.Double(&l.paper_outlier_z) &&
                   r.Double(&l.paper_merge_p) && r.Int(&cells) && r.Double(&l.robust_penalty_nats) &&
                   r.Double(&l.robust_effect_nats) && r.Int(&confirm) &&
-                  r.Double(&l.robust_prior_cv) && r.Double(&l.robust_prior_weight);
-  if (!ok || cells < 2 || cells > 4096 || confirm < 1) return false;
+                  r.Double(&l.robust_prior_cv) && r.Double(&l.robust_prior_weight) &&
+                  r.Double(&l.robust_gaussian_tolerance) && r.Double(&l.robust_failure_gap_ratio) &&
+                  r.Double(&l.resolution) && r.Int(&mode) && r.Double(&l.drift.k) &&
+                  r.Double(&l.drift.h) && r.Int(&l.drift.warmup) && r.Int(&l.drift.max_replay);
+  if (!ok || cells < 2 || cells > 4096 || confirm < 1 || mode < 0 || mode > 2 ||
+      l.drift.max_replay < 1 || l.drift.max_replay > 1 << 20 || !(l.resolution >= 0.0)) {
+    return false;
+  }
+  l.drift.mode = static_cast<DriftMode>(mode);
   l.robust_cells = static_cast<int>(cells);
   l.robust_confirm_n = confirm;
   return true;

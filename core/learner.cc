@@ -19,18 +19,35 @@ std::unique_ptr<ModeLearner> MakeLearner(Profile profile, const LearnerOptions& 
   return profile == Profile::kPaper ? MakePaperLearner(options) : MakeRobustLearner(options);
 }
 
+std::vector<Component> ModeLearner::Mixture() const {
+  std::vector<Component> out;
+  for (const ModeInfo& m : Modes()) out.push_back({m.probability, m.mean, m.sd, m.outlier});
+  return out;
+}
+
+std::int64_t ModeLearner::OutlierCount() const {
+  std::int64_t n = 0;
+  for (const ModeInfo& m : Modes()) n += m.outlier ? m.n : 0;
+  return n;
+}
+
+std::int64_t ModeLearner::Count() const {
+  std::int64_t n = 0;
+  for (const ModeInfo& m : Modes()) n += m.n;
+  return n;
+}
+
 namespace internal {
 
 void FinishModes(std::vector<ModeInfo>& modes) {
   std::sort(modes.begin(), modes.end(),
             [](const ModeInfo& a, const ModeInfo& b) { return a.mean < b.mean; });
   std::int64_t total = 0;
-  for (const ModeInfo& m : modes) total += m.tentative ? 0 : m.n;
+  for (const ModeInfo& m : modes) total += m.n;
   const ModeInfo* main = nullptr;
   for (ModeInfo& m : modes) {
-    m.probability =
-        m.tentative || total == 0 ? 0.0 : static_cast<double>(m.n) / static_cast<double>(total);
-    if (!m.tentative && (main == nullptr || m.n > main->n)) main = &m;
+    m.probability = total == 0 ? 0.0 : static_cast<double>(m.n) / static_cast<double>(total);
+    if (main == nullptr || m.n > main->n) main = &m;
   }
   for (ModeInfo& m : modes) {
     m.outlier = main != nullptr && &m != main && m.mean > main->mean + 4.0 * main->sd;

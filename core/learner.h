@@ -12,10 +12,15 @@
 //           early wrong merges that cannot be undone). docs/learning.md gives each rule's reason.
 //
 // Invariants of Modes(), for both profiles: modes are sorted by mean; every sd > 0 except for a
-// mode made of identical durations; the probabilities of the counted (non-tentative) modes sum
-// to 1 and tentative modes have probability 0 - except while no mode is confirmed yet, when all
-// modes are tentative and carry provisional probabilities n_k / sum n (so a young pair can still
-// be reasoned about).
+// mode made of identical durations (with no known resolution); the probabilities of all modes
+// sum to 1 (n_k / n: every observed duration counts, young modes included). `tentative` marks a
+// mode with too few samples to be an entry: a label for people and for the entries count, never
+// a filter on the figures.
+//
+// Mixture() is what the risk engine computes from (docs/learning.md, "On real logs"): for the
+// robust profile, each mode as its Gaussian where that Gaussian reproduces the mode's own tail,
+// else the mode's fine cells, so skewed and heavy tails follow the data; for the paper profile,
+// its modes. Both carry all of the observed mass.
 //
 // A learner is a deterministic function of the durations it was given, in order: two learners of
 // the same profile and options fed the same sequence compare equal (Equals), bit for bit.
@@ -30,7 +35,9 @@
 #include <vector>
 
 #include "core/bytes.h"
+#include "core/drift.h"
 #include "core/moments.h"
+#include "core/risk.h"
 
 namespace a3p::core {
 
@@ -58,6 +65,17 @@ struct LearnerOptions {
   // robust: prior sd of a young group, as a fraction of its mean, and its weight in samples.
   double robust_prior_cv = 0.02;
   double robust_prior_weight = 2.0;
+  // robust: a mode is kept as one Gaussian for risk when that Gaussian's upper-tail partial
+  // means at its 5 % and 1 % points are within this fraction of the mode's cells' own.
+  double robust_gaussian_tolerance = 0.01;
+  // robust: a failure mode's gap to the durations below it, in log time, must be this many
+  // times the span of the ten durations just below the gap (a Dixon-style ratio).
+  double robust_failure_gap_ratio = 4.0;
+
+  // Both: the step at which durations are logged (0: found from the data, core/resolution.h).
+  double resolution = 0.0;
+  // robust: the change-point test of each pair (core/drift.h).
+  DriftOptions drift;
 };
 
 struct ModeInfo {
@@ -65,19 +83,50 @@ struct ModeInfo {
   double sd = 0.0;
   std::int64_t n = 0;
   double probability = 0.0;
-  bool outlier = false;    // mean more than 4 sd of the most probable mode above its mean
-  bool tentative = false;  // not yet confirmed: listed, not counted, not in probabilities
+  bool outlier = false;    // a failure mode: docs/learning.md, "A meaningful outlier flag"
+  bool tentative = false;  // fewer samples than a confirmed mode needs: not an entry yet
   friend bool operator==(const ModeInfo&, const ModeInfo&) = default;
+};
+
+// The summary of a regime, before or after a change: sample count, mean and sd.
+struct RegimeSummary {
+  std::int64_t n = 0;
+  double mean = 0.0;
+  double sd = 0.0;
+  friend bool operator==(const RegimeSummary&, const RegimeSummary&) = default;
+};
+
+// The last change of a pair's duration distribution the drift test found.
+struct DriftInfo {
+  std::int64_t at = 0;   // the pair's duration count when it was found
+  int direction = 0;     // +1 slower, -1 faster
+  bool adapted = false;  // the pair now learns from the change on
+  RegimeSummary before, after;
+  friend bool operator==(const DriftInfo&, const DriftInfo&) = default;
+};
+
+enum class Change {
+  kRefined,   // the duration only refined a mode
+  kReshaped,  // the set of modes may have changed (a mode created, merged, split or confirmed)
+  kDrifted,   // the drift test found a change (LastDrift() says which); modes may have changed
 };
 
 class ModeLearner {
  public:
   virtual ~ModeLearner() = default;
-  // Learns one duration. Returns true when the set of modes may have changed shape (a mode
-  // created, merged, split or confirmed), false when the duration only refined one mode.
-  // REQUIRES: x finite and > 0 (validated at the edge).
-  virtual bool Add(double x) = 0;
+  // Learns one duration. REQUIRES: x finite and > 0 (validated at the edge).
+  virtual Change Add(double x) = 0;
   virtual std::vector<ModeInfo> Modes() const = 0;
+  // The duration distribution for risk: every observed duration's mass, weights summing to 1,
+  // failure modes flagged `outlier`. Empty before the first duration.
+  virtual std::vector<Component> Mixture() const;
+  // Durations in failure modes (the numerator of the outlier probability).
+  virtual std::int64_t OutlierCount() const;
+  // Durations learned (after a drift adaptation: since the change).
+  virtual std::int64_t Count() const;
+  // The logging step in use: configured, else found from the data; 0 for none.
+  virtual double Resolution() const { return 0.0; }
+  virtual std::optional<DriftInfo> LastDrift() const { return std::nullopt; }
   // The least sample count over the counted modes: what the exploration rule looks at.
   virtual std::int64_t LeastSampledMode() const = 0;
   virtual std::unique_ptr<ModeLearner> Clone() const = 0;
@@ -92,7 +141,9 @@ class ModeLearner {
 std::unique_ptr<ModeLearner> MakeLearner(Profile profile, const LearnerOptions& options);
 
 namespace internal {
-// Fills probability and outlier for modes whose mean, sd, n and tentative are set; sorts by mean.
+// The paper's reading (docs/contract.md §1): probability n_k / n, outlier when the mean is more
+// than 4 sd of the most probable mode above its mean. Fills both for modes whose mean, sd, n and
+// tentative are set; sorts by mean.
 void FinishModes(std::vector<ModeInfo>& modes);
 }  // namespace internal
 

@@ -23,7 +23,7 @@ class PaperLearner final : public ModeLearner {
  public:
   explicit PaperLearner(const LearnerOptions& o) : z_(o.paper_outlier_z), p_(o.paper_merge_p) {}
 
-  bool Add(double x) override {
+  Change Add(double x) override {
     std::size_t best = modes_.size();
     double best_z = std::numeric_limits<double>::infinity();
     for (std::size_t k = 0; k < modes_.size(); ++k) {
@@ -43,7 +43,7 @@ class PaperLearner final : public ModeLearner {
       c = modes_.size() - 1;
       changed = true;
     }
-    return MergeCascade(c) || changed;
+    return MergeCascade(c) || changed ? Change::kReshaped : Change::kRefined;
   }
 
   std::vector<ModeInfo> Modes() const override {

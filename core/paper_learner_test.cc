@@ -12,7 +12,7 @@ std::unique_ptr<ModeLearner> Paper() { return MakeLearner(Profile::kPaper, {}); 
 
 TEST(PaperLearnerTest, FirstDurationStartsModeWithSdOne) {
   auto l = Paper();
-  EXPECT_TRUE(l->Add(100.0));
+  EXPECT_EQ(l->Add(100.0), Change::kReshaped);
   const auto m = l->Modes();
   ASSERT_EQ(m.size(), 1u);
   EXPECT_EQ(m[0].mean, 100.0);
@@ -24,7 +24,7 @@ TEST(PaperLearnerTest, FirstDurationStartsModeWithSdOne) {
 TEST(PaperLearnerTest, DurationWithinFourSdUpdatesModeWithWelford) {
   auto l = Paper();
   l->Add(100.0);
-  EXPECT_FALSE(l->Add(103.5));  // z = 3.5 against N(100, 1)
+  EXPECT_EQ(l->Add(103.5), Change::kRefined);  // z = 3.5 against N(100, 1)
   const auto m = l->Modes();
   ASSERT_EQ(m.size(), 1u);
   EXPECT_EQ(m[0].n, 2);
@@ -35,7 +35,8 @@ TEST(PaperLearnerTest, DurationWithinFourSdUpdatesModeWithWelford) {
 TEST(PaperLearnerTest, DurationBeyondFourSdOfEveryModeStartsNewMode) {
   auto l = Paper();
   l->Add(100.0);
-  EXPECT_TRUE(l->Add(104.5));  // z = 4.5: a second sample of a wide mode, outside N(100, 1)
+  EXPECT_EQ(l->Add(104.5),
+            Change::kReshaped);  // z = 4.5: a second sample of a wide mode, outside N(100, 1)
   const auto m = l->Modes();
   ASSERT_EQ(m.size(), 2u);
   EXPECT_EQ(m[1].mean, 104.5);
@@ -61,7 +62,8 @@ TEST(PaperLearnerTest, ModesMergeWhenWelchCannotTellThemApart) {
   l->Add(103.0);  // mode A: {100, 103}, sd 2.12
   l->Add(112.0);  // z = 4.95 from A: new mode B
   EXPECT_EQ(l->Modes().size(), 2u);
-  EXPECT_TRUE(l->Add(109.0));  // joins B (z = 3): B = {112, 109}; Welch p(A, B) = 0.051 >= 0.01
+  EXPECT_EQ(l->Add(109.0),
+            Change::kReshaped);  // joins B (z = 3): B = {112, 109}; Welch p(A, B) = 0.051 >= 0.01
   const auto m = l->Modes();
   ASSERT_EQ(m.size(), 1u);
   EXPECT_EQ(m[0].n, 4);
@@ -93,7 +95,7 @@ TEST(PaperLearnerTest, ModeOfIdenticalDurationsTakesOnlyThatDuration) {
   auto l = Paper();
   l->Add(5.0);
   l->Add(5.0);  // sd 0 now
-  EXPECT_TRUE(l->Add(5.001));
+  EXPECT_EQ(l->Add(5.001), Change::kReshaped);
   EXPECT_EQ(l->Modes().size(), 2u);
 }
 

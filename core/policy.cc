@@ -174,6 +174,8 @@ PolicyResult BestPolicy(const TaskModel& model, int from, double risk,
     search.best.method = "coordinate-descent";
   }
   search.best.policy = Reachable(model, search.best.policy, from);
+  search.best.intervals = Intervals(model, search.best.policy, from, search.best.distribution,
+                                    search.best.figures, risk);
   return std::move(search.best);
 }
 

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "core/task_model.h"
+#include "core/uncertainty.h"
 
 namespace a3p::core {
 
@@ -31,7 +32,8 @@ struct PolicyResult {
   Policy policy;  // per state index; -1 for states the policy never reaches
   Distribution distribution;
   RiskFigures figures;
-  std::string method;  // "exhaustive" or "coordinate-descent"
+  FigureIntervals intervals;  // 95 %, core/uncertainty.h
+  std::string method;         // "exhaustive" or "coordinate-descent"
 };
 
 // The best policy from `from` at risk r; with `first` >= 0, the approach in `from` is fixed to it.

@@ -83,6 +83,21 @@ double MixturePartialTailMean(std::span<const Component> mix, double v) {
   return s / TotalWeight(mix);
 }
 
+std::pair<double, double> MixtureExcessMoments(std::span<const Component> mix, double v) {
+  double e1 = 0.0;
+  double e2 = 0.0;
+  for (const Component& c : mix) {
+    const double sd = Sd(c);
+    const double a = (v - c.mean) / sd;
+    const double tail = PhiBar(a);
+    const double dens = phi(a);
+    e1 += c.weight * sd * (dens - a * tail);
+    e2 += c.weight * sd * sd * ((1.0 + a * a) * tail - a * dens);
+  }
+  const double total = TotalWeight(mix);
+  return {std::max(0.0, e1 / total), std::max(0.0, e2 / total)};
+}
+
 RiskFigures Figures(std::span<const Component> mix, double risk, std::optional<double> deadline) {
   RiskFigures f;
   const double r = ClampRisk(risk);

@@ -21,6 +21,7 @@
 
 #include <optional>
 #include <span>
+#include <utility>
 #include <vector>
 
 namespace a3p::core {
@@ -51,6 +52,9 @@ double MixtureCdf(std::span<const Component> mix, double t);
 double MixtureQuantile(std::span<const Component> mix, double p);
 // E[T; T >= v] = sum_i w_i [m_i (1 - Phi(z_i)) + s_i phi(z_i)].
 double MixturePartialTailMean(std::span<const Component> mix, double v);
+// (E[(T - v)+], E[(T - v)+^2]): per component, with a = (v - m)/s,
+//   E[(X - v)+] = s (phi(a) - a PhiBar(a)),  E[(X - v)+^2] = s^2 ((1 + a^2) PhiBar(a) - a phi(a)).
+std::pair<double, double> MixtureExcessMoments(std::span<const Component> mix, double v);
 RiskFigures Figures(std::span<const Component> mix, double risk,
                     std::optional<double> deadline = std::nullopt);
 double ClampRisk(double risk);

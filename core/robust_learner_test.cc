@@ -171,8 +171,9 @@ TEST(RobustLearnerTest, YoungModesAreTentativeUntilConfirmed) {
   ASSERT_EQ(m.size(), 2u);
   EXPECT_FALSE(m[0].tentative);
   EXPECT_TRUE(m[1].tentative);
-  EXPECT_EQ(m[1].probability, 0.0);
-  EXPECT_EQ(m[0].probability, 1.0);
+  // Tentative is a label, not a filter: the young mode keeps its share of the mass.
+  EXPECT_DOUBLE_EQ(m[1].probability, 1.0 / 201.0);
+  EXPECT_DOUBLE_EQ(m[0].probability, 200.0 / 201.0);
 }
 
 TEST(RobustLearnerTest, SameStreamGivesBitIdenticalLearner) {

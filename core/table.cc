@@ -24,7 +24,7 @@ std::size_t Nearest(const std::vector<ModeInfo>& modes, double mean) {
 void DescribeChange(const std::vector<ModeInfo>& before, const std::vector<ModeInfo>& after,
                     const Outcome& o, std::int64_t entries, std::vector<Event>* events) {
   auto emit = [&](EventKind k, double mean) {
-    events->push_back({k, o.state, o.approach, mean, entries});
+    events->push_back({k, o.state, o.approach, mean, entries, std::nullopt});
   };
   if (after.empty()) {
     for (const ModeInfo& b : before) emit(EventKind::kModeRetired, b.mean);
@@ -59,13 +59,15 @@ std::string_view EventKindName(EventKind k) {
       return "mode_split";
     case EventKind::kModeRetired:
       return "mode_retired";
+    case EventKind::kDrift:
+      return "drift";
   }
   return "unknown";
 }
 
 std::optional<EventKind> ParseEventKind(std::string_view name) {
   for (EventKind k : {EventKind::kModeCreated, EventKind::kModeMerged, EventKind::kModeSplit,
-                      EventKind::kModeRetired}) {
+                      EventKind::kModeRetired, EventKind::kDrift}) {
     if (EventKindName(k) == name) return k;
   }
   return std::nullopt;
@@ -76,15 +78,6 @@ PairEntry::PairEntry(Profile profile, const LearnerOptions& options)
 
 PairEntry::PairEntry(const PairEntry& o)
     : learner_(o.learner_->Clone()), n_(o.n_), q_(o.q_), next_(o.next_), confirmed_(o.confirmed_) {}
-
-std::vector<ModeInfo> PairEntry::counted_modes() const {
-  std::vector<ModeInfo> all = learner_->Modes();
-  std::vector<ModeInfo> counted;
-  for (const ModeInfo& m : all) {
-    if (!m.tentative) counted.push_back(m);
-  }
-  return counted.empty() ? all : counted;
-}
 
 std::map<std::string, double> PairEntry::next_probabilities() const {
   std::map<std::string, double> p;
@@ -140,12 +133,18 @@ void Table::Apply(const Outcome& o, std::vector<Event>* events) {
   ++pair.n_;
   ++outcomes_;
 
-  if (!pair.learner_->Add(o.duration)) return;
+  const Change change = pair.learner_->Add(o.duration);
+  if (change == Change::kRefined) return;
   // `confirmed_` is refreshed only on a change of shape, so its means may trail refinements; that
   // is enough to name the change.
   std::vector<ModeInfo> after = Confirmed(*pair.learner_);
   entries_ +=
       static_cast<std::int64_t>(after.size()) - static_cast<std::int64_t>(pair.confirmed_.size());
+  if (events != nullptr && change == Change::kDrifted) {
+    const std::optional<DriftInfo> d = pair.learner_->LastDrift();
+    events->push_back(
+        {EventKind::kDrift, o.state, o.approach, d ? d->after.mean : o.duration, entries_, d});
+  }
   if (events != nullptr) DescribeChange(pair.confirmed_, after, o, entries_, events);
   pair.confirmed_ = std::move(after);
 }

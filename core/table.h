@@ -36,7 +36,7 @@ struct Outcome {
   bool end = false;                       // the task ended after this step
 };
 
-enum class EventKind { kModeCreated, kModeMerged, kModeSplit, kModeRetired };
+enum class EventKind { kModeCreated, kModeMerged, kModeSplit, kModeRetired, kDrift };
 std::string_view EventKindName(EventKind k);
 // The kind of a name EventKindName gives; nullopt for any other text.
 std::optional<EventKind> ParseEventKind(std::string_view name);
@@ -46,8 +46,10 @@ struct Event {
   EventKind kind;
   std::string state;
   std::string approach;
-  double mean = 0.0;         // the mode that appeared, or the mode the others merged into
-  std::int64_t entries = 0;  // the table's entries after the change
+  double mean = 0.0;               // the mode that appeared, or the mode the others merged into;
+                                   // for a drift, the mean after the change
+  std::int64_t entries = 0;        // the table's entries after the change
+  std::optional<DriftInfo> drift;  // kDrift: what changed
 };
 
 struct TableOptions {
@@ -67,8 +69,6 @@ class PairEntry {
   double q() const { return q_; }
   const ModeLearner& learner() const { return *learner_; }
   std::vector<ModeInfo> modes() const { return learner_->Modes(); }
-  // Counted (non-tentative) modes, or all modes while none is confirmed.
-  std::vector<ModeInfo> counted_modes() const;
   const std::map<std::string, std::int64_t>& next_counts() const { return next_; }
   // next state -> probability; kEnd for the end of the task.
   std::map<std::string, double> next_probabilities() const;

@@ -78,10 +78,8 @@ StatusOr<TaskModel> ModelFromTable(const Table& table, const std::optional<std::
   for (const auto& [state, approaches] : table.states()) {
     StateModel& s = model.states[static_cast<std::size_t>(names[state])];
     for (const auto& [a, pair] : approaches) {
-      ApproachModel am{a, {}, {}};
-      for (const ModeInfo& m : pair.counted_modes()) {
-        am.duration.push_back({m.probability, m.mean, m.sd, m.outlier});
-      }
+      ApproachModel am{
+          a, pair.learner().Mixture(), {}, pair.learner().Count(), pair.learner().OutlierCount()};
       for (const auto& [next, p] : pair.next_probabilities()) {
         am.next.emplace_back(next == kEnd ? -1 : names[next], p);
       }

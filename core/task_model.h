@@ -1,9 +1,10 @@
 // TaskModel: the task graph a table implies, and the remaining-time distribution of a policy.
 //
-// Nodes are learning states; each approach has a duration mixture (its counted modes, weighted by
-// probability, outlier modes flagged) and next-state probabilities (observed counts; -1 is the
-// end). A state with no approaches (named as a next state but never reported) ends the task. The
-// duration of a step and the state it leads to are taken as independent, as in the paper's table.
+// Nodes are learning states; each approach has a duration mixture (all of its observed mass, as
+// the learner's Mixture() gives it, failure modes flagged) with the sample counts behind it and
+// next-state probabilities (observed counts; -1 is the end). A state with no approaches (named as a
+// next state but never reported) ends the task. The duration of a step and the state it leads to
+// are taken as independent, as in the paper's table.
 //
 // Remaining time is propagated forward in steps: a mixture of "time so far" sits on each state,
 // and each step convolves it with the chosen approach's duration mixture and spreads it over the
@@ -27,8 +28,10 @@ namespace a3p::core {
 
 struct ApproachModel {
   std::string name;
-  std::vector<Component> duration;
+  std::vector<Component> duration;           // all observed mass (ModeLearner::Mixture)
   std::vector<std::pair<int, double>> next;  // state index (-1: end), probability
+  std::int64_t n = 0;                        // durations the mixture is learned from
+  std::int64_t outliers = 0;                 // of them, in failure modes
 };
 
 struct StateModel {

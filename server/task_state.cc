@@ -20,8 +20,12 @@ core::Profile ProfileOf(std::string_view name) {
 }
 
 core::Event EventOf(const storage::EventRecord& r) {
-  return {core::ParseEventKind(r.kind).value_or(core::EventKind::kModeCreated), r.state, r.approach,
-          r.mean, r.entries};
+  return {core::ParseEventKind(r.kind).value_or(core::EventKind::kModeCreated),
+          r.state,
+          r.approach,
+          r.mean,
+          r.entries,
+          std::nullopt};
 }
 
 std::unique_ptr<TaskState> NewTaskState(const storage::TaskRecord& rec) {

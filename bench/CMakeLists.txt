@@ -12,6 +12,13 @@ add_executable(fidelity fidelity.cc fidelity_checks.cc fidelity_plot.cc shapes.c
 target_link_libraries(fidelity PRIVATE a3p::core nlohmann_json::nlohmann_json CLI11::CLI11
                       a3p::warnings)
 
+# The fidelity checks are deterministic (seeded), so a quick run is a test; the full run
+# (--seeds 20 --coverage-runs 1000, ~30 s) is what docs/learning.md reports.
+if(A3P_BUILD_TESTS)
+  add_test(NAME Fidelity.quick COMMAND fidelity --quick --out ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(Fidelity.quick PROPERTIES LABELS e2e)
+endif()
+
 add_executable(reproduce reproduce.cc)
 target_link_libraries(reproduce PRIVATE a3p::experiment nlohmann_json::nlohmann_json CLI11::CLI11
                       a3p::warnings)

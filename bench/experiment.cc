@@ -155,7 +155,7 @@ core::TaskModel TrueModel(const sim::Domain& domain) {
     const sim::StateSpec& s = domain.states[k];
     core::StateModel sm{s.name, {}};
     for (const sim::ApproachSpec& a : s.approaches) {
-      core::ApproachModel am{a.name, {}, {}};
+      core::ApproachModel am{a.name, {}, {}, 0, 0, {}};  // the truth: no sample counts
       for (std::size_t m = 0; m < a.modes.size(); ++m) {
         am.duration.push_back({a.modes[m].probability, a.modes[m].mean, a.modes[m].sd,
                                sim::IsTrueOutlier(a, static_cast<int>(m))});

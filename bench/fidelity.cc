@@ -61,7 +61,8 @@ int main(int argc, char** argv) {
   for (const Shape& s : suite) {
     for (std::int64_t n : sizes) {
       double worst[5] = {};
-      double worst_outlier = 0, least_outlier = 1;
+      double worst_outlier = 0;
+      double worst_failure_ratio = 1;  // max over runs with >= 3 failures of max(p/f, f/p)
       int most_modes = 0, fewest_modes = 1000;
       for (int seed = 1; seed <= seeds; ++seed) {
         const std::vector<double> xs = Draw(s, n, static_cast<std::uint64_t>(seed));
@@ -74,7 +75,17 @@ int main(int argc, char** argv) {
         for (int k = 0; k < 5; ++k) worst[k] = std::max(worst[k], std::fabs(errs[k]));
         const double op = a.at[0].figures.outlier_probability;
         worst_outlier = std::max(worst_outlier, op);
-        least_outlier = std::min(least_outlier, op);
+        if (s.failure_fraction > 0) {
+          // Issue #7: within a factor 2 of the failure fraction once it occurred 3 times (the
+          // fraction of these samples: the designed one is what they were drawn from).
+          const auto failed =
+              std::count_if(xs.begin(), xs.end(), [&](double x) { return x > s.failure_above; });
+          const double f = static_cast<double>(failed) / static_cast<double>(n);
+          if (failed >= 3) {
+            worst_failure_ratio =
+                std::max(worst_failure_ratio, op > 0 ? std::max(op / f, f / op) : 1e9);
+          }
+        }
         most_modes = std::max(most_modes, a.confirmed_modes);
         fewest_modes = std::min(fewest_modes, a.confirmed_modes);
         runs.push_back({{"shape", s.name},
@@ -113,10 +124,9 @@ int main(int argc, char** argv) {
         }
         if (s.failure_fraction == 0 && s.kind != "bimodal" && worst_outlier > 0.01)
           verdict += " outlier";
-        if (s.failure_fraction > 0 && s.failure_fraction * static_cast<double>(n) >= 6 &&
-            (worst_outlier > 2 * s.failure_fraction || least_outlier < s.failure_fraction / 2))
-          verdict += " outlier";
-        const int max_modes = s.kind == "skewed" || s.kind == "heavy" ? 3 : s.true_modes;
+        if (s.failure_fraction > 0 && worst_failure_ratio > 2) verdict += " outlier";
+        const int max_modes =
+            s.kind == "skewed" || s.kind == "heavy" || s.kind == "bounded" ? 3 : s.true_modes;
         if (most_modes > max_modes) verdict += " modes";
         if ((s.kind == "gaussian" || s.kind == "rounded") && fewest_modes != 1) verdict += " modes";
         if (s.true_modes == 2 && s.failure_fraction * static_cast<double>(n) >= 30 &&

@@ -96,11 +96,13 @@ json CoverageChecks(const std::vector<Shape>& suite, int runs, int* failures) {
       check("CVaR.2", frac(cvar02));
       if (n >= 2000) check("CVaR.05", frac(cvar005));
       if (s.failure_fraction > 0) check("outlier", frac(outlier));
-      if (!verdict.empty()) ++*failures;
+      // Fewer than 500 runs cannot resolve +-3 % (the binomial sd at 100 runs is 2.2 %): reported.
+      if (runs < 500 && !verdict.empty()) verdict = " (not enough runs to check)";
+      if (runs >= 500 && !verdict.empty()) ++*failures;
       std::printf("%-16s %6lld  %7.1f%% %9.1f%% %9.1f%% %7.1f%%  %s\n", s.name.c_str(),
                   static_cast<long long>(n), 100 * frac(mean), 100 * frac(cvar02),
                   100 * frac(cvar005), 100 * frac(outlier),
-                  verdict.empty() ? "ok" : ("FAIL:" + verdict).c_str());
+                  verdict.empty() ? "ok" : (runs < 500 ? verdict : "FAIL:" + verdict).c_str());
       out.push_back({{"shape", s.name},
                      {"n", n},
                      {"runs", runs},

@@ -79,6 +79,7 @@ Shape Rounded(const std::string& name, double m, double s, double step) {
   return {name,
           "rounded",
           0.0,
+          0.0,
           1,
           [=](std::mt19937_64& rng) {
             for (;;) {
@@ -95,6 +96,7 @@ Shape Lognormal(const std::string& name, double median, double sigma) {
   return {name,
           "skewed",
           0.0,
+          0.0,
           1,
           [=](std::mt19937_64& rng) { return std::exp(mu + sigma * StdNormal(rng)); },
           QuantileTruth(
@@ -108,6 +110,7 @@ Shape Gamma(const std::string& name, double k, double theta) {
   const boost::math::gamma_distribution<double> g(k, theta);
   return {name,
           "skewed",
+          0.0,
           0.0,
           1,
           [=](std::mt19937_64& rng) {
@@ -123,6 +126,7 @@ Shape Weibull(const std::string& name, double k, double lambda) {
   return {name,
           "skewed",
           0.0,
+          0.0,
           1,
           [=](std::mt19937_64& rng) { return lambda * std::pow(-std::log(Uniform01(rng)), 1 / k); },
           QuantileTruth(
@@ -136,6 +140,7 @@ Shape ShiftedExponential(const std::string& name, double shift, double scale) {
   return {name,
           "skewed",
           0.0,
+          0.0,
           1,
           [=](std::mt19937_64& rng) { return shift - scale * std::log(Uniform01(rng)); },
           QuantileTruth(
@@ -147,6 +152,7 @@ Shape ShiftedExponential(const std::string& name, double shift, double scale) {
 Shape ShiftedPareto(const std::string& name, double shift, double xm, double alpha) {
   return {name,
           "heavy",
+          0.0,
           0.0,
           1,
           [=](std::mt19937_64& rng) { return shift + xm * std::pow(Uniform01(rng), -1 / alpha); },
@@ -164,6 +170,7 @@ Shape Uniform(const std::string& name, double a, double b) {
   return {name,
           "bounded",
           0.0,
+          0.0,
           1,
           [=](std::mt19937_64& rng) { return a + (b - a) * Uniform01(rng); },
           QuantileTruth((a + b) / 2, [=](double p) { return a + (b - a) * p; },
@@ -172,7 +179,9 @@ Shape Uniform(const std::string& name, double a, double b) {
 
 Shape Mixture(const std::string& name, const std::string& kind, double failure, int modes,
               std::vector<core::Component> mix) {
-  return {name, kind, failure, modes, MixtureSampler(mix), MixtureTruth(mix)};
+  // The failure mode is the last component; its durations are those past the midpoint.
+  const double above = failure > 0 ? (mix[0].mean + mix.back().mean) / 2 : 0.0;
+  return {name, kind, failure, above, modes, MixtureSampler(mix), MixtureTruth(mix)};
 }
 
 }  // namespace
@@ -192,13 +201,19 @@ std::vector<Shape> Suite() {
       Mixture("failure-0.5%", "failure", 0.005, 2, {{0.995, 30, 2}, {0.005, 120, 15}}),
       Mixture("failure-2%-near", "failure", 0.02, 2, {{0.98, 60, 3}, {0.02, 150, 20}}),
       Mixture("bimodal", "bimodal", 0.0, 2, {{0.7, 30, 2}, {0.3, 45, 3}}),
+      Mixture("bimodal-equal", "bimodal", 0.0, 2, {{0.5, 12, 1}, {0.5, 20, 1.5}}),
+      Mixture("failure-10%", "failure", 0.10, 2, {{0.9, 300, 20}, {0.1, 900, 60}}),
       Lognormal("lognormal-0.3", 30, 0.3),
       Lognormal("lognormal-0.6", 30, 0.6),
+      Lognormal("lognormal-1.0", 20, 1.0),
       Gamma("gamma-3", 3, 10),
+      Gamma("gamma-1.5", 1.5, 8),
       Weibull("weibull-1.5", 1.5, 30),
+      Weibull("weibull-0.8", 0.8, 20),
       ShiftedExponential("exponential+20", 20, 10),
       ShiftedPareto("pareto-2.5", 30, 2, 2.5),
       ShiftedPareto("pareto-1.8", 30, 1, 1.8),
+      ShiftedPareto("pareto-1.3", 10, 3, 1.3),
       Uniform("uniform", 20, 40),
       Rounded("rounded-1s", 30, 0.3, 1.0),
       Rounded("rounded-0.1s", 30, 0.3, 0.1),

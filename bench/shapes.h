@@ -23,6 +23,7 @@ struct Shape {
   std::string kind;               // "gaussian", "failure", "skewed", "heavy", "bounded", "rounded",
                                   // "bimodal"
   double failure_fraction = 0.0;  // the designed failure mode's mass, 0 for none
+  double failure_above = 0.0;     // durations above this are the failure mode's (when designed)
   int true_modes = 1;             // modes a person would count
   std::function<double(std::mt19937_64&)> sample;
   TruthFigures truth;

@@ -27,19 +27,28 @@ struct Cell {
   friend bool operator==(const Cell&, const Cell&) = default;
 };
 
-// The mid-rank position of x among the cells' samples, in [0, 1]: a cell's samples are taken as
-// spread evenly over [lo, hi], and a sample equal to x counts one half.
+// The share of a cell's samples below x: the samples are taken as spread evenly over [lo, mean]
+// and over [mean, hi], with the shares of the two pieces that give the cell its exact mean
+// ((hi - mean) / (hi - lo) below the mean), so a skewed cell is not read as a flat one; a
+// sample equal to x counts one half.
+inline double CellShareBelow(const Cell& c, double x) {
+  if (x > c.hi) return 1.0;
+  if (x < c.lo) return 0.0;
+  if (!(c.hi > c.lo)) return 0.5;
+  const double m = std::clamp(c.m.mean(), c.lo, c.hi);
+  const double low = (c.hi - m) / (c.hi - c.lo);
+  if (x < m) return m > c.lo ? low * (x - c.lo) / (m - c.lo) : 0.0;
+  return c.hi > m ? low + (1.0 - low) * (x - m) / (c.hi - m) : 1.0;
+}
+
+// The mid-rank position of x among the cells' samples, in [0, 1] (CellShareBelow per cell).
 inline double CellScore(std::span<const Cell> cells, double x) {
   double below = 0.0;
   double total = 0.0;
   for (const Cell& c : cells) {
     const auto n = static_cast<double>(c.m.n());
     total += n;
-    if (x > c.hi) {
-      below += n;
-    } else if (x >= c.lo) {
-      below += c.hi > c.lo ? n * (x - c.lo) / (c.hi - c.lo) : 0.5 * n;
-    }
+    below += n * CellShareBelow(c, x);
   }
   return total > 0.0 ? below / total : 0.5;
 }

@@ -102,8 +102,10 @@ StatusOr<Table> Table::Decode(std::string_view bytes) {
   const Status bad = DataLossError("table snapshot is truncated or corrupt");
   std::int64_t magic, version, profile;
   if (!r.Int(&magic) || magic != kMagic) return DataLossError("not a table snapshot");
-  if (!r.Int(&version) || version != kVersion)
-    return DataLossError("unknown table snapshot version");
+
+  if (!r.Int(&version)) return bad;
+  // Another version's snapshot is not damage: the log is the truth, the caller rebuilds from it.
+  if (version != kVersion) return FailedPreconditionError("table snapshot of another version");
   if (!r.Int(&profile) || (profile != 0 && profile != 1)) return bad;
   TableOptions options;
   if (!DecodeOptions(r, &options)) return bad;

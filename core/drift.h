@@ -35,7 +35,7 @@ bool ParseDriftMode(std::string_view name, DriftMode* out);
 struct DriftOptions {
   DriftMode mode = DriftMode::kAdapt;
   double k = 0.1;                 // allowance per score
-  double h = 8.0;                 // alarm threshold
+  double h = 10.0;                // alarm threshold
   std::int64_t warmup = 30;       // scores start once the pair has this many durations
   std::int64_t max_replay = 512;  // durations kept for the replay after an alarm, at most
 };

@@ -37,6 +37,28 @@ std::int64_t ModeLearner::Count() const {
   return n;
 }
 
+void EncodeDriftInfo(const DriftInfo& d, ByteWriter& w) {
+  w.Int(d.at);
+  w.Int(d.direction);
+  w.Int(d.adapted ? 1 : 0);
+  for (const RegimeSummary* s : {&d.before, &d.after}) {
+    w.Int(s->n);
+    w.Double(s->mean);
+    w.Double(s->sd);
+  }
+}
+
+bool DecodeDriftInfo(ByteReader& r, DriftInfo* d) {
+  std::int64_t direction, adapted;
+  if (!r.Int(&d->at) || !r.Int(&direction) || !r.Int(&adapted)) return false;
+  for (RegimeSummary* s : {&d->before, &d->after}) {
+    if (!r.Int(&s->n) || !r.Double(&s->mean) || !r.Double(&s->sd)) return false;
+  }
+  d->direction = static_cast<int>(direction);
+  d->adapted = adapted != 0;
+  return true;
+}
+
 namespace internal {
 
 void FinishModes(std::vector<ModeInfo>& modes) {

@@ -105,6 +105,9 @@ struct DriftInfo {
   friend bool operator==(const DriftInfo&, const DriftInfo&) = default;
 };
 
+void EncodeDriftInfo(const DriftInfo& d, ByteWriter& w);
+bool DecodeDriftInfo(ByteReader& r, DriftInfo* d);
+
 enum class Change {
   kRefined,   // the duration only refined a mode
   kReshaped,  // the set of modes may have changed (a mode created, merged, split or confirmed)

@@ -62,7 +62,11 @@ double MixtureQuantile(std::span<const Component> mix, double p) {
     hi = std::max(hi, c.mean + zp * Sd(c));
   }
   if (!(hi > lo)) return lo;
-  auto f = [&](double t) { return MixtureCdf(mix, t) - p; };
+  // The lower quantile, the smallest t with F(t) >= p: aiming just below p puts the root on the
+  // left end of a flat stretch of F at p (an atom's jump reaching p exactly) instead of anywhere
+  // on it, and moves a continuous quantile by 1e-12 / density.
+  const double target = p - 1e-12;
+  auto f = [&](double t) { return MixtureCdf(mix, t) - target; };
   const double flo = f(lo);
   const double fhi = f(hi);
   if (flo >= 0.0) return lo;
@@ -109,11 +113,11 @@ RiskFigures Figures(std::span<const Component> mix, double risk, std::optional<d
     f.cvar = f.expected_time;
   } else {
     f.var = MixtureQuantile(mix, 1.0 - r);
-    // The tail of a mixture at its own quantile has mass r up to the root's tolerance; dividing by
-    // the mass actually above var keeps cvar >= var even for near-step CDFs.
-    const double mass = 1.0 - MixtureCdf(mix, f.var);
-    f.cvar = MixturePartialTailMean(mix, f.var) / std::max(mass > 0.0 ? mass : r, 1e-300);
-    f.cvar = std::max(f.cvar, f.var);
+    // Rockafellar-Uryasev: cvar = var + E[(T - var)+] / r. For a continuous mixture this is
+    // E[T | T >= var]; unlike a tail mean divided by the mass above var, it stays right when var
+    // sits on an atom (a point mass: durations that happened), whichever side of it the root
+    // lands on.
+    f.cvar = std::max(f.var + MixtureExcessMoments(mix, f.var).first / r, f.var);
   }
   if (deadline) f.deadline_probability = MixtureCdf(mix, *deadline);
   return f;

@@ -7,7 +7,9 @@
 //   var_r   the time exceeded with probability r: F(var_r) = 1 - r, F = sum_i w_i Phi(z_i(t)),
 //           found by TOMS 748 between the components' own (1 - r)-quantiles, which bracket it
 //           because F is a convex combination of their CDFs;
-//   cvar_r  E[T | T >= var_r], the mean of the worst r fraction. For one Gaussian,
+//   cvar_r  E[T | T >= var_r], the mean of the worst r fraction, computed as Rockafellar and
+//           Uryasev's var_r + E[(T - var_r)+] / r (the same for continuous mixtures, and right
+//           for atoms too). For one Gaussian,
 //             E[T 1{T >= v}] = integral_v^inf t phi((t - m)/s)/s dt = m (1 - Phi(z)) + s phi(z),
 //           z = (v - m)/s (substitute t = m + s u; the integral of u phi(u) from z is phi(z)).
 //           Summing over components and dividing by P(T >= v) = r:

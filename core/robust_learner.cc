@@ -73,6 +73,7 @@ namespace {
 
 constexpr std::size_t kNoGroup = std::numeric_limits<std::size_t>::max();
 constexpr double kTinyVariance = 1e-18;
+constexpr std::int64_t kMaxAtomRest = 8;  // AddCell: a cell's rest of up to this many as atoms
 
 RegimeSummary SummaryOf(const Moments& m) { return {m.n(), m.mean(), m.sd()}; }
 
@@ -121,9 +122,7 @@ class RobustLearner final : public ModeLearner {
         out.push_back({Share(groups_[g].n()), groups_[g].mean(), groups_[g].sd(), outlier});
       }
       for (; c < cells_.size() && group_of_[c] == g; ++c) {
-        if (!gaussian_[g]) {
-          out.push_back({Share(cells_[c].m.n()), cells_[c].m.mean(), cells_[c].m.sd(), outlier});
-        }
+        if (!gaussian_[g]) AddCell(cells_[c], outlier, out);
       }
     }
     return out;
@@ -176,6 +175,37 @@ class RobustLearner final : public ModeLearner {
     if (r <= 0.0) return m.sd();
     const double bin = r * r / 12.0;
     return std::sqrt(std::max(m.variance() - bin, bin));
+  }
+
+  // A cell as risk components: its extremes lo and hi (durations that happened) as point masses,
+  // and the rest by its exact moments: for a small cell two atoms at mean +- sd (population sd),
+  // which keeps the cell's mean and variance, is exact up to 4 durations and leaks no mass past
+  // the cell's range; for a large one its Gaussian, which spreads the mass over the range where
+  // a quantile inside the cell falls. Sparse tails are made of small cells, so a quantile there
+  // is a duration that happened.
+  void AddCell(const Cell& c, bool outlier, std::vector<Component>& out) const {
+    const std::int64_t n = c.m.n();
+    if (n == 1 || c.hi <= c.lo) {
+      out.push_back({Share(n), c.m.mean(), 0.0, outlier});
+      return;
+    }
+    out.push_back({Share(1), c.lo, 0.0, outlier});
+    if (n > 2) {
+      Moments ends = Moments::Of(c.lo);
+      ends.Add(c.hi);
+      const Moments rest = Without(c.m, ends);
+      const double half = 0.5 * Share(rest.n());
+      const double spread = std::sqrt(rest.population_variance());
+      if (rest.n() == 1 || spread <= 0.0) {
+        out.push_back({Share(rest.n()), rest.mean(), 0.0, outlier});
+      } else if (rest.n() > kMaxAtomRest) {
+        out.push_back({Share(rest.n()), rest.mean(), rest.sd(), outlier});
+      } else {
+        out.push_back({half, std::max(c.lo, rest.mean() - spread), 0.0, outlier});
+        out.push_back({half, std::min(c.hi, rest.mean() + spread), 0.0, outlier});
+      }
+    }
+    out.push_back({Share(1), c.hi, 0.0, outlier});
   }
 
   // The regime changed (alarm > 0: slower). Replays the durations since the change into a fresh
@@ -400,8 +430,9 @@ bool RobustLearner::FailureGapBefore(std::size_t first) const {
 }
 
 // Whether one Gaussian with the group's exact mean and sd gives the tail figures of the group's
-// own cells (CVaR at 5 % and 1 %, VaR at 5 %) within the tolerance: then it is the summary risk is
-// computed from (a closed form, and one component instead of many in the policy search).
+// own cells (CVaR at 5 % and 1 %, VaR at 5 %) within the tolerance (1 %, or the cells' own
+// sampling noise up to 2 %): then it is the summary risk is computed from (a closed form, and
+// one component instead of many in the policy search).
 bool RobustLearner::GaussianReproducesCells(const Moments& group, std::size_t first,
                                             std::size_t end) const {
   if (end - first <= 1 || group.m2() <= 0.0) return true;
@@ -410,12 +441,18 @@ bool RobustLearner::GaussianReproducesCells(const Moments& group, std::size_t fi
     cells.push_back({static_cast<double>(cells_[c].m.n()), cells_[c].m.mean(), cells_[c].m.sd()});
   }
   const Component gauss{1.0, group.mean(), group.sd()};
-  const double tol = o_.robust_gaussian_tolerance;
+  const double n = static_cast<double>(group.n());
   for (const double risk : {0.05, 0.01}) {
     const RiskFigures a = Figures(cells, risk);
     const RiskFigures b = Figures({&gauss, 1}, risk);
-    if (std::fabs(a.cvar - b.cvar) > tol * std::fabs(a.cvar)) return false;
-    if (risk == 0.05 && std::fabs(a.var - b.var) > tol * std::fabs(a.var)) return false;
+    // A difference within two standard errors of the cells' own tail figure is noise, not
+    // shape (CVaR's influence function: Var((X - var)+) / (r^2 n)), up to twice the tolerance.
+    const auto [e1, e2] = MixtureExcessMoments({&gauss, 1}, b.var);
+    const double noise = 2.0 * std::sqrt(std::max(0.0, e2 - e1 * e1) / (risk * risk * n));
+    const double tol = std::min(std::max(o_.robust_gaussian_tolerance * std::fabs(a.cvar), noise),
+                                2.0 * o_.robust_gaussian_tolerance * std::fabs(a.cvar));
+    if (std::fabs(a.cvar - b.cvar) > tol) return false;
+    if (risk == 0.05 && std::fabs(a.var - b.var) > tol) return false;
   }
   return true;
 }
@@ -459,17 +496,7 @@ void RobustLearner::Encode(ByteWriter& w) const {
   w.Int(static_cast<std::int64_t>(recent_.size()));
   for (double x : recent_) w.Double(x);
   w.Int(last_drift_ ? 1 : 0);
-  if (last_drift_) {
-    const DriftInfo& d = *last_drift_;
-    w.Int(d.at);
-    w.Int(d.direction);
-    w.Int(d.adapted ? 1 : 0);
-    for (const RegimeSummary* s : {&d.before, &d.after}) {
-      w.Int(s->n);
-      w.Double(s->mean);
-      w.Double(s->sd);
-    }
-  }
+  if (last_drift_) EncodeDriftInfo(*last_drift_, w);
 }
 
 bool RobustLearner::Decode(ByteReader& r) {
@@ -510,13 +537,7 @@ bool RobustLearner::Decode(ByteReader& r) {
   last_drift_.reset();
   if (has_drift != 0) {
     DriftInfo d;
-    std::int64_t direction, adapted;
-    if (!r.Int(&d.at) || !r.Int(&direction) || !r.Int(&adapted)) return false;
-    for (RegimeSummary* s : {&d.before, &d.after}) {
-      if (!r.Int(&s->n) || !r.Double(&s->mean) || !r.Double(&s->sd)) return false;
-    }
-    d.direction = static_cast<int>(direction);
-    d.adapted = adapted != 0;
+    if (!DecodeDriftInfo(r, &d)) return false;
     last_drift_ = d;
   }
   return true;

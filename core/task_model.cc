@@ -50,6 +50,37 @@ void Compact(std::vector<Component>& mix, int cap, bool* approximated) {
   }
 }
 
+// Merges the adjacent pair of the same outlier flag whose union costs least in Ward's sense
+// until at most `cap` remain (or no pair shares a flag). REQUIRES: sorted by mean.
+std::vector<Component> Reduced(std::vector<Component> mix, std::size_t cap) {
+  while (mix.size() > cap) {
+    std::size_t best = mix.size();
+    double best_cost = INFINITY;
+    for (std::size_t i = 0; i + 1 < mix.size(); ++i) {
+      const Component& a = mix[i];
+      const Component& b = mix[i + 1];
+      if (a.outlier != b.outlier) continue;
+      const double d = b.mean - a.mean;
+      const double cost = a.weight * b.weight / (a.weight + b.weight) * d * d;
+      if (cost < best_cost) {
+        best_cost = cost;
+        best = i;
+      }
+    }
+    if (best == mix.size()) break;
+    Component& a = mix[best];
+    const Component& b = mix[best + 1];
+    const double w = a.weight + b.weight;
+    const double m = (a.weight * a.mean + b.weight * b.mean) / w;
+    const double v = (a.weight * (a.sd * a.sd + (a.mean - m) * (a.mean - m)) +
+                      b.weight * (b.sd * b.sd + (b.mean - m) * (b.mean - m))) /
+                     w;
+    a = {w, m, std::sqrt(v), a.outlier};
+    mix.erase(mix.begin() + static_cast<std::ptrdiff_t>(best + 1));
+  }
+  return mix;
+}
+
 }  // namespace
 
 int TaskModel::Index(const std::string& state) const {
@@ -79,7 +110,11 @@ StatusOr<TaskModel> ModelFromTable(const Table& table, const std::optional<std::
     StateModel& s = model.states[static_cast<std::size_t>(names[state])];
     for (const auto& [a, pair] : approaches) {
       ApproachModel am{
-          a, pair.learner().Mixture(), {}, pair.learner().Count(), pair.learner().OutlierCount()};
+          a, pair.learner().Mixture(), {}, pair.learner().Count(), pair.learner().OutlierCount(),
+          {}};
+      std::sort(am.duration.begin(), am.duration.end(),
+                [](const Component& x, const Component& y) { return x.mean < y.mean; });
+      am.convolved = Reduced(am.duration, kConvolvedComponents);
       for (const auto& [next, p] : pair.next_probabilities()) {
         am.next.emplace_back(next == kEnd ? -1 : names[next], p);
       }
@@ -125,8 +160,18 @@ Distribution RemainingTime(const TaskModel& model, const Policy& policy, int fro
         continue;
       }
       const ApproachModel& a = approaches[static_cast<std::size_t>(choice)];
+      // The full mixture only where nothing is added to it: a single point of time so far and a
+      // step that ends the task (a one-step answer is exact); elsewhere the reduced one keeps
+      // the product of components small.
+      bool last = true;
+      for (const auto& [to, p] : a.next) last = last && to < 0;
+      const std::vector<Component>& durations =
+          (here[s].size() > 1 || !last) && !a.convolved.empty() ? a.convolved : a.duration;
+      if (&durations != &a.duration && durations.size() < a.duration.size()) {
+        out.approximated = true;
+      }
       for (const Component& c : here[s]) {
-        for (const Component& d : a.duration) {
+        for (const Component& d : durations) {
           const double var = c.sd * c.sd + d.sd * d.sd;
           for (const auto& [to, p] : a.next) {
             const double w = c.weight * d.weight * p;

@@ -32,7 +32,14 @@ struct ApproachModel {
   std::vector<std::pair<int, double>> next;  // state index (-1: end), probability
   std::int64_t n = 0;                        // durations the mixture is learned from
   std::int64_t outliers = 0;                 // of them, in failure modes
+  // `duration` with at most kConvolvedComponents components (Ward merges of neighbours with the
+  // same outlier flag: mean and variance kept), used by RemainingTime wherever a step is not
+  // the whole remaining time (a mixture before it, or states after it); a step from a single
+  // point that ends the task uses `duration` itself, so one-step answers are exact.
+  std::vector<Component> convolved{};
 };
+
+inline constexpr std::size_t kConvolvedComponents = 8;
 
 struct StateModel {
   std::string name;

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <boost/math/distributions/beta.hpp>
+#include <boost/math/distributions/normal.hpp>
 #include <boost/math/distributions/students_t.hpp>
 #include <cmath>
 #include <limits>
@@ -84,9 +85,19 @@ FigureIntervals Intervals(const TaskModel& model, const Policy& policy, int from
   if (r >= 1.0) {
     out.cvar = out.expected_time;
   } else {
-    const auto [e1, e2] = MixtureExcessMoments(distribution.mixture, figures.var);
-    const double var_excess = std::max(0.0, e2 - e1 * e1);
-    const double se = n_eff < inf ? std::sqrt(var_excess / (r * r * n_eff)) : 0.0;
+    double se = 0.0;
+    if (distribution.mixture.size() == 1) {
+      // One Gaussian (its learner answered by the closed form): cvar = m + c s with
+      // c = phi(z) / r, so Var = Var(m) + c^2 Var(s) = Var(E^) (1 + c^2 / 2).
+      const double z = boost::math::quantile(
+          boost::math::normal_distribution<double, NoPromotion>(0.0, 1.0), 1.0 - r);
+      const double c =
+          boost::math::pdf(boost::math::normal_distribution<double, NoPromotion>(0.0, 1.0), z) / r;
+      se = std::sqrt(var_mean * (1.0 + 0.5 * c * c));
+    } else if (n_eff < inf) {
+      const auto [e1, e2] = MixtureExcessMoments(distribution.mixture, figures.var);
+      se = std::sqrt(std::max(0.0, e2 - e1 * e1) / (r * r * n_eff));
+    }
     out.cvar = Symmetric(figures.cvar, TQuantile(r * n_eff - 1.0, q) * se);
   }
 

@@ -13,7 +13,9 @@
 //   expected_time         E^ +- t(n_eff - 1) sqrt(Var(E^));
 //   cvar_r                cvar^ +- t(r n_eff - 1) sqrt(Var((T - var_r)+) / (r^2 n_eff)), the
 //                         influence function of CVaR (Rockafellar-Uryasev); r n_eff is the number
-//                         of samples the tail rests on, so a tail of few samples gets a wide one;
+//                         of samples the tail rests on, so a tail of few samples gets a wide one
+//                         (for a remaining time that is one Gaussian, the closed form's own
+//                         variance, Var(E^) (1 + c^2 / 2) with c = phi(z_r) / r);
 //   outlier_probability   Jeffreys' interval, Beta(k + 1/2, m - k + 1/2) quantiles, with
 //                         m = 1 / sum_s v_s^2 / n_s and k = p^ m (for one step: k failures in n).
 //

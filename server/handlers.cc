@@ -32,6 +32,9 @@ void Handlers::MetricsText(Request&, Reply& r) {
       {"a3p_commits_total", "Group commits since start.", static_cast<double>(s.commits)},
       {"a3p_snapshot_failures_total", "Snapshots that could not be written (retried later).",
        static_cast<double>(s.snapshot_failures)},
+      {"a3p_drift_events_total",
+       "Changes of a pair's duration distribution found (docs/learning.md).",
+       static_cast<double>(s.drift_events)},
       {"a3p_tasks", "Tasks held in memory.", static_cast<double>(tasks.size())},
       {"a3p_table_entries", "Counted outcome modes over all tables.", static_cast<double>(entries)},
   });

@@ -73,8 +73,17 @@ void Service::ApplyRow(TaskState& t, const LogRow& row, std::vector<EventRecord>
   t.history.Record(row.received_ms, t.table->outcomes(), t.table->entries());
   for (core::Event& e : evs) {
     if (events != nullptr) {
+      std::string detail;
+      if (e.drift) {
+        core::ByteWriter w(&detail);
+        core::EncodeDriftInfo(*e.drift, w);
+      }
       events->push_back({t.id, row.id, row.received_ms, std::string(core::EventKindName(e.kind)),
-                         e.state, e.approach, e.mean, e.entries});
+                         e.state, e.approach, e.mean, e.entries, std::move(detail)});
+    }
+    if (e.kind == core::EventKind::kDrift) {
+      std::lock_guard<std::mutex> sl(stats_mu_);
+      ++stats_.drift_events;
     }
     t.history.AddEvent({row.received_ms, row.id, std::move(e)});
   }
@@ -266,7 +275,11 @@ Status Service::PutDefinition(const std::string& robot, const std::string& task,
   bool rebuild;
   {
     std::lock_guard<std::mutex> tl(t->mu);
-    rebuild = t->table->profile() != def.profile;
+    const core::TableOptions now = t->table->options();
+    const core::TableOptions asked = def.TableOptions();
+    rebuild = t->table->profile() != def.profile ||
+              now.learner.resolution != asked.learner.resolution ||
+              now.learner.drift.mode != asked.learner.drift.mode;
     t->definition = std::move(def);
     t->version = next_version_++;
   }

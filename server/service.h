@@ -99,6 +99,7 @@ class Service {
     std::int64_t outcomes_ingested = 0;
     std::int64_t commits = 0;
     std::int64_t snapshot_failures = 0;
+    std::int64_t drift_events = 0;  // found while applying outcomes (live or replayed at start)
     std::vector<double> commit_seconds;  // since the last call
     std::vector<double> group_rows;      // since the last call
   };

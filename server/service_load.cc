@@ -42,9 +42,22 @@ Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
   } else {
     ASSIGN_OR_RETURN(const std::optional<storage::SnapshotRecord> snap, store_->GetSnapshot(t->id));
     if (snap) {
-      RETURN_IF_ERROR(DecodeSnapshot(snap->data, t.get()));
-      if (snap->upto != t->applied_upto) return DataLossError("snapshot position mismatch");
+      const Status s = DecodeSnapshot(snap->data, t.get());
+      if (s.code() == StatusCode::kFailedPrecondition) {
+        // A snapshot written by another version of a3p: rebuild this task from its log.
+        std::fprintf(stderr, "a3pd: task %s/%s: %s; rebuilding it from its log\n",
+                     rec.robot.c_str(), rec.task.c_str(), s.message().c_str());
+        std::unique_ptr<TaskState> fresh = NewTaskState(rec);
+        static_cast<TaskMemory&>(*t) = std::move(static_cast<TaskMemory&>(*fresh));
+        rebuild = true;
+        RETURN_IF_ERROR(store_->ClearDerived(t->id));
+      } else {
+        RETURN_IF_ERROR(s);
+        if (snap->upto != t->applied_upto) return DataLossError("snapshot position mismatch");
+      }
     }
+  }
+  if (!rebuild) {
     RETURN_IF_ERROR(store_->ScanReportHashes(t->id, [&](std::span<const std::uint64_t> c) {
       for (std::uint64_t h : c) t->ids.Insert(h);
     }));

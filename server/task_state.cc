@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "server/wire.h"
+
 namespace a3p::server {
 
 TaskMemory TaskMemory::Clone() const {
@@ -20,12 +22,16 @@ core::Profile ProfileOf(std::string_view name) {
 }
 
 core::Event EventOf(const storage::EventRecord& r) {
-  return {core::ParseEventKind(r.kind).value_or(core::EventKind::kModeCreated),
-          r.state,
-          r.approach,
-          r.mean,
-          r.entries,
-          std::nullopt};
+  core::Event e{core::ParseEventKind(r.kind).value_or(core::EventKind::kModeCreated),
+                r.state,
+                r.approach,
+                r.mean,
+                r.entries,
+                std::nullopt};
+  core::DriftInfo d;
+  core::ByteReader reader(r.detail);
+  if (!r.detail.empty() && core::DecodeDriftInfo(reader, &d)) e.drift = d;
+  return e;
 }
 
 std::unique_ptr<TaskState> NewTaskState(const storage::TaskRecord& rec) {
@@ -34,7 +40,13 @@ std::unique_ptr<TaskState> NewTaskState(const storage::TaskRecord& rec) {
   t->robot = rec.robot;
   t->task = rec.task;
   t->created_ms = rec.created_ms;
-  t->table = std::make_unique<core::Table>(ProfileOf(rec.profile));
+  core::TableOptions options;
+  if (rec.definition) {
+    // An unreadable definition is reported by Service::LoadTask; here it means the defaults.
+    if (StatusOr<TaskDefinition> def = wire::ParseStoredDefinition(*rec.definition); def.ok())
+      options = def->TableOptions();
+  }
+  t->table = std::make_unique<core::Table>(ProfileOf(rec.profile), options);
   return t;
 }
 

@@ -34,6 +34,15 @@ struct TaskDefinition {
   std::optional<std::string> start;
   std::vector<StateDefinition> states;
   core::Profile profile = core::Profile::kRobust;
+  std::optional<double> resolution;                 // the logging step; unset: found from the data
+  core::DriftMode drift = core::DriftMode::kAdapt;  // the change-point test (docs/learning.md)
+  // The table options this definition asks for (a change of them rebuilds the table).
+  core::TableOptions TableOptions() const {
+    core::TableOptions o;
+    o.learner.resolution = resolution.value_or(0.0);
+    o.learner.drift.mode = drift;
+    return o;
+  }
 };
 
 // One row of POST /v1/import: a step and the task it belongs to.

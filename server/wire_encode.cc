@@ -1,3 +1,4 @@
+#include <cmath>
 #include <ctime>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -35,8 +36,36 @@ ojson PolicyMap(const core::TaskModel& m, const core::Policy& p) {
   return j;
 }
 
+ojson Pair(const core::Interval& i) { return ojson::array({i.lo, i.hi}); }
+
+// 95 % intervals (core/uncertainty.h); absent when a figure is not finite (nothing learned).
+void AddIntervals(const core::FigureIntervals& i, ojson& j) {
+  if (!std::isfinite(i.expected_time.lo) || !std::isfinite(i.expected_time.hi) ||
+      !std::isfinite(i.cvar.lo) || !std::isfinite(i.cvar.hi)) {
+    return;
+  }
+  j["intervals"] = {{"level", i.level},
+                    {"effective_n", std::isfinite(i.effective_n) ? ojson(i.effective_n) : ojson()},
+                    {"expected_time", Pair(i.expected_time)},
+                    {"cvar", Pair(i.cvar)},
+                    {"outlier_probability", Pair(i.outlier_probability)}};
+}
+
+ojson RegimeJson(const core::RegimeSummary& s) {
+  return {{"n", s.n}, {"mean", s.mean}, {"sd", s.sd}};
+}
+
+ojson DriftJson(const core::DriftInfo& d) {
+  return {{"at", d.at},
+          {"direction", d.direction > 0 ? "slower" : "faster"},
+          {"adapted", d.adapted},
+          {"before", RegimeJson(d.before)},
+          {"after", RegimeJson(d.after)}};
+}
+
 ojson ResultJson(const core::PolicyResult& r) {
   ojson j = Figures(r.figures, r.distribution.mixture);
+  AddIntervals(r.intervals, j);
   if (r.distribution.pruned + r.distribution.unfinished > 0.0) {
     j["unaccounted_probability"] = r.distribution.pruned + r.distribution.unfinished;
   }
@@ -55,11 +84,13 @@ ojson SummaryJson(const TaskSummary& s) {
 }
 
 ojson EventJson(const core::Event& e) {
-  return {{"kind", core::EventKindName(e.kind)},
-          {"state", e.state},
-          {"approach", e.approach},
-          {"mean", e.mean},
-          {"entries", e.entries}};
+  ojson j = {{"kind", core::EventKindName(e.kind)},
+             {"state", e.state},
+             {"approach", e.approach},
+             {"mean", e.mean},
+             {"entries", e.entries}};
+  if (e.drift) j["drift"] = DriftJson(*e.drift);
+  return j;
 }
 
 // The members every answer about one task opens with.
@@ -115,11 +146,14 @@ std::string EncodeTable(const TaskState& t) {
       }
       ojson next = ojson::object();
       for (const auto& [s, p] : pair.next_probabilities()) next[s == core::kEnd ? "$end" : s] = p;
-      as.push_back({{"approach", name},
-                    {"n", pair.n()},
-                    {"q", pair.q()},
-                    {"modes", std::move(modes)},
-                    {"next_states", std::move(next)}});
+      ojson a = {{"approach", name},
+                 {"n", pair.n()},
+                 {"q", pair.q()},
+                 {"modes", std::move(modes)},
+                 {"next_states", std::move(next)}};
+      if (const double r = pair.learner().Resolution(); r > 0.0) a["resolution"] = r;
+      if (const auto d = pair.learner().LastDrift()) a["last_change"] = DriftJson(*d);
+      as.push_back(std::move(a));
     }
     states.push_back({{"state", state}, {"approaches", std::move(as)}});
   }
@@ -134,6 +168,8 @@ std::string EncodeTaskInfo(const TaskState& t) {
     ojson d;
     d["profile"] = core::ProfileName(t.definition->profile);
     if (t.definition->start) d["start"] = *t.definition->start;
+    if (t.definition->resolution) d["resolution"] = *t.definition->resolution;
+    d["drift"] = core::DriftModeName(t.definition->drift);
     ojson states = ojson::array();
     for (const StateDefinition& s : t.definition->states) {
       states.push_back(

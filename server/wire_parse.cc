@@ -144,7 +144,7 @@ std::optional<FieldError> DefinitionFrom(const json& j, const Limits& limits, Ta
   std::vector<FieldError> errors;
   if (!j.is_object()) return FieldError{"", "must be an object"};
   Fields f(j, "", &errors);
-  f.Only({"profile", "start", "states"});
+  f.Only({"profile", "start", "states", "resolution", "drift"});
   if (!errors.empty()) return errors[0];
   *canonical = ojson::object();
   if (j.contains("profile")) {
@@ -154,6 +154,21 @@ std::optional<FieldError> DefinitionFrom(const json& j, const Limits& limits, Ta
     def->profile = *p;
   }
   (*canonical)["profile"] = core::ProfileName(def->profile);
+  if (j.contains("resolution")) {
+    const json& r = j["resolution"];
+    if (!r.is_number() || !(r.get<double>() > 0.0) || r.get<double>() > 3600.0) {
+      return FieldError{"/resolution", "must be a number of seconds in (0, 3600]"};
+    }
+    def->resolution = r.get<double>();
+    (*canonical)["resolution"] = *def->resolution;
+  }
+  if (j.contains("drift")) {
+    if (!j["drift"].is_string() ||
+        !core::ParseDriftMode(j["drift"].get<std::string>(), &def->drift)) {
+      return FieldError{"/drift", "must be \"adapt\", \"detect\" or \"off\""};
+    }
+  }
+  (*canonical)["drift"] = core::DriftModeName(def->drift);
   auto start = f.Id("start", false);
   if (!errors.empty()) return errors[0];
   def->start = start;

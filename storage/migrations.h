@@ -12,7 +12,8 @@
 //   snapshots(task_id PRIMARY KEY, upto, data BLOB)  -- derived: table state up to log id `upto`
 //   report_hashes(id, task_id, hashes BLOB)          -- derived: report-id hashes, one chunk per
 //                                                    -- snapshot (8 bytes each, little-endian)
-//   events(id, task_id, log_id, at_ms, kind, state, approach, mean, entries)  -- derived history
+//   events(id, task_id, log_id, at_ms, kind, state, approach, mean, entries,
+//          detail BLOB? (version 2))                                     -- derived history
 //
 // Why no UNIQUE index on report ids: random keys dirty index pages all over the file on every
 // commit (batched inserts fell from ~800,000 to ~25,000 rows/s at a million rows). Idempotency is
@@ -75,6 +76,10 @@ CREATE TABLE events(
   mean REAL NOT NULL,
   entries INTEGER NOT NULL);
 CREATE INDEX events_by_task ON events(task_id, id);
+)sql",
+      // 2: drift events carry what changed.
+      R"sql(
+ALTER TABLE events ADD COLUMN detail BLOB;
 )sql",
   };
   return kMigrations;

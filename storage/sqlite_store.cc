@@ -218,7 +218,8 @@ class SqliteStore final : public Store {
           .Bind(5, std::string_view(e.state))
           .Bind(6, std::string_view(e.approach))
           .Bind(7, e.mean)
-          .Bind(8, e.entries);
+          .Bind(8, e.entries)
+          .BindBlob(9, e.detail.data(), e.detail.size());
       if (Status s = insert_event_.Run("insert event"); !s.ok()) return s;
     }
     return OkStatus();
@@ -234,7 +235,8 @@ class SqliteStore final : public Store {
     int rc;
     while ((rc = events_.Step()) == SQLITE_ROW) {
       out.push_back({task_id, events_.Int(0), events_.Int(1), events_.Text(2), events_.Text(3),
-                     events_.Text(4), events_.Double(5), events_.Int(6)});
+                     events_.Text(4), events_.Double(5), events_.Int(6),
+                     std::string(events_.Blob(7))});
     }
     events_.Reset();
     if (rc != SQLITE_DONE) return FromSqlite(rc, db_, "events");
@@ -318,10 +320,10 @@ class SqliteStore final : public Store {
         {&scan_hashes_, "SELECT hashes FROM report_hashes WHERE task_id = ? ORDER BY id"},
         {&insert_event_,
          "INSERT INTO events(task_id, log_id, at_ms, kind, state, approach, mean, "
-         "entries) VALUES(?,?,?,?,?,?,?,?)"},
+         "entries, detail) VALUES(?,?,?,?,?,?,?,?,?)"},
         {&delete_events_after_, "DELETE FROM events WHERE task_id = ? AND log_id > ?"},
         {&events_,
-         "SELECT log_id, at_ms, kind, state, approach, mean, entries FROM events "
+         "SELECT log_id, at_ms, kind, state, approach, mean, entries, detail FROM events "
          "WHERE task_id = ? ORDER BY id DESC LIMIT ?"},
     };
     for (const P& p : all) {

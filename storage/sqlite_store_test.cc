@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "storage/faulty_store.h"
+#include "storage/migrations.h"
 #include "storage/store.h"
 
 namespace a3p::storage {
@@ -45,7 +46,7 @@ TEST_F(SqliteStoreTest, OpenCreatesSchemaAndSetsUserVersion) {
   sqlite3_stmt* s;
   sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &s, nullptr);
   ASSERT_EQ(sqlite3_step(s), SQLITE_ROW);
-  EXPECT_EQ(sqlite3_column_int(s, 0), 1);
+  EXPECT_EQ(sqlite3_column_int(s, 0), static_cast<int>(Migrations().size()));
   sqlite3_finalize(s);
   sqlite3_prepare_v2(db, "PRAGMA journal_mode", -1, &s, nullptr);
   ASSERT_EQ(sqlite3_step(s), SQLITE_ROW);

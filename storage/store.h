@@ -63,6 +63,7 @@ struct EventRecord {
   std::string approach;
   double mean = 0.0;
   std::int64_t entries = 0;
+  std::string detail;  // opaque bytes (a drift's before/after: core::EncodeDriftInfo); may be empty
 };
 
 struct StoreOptions {

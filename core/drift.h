@@ -8,11 +8,12 @@
 //   S+ <- max(0, S+ + (u - 1/2) - k)        slower than before
 //   S- <- max(0, S- + (1/2 - u) - k)        faster than before
 //
-// raises an alarm when either exceeds h. With k = 0.1 and h = 8 the in-control average run
-// length is about 10^8 scores per side (docs/learning.md gives the figure and how it was
-// measured), while a shift of one sd (u ~ 0.76 on average) is found after ~50 scores and a shift
-// of five sd after ~20. The side's excursion length (scores since it last was 0) is the classic
-// estimate of when the change happened: the learner replays those durations into a fresh summary.
+// raises an alarm when either exceeds h. With k = 0.1 and h = 10 the in-control average run
+// length is 3.6e11 scores (two-sided, Brook-Evans Markov chain; docs/learning.md), 2.2e9 with a
+// score bias of 0.02; a shift of one sd (u ~ 0.76 on average) is found after ~60 scores and a
+// shift of five sd after ~25. The side's excursion length (scores since it last was 0) is the
+// classic estimate of when the change happened: the learner replays those durations into a fresh
+// summary.
 //
 // Thread safety: a value type; not safe for concurrent mutation.
 #pragma once

@@ -171,7 +171,7 @@ TEST(RealLogsTest, DriftIsFoundAndFollowedAndReplayIsBitIdentical) {
 }
 
 // The documented false-alarm rate: uniform scores (what a stationary pair produces) never alarm
-// in 10^7 scores per seed; the in-control run length of k = 0.1, h = 8 is about 10^8.
+// in 10^7 scores per seed (the in-control run length of k = 0.1, h = 10 is 3.6e11).
 TEST(RealLogsTest, TheChangeTestIsQuietOnStationaryScores) {
   for (std::uint64_t seed = 1; seed <= 2; ++seed) {
     std::mt19937_64 rng(seed);

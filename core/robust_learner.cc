@@ -73,7 +73,9 @@ namespace {
 
 constexpr std::size_t kNoGroup = std::numeric_limits<std::size_t>::max();
 constexpr double kTinyVariance = 1e-18;
-constexpr std::int64_t kMaxAtomRest = 8;  // AddCell: a cell's rest of up to this many as atoms
+constexpr std::int64_t kMaxAtomRest = 8;
+constexpr double kMaxFailureShare = 0.25;  // FirstFailure: the failure region's largest share  //
+                                           // AddCell: a cell's rest of up to this many as atoms
 
 RegimeSummary SummaryOf(const Moments& m) { return {m.n(), m.mean(), m.sd()}; }
 
@@ -458,8 +460,8 @@ bool RobustLearner::GaussianReproducesCells(const Moments& group, std::size_t fi
 }
 
 // The first group of the failure region (groups_.size() when none): a group above the most
-// probable one by more than 4 of its sd that starts after a failure gap; every group above it
-// fails too.
+// probable one by more than 4 of its sd that starts after a failure gap, with at most a quarter
+// of the durations in it and above; every group above it fails too.
 std::size_t RobustLearner::FirstFailure() const {
   if (groups_.size() < 2) return groups_.size();
   std::size_t main = 0;
@@ -468,10 +470,14 @@ std::size_t RobustLearner::FirstFailure() const {
   }
   const double main_sd =
       std::max(ReportedSd(groups_[main]), o_.robust_prior_cv * std::fabs(groups_[main].mean()));
+  std::vector<std::int64_t> above(groups_.size() + 1, 0);  // durations in groups g..end
+  for (std::size_t g = groups_.size(); g-- > 0;) above[g] = above[g + 1] + groups_[g].n();
   for (std::size_t c = 0, g = 0; c < cells_.size(); ++c) {
     if (group_of_[c] == g) continue;  // not the first cell of a group
     g = group_of_[c];
     if (g <= main || groups_[g].mean() <= groups_[main].mean() + 4.0 * main_sd) continue;
+    // Failures are rare: a slow mode of more than a quarter of the durations is a regime.
+    if (static_cast<double>(above[g]) > kMaxFailureShare * static_cast<double>(n_)) continue;
     if (FailureGapBefore(c)) return g;
   }
   return groups_.size();

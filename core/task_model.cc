@@ -8,6 +8,19 @@
 namespace a3p::core {
 namespace {
 
+// Replaces mix[i] and mix[i + 1] by one component of their weight, mean and variance.
+void MergeNeighbours(std::vector<Component>& mix, std::size_t i) {
+  Component& a = mix[i];
+  const Component& b = mix[i + 1];
+  const double w = a.weight + b.weight;
+  const double m = (a.weight * a.mean + b.weight * b.mean) / w;
+  const double v = (a.weight * (a.sd * a.sd + (a.mean - m) * (a.mean - m)) +
+                    b.weight * (b.sd * b.sd + (b.mean - m) * (b.mean - m))) /
+                   w;
+  a = {w, m, std::sqrt(v), a.outlier || b.outlier};
+  mix.erase(mix.begin() + static_cast<std::ptrdiff_t>(i + 1));
+}
+
 // Merges identical components, then closest neighbours by moments until at most `cap` remain.
 void Compact(std::vector<Component>& mix, int cap, bool* approximated) {
   if (mix.size() <= 1) return;
@@ -38,15 +51,7 @@ void Compact(std::vector<Component>& mix, int cap, bool* approximated) {
         best = i;
       }
     }
-    Component& a = mix[best];
-    const Component& b = mix[best + 1];
-    const double w2 = a.weight + b.weight;
-    const double m = (a.weight * a.mean + b.weight * b.mean) / w2;
-    const double v = (a.weight * (a.sd * a.sd + (a.mean - m) * (a.mean - m)) +
-                      b.weight * (b.sd * b.sd + (b.mean - m) * (b.mean - m))) /
-                     w2;
-    a = {w2, m, std::sqrt(v), a.outlier || b.outlier};
-    mix.erase(mix.begin() + static_cast<std::ptrdiff_t>(best + 1));
+    MergeNeighbours(mix, best);
   }
 }
 
@@ -68,15 +73,7 @@ std::vector<Component> Reduced(std::vector<Component> mix, std::size_t cap) {
       }
     }
     if (best == mix.size()) break;
-    Component& a = mix[best];
-    const Component& b = mix[best + 1];
-    const double w = a.weight + b.weight;
-    const double m = (a.weight * a.mean + b.weight * b.mean) / w;
-    const double v = (a.weight * (a.sd * a.sd + (a.mean - m) * (a.mean - m)) +
-                      b.weight * (b.sd * b.sd + (b.mean - m) * (b.mean - m))) /
-                     w;
-    a = {w, m, std::sqrt(v), a.outlier};
-    mix.erase(mix.begin() + static_cast<std::ptrdiff_t>(best + 1));
+    MergeNeighbours(mix, best);
   }
   return mix;
 }

@@ -1,6 +1,6 @@
 # a3p::core - the learning and risk maths. No I/O, no JSON, no clock, no random source.
 add_library(a3p_core
-  learner.cc paper_learner.cc robust_learner.cc welch.cc table.cc episode.cc explore.cc
+  learner.cc paper_learner.cc robust_learner.cc robust_shape.cc robust_codec.cc welch.cc table.cc episode.cc explore.cc
   risk.cc task_model.cc policy.cc codec.cc bytes.cc drift.cc uncertainty.cc)
 add_library(a3p::core ALIAS a3p_core)
 target_include_directories(a3p_core PUBLIC ${PROJECT_SOURCE_DIR})

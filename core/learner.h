@@ -65,8 +65,9 @@ struct LearnerOptions {
   // robust: prior sd of a young group, as a fraction of its mean, and its weight in samples.
   double robust_prior_cv = 0.02;
   double robust_prior_weight = 2.0;
-  // robust: a mode is kept as one Gaussian for risk when that Gaussian's upper-tail partial
-  // means at its 5 % and 1 % points are within this fraction of the mode's cells' own.
+  // robust: a mode is kept as one Gaussian for risk when that Gaussian's CVaR at 5 % and 1 % and
+  // VaR at 5 % are within this fraction of its cells' own (or within their sampling noise, up to
+  // twice this fraction).
   double robust_gaussian_tolerance = 0.01;
   // robust: a failure mode's gap to the durations below it, in log time, must be this many
   // times the span of the ten durations just below the gap (a Dixon-style ratio).

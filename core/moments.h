@@ -7,6 +7,7 @@
 // Thread safety: a value type; not safe for concurrent mutation.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 
@@ -45,6 +46,18 @@ class Moments {
     mean_ += delta * (nb / n);
     m2_ += o.m2_ + delta * delta * (na * nb / n);
     n_ += o.n_;
+  }
+
+  // The moments of a sample with a sub-sample removed (Chan's merge, reversed).
+  static Moments Without(const Moments& all, const Moments& part) {
+    const std::int64_t n = all.n() - part.n();
+    if (part.n() == 0 || n <= 0) return n <= 0 ? Moments() : all;
+    const double na = static_cast<double>(n);
+    const double nb = static_cast<double>(part.n());
+    const double mean = (all.mean() * (na + nb) - part.mean() * nb) / na;
+    const double d = part.mean() - mean;
+    const double m2 = std::max(0.0, all.m2() - part.m2() - d * d * na * nb / (na + nb));
+    return Moments::FromParts(n, mean, n <= 1 ? 0.0 : m2);
   }
 
   static Moments Merged(Moments a, const Moments& b) {

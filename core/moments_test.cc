@@ -62,6 +62,21 @@ TEST(MomentsTest, MergeWithEmptyIsIdentity) {
   EXPECT_EQ(Moments::Merged(Moments(), a), a);
 }
 
+TEST(MomentsTest, WithoutUndoesMerge) {
+  const std::vector<double> xs{3.0, 5.5, 7.0, 11.0, 2.0, 8.5};
+  Moments all, head, tail;
+  for (std::size_t i = 0; i < xs.size(); ++i) {
+    all.Add(xs[i]);
+    (i < 2 ? head : tail).Add(xs[i]);
+  }
+  const Moments rest = Moments::Without(all, head);
+  EXPECT_EQ(rest.n(), tail.n());
+  EXPECT_NEAR(rest.mean(), tail.mean(), 1e-12);
+  EXPECT_NEAR(rest.m2(), tail.m2(), 1e-9);
+  EXPECT_EQ(Moments::Without(all, all).n(), 0);
+  EXPECT_EQ(Moments::Without(all, Moments()), all);
+}
+
 TEST(MomentsTest, VarianceIsZeroBelowTwoSamples) {
   Moments m;
   EXPECT_EQ(m.variance(), 0.0);

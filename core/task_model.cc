@@ -149,14 +149,13 @@ Distribution RemainingTime(const TaskModel& model, const Policy& policy, int fro
     in_flight = false;
     for (std::size_t s = 0; s < n; ++s) {
       if (here[s].empty()) continue;
-      const int choice = s < policy.size() ? policy[s] : -1;
-      const auto& approaches = model.states[s].approaches;
-      if (choice < 0 || static_cast<std::size_t>(choice) >= approaches.size()) {
+      const ApproachModel* chosen = Chosen(model, policy, s);
+      if (chosen == nullptr) {
         out.mixture.insert(out.mixture.end(), here[s].begin(), here[s].end());  // ends here
         here[s].clear();
         continue;
       }
-      const ApproachModel& a = approaches[static_cast<std::size_t>(choice)];
+      const ApproachModel& a = *chosen;
       // The full mixture only where nothing is added to it: a single point of time so far and a
       // step that ends the task (a one-step answer is exact); elsewhere the reduced one keeps
       // the product of components small.
@@ -208,11 +207,9 @@ StatusOr<TimeMoments> ExactMoments(const TaskModel& model, const Policy& policy,
   Eigen::VectorXd mu = Eigen::VectorXd::Zero(n);        // E[D] of the chosen approach
   Eigen::VectorXd m2 = Eigen::VectorXd::Zero(n);        // E[D^2]
   for (Eigen::Index s = 0; s < n; ++s) {
-    const auto i = static_cast<std::size_t>(s);
-    const int choice = i < policy.size() ? policy[i] : -1;
-    if (choice < 0 || static_cast<std::size_t>(choice) >= model.states[i].approaches.size())
-      continue;
-    const ApproachModel& a = model.states[i].approaches[static_cast<std::size_t>(choice)];
+    const ApproachModel* chosen = Chosen(model, policy, static_cast<std::size_t>(s));
+    if (chosen == nullptr) continue;
+    const ApproachModel& a = *chosen;
     double w = 0.0;
     for (const Component& c : a.duration) w += c.weight;
     for (const Component& c : a.duration) {

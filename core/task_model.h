@@ -76,6 +76,17 @@ struct Distribution {
 // A policy: one approach index per state, -1 where none is chosen.
 using Policy = std::vector<int>;
 
+// The approach `policy` chooses in `state`, or nullptr where it chooses none (the task ends
+// there).
+inline const ApproachModel* Chosen(const TaskModel& model, const Policy& policy,
+                                   std::size_t state) {
+  const int choice = state < policy.size() ? policy[state] : -1;
+  const auto& approaches = model.states[state].approaches;
+  return choice < 0 || static_cast<std::size_t>(choice) >= approaches.size()
+             ? nullptr
+             : &approaches[static_cast<std::size_t>(choice)];
+}
+
 // The remaining time from `from` under `policy`. A state on the way with no chosen approach (or
 // none at all) ends the task there. REQUIRES: from is a valid index.
 Distribution RemainingTime(const TaskModel& model, const Policy& policy, int from,

@@ -50,11 +50,9 @@ FigureIntervals Intervals(const TaskModel& model, const Policy& policy, int from
   const auto n = static_cast<Eigen::Index>(model.states.size());
   Eigen::MatrixXd a = Eigen::MatrixXd::Identity(n, n);
   for (Eigen::Index s = 0; s < n; ++s) {
-    const auto i = static_cast<std::size_t>(s);
-    const int choice = i < policy.size() ? policy[i] : -1;
-    if (choice < 0 || static_cast<std::size_t>(choice) >= model.states[i].approaches.size())
-      continue;
-    for (const auto& [to, p] : model.states[i].approaches[static_cast<std::size_t>(choice)].next) {
+    const ApproachModel* chosen = Chosen(model, policy, static_cast<std::size_t>(s));
+    if (chosen == nullptr) continue;
+    for (const auto& [to, p] : chosen->next) {
       if (to >= 0) a(to, s) -= p;
     }
   }
@@ -64,12 +62,9 @@ FigureIntervals Intervals(const TaskModel& model, const Policy& policy, int from
   double var_mean = 0.0;  // Var(E^)
   double inv_m = 0.0;     // sum v^2 / n
   for (Eigen::Index s = 0; s < n; ++s) {
-    const auto i = static_cast<std::size_t>(s);
-    const int choice = i < policy.size() ? policy[i] : -1;
-    if (choice < 0 || static_cast<std::size_t>(choice) >= model.states[i].approaches.size())
-      continue;
-    const ApproachModel& am = model.states[i].approaches[static_cast<std::size_t>(choice)];
-    if (am.duration.empty() || am.n <= 0) continue;
+    const ApproachModel* chosen = Chosen(model, policy, static_cast<std::size_t>(s));
+    if (chosen == nullptr || chosen->duration.empty() || chosen->n <= 0) continue;
+    const ApproachModel& am = *chosen;
     const double w = v(s) * v(s) / static_cast<double>(am.n);
     var_mean += w * MixtureVariance(am.duration);
     inv_m += w;

@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -148,8 +149,14 @@ int main(int argc, char** argv) {
   results["seconds"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   results["failed_checks"] = failures;
-  std::ofstream(out_dir + "/results.json") << results.dump(1) << "\n";
-  WritePlot(panels, out_dir + "/fidelity.svg");
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  std::ofstream json_out(out_dir + "/results.json");
+  json_out << results.dump(1) << "\n";
+  if (!json_out || !WritePlot(panels, out_dir + "/fidelity.svg")) {
+    std::fprintf(stderr, "fidelity: cannot write into %s\n", out_dir.c_str());
+    return 2;
+  }
   std::printf("\nwrote %s/results.json and %s/fidelity.svg; %d check(s) failed; %.1f s\n",
               out_dir.c_str(), out_dir.c_str(), failures, results["seconds"].get<double>());
   return failures == 0 ? 0 : 1;

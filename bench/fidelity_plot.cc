@@ -21,7 +21,7 @@ PlotPanel PanelOf(const Shape& shape, const core::Table& learned) {
   return p;
 }
 
-void WritePlot(const std::vector<PlotPanel>& panels, const std::string& path) {
+bool WritePlot(const std::vector<PlotPanel>& panels, const std::string& path) {
   const int cols = 4, w = 240, h = 170, pad = 36;
   const int rows = static_cast<int>((panels.size() + cols - 1) / cols);
   std::ofstream f(path);
@@ -66,6 +66,7 @@ void WritePlot(const std::vector<PlotPanel>& panels, const std::string& path) {
     }
   }
   f << "</svg>\n";
+  return static_cast<bool>(f);
 }
 
 }  // namespace a3p::bench

@@ -16,6 +16,7 @@ struct PlotPanel {
 };
 
 PlotPanel PanelOf(const Shape& shape, const core::Table& learned);
-void WritePlot(const std::vector<PlotPanel>& panels, const std::string& path);
+// Returns false when the file could not be written.
+bool WritePlot(const std::vector<PlotPanel>& panels, const std::string& path);
 
 }  // namespace a3p::bench

@@ -1,5 +1,7 @@
 #include "server/csv.h"
 
+#include <cmath>
+
 #include "server/validate.h"
 
 namespace a3p::server {
@@ -132,9 +134,10 @@ bool CsvLayout::Row(std::string_view line, ImportRow* out, std::string* field,
         break;
       case kSeq: {
         const auto s = ParseNumber(v);
-        if (!s || *s != static_cast<double>(static_cast<long long>(*s)) || *s < 0) {
+        // Range first: converting a double outside long long's range is undefined.
+        if (!s || *s < 0 || *s > kMaxExactInteger || *s != std::floor(*s)) {
           *field = "seq";
-          *reason = "must be a non-negative integer";
+          *reason = "must be an integer in [0, 2^53]";
           return false;
         }
         break;

@@ -4,6 +4,7 @@
 // nlohmann's templates are compiled in the one file that reads JSON bodies.
 #pragma once
 
+#include <algorithm>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -44,15 +45,75 @@ inline int Depth(std::string_view s) {
   return max;
 }
 
+inline std::string Ptr(const std::string& base, std::string_view key);
+
+// Parses JSON, refusing an object that names a key twice (nlohmann keeps the last, so
+// {"duration":-5,"duration":2} would pass as 2). Discarded when not valid JSON; `*duplicate` is
+// the JSON pointer of the first repeated key, empty when none.
+inline json ParseUnique(std::string_view text, std::string* duplicate) {
+  struct Frame {
+    bool array;
+    long index = -1;
+    std::vector<std::string> keys;  // an object's keys so far: few, a scan beats a set
+  };
+  std::vector<Frame> frames;
+  duplicate->clear();
+  auto element = [&] {
+    if (!frames.empty() && frames.back().array) ++frames.back().index;
+  };
+  auto here = [&] {
+    std::string at;
+    for (std::size_t i = 0; i + 1 < frames.size(); ++i) {
+      at = frames[i].array ? at + "/" + std::to_string(frames[i].index)
+                           : Ptr(at, frames[i].keys.back());
+    }
+    return at;
+  };
+  using E = json::parse_event_t;
+  json::parser_callback_t cb = [&](int, E event, json& parsed) {
+    switch (event) {
+      case E::object_start:
+        element();
+        frames.push_back({false, -1, {}});
+        break;
+      case E::array_start:
+        element();
+        frames.push_back({true, -1, {}});
+        break;
+      case E::object_end:
+      case E::array_end:
+        frames.pop_back();
+        break;
+      case E::key: {
+        std::vector<std::string>& keys = frames.back().keys;
+        const std::string& k = parsed.get_ref<const std::string&>();
+        if (duplicate->empty() && std::find(keys.begin(), keys.end(), k) != keys.end()) {
+          *duplicate = Ptr(here(), k);
+        }
+        keys.push_back(k);
+        break;
+      }
+      case E::value:
+        element();
+        break;
+    }
+    return true;
+  };
+  return json::parse(text, cb, /*allow_exceptions=*/false);
+}
+
 inline std::optional<Problem> ParseJson(std::string_view body, const Limits& limits, json* out) {
   if (Depth(body) > limits.max_depth) {
     return BadRequest(
         "the JSON body nests deeper than " + std::to_string(limits.max_depth) + " levels",
         {{"", "too deeply nested"}});
   }
-  *out = json::parse(body, nullptr, /*allow_exceptions=*/false);
+  std::string duplicate;
+  *out = ParseUnique(body, &duplicate);
   if (out->is_discarded())
     return BadRequest("the body is not valid JSON", {{"", "not valid JSON"}});
+  if (!duplicate.empty())
+    return BadRequest(duplicate + " is given more than once", {{duplicate, "is given more than once"}});
   return std::nullopt;
 }
 

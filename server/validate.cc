@@ -73,7 +73,7 @@ bool ValidTimestamp(std::string_view s) {
 
 std::optional<std::string> DurationProblem(double d) {
   if (!std::isfinite(d)) return "must be a finite number of seconds";
-  if (d <= 0.0) return "must be > 0 seconds";
+  if (d < kMinDuration) return "must be >= 1e-6 seconds (1 microsecond)";
   if (d > kMaxDuration) return "must be <= 1e7 seconds";
   return std::nullopt;
 }
@@ -83,7 +83,7 @@ std::optional<double> ParseNumber(std::string_view s) {
   double v = 0.0;
   const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
   if (ec != std::errc() || p != s.data() + s.size() || !std::isfinite(v)) return std::nullopt;
-  return v;
+  return v + 0.0;  // -0 + 0 is +0: no answer ever echoes a negative zero
 }
 
 }  // namespace a3p::server

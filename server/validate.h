@@ -14,12 +14,16 @@ bool ValidId(std::string_view s);
 bool ValidReportId(std::string_view s);
 // RFC 3339 date-time: 2026-12-13T15:04:05Z, fractions and numeric offsets allowed.
 bool ValidTimestamp(std::string_view s);
-// A duration in seconds: finite, 0 < d <= 1e7. Returns the reason when not.
+// A duration in seconds: finite, 1e-6 <= d <= 1e7 (a microsecond is below any logger's
+// resolution; smaller values are clock glitches or denormals). Returns the reason when not.
 std::optional<std::string> DurationProblem(double d);
-// Parses a whole decimal number (no trailing garbage, finite).
+// Parses a whole decimal number (no trailing garbage, finite; -0 is read as 0).
 std::optional<double> ParseNumber(std::string_view s);
 
+inline constexpr double kMinDuration = 1e-6;
 inline constexpr double kMaxDuration = 1e7;
+// The largest integer a double holds exactly: the range of sequence numbers.
+inline constexpr double kMaxExactInteger = 9007199254740992.0;  // 2^53
 inline constexpr const char* kIdRule = "must match ^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$";
 
 }  // namespace a3p::server

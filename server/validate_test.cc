@@ -35,9 +35,9 @@ TEST(ValidateTest, TimestampsAreRfc3339DateTimes) {
 }
 
 TEST(ValidateTest, DurationsArePositiveFiniteAndBounded) {
-  EXPECT_FALSE(DurationProblem(1e-9).has_value());
+  EXPECT_FALSE(DurationProblem(1e-6).has_value());
   EXPECT_FALSE(DurationProblem(1e7).has_value());
-  for (double bad : {0.0, -1.0, 1e7 * 1.0000001, double{NAN}, double{INFINITY}}) {
+  for (double bad : {0.0, -0.0, -1.0, 1e-9, 1e-320, 1e7 * 1.0000001, double{NAN}, double{INFINITY}}) {
     EXPECT_TRUE(DurationProblem(bad).has_value()) << bad;
   }
 }
@@ -45,6 +45,8 @@ TEST(ValidateTest, DurationsArePositiveFiniteAndBounded) {
 TEST(ValidateTest, NumbersParseWhole) {
   EXPECT_EQ(ParseNumber("0.25"), 0.25);
   EXPECT_EQ(ParseNumber("1e-3"), 1e-3);
+  EXPECT_FALSE(std::signbit(*ParseNumber("-0")));
+  EXPECT_FALSE(std::signbit(*ParseNumber("-0.0e5")));
   for (const char* bad : {"", "1.5x", " 1", "nan", "inf", "1e400", "0x10"})
     EXPECT_FALSE(ParseNumber(bad).has_value()) << bad;
 }

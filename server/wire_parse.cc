@@ -248,15 +248,18 @@ StatusOr<TaskDefinition> ParseStoredDefinition(std::string_view text) {
 std::optional<FieldError> ParseImportLine(std::string_view line, const Limits& limits,
                                           ImportRow* out) {
   if (Depth(line) > limits.max_depth) return FieldError{"", "too deeply nested"};
-  const json j = json::parse(line, nullptr, false);
+  std::string duplicate;
+  const json j = ParseUnique(line, &duplicate);
   if (j.is_discarded()) return FieldError{"", "not valid JSON"};
+  if (!duplicate.empty()) return FieldError{duplicate, "is given more than once"};
   std::vector<FieldError> errors;
   if (!j.is_object()) return FieldError{"", "must be an object"};
   Fields f(j, "", &errors);
   auto robot = f.Id("robot", true);
   auto task = f.Id("task", true);
-  if (j.contains("seq") && !j["seq"].is_number_integer())
-    errors.push_back({"/seq", "must be an integer"});
+  if (const auto seq = j.find("seq");  // non-negative literals are nlohmann's "unsigned"
+      seq != j.end() && !(seq->is_number_unsigned() && seq->get<std::uint64_t>() <= (1ULL << 53)))
+    errors.push_back({"/seq", "must be an integer in [0, 2^53]"});
   if (!errors.empty()) return errors[0];
   ReadStep(j, "", false, true, &out->step, &errors);
   if (!errors.empty()) return errors[0];

@@ -165,6 +165,32 @@ std::vector<Bad> Cases() {
       {"outcomes with an unknown parameter", "POST", kOut + "?dry_run=1", Ok(), j, 400,
        "/query/dry_run"},
       {"unknown route", "GET", "/v2/everything", "", "", 404, ""},
+      // Edge values (issue #9): below the 1 microsecond floor, repeated keys, seq out of range.
+      {"denormal duration", "POST", kOut, R"({"state":"START","approach":"tuck","duration":1e-320})",
+       j, 400, "/duration"},
+      {"nanosecond duration", "POST", kOut, R"({"state":"START","approach":"tuck","duration":1e-9})",
+       j, 400, "/duration"},
+      {"repeated key", "POST", kOut,
+       R"({"state":"START","approach":"tuck","duration":-5,"duration":2})", j, 400, "/duration"},
+      {"repeated key in a batch", "POST", kOut,
+       R"({"outcomes":[)" + Ok() + R"(,{"state":"START","state":"X","approach":"tuck","duration":2}]})",
+       j, 400, "/outcomes/1/state"},
+      {"repeated key in a definition", "PUT", kTask, R"({"profile":"robust","profile":"fast"})", j,
+       400, "/profile"},
+      {"import CSV seq 1e300", "POST", "/v1/import",
+       "robot,task,state,approach,duration,seq\nr1,corridor,START,tuck,20,1e300\n", "text/csv", 400,
+       "/line/2/seq"},
+      {"import CSV negative seq", "POST", "/v1/import",
+       "robot,task,state,approach,duration,seq\nr1,corridor,START,tuck,20,-1\n", "text/csv", 400,
+       "/line/2/seq"},
+      {"import NDJSON seq 1e300", "POST", "/v1/import",
+       R"({"robot":"r1","task":"corridor","state":"START","approach":"tuck","duration":20,"seq":1e300})"
+       "\n",
+       "application/x-ndjson", 400, "/line/1/seq"},
+      {"import NDJSON repeated key", "POST", "/v1/import",
+       R"({"robot":"r1","task":"corridor","state":"START","approach":"tuck","duration":-5,"duration":2})"
+       "\n",
+       "application/x-ndjson", 400, "/line/1/duration"},
   };
 }
 

@@ -113,7 +113,8 @@ inline std::optional<Problem> ParseJson(std::string_view body, const Limits& lim
   if (out->is_discarded())
     return BadRequest("the body is not valid JSON", {{"", "not valid JSON"}});
   if (!duplicate.empty())
-    return BadRequest(duplicate + " is given more than once", {{duplicate, "is given more than once"}});
+    return BadRequest(duplicate + " is given more than once",
+                      {{duplicate, "is given more than once"}});
   return std::nullopt;
 }
 

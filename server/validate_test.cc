@@ -37,7 +37,8 @@ TEST(ValidateTest, TimestampsAreRfc3339DateTimes) {
 TEST(ValidateTest, DurationsArePositiveFiniteAndBounded) {
   EXPECT_FALSE(DurationProblem(1e-6).has_value());
   EXPECT_FALSE(DurationProblem(1e7).has_value());
-  for (double bad : {0.0, -0.0, -1.0, 1e-9, 1e-320, 1e7 * 1.0000001, double{NAN}, double{INFINITY}}) {
+  for (double bad :
+       {0.0, -0.0, -1.0, 1e-9, 1e-320, 1e7 * 1.0000001, double{NAN}, double{INFINITY}}) {
     EXPECT_TRUE(DurationProblem(bad).has_value()) << bad;
   }
 }

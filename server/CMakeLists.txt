@@ -2,7 +2,7 @@
 # docs/architecture.md.
 add_library(a3p_server
   # The service: memory, the writer, imports.
-  history.cc task_state.cc snapshot.cc service.cc service_load.cc import_session.cc queries.cc
+  history.cc task_state.cc snapshot.cc service.cc service_load.cc import_spool.cc import_session.cc queries.cc
   # The edge: field rules, the JSON and CSV codecs, problems.
   validate.cc csv.cc wire_parse.cc wire_encode.cc problem.cc config.cc
   # HTTP: the route table, handlers, the answer cache, metrics and the transport.

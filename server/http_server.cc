@@ -122,11 +122,7 @@ struct HttpServer::Impl {
         return MakeProblem(http_errors::kUnsupportedMediaType, "the body must be application/json",
                            {{"/headers/content-type", "must be application/json"}});
       }
-      if (!ReadBody(req, *reader, &q->body)) {
-        return MakeProblem(
-            http_errors::kPayloadTooLarge,
-            "the body is larger than " + std::to_string(options.limits.max_body) + " bytes");
-      }
+      if (std::optional<Problem> p = ReadBody(req, *reader, &q->body)) return p;
       reply->close = false;
     } else if (reader != nullptr && route.body == BodyKind::kStream) {
       q->read_body = [reader](const std::function<bool(const char*, std::size_t)>& sink) {
@@ -157,15 +153,21 @@ struct HttpServer::Impl {
     if (version && reply.status == 200 && !reply.no_store) cache.Put(key, *version, reply.body);
   }
 
-  bool ReadBody(const httplib::Request& req, const httplib::ContentReader& reader,
-                std::string* body) {
+  // The whole body into `body`; the problem when it is too large or ends before it is complete
+  // (a short body is never parsed, let alone stored).
+  std::optional<Problem> ReadBody(const httplib::Request& req, const httplib::ContentReader& reader,
+                                  std::string* body) {
     const std::size_t max = options.limits.max_body;
+    const auto too_large = [&] {
+      return MakeProblem(http_errors::kPayloadTooLarge,
+                         "the body is larger than " + std::to_string(max) + " bytes");
+    };
     if (req.has_header("Content-Length")) {
       const auto n = ParseNumber(req.get_header_value("Content-Length"));
-      if (n && *n > static_cast<double>(max)) return false;
+      if (n && *n > static_cast<double>(max)) return too_large();
     }
     bool too_big = false;
-    reader([&](const char* data, std::size_t n) {
+    const bool complete = reader([&](const char* data, std::size_t n) {
       if (body->size() + n > max) {
         too_big = true;
         return false;
@@ -174,7 +176,9 @@ struct HttpServer::Impl {
       return true;
     });
     t_bytes_in = body->size();
-    return !too_big;
+    if (too_big) return too_large();
+    if (!complete) return BadRequest("the body ended before it was complete");
+    return std::nullopt;
   }
 
   void Log(const httplib::Request& req, const httplib::Response& res) {

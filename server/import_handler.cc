@@ -75,7 +75,7 @@ class Importer {
       return Reject(e->pointer, e->message);
     }
     if (strict_ && answer_.rejected_count > 0) return true;  // nothing will be stored
-    store_error_ = session_->Add(std::move(row));
+    store_error_ = session_->Add(row);
     return store_error_.ok();
   }
   void LineTooLong() {
@@ -87,18 +87,11 @@ class Importer {
     if (read_to_end && !rest.empty()) (void)Line(rest);
     if (!fatal_ && store_error_.ok() && csv_ && !layout_)
       fatal_ = BadRequest("the file is empty: it needs a header line");
-    if (fatal_) {
-      session_->Abort();
-      return r.Problem(*fatal_);
-    }
-    if (!store_error_.ok()) {
-      session_->Abort();
-      return r.Error(store_error_);
-    }
-    if (strict_ && answer_.rejected_count > 0) {
-      session_->Abort();
-      return r.Problem(StrictRefusal());
-    }
+    if (fatal_) return r.Problem(*fatal_);
+    if (!store_error_.ok()) return r.Error(store_error_);
+    // A body cut short (the client left, or sent less than its Content-Length) stores nothing.
+    if (!read_to_end) return r.Problem(BadRequest("the body ended before it was complete"));
+    if (strict_ && answer_.rejected_count > 0) return r.Problem(StrictRefusal());
     StatusOr<ImportResult> done = session_->Finish();
     if (!done.ok()) return r.Error(done.status());
     answer_.stored = *done;

@@ -4,13 +4,9 @@
 
 namespace a3p::server {
 
-ImportSession::ImportSession(Service* s) : service_(s), lock_(s->store_mu_) {
-  open_ = service_->store_->Begin().ok();
-}
+ImportSession::ImportSession(Service* s) : service_(s) {}
 
-ImportSession::~ImportSession() {
-  if (open_) Abort();
-}
+Status ImportSession::Add(const ImportRow& row) { return spool_.Append(row); }
 
 StatusOr<ImportSession::Task*> ImportSession::TaskOf(const std::string& robot,
                                                      const std::string& task) {
@@ -49,8 +45,7 @@ bool ImportSession::Seen(const Task& task, const storage::LogRow& row) const {
          (task.held && task.held->report_id && task.held->report_hash == row.report_hash);
 }
 
-Status ImportSession::Add(ImportRow in) {
-  if (!open_) return UnavailableError("the import's transaction could not be opened");
+Status ImportSession::Append(ImportRow in) {
   ASSIGN_OR_RETURN(Task* const task, TaskOf(in.robot, in.task));
   // One clock read per 1024 rows: a row's received_ms is the import's, not the row's own time.
   if (result_.accepted % 1024 == 0) now_ms_ = service_->options_.clock();
@@ -78,31 +73,41 @@ Status ImportSession::Insert(Task& task, storage::LogRow& row) {
   return OkStatus();
 }
 
-void ImportSession::Abort() {
-  if (!open_) return;
-  service_->store_->Rollback();
-  open_ = false;
-  lock_.unlock();
-}
-
 StatusOr<ImportResult> ImportSession::Finish() {
-  if (!open_) return UnavailableError("the import's transaction is not open");
   Service& s = *service_;
-  for (auto& [key, task] : tasks_) {
+  RETURN_IF_ERROR(spool_.Rewind());
+  std::lock_guard<std::mutex> l(s.store_mu_);
+  RETURN_IF_ERROR(s.store_->Begin());
+  Status st = OkStatus();
+  for (ImportRow row; st.ok();) {
+    StatusOr<bool> more = spool_.Next(&row);
+    if (!more.ok() || !*more) {
+      st = more.status();
+      break;
+    }
+    st = Append(std::move(row));
+  }
+  for (auto it = tasks_.begin(); it != tasks_.end() && st.ok(); ++it) {
+    Task& task = it->second;
     if (!task.held) continue;
     task.held->end = true;  // the import ends every episode it holds open
-    if (Status st = Insert(task, *task.held); !st.ok()) {
-      Abort();
-      return st;
-    }
+    st = Insert(task, *task.held);
     task.held.reset();
   }
-  if (Status st = s.store_->Commit(); !st.ok()) {
-    Abort();
+  if (st.ok()) st = s.store_->Commit();
+  if (!st.ok()) {
+    s.store_->Rollback();
     return st;
   }
-  open_ = false;
-  // Committed: the staged memories become the tasks' own.
+  SwapIn();
+  s.StoreEvents(events_);
+  result_.tasks = static_cast<std::int64_t>(tasks_.size());
+  return result_;
+}
+
+// Committed: the staged memories become the tasks' own. REQUIRES: the store lock.
+void ImportSession::SwapIn() {
+  Service& s = *service_;
   for (auto& [key, task] : tasks_) {
     std::shared_ptr<TaskState> t = task.live ? task.live : s.Find(key.first, key.second);
     TaskState& staged = *task.staged;
@@ -121,10 +126,6 @@ StatusOr<ImportResult> ImportSession::Finish() {
     t->version = s.next_version_++;
     s.SnapshotIfDue(*t);
   }
-  s.StoreEvents(events_);
-  result_.tasks = static_cast<std::int64_t>(tasks_.size());
-  lock_.unlock();
-  return result_;
 }
 
 }  // namespace a3p::server

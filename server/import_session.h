@@ -1,11 +1,13 @@
-// ImportSession: one streamed import (POST /v1/import) into a Service. Rows are appended inside
-// one transaction, which holds the writer off until Finish() or Abort(), and applied to a staged
-// copy of each task's memory as they come (server/task_state.h: TaskMemory::Clone), so nothing
-// is read back from the log; Finish commits, then swaps the staged memories in. The rows of an
-// episode must be contiguous and in order: an episode ends where the next row of its task names
-// another episode, or at the end of the import (its last row is held back one row to mark it so).
+// ImportSession: one streamed import (POST /v1/import) into a Service. While the body streams in,
+// Add() only stages the validated rows (server/import_spool.h): nothing any other writer needs is
+// held, however slowly the client sends. Finish() then takes the store lock once: it appends the
+// staged rows in one transaction, applying them to a copy of each task's memory as they go
+// (server/task_state.h: TaskMemory::Clone), so nothing is read back from the log; commits; and
+// swaps the copies in. Other writes wait for that one commit only. The rows of an episode must be
+// contiguous and in order: an episode ends where the next row of its task names another episode,
+// or at the end of the import (its last row is held back one row to mark it so).
 //
-// Thread safety: one thread drives a session; it holds the service's store lock for its life.
+// Thread safety: one thread drives a session.
 #pragma once
 
 #include <map>
@@ -17,6 +19,7 @@
 #include <vector>
 
 #include "a3p/status.h"
+#include "server/import_spool.h"
 #include "server/task_state.h"
 #include "server/types.h"
 #include "storage/store.h"
@@ -29,10 +32,10 @@ class ImportSession {
  public:
   ImportSession(const ImportSession&) = delete;
   ImportSession& operator=(const ImportSession&) = delete;
-  ~ImportSession();  // aborts if neither Finish nor Abort was called
-  Status Add(ImportRow row);
+  ~ImportSession() = default;  // an unfinished session leaves nothing behind
+  Status Add(const ImportRow& row);
   StatusOr<ImportResult> Finish();
-  void Abort();
+  std::int64_t staged() const { return spool_.rows(); }
 
  private:
   friend class Service;
@@ -45,13 +48,15 @@ class ImportSession {
     std::unique_ptr<TaskState> staged;
     std::optional<storage::LogRow> held;  // the last row of an episode still open
   };
+  // The steps of Finish, under the store lock and inside its transaction.
+  Status Append(ImportRow in);
   StatusOr<Task*> TaskOf(const std::string& robot, const std::string& task);
   bool Seen(const Task& task, const storage::LogRow& row) const;
   Status Insert(Task& task, storage::LogRow& row);
+  void SwapIn();
 
   Service* service_;
-  std::unique_lock<std::mutex> lock_;  // the store
-  bool open_ = false;
+  ImportSpool spool_;
   std::vector<storage::EventRecord> events_;  // caused by the staged rows
   std::map<std::pair<std::string, std::string>, Task> tasks_;
   ImportResult result_;

@@ -102,6 +102,11 @@ StatusOr<std::shared_ptr<TaskState>> Service::FindOrCreate(const std::string& ro
                                                            const std::string& task) {
   if (auto t = Find(robot, task)) return t;
   std::lock_guard<std::mutex> l(store_mu_);
+  return FindOrCreateLocked(robot, task);
+}
+
+StatusOr<std::shared_ptr<TaskState>> Service::FindOrCreateLocked(const std::string& robot,
+                                                                 const std::string& task) {
   if (auto t = Find(robot, task)) return t;
   ASSIGN_OR_RETURN(const storage::TaskRecord rec,
                    store_->EnsureTask(robot, task, "robust", options_.clock()));
@@ -148,9 +153,28 @@ void Service::WriterLoop() {
   }
 }
 
+void Service::Reresolve(std::vector<Job*>& jobs) {
+  std::erase_if(jobs, [&](Job* job) {
+    if (!job->task->retired) return false;
+    StatusOr<std::shared_ptr<TaskState>> now =
+        FindOrCreateLocked(job->task->robot, job->task->task);
+    if (!now.ok()) {
+      job->done.set_value(now.status());
+      return true;
+    }
+    job->task = *now;
+    for (LogRow& row : job->rows) row.task_id = job->task->id;
+    return false;
+  });
+}
+
 void Service::CommitGroup(std::vector<Job*>& jobs) {
   const auto t0 = std::chrono::steady_clock::now();
   std::lock_guard<std::mutex> l(store_mu_);
+  // A DELETE may have come between a post's lookup and this commit: its rows go to the task as
+  // it is now (re-created), not to the deleted one's memory under a reused id.
+  Reresolve(jobs);
+  if (jobs.empty()) return;
   std::vector<IngestResult> results(jobs.size());
   std::vector<std::vector<char>> keep(jobs.size());
   Status status = store_->Begin();
@@ -268,8 +292,8 @@ std::vector<TaskSummary> Service::Tasks(const std::optional<std::string>& robot)
 
 Status Service::PutDefinition(const std::string& robot, const std::string& task, TaskDefinition def,
                               const std::string& canonical_json) {
-  ASSIGN_OR_RETURN(const std::shared_ptr<TaskState> t, FindOrCreate(robot, task));
   std::lock_guard<std::mutex> l(store_mu_);
+  ASSIGN_OR_RETURN(const std::shared_ptr<TaskState> t, FindOrCreateLocked(robot, task));
   const std::string profile(core::ProfileName(def.profile));
   RETURN_IF_ERROR(store_->SetTaskDefinition(t->id, profile, canonical_json));
   bool rebuild;
@@ -292,10 +316,13 @@ Status Service::PutDefinition(const std::string& robot, const std::string& task,
 }
 
 Status Service::DeleteTask(const std::string& robot, const std::string& task) {
+  std::lock_guard<std::mutex> l(store_mu_);
+  // Looked up under the store lock: a DELETE racing another one or a re-creation removes the
+  // task that is current, once.
   std::shared_ptr<TaskState> t = Find(robot, task);
   if (!t) return NotFoundError("no task '" + task + "' of robot '" + robot + "'");
-  std::lock_guard<std::mutex> l(store_mu_);
   if (Status s = store_->DeleteTask(t->id); !s.ok()) return s;
+  t->retired = true;
   std::unique_lock<std::shared_mutex> wl(tasks_mu_);
   tasks_.erase({robot, task});
   return OkStatus();

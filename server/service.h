@@ -120,6 +120,12 @@ class Service {
   std::shared_ptr<TaskState> Find(const std::string& robot, const std::string& task) const;
   StatusOr<std::shared_ptr<TaskState>> FindOrCreate(const std::string& robot,
                                                     const std::string& task);
+  // REQUIRES: store_mu_ held (so the answer is the current, unretired state).
+  StatusOr<std::shared_ptr<TaskState>> FindOrCreateLocked(const std::string& robot,
+                                                          const std::string& task);
+  // Points jobs whose task was deleted since they were queued at the task's current state.
+  // REQUIRES: store_mu_ held. Jobs that cannot be placed are answered and removed.
+  void Reresolve(std::vector<Job*>& jobs);
   void WriterLoop();
   void CommitGroup(std::vector<Job*>& jobs);
   // Applies one logged row to a task's memory. REQUIRES: the task's lock.

@@ -48,6 +48,9 @@ struct TaskState : TaskMemory {
   // Changes whenever the task's memory does (unique across tasks and their re-creations): what
   // answer caches key on.
   std::uint64_t version = 0;
+  // Deleted: a write that still holds this state goes to the task's current one (the writer
+  // looks it up again), never to this orphan. Guarded by the service's store lock, not mu.
+  bool retired = false;
 };
 
 // A fresh, empty task state for a stored task (its profile's empty table).

@@ -27,6 +27,9 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(CLI11 2.1 REQUIRED CONFIG)
+# TLS for a3pd (server/transport.cc) and token hashing: Debian's OpenSSL 3, which cpp-httplib
+# is built against already.
+find_package(OpenSSL 3 REQUIRED)
 # Debian's cpp-httplib is a split build: its implementation is in libcpp-httplib.so, so compile
 # with its pkg-config flags or the ABI differs silently. One imported target for every layer.
 find_package(PkgConfig REQUIRED)

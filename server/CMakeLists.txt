@@ -7,7 +7,7 @@ add_library(a3p_server
   validate.cc csv.cc wire_parse.cc wire_encode.cc problem.cc config.cc
   # HTTP: the route table, handlers, the answer cache, metrics and the transport.
   query_params.cc routes.cc handlers.cc model_handlers.cc import_handler.cc answer_cache.cc
-  metrics.cc http_server.cc)
+  metrics.cc transport.cc http_server.cc)
 add_library(a3p::server ALIAS a3p_server)
 # Its files share most of their headers: compiled in batches (CMake's unity build) they build
 # in about half the time. A3P_UNITY=OFF (the clang check) compiles each file alone, which checks
@@ -16,7 +16,8 @@ set_target_properties(a3p_server PROPERTIES UNITY_BUILD ${A3P_UNITY} UNITY_BUILD
 target_include_directories(a3p_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(a3p_server
   PUBLIC a3p::storage a3p::core Threads::Threads
-  PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json a3p::warnings)
+  PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenSSL::SSL OpenSSL::Crypto
+          a3p::warnings)
 
 add_executable(a3pd main.cc)
 target_link_libraries(a3pd PRIVATE a3p::server CLI11::CLI11 a3p::warnings)

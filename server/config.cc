@@ -35,7 +35,23 @@ std::optional<std::string> ApplyConfigFile(std::string_view text,
     } else if (k == "durability") {
       e = str(&s->store.durability);
     } else if (k == "threads") {
-      e = positive(&s->http.threads);
+      e = positive(&s->http.transport.threads);
+    } else if (k == "max_connections") {
+      e = positive(&s->http.transport.max_connections);
+    } else if (k == "max_connections_per_client") {
+      if (!v.is_number_integer() || v.get<std::int64_t>() < 0)
+        return at + " must be an integer >= 0";
+      if (!given(k)) s->http.transport.max_per_client = v.get<int>();
+    } else if (k == "header_timeout" || k == "body_timeout") {
+      if (!v.is_number() || v.get<double>() <= 0)
+        return at + " must be a positive number of seconds";
+      if (!given(k))
+        (k == "header_timeout" ? s->http.transport.header_timeout
+                               : s->http.transport.body_timeout) = v.get<double>();
+    } else if (k == "tls_cert") {
+      e = str(&s->http.transport.tls_cert);
+    } else if (k == "tls_key") {
+      e = str(&s->http.transport.tls_key);
     } else if (k == "max_body") {
       e = positive(&s->http.limits.max_body);
     } else if (k == "snapshot_every") {
@@ -60,6 +76,8 @@ std::optional<std::string> CheckSettings(const DaemonSettings& s) {
     return "--listen needs HOST:PORT, got '" + s.listen + "'";
   if (s.store.durability != "normal" && s.store.durability != "full")
     return "--durability is normal or full";
+  if (s.http.transport.tls_cert.empty() != s.http.transport.tls_key.empty())
+    return "--tls-cert and --tls-key go together";
   return std::nullopt;
 }
 

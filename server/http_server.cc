@@ -31,6 +31,24 @@ std::string MediaType(const httplib::Request& req) {
   return ct;
 }
 
+// Framing a proxy could read differently from us is refused before the body is read.
+std::optional<Problem> FramingProblem(const httplib::Request& req) {
+  const bool te = req.has_header("Transfer-Encoding");
+  if (te && req.has_header("Content-Length")) {
+    return BadRequest("Content-Length and Transfer-Encoding together are refused",
+                      {{"/headers/transfer-encoding", "must not come with Content-Length"}});
+  }
+  if (te && (req.get_header_value_count("Transfer-Encoding") > 1 ||
+             req.get_header_value("Transfer-Encoding") != "chunked")) {
+    return BadRequest("the only Transfer-Encoding taken is chunked",
+                      {{"/headers/transfer-encoding", "must be chunked"}});
+  }
+  if (req.get_header_value_count("Content-Length") > 1)
+    return BadRequest("Content-Length is given more than once",
+                      {{"/headers/content-length", "is given more than once"}});
+  return std::nullopt;
+}
+
 std::string Join(const std::vector<std::string>& v, const char* sep) {
   std::string out;
   for (const std::string& s : v) out += (out.empty() ? "" : sep) + s;
@@ -53,7 +71,10 @@ void Send(Reply& r, httplib::Response& res) {
 
 struct HttpServer::Impl {
   Impl(Service* s, HttpOptions o)
-      : service(s), options(std::move(o)), handlers(s, &metrics, options.limits) {}
+      : service(s),
+        options(std::move(o)),
+        handlers(s, &metrics, options.limits),
+        http(options.transport) {}
 
   Service* service;
   HttpOptions options;
@@ -61,7 +82,7 @@ struct HttpServer::Impl {
   Handlers handlers;
   RouteTable routes;
   AnswerCache cache;
-  httplib::Server http;
+  Transport http;
   int listen_fd = -1;
 
   // Everything before the handler; a refusal is answered here.
@@ -177,11 +198,16 @@ struct HttpServer::Impl {
     });
     t_bytes_in = body->size();
     if (too_big) return too_large();
-    if (!complete) return BadRequest("the body ended before it was complete");
+    if (!complete) {
+      if (const HttpError* e = Transport::TransportRefusal(); e != nullptr && e->http == 408)
+        return MakeProblem(*e, "the body did not arrive within the body deadline");
+      return BadRequest("the body ended before it was complete");
+    }
     return std::nullopt;
   }
 
   void Log(const httplib::Request& req, const httplib::Response& res) {
+    Transport::AnswerWritten(res.get_header_value("Connection") == "close");
     const double secs = std::chrono::duration<double>(SteadyClock::now() - t_start).count();
     metrics.Request(t_route, req.method, res.status, secs);
     if (!options.log_requests) return;
@@ -201,15 +227,7 @@ HttpServer::HttpServer(Service* service, HttpOptions options)
     : impl_(std::make_unique<Impl>(service, std::move(options))) {
   Impl& m = *impl_;
   httplib::Server& s = m.http;
-  const int threads = std::max(1, m.options.threads);
-  s.new_task_queue = [threads] {
-    return new httplib::ThreadPool(static_cast<std::size_t>(threads));
-  };
-  s.set_tcp_nodelay(true);
-  s.set_keep_alive_max_count(std::numeric_limits<std::size_t>::max() / 2);
-  s.set_keep_alive_timeout(m.options.keep_alive_seconds);
-  s.set_read_timeout(m.options.io_timeout_seconds, 0);
-  s.set_write_timeout(m.options.io_timeout_seconds, 0);
+  s.set_keep_alive_max_count(100000);  // only what the Keep-Alive header says: Transport decides
   // The body limit is enforced per route by the dispatcher (imports are streamed, unbounded).
   s.set_payload_max_length(std::numeric_limits<std::size_t>::max() / 2);
   s.set_socket_options([&m](socket_t sock) {
@@ -217,12 +235,44 @@ HttpServer::HttpServer(Service* service, HttpOptions options)
     ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
     m.listen_fd = sock;
   });
-  s.set_pre_routing_handler([](const httplib::Request&, httplib::Response&) {
+  s.set_pre_routing_handler([](const httplib::Request& req, httplib::Response& res) {
+    Transport::HeadersRead();
     t_start = SteadyClock::now();
     t_route = "unmatched";
     t_bytes_in = 0;
+    if (std::optional<Problem> p = FramingProblem(req)) {
+      Reply reply;
+      reply.close = true;  // the body's end is unknown: nothing after it can be read
+      reply.Problem(*p);
+      Send(reply, res);
+      return httplib::Server::HandlerResponse::Handled;
+    }
     return httplib::Server::HandlerResponse::Unhandled;
   });
+  // cpp-httplib's own refusals (a bad request line, headers cut by a deadline or a limit) come
+  // with no body: they get their problem+json here, with the transport's status when it has one.
+  s.set_error_handler(
+      httplib::Server::HandlerWithResponse([](const httplib::Request&, httplib::Response& res) {
+        if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+        const HttpError* e = Transport::TransportRefusal();
+        Reply reply;
+        reply.close = true;
+        if (e != nullptr) {
+          reply.Problem(MakeProblem(*e, e->http == 408 ? "the request did not arrive in time"
+                                                       : "the request headers are too large"));
+        } else {
+          Problem p = MakeProblem(http_errors::kBadRequest, res.status == 414
+                                                                ? "the request line is too long"
+                                                                : "the request is not valid HTTP");
+          if (res.status == 414) {
+            p.http = 414;
+            p.title = "URI Too Long";
+          }
+          reply.Problem(p);
+        }
+        Send(reply, res);
+        return httplib::Server::HandlerResponse::Handled;
+      }));
   s.set_exception_handler([](const httplib::Request&, httplib::Response& res,
                              std::exception_ptr ep) {
     std::string what = "unknown exception";
@@ -257,6 +307,7 @@ HttpServer::~HttpServer() = default;
 
 StatusOr<int> HttpServer::Bind() {
   Impl& m = *impl_;
+  RETURN_IF_ERROR(m.http.Init());
   int port = m.options.port;
   if (port == 0) {
     port = m.http.bind_to_any_port(m.options.host);

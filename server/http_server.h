@@ -5,9 +5,10 @@
 // answers of cacheable routes come from the answer cache when the task has not changed. Every
 // error is problem+json, a handler's exception too (500).
 //
-// Connections: cpp-httplib serves one open connection per pool thread, so the pool is sized for
-// the robots one daemon serves (`threads`): with keep-alive, connection threads + 1 waits until
-// another closes or idles out (keep-alive timeout). The accept backlog is raised to 1024.
+// Connections: server/transport.h (deadlines, header limits, per-client caps, the elastic pool,
+// lingering close, TLS). Before a body is read, a request with both Content-Length and
+// Transfer-Encoding, or with a Transfer-Encoding other than chunked, is refused (400): behind a
+// proxy that reads them differently it could smuggle a request. The accept backlog is 1024.
 //
 // Thread safety: Run() blocks; Stop() may be called from any thread (e.g. a signal handler thread).
 #pragma once
@@ -19,15 +20,14 @@
 #include "a3p/status.h"
 #include "server/limits.h"
 #include "server/service.h"
+#include "server/transport.h"
 
 namespace a3p::server {
 
 struct HttpOptions {
   std::string host = "127.0.0.1";
-  int port = 7433;              // 0: any free port
-  int threads = 128;            // concurrent connections served
-  int keep_alive_seconds = 2;   // also bounds how long SIGTERM waits for idle connections
-  int io_timeout_seconds = 30;  // read and write timeouts of a connection
+  int port = 7433;  // 0: any free port
+  TransportOptions transport;
   bool log_requests = true;
   Limits limits;
 };

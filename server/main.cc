@@ -39,12 +39,40 @@ std::map<std::string, CLI::Option*> Options(CLI::App& app, DaemonSettings& s) {
                      ->envname("A3P_DB")
                      ->capture_default_str();
   app.add_option("--config", s.config,
-                 "JSON settings: listen, db, threads, max_body, max_batch, durability, "
-                 "snapshot_every, log_requests (flags and environment win over it)");
-  by_key["threads"] = app.add_option("--threads", s.http.threads,
-                                     "HTTP worker threads = concurrent connections served")
+                 "JSON settings: the long flags' names with _ for - (flags and environment "
+                 "win over it)");
+  a3p::server::TransportOptions& t = s.http.transport;
+  by_key["threads"] = app.add_option("--threads", t.threads, "HTTP workers kept")
                           ->check(CLI::PositiveNumber)
                           ->capture_default_str();
+  by_key["max_connections"] =
+      app.add_option("--max-connections", t.max_connections,
+                     "open connections at most (the pool grows to it; beyond: 503 at once)")
+          ->check(CLI::PositiveNumber)
+          ->capture_default_str();
+  by_key["max_connections_per_client"] =
+      app.add_option("--max-connections-per-client", t.max_per_client,
+                     "open connections per client address (beyond: 429 at once); 0: no cap, "
+                     "for a daemon behind a proxy")
+          ->check(CLI::NonNegativeNumber)
+          ->capture_default_str();
+  by_key["header_timeout"] =
+      app.add_option("--header-timeout", t.header_timeout,
+                     "seconds from a request's first byte to the end of its headers (408)")
+          ->check(CLI::PositiveNumber)
+          ->capture_default_str();
+  by_key["body_timeout"] =
+      app.add_option("--body-timeout", t.body_timeout,
+                     "seconds from the headers to the end of the body and the answer")
+          ->check(CLI::PositiveNumber)
+          ->capture_default_str();
+  by_key["tls_cert"] =
+      app.add_option("--tls-cert", t.tls_cert, "PEM certificate chain: serve HTTPS")
+          ->envname("A3P_TLS_CERT")
+          ->check(CLI::ExistingFile);
+  by_key["tls_key"] = app.add_option("--tls-key", t.tls_key, "PEM private key of --tls-cert")
+                          ->envname("A3P_TLS_KEY")
+                          ->check(CLI::ExistingFile);
   by_key["max_body"] =
       app.add_option("--max-body", s.http.limits.max_body,
                      "largest JSON body in bytes (imports are streamed, unbounded)")

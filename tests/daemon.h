@@ -39,6 +39,7 @@ class Daemon {
   int Stop();    // SIGTERM, then reap; the exit status
   bool running() const { return pid_ > 0; }
   int port() const { return port_; }
+  pid_t pid() const { return pid_; }
   std::string url() const { return "http://127.0.0.1:" + std::to_string(port_); }
 
  private:

@@ -3,7 +3,8 @@
 // status table is this table.
 //
 // A code has one primary HTTP status; a few refusals of the transport are more specific than
-// their code's primary status (405, 413, 415) and are rows of their own, chosen by name.
+// their code's primary status (405, 408, 413, 415, 429, 431) and are rows of their own, chosen
+// by name.
 #pragma once
 
 #include <string_view>
@@ -36,6 +37,13 @@ inline constexpr HttpError kDataLoss{500, "Internal Server Error", StatusCode::k
 inline constexpr HttpError kNotImplemented{501, "Not Implemented", StatusCode::kUnimplemented};
 inline constexpr HttpError kUnavailable{503, "Service Unavailable", StatusCode::kUnavailable};
 // The store refused a write for lack of room (SQLITE_FULL): nothing was stored, retry later.
+// The transport's refusals (server/transport.h): a request too slow to arrive, a client over
+// its connection cap, headers over their limits.
+inline constexpr HttpError kRequestTimeout{408, "Request Timeout", StatusCode::kDeadlineExceeded};
+inline constexpr HttpError kTooManyRequests{429, "Too Many Requests",
+                                            StatusCode::kResourceExhausted};
+inline constexpr HttpError kHeadersTooLarge{431, "Request Header Fields Too Large",
+                                            StatusCode::kInvalidArgument};
 inline constexpr HttpError kStoreFull{503, "Service Unavailable", StatusCode::kResourceExhausted};
 inline constexpr HttpError kTimeout{504, "Gateway Timeout", StatusCode::kDeadlineExceeded};
 }  // namespace http_errors
@@ -63,7 +71,8 @@ constexpr const HttpError& HttpErrorOf(StatusCode code) {
 constexpr StatusCode StatusCodeOfAnswer(std::string_view code_name, int http) {
   if (auto c = StatusCodeFromName(code_name); c && *c != StatusCode::kOk) return *c;
   for (const HttpError& e : {http_errors::kPayloadTooLarge, http_errors::kMethodNotAllowed,
-                             http_errors::kUnsupportedMediaType}) {
+                             http_errors::kUnsupportedMediaType, http_errors::kRequestTimeout,
+                             http_errors::kTooManyRequests, http_errors::kHeadersTooLarge}) {
     if (e.http == http) return e.code;
   }
   for (const HttpError& e : kPrimaryHttpErrors) {

@@ -1,0 +1,225 @@
+// The transport against misbehaving clients (issue #9): slow headers, endless headers, framing a
+// proxy could read differently, bodies shorter than they claim or over the limit, connection
+// floods, and a stop while all of that is going on. Each test states the bound it checks; the
+// daemons run with short deadlines so that the suite stays quick.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <fstream>
+#include <memory>
+#include <thread>
+#include <vector>
+
+#include "tests/daemon.h"
+#include "tests/raw_conn.h"
+
+namespace a3p::testing {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using std::chrono::milliseconds;
+
+const std::string kPost =
+    "POST /v1/robots/r1/tasks/t/outcomes HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n";
+const std::string kOutcome = R"({"state":"S","approach":"a","duration":3})";
+
+double Seconds(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+long RssKb(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  }
+  return -1;
+}
+
+// One request on a fresh connection from `from` (asking the daemon to close after it, so the
+// answer ends with the connection); its status and how long it took.
+std::pair<int, double> Timed(int port, const char* from, const std::string& request) {
+  const auto t0 = Clock::now();
+  RawConn c(port, from);
+  std::string r = request;
+  r.insert(r.find("\r\n") + 2, "Connection: close\r\n");
+  if (!c.ok() || !c.Send(r)) return {0, Seconds(t0)};
+  const std::string answer = c.ReadAll(milliseconds(5000));
+  return {RawConn::Status(answer), Seconds(t0)};
+}
+
+double P99(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, v.size() * 99 / 100)];
+}
+
+TEST(TransportTest, SlowHeadersFromOneAddressStarveNoOther) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string(), {"--header-timeout", "3", "--no-request-log"});
+  // 200 connections from 127.0.0.1 trickling header bytes (the per-read timeout never fires).
+  std::vector<std::unique_ptr<RawConn>> slow;
+  for (int i = 0; i < 200; ++i) {
+    slow.push_back(std::make_unique<RawConn>(d.port(), "127.0.0.1"));
+    ASSERT_TRUE(slow.back()->ok());
+    slow.back()->Send("GET /healthz HTTP/1.1\r\n");
+  }
+  std::atomic<bool> done{false};
+  std::thread trickle([&] {
+    for (int round = 0; round < 40 && !done; ++round) {
+      for (auto& c : slow) c->Send("X");
+      std::this_thread::sleep_for(milliseconds(100));
+    }
+  });
+  std::vector<double> health, post;
+  for (int i = 0; i < 100; ++i) {
+    const auto h = Timed(d.port(), "127.0.0.2", "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
+    EXPECT_EQ(h.first, 200);
+    health.push_back(h.second);
+    const auto p =
+        Timed(d.port(), "127.0.0.2",
+              kPost + "Content-Length: " + std::to_string(kOutcome.size()) + "\r\n\r\n" + kOutcome);
+    EXPECT_EQ(p.first, 200);
+    post.push_back(p.second);
+  }
+  EXPECT_LT(P99(health), 0.100) << "healthz p99";
+  EXPECT_LT(P99(post), 0.100) << "post p99";
+  // Past the per-address cap (64) the flood was refused at once; the rest are cut at the header
+  // deadline (3 s) however they trickle.
+  int refused = 0;
+  for (auto& c : slow) refused += c->ClosedWithin(milliseconds(0)) ? 1 : 0;
+  EXPECT_GE(refused, 200 - 64);
+  std::this_thread::sleep_for(milliseconds(3500));
+  int cut = 0;
+  for (auto& c : slow) cut += c->ClosedWithin(milliseconds(500)) ? 1 : 0;
+  EXPECT_EQ(cut, 200) << "a trickling connection outlived the header deadline";
+  done = true;
+  trickle.join();
+}
+
+TEST(TransportTest, HeadersOverTheirLimitsAre431AndCostNoMemory) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string(), {"--no-request-log"});
+  {
+    std::string req = "GET /healthz HTTP/1.1\r\nHost: x\r\n";
+    for (int i = 0; i < 150; ++i) req += "X-" + std::to_string(i) + ": y\r\n";
+    const auto r = Timed(d.port(), "127.0.0.1", req + "\r\n");
+    EXPECT_EQ(r.first, 431) << "150 header lines";
+  }
+  // 4 connections each sending ~26 MB of short header lines: refused after 64 KiB, the rest is
+  // drained (lingering close, at most 2 s) and dropped, not kept.
+  const long before = RssKb(d.pid());
+  const auto t0 = Clock::now();
+  std::vector<std::thread> floods;
+  for (int k = 0; k < 4; ++k) {
+    floods.emplace_back([&] {
+      RawConn c(d.port());
+      c.Send("GET /healthz HTTP/1.1\r\n");
+      std::string chunk;
+      for (int i = 0; i < 4096; ++i) chunk += "X-a: b\r\n";
+      for (int i = 0; i < 800 && c.Send(chunk); ++i) {
+      }
+    });
+  }
+  for (std::thread& t : floods) t.join();
+  const long after = RssKb(d.pid());
+  EXPECT_LT(Seconds(t0), 10.0) << "the daemon kept reading endless headers";
+  EXPECT_LT(after - before, 20 * 1024) << "RSS grew from " << before << " kB to " << after;
+  EXPECT_EQ(Timed(d.port(), "127.0.0.1", "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n").first, 200);
+}
+
+TEST(TransportTest, FramingAProxyCouldReadOtherwiseIsRefused) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string(), {"--no-request-log"});
+  const std::string chunked =
+      "2a\r\n" + std::string(R"({"state":"S","approach":"a","duration":3}  )").substr(0, 42) +
+      "\r\n0\r\n\r\n";
+  for (const std::string& framing :
+       {std::string("Content-Length: 5\r\nTransfer-Encoding: chunked\r\n"),
+        std::string("Transfer-Encoding: gzip, chunked\r\n"),
+        std::string("Content-Length: 42\r\nContent-Length: 42\r\n")}) {
+    SCOPED_TRACE(framing);
+    const auto r = Timed(d.port(), "127.0.0.1", kPost + framing + "\r\n" + chunked);
+    EXPECT_EQ(r.first, 400);
+  }
+  Api api(d.port());
+  EXPECT_EQ(api.Get("/v1/robots/r1/tasks/t/table").status, 404) << "a smuggled body was stored";
+}
+
+TEST(TransportTest, ABodyShorterThanItsLengthIsNeverStored) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string(), {"--body-timeout", "2", "--no-request-log"});
+  const std::string head = kPost + "Content-Length: 100\r\n\r\n" + kOutcome;
+  {  // the client closes its side: 400 at once
+    RawConn c(d.port());
+    c.Send(head);
+    c.FinishSending();
+    const std::string answer = c.ReadAll(milliseconds(5000));
+    EXPECT_EQ(RawConn::Status(answer), 400) << answer;
+  }
+  {  // the client waits: 408 at the body deadline
+    const auto t0 = Clock::now();
+    RawConn c(d.port());
+    c.Send(head);
+    const std::string answer = c.ReadAll(milliseconds(6000));
+    EXPECT_EQ(RawConn::Status(answer), 408) << answer;
+    EXPECT_LT(Seconds(t0), 4.0);
+  }
+  Api api(d.port());
+  EXPECT_EQ(api.Get("/v1/robots/r1/tasks/t/table").status, 404) << "a short body was stored";
+}
+
+TEST(TransportTest, AClientThatSendsItsWholeOversizedBodyReads413) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string(), {"--max-body", "1000000", "--no-request-log"});
+  const std::string body(3 << 20, ' ');
+  {  // as urllib and requests do: send everything, then read
+    RawConn c(d.port());
+    ASSERT_TRUE(c.Send(kPost + "Content-Length: " + std::to_string(body.size()) + "\r\n\r\n"));
+    EXPECT_TRUE(c.Send(body)) << "the daemon reset the connection before the body was sent";
+    const std::string answer = c.ReadAll(milliseconds(5000));
+    EXPECT_EQ(RawConn::Status(answer), 413) << answer.substr(0, 200);
+  }
+  // Python's own client, when there is one.
+  if (std::system("python3 -c 'import urllib' 2>/dev/null") == 0) {
+    const std::string cmd =
+        "python3 -c \"import urllib.request as u, urllib.error as e\n"
+        "r = u.Request('http://127.0.0.1:" +
+        std::to_string(d.port()) +
+        "/v1/robots/r1/tasks/t/outcomes', data=b' ' * 3000000, "
+        "headers={'Content-Type': 'application/json'})\n"
+        "try:\n  u.urlopen(r)\nexcept e.HTTPError as x:\n  raise SystemExit(0 if x.code == 413 "
+        "else 1)\n"
+        "raise SystemExit(2)\"";
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << "urllib did not read a 413";
+  }
+}
+
+TEST(TransportTest, AFullPoolStillAnswersAndStopsInSeconds) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string(), {"--threads", "2", "--max-connections", "12",
+                                              "--header-timeout", "30", "--no-request-log"});
+  std::vector<std::unique_ptr<RawConn>> idle;
+  for (int i = 0; i < 8; ++i) {  // from several addresses, past the 2 kept workers
+    idle.push_back(std::make_unique<RawConn>(d.port(), i % 2 ? "127.0.0.3" : "127.0.0.4"));
+    idle.back()->Send("GET /healthz HTTP/1.1\r\n");
+  }
+  std::this_thread::sleep_for(milliseconds(200));
+  const auto h = Timed(d.port(), "127.0.0.2", "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
+  EXPECT_EQ(h.first, 200);
+  EXPECT_LT(h.second, 0.5);
+  for (int i = 0; i < 6; ++i) {  // past --max-connections: 503 at once
+    idle.push_back(std::make_unique<RawConn>(d.port(), "127.0.0.5"));
+    idle.back()->Send("GET /healthz HTTP/1.1\r\n");
+  }
+  std::string answer = idle.back()->ReadAll(milliseconds(2000));
+  EXPECT_EQ(RawConn::Status(answer), 503) << answer;
+  const auto t0 = Clock::now();
+  EXPECT_EQ(d.Stop(), 0);
+  EXPECT_LT(Seconds(t0), 5.0) << "SIGTERM waited for idle connections";
+}
+
+}  // namespace
+}  // namespace a3p::testing

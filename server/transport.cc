@@ -13,15 +13,12 @@
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
-#include <condition_variable>
 #include <cstring>
-#include <deque>
-#include <list>
 #include <mutex>
-#include <thread>
 #include <unordered_map>
 
 #include "a3p/errors.h"
+#include "server/worker_pool.h"
 
 namespace a3p::server {
 namespace {
@@ -53,7 +50,6 @@ struct Conn {
 };
 
 thread_local Conn* t_conn = nullptr;
-thread_local bool t_shed = false;  // the pool is full: answer 503 at once
 
 std::string RefusalText(const HttpError& e, const std::string& detail) {
   std::string body = R"({"type":"urn:a3p:problem:)" + std::string(StatusCodeName(e.code)) +
@@ -278,93 +274,6 @@ class ConnStream : public httplib::Stream {
 
 }  // namespace
 
-// ---------------------------------------------------------------------------------------------
-// The worker pool: `core` workers kept, more made (up to `max`) while every one is busy, the
-// extra ones ending after 10 s idle. Full: the connection is refused at once on the accept thread.
-struct Transport::Pool : httplib::TaskQueue {
-  Pool(std::size_t core, std::size_t max) : core_(core), max_(std::max(core, max)) {}
-
-  void enqueue(std::function<void()> fn) override {
-    std::unique_lock<std::mutex> l(mu_);
-    Reap();
-    if (queue_.size() < idle_) {
-      queue_.push_back(std::move(fn));
-      cv_.notify_one();
-      return;
-    }
-    if (threads_ < max_) {
-      queue_.push_back(std::move(fn));
-      const bool extra = threads_ >= core_;
-      ++threads_;
-      workers_.emplace_back();
-      auto self = std::prev(workers_.end());
-      *self = std::thread([this, extra, self] { Work(extra, self); });
-      return;
-    }
-    l.unlock();
-    t_shed = true;
-    fn();
-    t_shed = false;
-  }
-
-  void shutdown() override {
-    {
-      std::lock_guard<std::mutex> l(mu_);
-      stop_ = true;
-    }
-    cv_.notify_all();
-    std::list<std::thread> all;
-    {
-      std::lock_guard<std::mutex> l(mu_);
-      all.swap(workers_);
-    }
-    for (std::thread& t : all) t.join();
-  }
-
- private:
-  void Work(bool extra, std::list<std::thread>::iterator self) {
-    std::unique_lock<std::mutex> l(mu_);
-    for (;;) {
-      ++idle_;
-      const auto ready = [&] { return stop_ || !queue_.empty(); };
-      const bool got =
-          extra ? cv_.wait_for(l, std::chrono::seconds(10), ready) : (cv_.wait(l, ready), true);
-      --idle_;
-      if (!queue_.empty()) {
-        std::function<void()> fn = std::move(queue_.front());
-        queue_.pop_front();
-        l.unlock();
-        fn();
-        l.lock();
-        continue;
-      }
-      if (stop_ || (extra && !got)) {
-        --threads_;
-        if (!stop_) finished_.push_back(self);  // joined by the next enqueue
-        return;
-      }
-    }
-  }
-
-  // Joins the extra workers that ended. REQUIRES: mu_ held.
-  void Reap() {
-    for (auto it : finished_) {
-      it->join();
-      workers_.erase(it);
-    }
-    finished_.clear();
-  }
-
-  const std::size_t core_, max_;
-  std::mutex mu_;
-  std::condition_variable cv_;
-  std::deque<std::function<void()>> queue_;
-  std::list<std::thread> workers_;
-  std::vector<std::list<std::thread>::iterator> finished_;
-  std::size_t threads_ = 0, idle_ = 0;
-  bool stop_ = false;
-};
-
 struct Transport::Clients {
   std::mutex mu;
   std::unordered_map<std::string, int> open;
@@ -377,7 +286,7 @@ Transport::Transport(TransportOptions options)
     : options_(std::move(options)), clients_(std::make_unique<Clients>()) {
   const auto core = static_cast<std::size_t>(std::max(1, options_.threads));
   const auto max = static_cast<std::size_t>(std::max(options_.threads, options_.max_connections));
-  new_task_queue = [core, max] { return new Pool(core, max); };
+  new_task_queue = [core, max] { return new WorkerPool(core, max); };
   // cpp-httplib's own timeouts only bound what it does outside our stream (nothing, today).
   set_keep_alive_timeout(static_cast<time_t>(options_.keep_alive));
   set_read_timeout(static_cast<time_t>(options_.io_timeout), 0);
@@ -436,7 +345,7 @@ std::size_t Transport::open_connections() const {
 }
 
 bool Transport::process_and_close_socket(socket_t sock) {
-  if (t_shed) {
+  if (WorkerPool::Shedding()) {
     RefuseAndClose(sock, http_errors::kUnavailable, "the daemon is at its connection limit");
     return true;
   }

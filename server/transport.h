@@ -71,7 +71,6 @@ class Transport : public httplib::Server {
   std::size_t open_connections() const;
 
  private:
-  struct Pool;
   struct Clients;
   bool process_and_close_socket(socket_t sock) override;
   void Serve(int fd);

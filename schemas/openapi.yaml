@@ -8,7 +8,17 @@ info:
 jsonSchemaDialect: https://json-schema.org/draft/2020-12/schema
 servers:
   - url: http://127.0.0.1:7433
+security:
+  - bearer: []
 components:
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+      description: >-
+        An a3p token (a3p_...). Needed once a token exists, and always off loopback. Roles: admin
+        (everything), reader (every GET), robot:ID (that robot's tasks; imports of its rows).
+        401 without a valid token, 403 when the role does not reach (docs/ops.md).
   parameters:
     robot: {name: robot, in: path, required: true, schema: {$ref: 'common.json#/$defs/id'}}
     task: {name: task, in: path, required: true, schema: {$ref: 'common.json#/$defs/id'}}
@@ -23,6 +33,7 @@ paths:
     get:
       summary: "Liveness"
       operationId: getHealthz
+      security: []
       responses:
         '200':
           description: OK
@@ -33,6 +44,7 @@ paths:
     get:
       summary: "Readiness: database open, tables loaded"
       operationId: getReadyz
+      security: []
       responses:
         '200':
           description: OK
@@ -371,6 +383,51 @@ paths:
           content:
             application/json:
               schema: {$ref: 'history.json'}
+        '4XX':
+          $ref: '#/components/responses/Problem'
+        '5XX':
+          $ref: '#/components/responses/Problem'
+  /v1/tokens:
+    post:
+      summary: "Make a token (admin); its secret is answered this once"
+      operationId: postV1Tokens
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: 'token-request.json'}
+      responses:
+        '201':
+          description: Made
+          content:
+            application/json:
+              schema: {$ref: 'token.json'}
+        '4XX':
+          $ref: '#/components/responses/Problem'
+        '5XX':
+          $ref: '#/components/responses/Problem'
+    get:
+      summary: "The tokens, without their secrets (admin)"
+      operationId: getV1Tokens
+      responses:
+        '200':
+          description: OK
+          content:
+            application/json:
+              schema: {$ref: 'token-list.json'}
+        '4XX':
+          $ref: '#/components/responses/Problem'
+        '5XX':
+          $ref: '#/components/responses/Problem'
+  /v1/tokens/{id}:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string, pattern: '^[0-9a-f]{12}$'}}
+    delete:
+      summary: "Revoke a token at once (admin)"
+      operationId: deleteV1TokensId
+      responses:
+        '204':
+          description: Revoked
         '4XX':
           $ref: '#/components/responses/Problem'
         '5XX':

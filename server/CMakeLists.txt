@@ -6,7 +6,7 @@ add_library(a3p_server
   # The edge: field rules, the JSON and CSV codecs, problems.
   validate.cc csv.cc wire_parse.cc wire_encode.cc problem.cc config.cc
   # HTTP: the route table, handlers, the answer cache, metrics and the transport.
-  query_params.cc routes.cc handlers.cc model_handlers.cc import_handler.cc answer_cache.cc
+  query_params.cc routes.cc auth.cc handlers.cc token_handlers.cc model_handlers.cc import_handler.cc answer_cache.cc
   metrics.cc worker_pool.cc transport.cc http_server.cc)
 add_library(a3p::server ALIAS a3p_server)
 # Its files share most of their headers: compiled in batches (CMake's unity build) they build

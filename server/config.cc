@@ -81,6 +81,10 @@ std::optional<std::string> CheckSettings(const DaemonSettings& s) {
   return std::nullopt;
 }
 
+bool IsLoopback(const std::string& host) {
+  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
 bool SplitListen(const std::string& listen, std::string* host, int* port) {
   const auto colon = listen.rfind(':');
   if (colon == std::string::npos || colon == 0) return false;

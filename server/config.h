@@ -22,6 +22,10 @@ struct DaemonSettings {
   std::string db = "./a3p.db";
   std::optional<std::string> config;  // --config FILE
   bool rebuild = false;
+  // Tokens (server/auth.h, docs/ops.md "Securing a3pd").
+  std::optional<std::string> admin_token_file;  // a secret to adopt as an admin token
+  bool new_admin_token = false;                 // make one and print it once
+  bool insecure_no_auth = false;                // never ask for tokens, on any address
   HttpOptions http;
   ServiceOptions service;
   storage::StoreOptions store;
@@ -37,6 +41,10 @@ std::optional<std::string> ApplyConfigFile(std::string_view text,
 
 // Checks the merged settings; the reason when they are not valid.
 std::optional<std::string> CheckSettings(const DaemonSettings& s);
+
+// Whether HOST is a loopback address (127.0.0.0/8, ::1, localhost): only such a daemon may run
+// without a token.
+bool IsLoopback(const std::string& host);
 
 // Splits HOST:PORT ([v6]:PORT too); false when it is not that.
 bool SplitListen(const std::string& listen, std::string* host, int* port);

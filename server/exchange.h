@@ -4,6 +4,7 @@
 
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -23,6 +24,8 @@ struct Request {
   std::vector<std::string> ids;  // path ids, in the route pattern's order
   std::string body;              // read by the dispatcher unless the route streams it
   BodyReader read_body;          // routes that stream their body only
+  // A robot:ID token's robot: an import may carry rows of that robot only (server/auth.h).
+  std::optional<std::string> robot_scope;
 };
 
 struct Reply {

@@ -13,10 +13,13 @@
 
 namespace a3p::server {
 
+class Auth;
+
 class Handlers {
  public:
-  Handlers(Service* service, Metrics* metrics, const Limits& limits)
-      : service_(service), metrics_(metrics), limits_(limits) {}
+  // `auth` null: a daemon without tokens (the token routes answer 409).
+  Handlers(Service* service, Metrics* metrics, const Limits& limits, Auth* auth = nullptr)
+      : service_(service), metrics_(metrics), limits_(limits), auth_(auth) {}
 
   void Healthz(Request& q, Reply& r);
   void Readyz(Request& q, Reply& r);
@@ -36,12 +39,17 @@ class Handlers {
   void GetPolicy(Request& q, Reply& r);
   void GetRiskCurve(Request& q, Reply& r);
   void Import(Request& q, Reply& r);
+  // Tokens (server/token_handlers.cc).
+  void CreateToken(Request& q, Reply& r);
+  void ListTokens(Request& q, Reply& r);
+  void RevokeToken(Request& q, Reply& r);
 
  private:
   void Ingest(Request& q, std::vector<StepIn> steps, Reply& r);
   Service* service_;
   Metrics* metrics_;
   Limits limits_;
+  Auth* auth_;
 };
 
 }  // namespace a3p::server

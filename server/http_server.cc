@@ -1,12 +1,14 @@
 #include "server/http_server.h"
 
 #include <httplib.h>
+#include <strings.h>
 #include <sys/socket.h>
 
 #include <chrono>
 #include <cstdio>
 
 #include "server/answer_cache.h"
+#include "server/auth.h"
 #include "server/handlers.h"
 #include "server/metrics.h"
 #include "server/routes.h"
@@ -70,13 +72,15 @@ void Send(Reply& r, httplib::Response& res) {
 }  // namespace
 
 struct HttpServer::Impl {
-  Impl(Service* s, HttpOptions o)
+  Impl(Service* s, HttpOptions o, Auth* a)
       : service(s),
+        auth(a),
         options(std::move(o)),
-        handlers(s, &metrics, options.limits),
+        handlers(s, &metrics, options.limits, a),
         http(options.transport) {}
 
   Service* service;
+  Auth* auth;
   HttpOptions options;
   Metrics metrics;
   Handlers handlers;
@@ -134,6 +138,7 @@ struct HttpServer::Impl {
       }
     }
     if (!errors.empty()) return BadRequest(errors[0].pointer + " " + errors[0].message, errors);
+    if (std::optional<Problem> p = Authorize(req, route, m.ids, q, reply)) return p;
     q->path = req.path;
     q->query = &req.params;
     q->media_type = MediaType(req);
@@ -154,6 +159,47 @@ struct HttpServer::Impl {
       };
     }
     return std::nullopt;
+  }
+
+  // Whether the request's bearer token may call the route (server/auth.h); 401 without a valid
+  // token, 403 when its role does not reach. The token itself is never logged nor echoed.
+  std::optional<Problem> Authorize(const httplib::Request& req, const Route& route,
+                                   const std::vector<std::string>& ids, Request* q, Reply* reply) {
+    if (route.access == Access::kPublic || auth == nullptr || !auth->enforced())
+      return std::nullopt;
+    const std::string& header = req.get_header_value("Authorization");
+    constexpr std::string_view kBearer = "Bearer ";
+    if (header.size() <= kBearer.size() ||
+        strncasecmp(header.c_str(), kBearer.data(), kBearer.size()) != 0) {
+      reply->headers.emplace_back("WWW-Authenticate", "Bearer realm=\"a3p\"");
+      return MakeProblem(http_errors::kUnauthorized,
+                         "this route needs a token: Authorization: Bearer TOKEN",
+                         {{"/headers/authorization", "is required"}});
+    }
+    const std::optional<Principal> who =
+        auth->Check(std::string_view(header).substr(kBearer.size()));
+    if (!who) {
+      reply->headers.emplace_back("WWW-Authenticate",
+                                  "Bearer realm=\"a3p\", error=\"invalid_token\"");
+      return MakeProblem(http_errors::kUnauthorized, "the token is not valid (unknown or revoked)",
+                         {{"/headers/authorization", "is not a valid token"}});
+    }
+    using R = Principal::Role;
+    bool allowed = who->role == R::kAdmin;
+    if (who->role == R::kReader)
+      allowed = route.access == Access::kFleetRead || route.access == Access::kRobotRead;
+    if (who->role == R::kRobot) {
+      allowed = route.access == Access::kImport ||
+                ((route.access == Access::kRobotRead || route.access == Access::kRobotWrite) &&
+                 !ids.empty() && ids[0] == who->robot);
+      q->robot_scope = who->robot;
+    }
+    if (allowed) return std::nullopt;
+    const std::string role = who->role == R::kRobot    ? "robot:" + who->robot
+                             : who->role == R::kReader ? "reader"
+                                                       : "admin";
+    return MakeProblem(http_errors::kForbidden,
+                       "a " + role + " token may not " + req.method + " " + req.path);
   }
 
   // The handler, or the cached answer of a pure query while its task is unchanged.
@@ -223,8 +269,8 @@ struct HttpServer::Impl {
   }
 };
 
-HttpServer::HttpServer(Service* service, HttpOptions options)
-    : impl_(std::make_unique<Impl>(service, std::move(options))) {
+HttpServer::HttpServer(Service* service, HttpOptions options, Auth* auth)
+    : impl_(std::make_unique<Impl>(service, std::move(options), auth)) {
   Impl& m = *impl_;
   httplib::Server& s = m.http;
   s.set_keep_alive_max_count(100000);  // only what the Keep-Alive header says: Transport decides
@@ -328,6 +374,8 @@ Status HttpServer::Run() {
 }
 
 void HttpServer::Stop() { impl_->http.stop(); }
+
+bool HttpServer::tls() const { return impl_->http.tls(); }
 
 std::vector<HttpServer::RouteInfo> HttpServer::Routes() const {
   std::vector<RouteInfo> out;

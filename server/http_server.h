@@ -24,6 +24,8 @@
 
 namespace a3p::server {
 
+class Auth;
+
 struct HttpOptions {
   std::string host = "127.0.0.1";
   int port = 7433;  // 0: any free port
@@ -34,13 +36,15 @@ struct HttpOptions {
 
 class HttpServer {
  public:
-  HttpServer(Service* service, HttpOptions options);
+  // `auth` null: no tokens are ever asked for (a3pd --insecure-no-auth, in-process tests).
+  HttpServer(Service* service, HttpOptions options, Auth* auth = nullptr);
   ~HttpServer();
   // Binds; returns the bound port. REQUIRES: called once, before Run.
   StatusOr<int> Bind();
   // Serves until Stop(); in-flight requests finish.
   Status Run();
   void Stop();
+  bool tls() const;
 
   struct RouteInfo {
     std::string method, pattern;

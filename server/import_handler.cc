@@ -48,8 +48,13 @@ class LineSplitter {
 // The state of one import while its body streams in.
 class Importer {
  public:
-  Importer(Service* service, const Limits& limits, bool csv, bool strict)
-      : limits_(limits), csv_(csv), strict_(strict), session_(service->BeginImport()) {}
+  Importer(Service* service, const Limits& limits, bool csv, bool strict,
+           std::optional<std::string> robot_scope)
+      : limits_(limits),
+        csv_(csv),
+        strict_(strict),
+        robot_scope_(std::move(robot_scope)),
+        session_(service->BeginImport()) {}
 
   // One line of the body; false stops the stream.
   bool Line(std::string_view l) {
@@ -73,6 +78,13 @@ class Importer {
         return Reject(std::move(field), std::move(reason));
     } else if (auto e = wire::ParseImportLine(l, limits_, &row)) {
       return Reject(e->pointer, e->message);
+    }
+    if (robot_scope_ && row.robot != *robot_scope_) {
+      fatal_ = MakeProblem(http_errors::kForbidden,
+                           "line " + std::to_string(line_no_) + ": a robot:" + *robot_scope_ +
+                               " token may not import rows of robot " + row.robot,
+                           {{"/line/" + std::to_string(line_no_) + "/robot", "is another robot"}});
+      return false;
     }
     if (strict_ && answer_.rejected_count > 0) return true;  // nothing will be stored
     store_error_ = session_->Add(row);
@@ -121,6 +133,7 @@ class Importer {
 
   const Limits& limits_;
   const bool csv_, strict_;
+  const std::optional<std::string> robot_scope_;
   std::unique_ptr<ImportSession> session_;
   std::optional<CsvLayout> layout_;
   std::optional<Problem> fatal_;
@@ -143,7 +156,7 @@ void Handlers::Import(Request& q, Reply& r) {
         {{"/headers/content-type", "must be text/csv or application/x-ndjson"}}));
   }
   if (!q.read_body) return r.Problem(BadRequest("an import needs a body"));
-  Importer importer(service_, limits_, csv, *mode == "strict");
+  Importer importer(service_, limits_, csv, *mode == "strict", q.robot_scope);
   importer.answer().mode = *mode;
   LineSplitter lines(limits_.max_import_line);
   bool too_long = false;

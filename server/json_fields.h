@@ -1,7 +1,7 @@
 // Reading JSON request bodies field by field, for the parsers of server/wire.h: a depth check
 // before the recursive parser sees the text, and typed field readers that record one error per
-// field with its JSON pointer. Internal to the request parsers (wire_parse.cc); header-only so
-// nlohmann's templates are compiled in the one file that reads JSON bodies.
+// field with its JSON pointer. Internal to the request parsers (wire_parse.cc, token_handlers.cc);
+// header-only so nlohmann's templates are compiled only where JSON bodies are read.
 #pragma once
 
 #include <algorithm>

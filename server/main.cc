@@ -14,10 +14,12 @@
 #include <thread>
 
 #include "a3p/command_line.h"
+#include "server/auth.h"
 #include "server/config.h"
 #include "server/http_server.h"
 #include "server/service.h"
 #include "storage/store.h"
+#include "storage/token_store.h"
 
 namespace {
 
@@ -96,6 +98,14 @@ std::map<std::string, CLI::Option*> Options(CLI::App& app, DaemonSettings& s) {
       "--no-request-log", [&s](std::int64_t) { s.http.log_requests = false; },
       "do not write one JSON line per request to stderr");
   app.add_flag("--rebuild", s.rebuild, "rebuild every table from the outcome log, then serve");
+  app.add_option("--admin-token-file", s.admin_token_file,
+                 "adopt the token in FILE (>= 32 characters) as an admin token")
+      ->envname("A3P_ADMIN_TOKEN_FILE")
+      ->check(CLI::ExistingFile);
+  app.add_flag("--new-admin-token", s.new_admin_token,
+               "make an admin token and print it once on stdout");
+  app.add_flag("--insecure-no-auth", s.insecure_no_auth,
+               "never ask for tokens, even off loopback (anyone who reaches the port may write)");
   return by_key;
 }
 
@@ -120,6 +130,27 @@ DaemonSettings Settings(int argc, char** argv) {
   return s;
 }
 
+// The token registry, with the adopted admin token when one is given.
+std::unique_ptr<a3p::server::Auth> Tokens(const DaemonSettings& s) {
+  std::unique_ptr<a3p::storage::TokenStore> store;
+  if (!s.insecure_no_auth) {
+    auto opened = a3p::storage::TokenStore::Open(s.db);
+    if (!opened.ok()) Die("cannot open the tokens of " + s.db + ": " + opened.status().ToString());
+    store = std::move(opened).value();
+  }
+  auto auth = a3p::server::Auth::Open(std::move(store));
+  if (!auth.ok()) Die("cannot load the tokens of " + s.db + ": " + auth.status().ToString());
+  if (s.admin_token_file) {
+    std::ifstream in(*s.admin_token_file);
+    std::string secret;
+    std::getline(in, secret);
+    while (!secret.empty() && (secret.back() == '\r' || secret.back() == ' ')) secret.pop_back();
+    if (a3p::Status st = (*auth)->Adopt(secret, "admin", "from --admin-token-file"); !st.ok())
+      Die(*s.admin_token_file + ": " + st.message());
+  }
+  return std::move(auth).value();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -142,8 +173,20 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "a3pd: rebuilt every table from the outcome log\n");
   }
 
+  std::unique_ptr<a3p::server::Auth> auth = Tokens(settings);
+  std::string new_token;
+  if (settings.new_admin_token) {
+    auto made = auth->Create("admin", "made by --new-admin-token");
+    if (!made.ok()) Die("cannot make an admin token: " + made.status().ToString());
+    new_token = made->second;
+  }
   const a3p::server::HttpOptions& http = settings.http;
-  a3p::server::HttpServer server(service->get(), http);
+  if (!a3p::server::IsLoopback(http.host) && !settings.insecure_no_auth && !auth->enforced()) {
+    Die("refusing to serve " + settings.listen +
+        " with no token: anyone who reaches it could write. Give --new-admin-token or "
+        "--admin-token-file FILE (docs/ops.md, \"Securing a3pd\"), or --insecure-no-auth");
+  }
+  a3p::server::HttpServer server(service->get(), http, auth.get());
   const a3p::StatusOr<int> port = server.Bind();
   if (!port.ok()) Die(port.status().ToString());
   std::atomic<bool> stopped{false};
@@ -158,7 +201,10 @@ int main(int argc, char** argv) {
     }
   });
   const bool v6 = http.host.find(':') != std::string::npos;  // printed as [::1]:PORT
-  std::printf("listening on %s%s%s:%d\n", v6 ? "[" : "", http.host.c_str(), v6 ? "]" : "", *port);
+  std::printf("listening on %s%s%s:%d%s\n", v6 ? "[" : "", http.host.c_str(), v6 ? "]" : "", *port,
+              server.tls() ? " (https)" : "");
+  // On stdout, not in the log (stderr): shown this once.
+  if (!new_token.empty()) std::printf("admin token (shown once, keep it): %s\n", new_token.c_str());
   std::fflush(stdout);
   const a3p::Status run = server.Run();
   stopped = true;

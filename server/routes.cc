@@ -2,6 +2,15 @@
 
 namespace a3p::server {
 
+Access AccessOf(const Route& r) {
+  if (r.pattern == "/healthz" || r.pattern == "/readyz") return Access::kPublic;
+  if (r.pattern.rfind("/v1/tokens", 0) == 0) return Access::kAdmin;
+  if (r.pattern == "/v1/import") return Access::kImport;
+  const bool one_robot = r.pattern.find("{robot}") != std::string_view::npos;
+  if (r.method == "GET") return one_robot ? Access::kRobotRead : Access::kFleetRead;
+  return one_robot ? Access::kRobotWrite : Access::kAdmin;
+}
+
 RouteTable::RouteTable() {
   using H = Handlers;
   const BodyKind json = BodyKind::kJson;
@@ -78,8 +87,14 @@ RouteTable::RouteTable() {
        {},
        "risk-curve"},
       {"GET", history, &H::GetHistory, {}, {}, true, false, {}, "history"},
+      {"POST", "/v1/tokens", &H::CreateToken, {}, json, false, false, "token-request", "token"},
+      {"GET", "/v1/tokens", &H::ListTokens, {}, {}, false, false, {}, "token-list"},
+      {"DELETE", "/v1/tokens/{id}", &H::RevokeToken, {}, {}, false, false, {}, {}},
   };
-  for (const Route& r : routes_) segments_.push_back(SplitPath(r.pattern));
+  for (Route& r : routes_) {
+    segments_.push_back(SplitPath(r.pattern));
+    r.access = AccessOf(r);
+  }
 }
 
 std::vector<std::string> SplitPath(std::string_view path) {

@@ -18,6 +18,16 @@ enum class BodyKind {
   kStream,  // handed to the handler as a BodyReader (imports)
 };
 
+// Who may call a route (server/auth.h): set by the table from the route's method and path.
+enum class Access {
+  kPublic,      // probes: /healthz, /readyz
+  kFleetRead,   // GETs across robots (/metrics, /v1/robots, /v1/summary): admin, reader
+  kRobotRead,   // GETs of one robot's tasks: admin, reader, robot:{robot}
+  kRobotWrite,  // writes of one robot's tasks: admin, robot:{robot}
+  kImport,      // POST /v1/import: admin; robot:ID for rows of robot ID only
+  kAdmin,       // tokens
+};
+
 struct Route {
   std::string_view method;
   std::string_view pattern;
@@ -31,6 +41,7 @@ struct Route {
   bool lenient_query = false;
   std::string_view request_schema;   // empty: none
   std::string_view response_schema;  // empty: none
+  Access access = Access::kAdmin;    // set by the table
 };
 
 class RouteTable {
@@ -50,6 +61,9 @@ class RouteTable {
   std::vector<Route> routes_;
   std::vector<std::vector<std::string>> segments_;  // per route
 };
+
+// Who may call `r`: from its method and path (see Access).
+Access AccessOf(const Route& r);
 
 // The non-empty segments of a path.
 std::vector<std::string> SplitPath(std::string_view path);

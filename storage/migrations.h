@@ -81,6 +81,16 @@ CREATE INDEX events_by_task ON events(task_id, id);
       R"sql(
 ALTER TABLE events ADD COLUMN detail BLOB;
 )sql",
+      // 3: API tokens (storage/token_store.h): only their SHA-256 is kept.
+      R"sql(
+CREATE TABLE tokens(
+  id TEXT PRIMARY KEY,
+  hash TEXT NOT NULL UNIQUE,
+  role TEXT NOT NULL,
+  name TEXT NOT NULL,
+  created_ms INTEGER NOT NULL,
+  revoked_ms INTEGER);
+)sql",
   };
   return kMigrations;
 }

@@ -10,7 +10,7 @@ target_compile_definitions(a3p_daemon_harness PUBLIC A3P_DAEMON_PATH="$<TARGET_F
                            A3P_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(a3p_daemon_harness a3pd)
 a3p_add_test(daemon_test SOURCES api_test.cc bad_input_test.cc durability_test.cc import_test.cc
-             real_logs_test.cc race_test.cc transport_test.cc
+             real_logs_test.cc race_test.cc transport_test.cc auth_test.cc
              LIBS a3p_daemon_harness LABELS integration)
 add_test(NAME SchemaTest.OpenApiOperationsHaveTheirSchemas
          COMMAND node ${PROJECT_SOURCE_DIR}/tests/schema/validate.mjs --check-spec)
@@ -18,8 +18,9 @@ set_tests_properties(SchemaTest.OpenApiOperationsHaveTheirSchemas PROPERTIES LAB
 
 a3p_add_test(clients_test SOURCES clients_test.cc LIBS a3p_daemon_harness a3p::client a3p::experiment
              LABELS e2e)
-target_compile_definitions(clients_test PRIVATE A3P_CORRIDOR_PATH="$<TARGET_FILE:a3p-corridor>")
-add_dependencies(clients_test a3p-corridor)
+target_compile_definitions(clients_test PRIVATE A3P_CORRIDOR_PATH="$<TARGET_FILE:a3p-corridor>"
+                           A3P_CLI_PATH="$<TARGET_FILE:a3p>")
+add_dependencies(clients_test a3p-corridor a3p)
 if(TARGET reproduce)  # A3P_BUILD_BENCH
   target_compile_definitions(clients_test PRIVATE A3P_REPRODUCE_PATH="$<TARGET_FILE:reproduce>")
   add_dependencies(clients_test reproduce)

@@ -167,3 +167,56 @@ TEST(ClientsTest, MachineKeepsRunningWhileTheDaemonIsDownAndDeliversEveryStepOnc
 
 }  // namespace
 }  // namespace a3p::testing
+
+namespace a3p::testing {
+namespace {
+
+std::string Capture(const std::string& cmd) {
+  std::string out;
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (p == nullptr) return out;
+  char buf[512];
+  while (std::fgets(buf, sizeof buf, p) != nullptr) out += buf;
+  ::pclose(p);
+  while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
+  return out;
+}
+
+// The CLI makes a robot token with the admin's; the simulator, the C++ client and the task
+// machine it drives then learn with it, over TLS verified against the test's own certificate.
+TEST(ClientsTest, TokensAndTlsFromTheCliAndTheSimulator) {
+  TempDir dir;
+  const std::string admin = "clients-test-admin-token-0123456789abcdef";
+  std::ofstream(dir.path() / "admin.token") << admin << "\n";
+  const std::string cert = (dir.path() / "cert.pem").string(),
+                    key = (dir.path() / "key.pem").string();
+  ASSERT_EQ(std::system(("openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=127.0.0.1 "
+                         "-addext subjectAltName=IP:127.0.0.1 -keyout " +
+                         key + " -out " + cert + " >/dev/null 2>&1")
+                            .c_str()),
+            0);
+  Daemon d((dir.path() / "a3p.db").string(),
+           {"--admin-token-file", (dir.path() / "admin.token").string(), "--tls-cert", cert,
+            "--tls-key", key});
+  const std::string server =
+      " --server https://127.0.0.1:" + std::to_string(d.port()) + " --ca-file " + cert;
+  const std::string cli = std::string(A3P_CLI_PATH) + server;
+  const std::string robot_token =
+      Capture("A3P_TOKEN=" + admin + " " + cli + " token create --role robot:sim-1 2>/dev/null");
+  ASSERT_EQ(robot_token.rfind("a3p_", 0), 0u) << robot_token;
+  const std::string sim = std::string(A3P_CORRIDOR_PATH) + server + " --quiet --episodes 300 ";
+  EXPECT_EQ(std::system((sim + "--token " + robot_token + " --robot sim-1 >/dev/null").c_str()), 0);
+  // The same token for another robot is refused; no token at all too.
+  EXPECT_NE(
+      std::system((sim + "--token " + robot_token + " --robot sim-2 >/dev/null 2>&1").c_str()), 0);
+  EXPECT_NE(std::system((sim + "--robot sim-1 >/dev/null 2>&1").c_str()), 0);
+  const std::string listed = Capture("A3P_TOKEN=" + admin + " " + cli + " token list");
+  EXPECT_NE(listed.find("robot:sim-1"), std::string::npos) << listed;
+  EXPECT_EQ(listed.find(robot_token), std::string::npos) << "a listing shows a secret";
+  const std::string table =
+      Capture(cli + " --token " + robot_token + " --json table --robot sim-1 --task corridor");
+  EXPECT_NE(table.find("\"outcomes\":900"), std::string::npos) << table.substr(0, 200);
+}
+
+}  // namespace
+}  // namespace a3p::testing

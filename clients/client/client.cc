@@ -112,6 +112,7 @@ const PairView* TableView::Find(const std::string& state, const std::string& app
 
 struct Client::Impl {
   std::uint64_t id = g_next_id++;
+  std::string scheme = "http";
   std::string host;
   int port = 7433;
 
@@ -119,7 +120,12 @@ struct Client::Impl {
     thread_local std::unordered_map<std::uint64_t, std::unique_ptr<httplib::Client>> clients;
     auto& c = clients[id];
     if (!c) {
-      c = std::make_unique<httplib::Client>(host, port);
+      c = std::make_unique<httplib::Client>(scheme + "://" + host + ":" + std::to_string(port));
+      if (scheme == "https") {
+        c->enable_server_certificate_verification(true);
+        if (!o.ca_file.empty()) c->set_ca_cert_path(o.ca_file.c_str());
+      }
+      if (!o.token.empty()) c->set_bearer_token_auth(o.token.c_str());
       c->set_keep_alive(true);
       c->set_tcp_nodelay(true);
       const auto secs = static_cast<time_t>(o.timeout_seconds);
@@ -147,7 +153,13 @@ struct Client::Impl {
 Client::Client(ClientOptions options)
     : options_(std::move(options)), impl_(std::make_unique<Impl>()) {
   std::string s = options_.server;
-  if (s.rfind("http://", 0) == 0) s = s.substr(7);
+  if (s.rfind("https://", 0) == 0) {
+    impl_->scheme = "https";
+    impl_->port = 443;
+    s = s.substr(8);
+  } else if (s.rfind("http://", 0) == 0) {
+    s = s.substr(7);
+  }
   while (!s.empty() && s.back() == '/') s.pop_back();
   const auto colon = s.rfind(':');
   impl_->host = colon == std::string::npos ? s : s.substr(0, colon);
@@ -210,6 +222,24 @@ Status Client::PutDefinition(const std::string& robot, const std::string& task,
 
 Status Client::DeleteTask(const std::string& robot, const std::string& task) {
   const std::string path = "/v1/robots/" + robot + "/tasks/" + task;
+  return FromAnswer(
+      impl_->Call(options_, true, [&](httplib::Client& c) { return c.Delete(path.c_str()); }));
+}
+
+StatusOr<std::string> Client::CreateToken(const std::string& role, const std::string& name) {
+  const std::string body = json{{"role", role}, {"name", name}}.dump();
+  // Not retried: a retry after a lost answer would make a second token.
+  httplib::Result r = impl_->Call(options_, false, [&](httplib::Client& c) {
+    return c.Post("/v1/tokens", body, "application/json");
+  });
+  if (Status s = FromAnswer(r); !s.ok()) return s;
+  return r->body;
+}
+
+StatusOr<std::string> Client::ListTokens() { return GetJson("/v1/tokens"); }
+
+Status Client::RevokeToken(const std::string& id) {
+  const std::string path = "/v1/tokens/" + id;
   return FromAnswer(
       impl_->Call(options_, true, [&](httplib::Client& c) { return c.Delete(path.c_str()); }));
 }

@@ -69,6 +69,21 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.add_option("--server", server, "the daemon")->envname("A3P_SERVER")->capture_default_str();
   app.add_flag("--json", as_json, "print the daemon's JSON answer as it is");
+  client::ClientOptions options;
+  app.add_option("--token", options.token, "bearer token (docs/ops.md, \"Securing a3pd\")")
+      ->envname("A3P_TOKEN");
+  app.add_option("--ca-file", options.ca_file, "https: PEM CA bundle to verify the daemon with")
+      ->envname("A3P_CA_FILE");
+
+  std::string role, token_name, token_id;
+  CLI::App* token = app.add_subcommand("token", "make, list or revoke tokens (admin)");
+  token->require_subcommand(1);
+  CLI::App* token_create = token->add_subcommand("create", "make a token; prints its secret once");
+  token_create->add_option("--role", role, "admin, reader or robot:ID")->required();
+  token_create->add_option("--name", token_name, "what it is for (shown in listings)");
+  CLI::App* token_list = token->add_subcommand("list", "the tokens, without their secrets");
+  CLI::App* token_revoke = token->add_subcommand("revoke", "refuse a token from now on");
+  token_revoke->add_option("ID", token_id, "the token's id (a3p token list)")->required();
 
   std::string file, mode = "strict";
   CLI::App* import =
@@ -108,9 +123,34 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   ParseOrExit(app, argc, argv);
 
-  client::ClientOptions options;
   options.server = server;
   client::Client c(options);
+
+  if (token->parsed()) {
+    if (token_revoke->parsed()) {
+      if (Status s = c.RevokeToken(token_id); !s.ok()) return Fail(s);
+      std::printf("revoked %s\n", token_id.c_str());
+      return 0;
+    }
+    StatusOr<std::string> answer =
+        token_create->parsed() ? c.CreateToken(role, token_name) : c.ListTokens();
+    if (!answer.ok()) return Fail(answer.status());
+    const nlohmann::json j = nlohmann::json::parse(*answer, nullptr, false);
+    if (as_json || !j.is_object()) return std::printf("%s\n", answer->c_str()) < 0 ? 5 : 0;
+    if (token_create->parsed()) {
+      std::printf("%s\n", j.value("token", "").c_str());
+      std::fprintf(stderr, "token %s (%s): shown this once, keep it\n", j.value("id", "").c_str(),
+                   j.value("role", "").c_str());
+      return 0;
+    }
+    for (const auto& t : j["tokens"]) {
+      std::printf("%-12s  %-20s  %-24s  %s%s\n", t.value("id", "").c_str(),
+                  t.value("role", "").c_str(), t.value("created_at", "").c_str(),
+                  t.value("name", "").c_str(), t.contains("revoked_at") ? "  (revoked)" : "");
+    }
+    (void)token_list;
+    return 0;
+  }
 
   if (import->parsed()) {
     const bool ndjson = file.size() > 7 && (file.ends_with(".ndjson") || file.ends_with(".jsonl"));

@@ -263,6 +263,11 @@ int main(int argc, char** argv) {
   std::string profile = "both";
   CLI::App app{"a3p-corridor: the corridor simulator, a client of a3pd over HTTP", "a3p-corridor"};
   app.add_option("--server", server, "the daemon")->envname("A3P_SERVER")->capture_default_str();
+  client::ClientOptions options;
+  app.add_option("--token", options.token, "bearer token (admin, or robot:ID for one robot)")
+      ->envname("A3P_TOKEN");
+  app.add_option("--ca-file", options.ca_file, "https: PEM CA bundle to verify the daemon with")
+      ->envname("A3P_CA_FILE");
   app.add_option("--robot", robot, "robot id (with --robots N: ID-1 ... ID-N)")
       ->capture_default_str();
   app.add_option("--task", task, "task id")->capture_default_str();
@@ -300,7 +305,6 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "a3p-corridor: %s\n", domain.status().ToString().c_str());
     return 1;
   }
-  client::ClientOptions options;
   options.server = server;
   client::Client c(options);
   if (Status s = c.Health(); !s.ok()) {

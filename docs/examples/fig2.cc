@@ -3,6 +3,7 @@
 // against a daemon: build/bin/fig2_example http://127.0.0.1:7433
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <thread>
 
 #include "a3p/task_machine.h"
@@ -31,6 +32,7 @@ a3p::client::StepResult Report() {
 int main(int argc, char** argv) {
   a3p::client::ClientOptions options;
   if (argc > 1) options.server = argv[1];
+  if (const char* token = std::getenv("A3P_TOKEN")) options.token = token;  // a robot:pr2 token
   a3p::client::Client client(options);
 
   a3p::client::TaskMachine sm_top(&client, "pr2", "fig2");

@@ -25,7 +25,10 @@
 namespace a3p::client {
 
 struct ClientOptions {
-  std::string server = "http://127.0.0.1:7433";  // http://HOST:PORT
+  std::string server = "http://127.0.0.1:7433";  // http://HOST:PORT or https://HOST:PORT
+  std::string token;    // bearer token (a3p_...); empty: none (a daemon without tokens)
+  std::string ca_file;  // https: PEM CA bundle the server's certificate must chain to;
+                        // empty: the system's. Certificates are always verified.
   double timeout_seconds = 10.0;
   int retries = 3;
   double backoff_seconds = 0.05;  // doubled after each retry
@@ -150,6 +153,11 @@ class Client {
                        const std::string& definition_json);
   // Drops the task with its whole log (DELETE /v1/robots/{r}/tasks/{t}).
   Status DeleteTask(const std::string& robot, const std::string& task);
+  // Tokens (admin): makes one (the answer's JSON, with its secret, shown this once), lists
+  // them (without secrets), revokes one by id.
+  StatusOr<std::string> CreateToken(const std::string& role, const std::string& name);
+  StatusOr<std::string> ListTokens();
+  Status RevokeToken(const std::string& id);
   StatusOr<TableView> Table(const std::string& robot, const std::string& task);
   StatusOr<Decision> Decide(const std::string& robot, const std::string& task,
                             const std::string& state, double risk,

@@ -1,5 +1,6 @@
 #include "core/policy.h"
 
+#include <boost/math/distributions/normal.hpp>
 #include <cmath>
 #include <limits>
 
@@ -17,6 +18,8 @@ struct Search {
 
   bool has_best = false;
   PolicyResult best;
+
+  bool Cancelled() const { return options.propagation.Cancelled(); }
 
   PolicyResult Evaluate(const Policy& p) const {
     PolicyResult r;
@@ -67,7 +70,7 @@ struct Search {
 
   // Counts (up to limit + 1) or evaluates the complete reachable policies extending p.
   void Enumerate(Policy& p, bool evaluate, long& count, long limit) {
-    if (count > limit) return;
+    if (count > limit || Cancelled()) return;
     const int s = FirstOpen(p);
     if (s < 0) {
       ++count;
@@ -88,7 +91,7 @@ struct Search {
     const std::size_t n = model.states.size();
     std::vector<double> v(n, 0.0);
     Policy p(n, -1);
-    for (int iter = 0; iter < 10000; ++iter) {
+    for (int iter = 0; iter < 10000 && !Cancelled(); ++iter) {
       double change = 0.0;
       for (std::size_t s = 0; s < n; ++s) {
         const auto& as = model.states[s].approaches;
@@ -115,9 +118,9 @@ struct Search {
   void CoordinateDescent(int first) {
     Policy p = ExpectedTimePolicy(first);
     Offer(Evaluate(p));
-    for (int round = 0; round < 20; ++round) {
+    for (int round = 0; round < 20 && !Cancelled(); ++round) {
       bool improved = false;
-      for (std::size_t s = 0; s < model.states.size(); ++s) {
+      for (std::size_t s = 0; s < model.states.size() && !Cancelled(); ++s) {
         if (static_cast<int>(s) == from && first >= 0) continue;
         const auto n = model.states[s].approaches.size();
         for (std::size_t a = 0; a < n; ++a) {
@@ -134,7 +137,80 @@ struct Search {
       if (!improved) break;
     }
   }
+
+  // The Gaussian CVaR_r of the remaining time's exact moments: moment-descent's score.
+  double MomentScore(const Policy& p) const {
+    const StatusOr<TimeMoments> m = ExactMoments(model, p, from);
+    if (!m.ok()) return kInf;  // a loop that never ends
+    if (risk >= 1.0) return m->mean;
+    const double r = std::max(risk, 1e-3);
+    const boost::math::normal unit;
+    const double z = boost::math::quantile(unit, 1.0 - r);
+    return m->mean + std::sqrt(m->variance) * boost::math::pdf(unit, z) / r;
+  }
+
+  void MomentDescent(int first) {
+    Policy p = ExpectedTimePolicy(first);
+    double score = MomentScore(p);
+    for (int round = 0; round < 20 && !Cancelled(); ++round) {
+      bool improved = false;
+      for (std::size_t s = 0; s < model.states.size() && !Cancelled(); ++s) {
+        if (static_cast<int>(s) == from && first >= 0) continue;
+        const auto n = model.states[s].approaches.size();
+        for (std::size_t a = 0; a < n; ++a) {
+          if (p[s] == static_cast<int>(a)) continue;
+          Policy q = p;
+          q[s] = static_cast<int>(a);
+          const double sq = MomentScore(q);
+          if (sq < score - 1e-12 * std::max(1.0, std::fabs(score))) {
+            p = std::move(q);
+            score = sq;
+            improved = true;
+          }
+        }
+      }
+      if (!improved) break;
+    }
+    Offer(Evaluate(p));
+  }
 };
+
+// How many states are reachable from `from` by any approach, and whether they hold a cycle.
+struct GraphShape {
+  int reachable = 0;
+  bool cyclic = false;
+};
+
+GraphShape ShapeFrom(const TaskModel& model, int from) {
+  GraphShape g;
+  // Iterative depth-first search: 0 unseen, 1 on the stack, 2 done.
+  std::vector<char> color(model.states.size(), 0);
+  std::vector<std::pair<int, std::size_t>> stack{{from, 0}};  // state, next edge to follow
+  color[static_cast<std::size_t>(from)] = 1;
+  ++g.reachable;
+  while (!stack.empty()) {
+    auto& [s, edge] = stack.back();
+    std::vector<int> succ;
+    for (const ApproachModel& a : model.states[static_cast<std::size_t>(s)].approaches) {
+      for (const auto& [to, p] : a.next) {
+        if (to >= 0) succ.push_back(to);
+      }
+    }
+    if (edge >= succ.size()) {
+      color[static_cast<std::size_t>(s)] = 2;
+      stack.pop_back();
+      continue;
+    }
+    const int to = succ[edge++];
+    if (color[static_cast<std::size_t>(to)] == 1) g.cyclic = true;
+    if (color[static_cast<std::size_t>(to)] == 0) {
+      color[static_cast<std::size_t>(to)] = 1;
+      ++g.reachable;
+      stack.emplace_back(to, 0);
+    }
+  }
+  return g;
+}
 
 // Keeps only the choices of states the policy reaches from `from`, so equal policies compare equal.
 Policy Reachable(const TaskModel& model, const Policy& p, int from) {
@@ -163,9 +239,14 @@ PolicyResult BestPolicy(const TaskModel& model, int from, double risk,
   Search search{model, from, risk, deadline, options, false, {}};
   Policy p(model.states.size(), -1);
   if (first >= 0) p[static_cast<std::size_t>(from)] = first;
+  const GraphShape shape = ShapeFrom(model, from);
   long count = 0;
-  search.Enumerate(p, /*evaluate=*/false, count, options.max_exhaustive);
-  if (count <= options.max_exhaustive) {
+  if (shape.reachable > options.max_propagated_states ||
+      (shape.cyclic && shape.reachable > options.max_cyclic_states)) {
+    search.MomentDescent(first);
+    search.best.method = "moment-descent";
+  } else if (search.Enumerate(p, /*evaluate=*/false, count, options.max_exhaustive),
+             count <= options.max_exhaustive) {
     count = 0;
     search.Enumerate(p, /*evaluate=*/true, count, options.max_exhaustive);
     search.best.method = "exhaustive";
@@ -183,7 +264,7 @@ DecisionResult Decide(const TaskModel& model, int state, double risk,
                       std::optional<double> deadline, const PolicyOptions& options) {
   DecisionResult d;
   const auto n = model.states[static_cast<std::size_t>(state)].approaches.size();
-  for (std::size_t a = 0; a < n; ++a) {
+  for (std::size_t a = 0; a < n && !options.propagation.Cancelled(); ++a) {
     d.alternatives.push_back(
         BestPolicy(model, state, risk, deadline, static_cast<int>(a), options));
     const PolicyResult& r = d.alternatives.back();
@@ -203,7 +284,7 @@ DecisionResult Decide(const TaskModel& model, int state, double risk,
 RiskCurve ComputeRiskCurve(const TaskModel& model, int steps, std::optional<double> deadline,
                            const PolicyOptions& options) {
   RiskCurve curve;
-  for (int i = 0; i < steps; ++i) {
+  for (int i = 0; i < steps && !options.propagation.Cancelled(); ++i) {
     const double r = static_cast<double>(i) / static_cast<double>(steps - 1);
     curve.points.push_back({r, BestPolicy(model, model.start, r, deadline, -1, options)});
   }
@@ -215,7 +296,7 @@ RiskCurve ComputeRiskCurve(const TaskModel& model, int steps, std::optional<doub
     double hi = curve.points[i + 1].risk;
     Policy below = lo_policy;
     Policy above = hi_policy;
-    while (hi - lo > 5e-4) {
+    while (hi - lo > 5e-4 && !options.propagation.Cancelled()) {
       const double mid = 0.5 * (lo + hi);
       Policy p = BestPolicy(model, model.start, mid, deadline, -1, options).policy;
       if (p == lo_policy) {

@@ -10,6 +10,16 @@
 //   coordinate-descent   otherwise: start from the risk-neutral optimum (value iteration on
 //                        expected time, exact for r = 1) and change one reachable state's approach
 //                        at a time while cvar_r falls; a local optimum, said so in `method`.
+//   moment-descent       the same descent on large or cyclic graphs (more than
+//                        max_propagated_states reachable, or a cycle among more than
+//                        max_cyclic_states), where propagating every candidate's distribution
+//                        costs steps x states x components each: candidates are scored by the
+//                        Gaussian CVaR of their exact mean and variance (two sparse solves,
+//                        ExactMoments), and only the policy found is propagated for its figures.
+//                        Cost per round: O(candidates x transitions), not O(steps x ...).
+//
+// Every search stops early when options.propagation.cancelled() says so (a query's time budget):
+// the answer is then incomplete, and the caller that set the predicate discards it.
 //
 // Ties are broken by expected time, then by approach name order, so answers are deterministic.
 #pragma once
@@ -25,6 +35,8 @@ namespace a3p::core {
 
 struct PolicyOptions {
   int max_exhaustive = 4096;
+  int max_propagated_states = 64;  // reachable states beyond which moment-descent is used
+  int max_cyclic_states = 16;      // ... or a cycle with more reachable states than this
   PropagationOptions propagation;
 };
 
@@ -33,7 +45,7 @@ struct PolicyResult {
   Distribution distribution;
   RiskFigures figures;
   FigureIntervals intervals;  // 95 %, core/uncertainty.h
-  std::string method;         // "exhaustive" or "coordinate-descent"
+  std::string method;         // "exhaustive", "coordinate-descent" or "moment-descent"
 };
 
 // The best policy from `from` at risk r; with `first` >= 0, the approach in `from` is fixed to it.

@@ -115,3 +115,51 @@ TEST(PolicyTest, LargeGraphsFallBackToCoordinateDescent) {
 
 }  // namespace
 }  // namespace a3p::core
+
+namespace a3p::core {
+namespace {
+
+// Issue #9's graph: 200 states in a line, `a` forward (10 s), `b` back (5 s), the end after the
+// last. Every policy that uses `b` somewhere loops; propagating each candidate's distribution was
+// 5.5 s for one policy and over 120 s for the risk curve.
+TaskModel Cycle(int n) {
+  TaskModel m;
+  for (int i = 0; i < n; ++i) {
+    StateModel s;
+    s.name = "G" + std::to_string(1000 + i);  // sorted by name = by index
+    ApproachModel a{"a", {{1.0, 10.0, 1.0, false}}, {{i + 1 < n ? i + 1 : -1, 1.0}}};
+    ApproachModel b{"b", {{1.0, 5.0, 1.0, false}}, {{std::max(0, i - 1), 1.0}}};
+    a.n = b.n = 50;
+    s.approaches = {a, b};
+    m.states.push_back(s);
+  }
+  m.start = 0;
+  return m;
+}
+
+TEST(PolicyTest, LargeCyclicGraphsAreSearchedByMomentsAndFindTheForwardPolicy) {
+  const TaskModel m = Cycle(200);
+  for (double r : {1.0, 0.1}) {
+    const PolicyResult p = BestPolicy(m, 0, r);
+    EXPECT_EQ(p.method, "moment-descent");
+    for (int i = 0; i < 200; ++i) ASSERT_EQ(p.policy[static_cast<std::size_t>(i)], 0) << i;
+    EXPECT_NEAR(p.figures.expected_time, 2000.0, 1e-6);
+    EXPECT_GT(p.figures.cvar, 2000.0 - 1e-6);
+  }
+  const RiskCurve curve = ComputeRiskCurve(m, 5);
+  EXPECT_EQ(curve.points.size(), 5u);
+  EXPECT_TRUE(curve.switch_points.empty());
+}
+
+TEST(PolicyTest, ASearchStopsWhenCancelled) {
+  const TaskModel m = Cycle(200);
+  int asked = 0;
+  PolicyOptions o;
+  o.propagation.cancelled = [&asked] { return ++asked > 50; };
+  const RiskCurve curve = ComputeRiskCurve(m, 1001, std::nullopt, o);
+  EXPECT_LT(curve.points.size(), 1001u);  // stopped, not finished
+  EXPECT_LT(asked, 100000);
+}
+
+}  // namespace
+}  // namespace a3p::core

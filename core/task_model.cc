@@ -1,6 +1,8 @@
 #include "core/task_model.h"
 
 #include <Eigen/Dense>
+#include <Eigen/Sparse>
+#include <Eigen/SparseLU>
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -146,6 +148,7 @@ Distribution RemainingTime(const TaskModel& model, const Policy& policy, int fro
   here[static_cast<std::size_t>(from)].push_back({1.0, 0.0, 0.0, false});
   bool in_flight = true;
   for (int step = 0; step < options.max_steps && in_flight; ++step) {
+    if (options.Cancelled()) break;  // what is still in flight counts as unfinished
     in_flight = false;
     for (std::size_t s = 0; s < n; ++s) {
       if (here[s].empty()) continue;
@@ -203,28 +206,39 @@ Distribution RemainingTime(const TaskModel& model, const Policy& policy, int fro
 
 StatusOr<TimeMoments> ExactMoments(const TaskModel& model, const Policy& policy, int from) {
   const auto n = static_cast<Eigen::Index>(model.states.size());
-  Eigen::MatrixXd A = Eigen::MatrixXd::Identity(n, n);  // I - P
-  Eigen::VectorXd mu = Eigen::VectorXd::Zero(n);        // E[D] of the chosen approach
-  Eigen::VectorXd m2 = Eigen::VectorXd::Zero(n);        // E[D^2]
+  std::vector<Eigen::Triplet<double>> a;          // I - P
+  Eigen::VectorXd mu = Eigen::VectorXd::Zero(n);  // E[D] of the chosen approach
+  Eigen::VectorXd m2 = Eigen::VectorXd::Zero(n);  // E[D^2]
+  std::vector<std::vector<std::pair<Eigen::Index, double>>> next(static_cast<std::size_t>(n));
   for (Eigen::Index s = 0; s < n; ++s) {
+    a.emplace_back(s, s, 1.0);
     const ApproachModel* chosen = Chosen(model, policy, static_cast<std::size_t>(s));
     if (chosen == nullptr) continue;
-    const ApproachModel& a = *chosen;
     double w = 0.0;
-    for (const Component& c : a.duration) w += c.weight;
-    for (const Component& c : a.duration) {
+    for (const Component& c : chosen->duration) w += c.weight;
+    for (const Component& c : chosen->duration) {
       mu(s) += c.weight / w * c.mean;
       m2(s) += c.weight / w * (c.sd * c.sd + c.mean * c.mean);
     }
-    for (const auto& [to, p] : a.next) {
-      if (to >= 0) A(s, to) -= p;
+    for (const auto& [to, p] : chosen->next) {
+      if (to < 0) continue;
+      a.emplace_back(s, to, -p);
+      next[static_cast<std::size_t>(s)].emplace_back(to, p);
     }
   }
-  const Eigen::FullPivLU<Eigen::MatrixXd> lu(A);
-  if (!lu.isInvertible()) return FailedPreconditionError("a reachable loop never ends");
+  Eigen::SparseMatrix<double> A(n, n);
+  A.setFromTriplets(a.begin(), a.end());
+  Eigen::SparseLU<Eigen::SparseMatrix<double>> lu;
+  lu.compute(A);
+  if (lu.info() != Eigen::Success) return FailedPreconditionError("a reachable loop never ends");
   const Eigen::VectorXd e = lu.solve(mu);
-  const Eigen::MatrixXd P = Eigen::MatrixXd::Identity(n, n) - A;
-  const Eigen::VectorXd second = lu.solve(m2 + 2.0 * mu.cwiseProduct(P * e));
+  if (lu.info() != Eigen::Success || !e.allFinite())
+    return FailedPreconditionError("a reachable loop never ends");
+  Eigen::VectorXd pe = Eigen::VectorXd::Zero(n);  // P e
+  for (Eigen::Index s = 0; s < n; ++s) {
+    for (const auto& [to, p] : next[static_cast<std::size_t>(s)]) pe(s) += p * e(to);
+  }
+  const Eigen::VectorXd second = lu.solve(m2 + 2.0 * mu.cwiseProduct(pe));
   const double mean = e(from);
   return TimeMoments{mean, std::max(0.0, second(from) - mean * mean)};
 }

@@ -16,6 +16,7 @@
 // at max_steps, with the cut mass reported in `unfinished`.
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -64,6 +65,10 @@ struct PropagationOptions {
   double prune_weight = 1e-9;
   int max_components = 512;
   int max_steps = 10000;
+  // Asked between steps (and by the policy search between evaluations): true stops the work
+  // early. The caller that set it knows the answer is then incomplete and discards it.
+  std::function<bool()> cancelled;
+  bool Cancelled() const { return cancelled && cancelled(); }
 };
 
 struct Distribution {
@@ -98,8 +103,10 @@ struct TimeMoments {
 };
 
 // The exact mean and variance of the remaining time from `from` under `policy`, cycles included,
-// from two linear systems over the states (E = mu + P E; S = m2 + 2 mu o (P E) + P S, with S the
-// second moment): a check on RemainingTime that no pruning or merging touches.
+// from two sparse linear systems over the states (E = mu + P E; S = m2 + 2 mu o (P E) + P S,
+// with S the second moment): a check on RemainingTime that no pruning or merging touches, and
+// the policy search's cheap score on large or cyclic graphs (core/policy.h). Its cost grows
+// with the transitions, not the states squared.
 // FailedPrecondition when some reachable loop never ends (I - P singular).
 StatusOr<TimeMoments> ExactMoments(const TaskModel& model, const Policy& policy, int from);
 

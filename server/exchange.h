@@ -26,6 +26,10 @@ struct Request {
   BodyReader read_body;          // routes that stream their body only
   // A robot:ID token's robot: an import may carry rows of that robot only (server/auth.h).
   std::optional<std::string> robot_scope;
+  // True once the request should be given up: its time budget ran out, its client left, or
+  // the daemon is stopping (server/http_server.cc). Long work asks it between steps.
+  std::function<bool()> cancelled;
+  bool Cancelled() const { return cancelled && cancelled(); }
 };
 
 struct Reply {

@@ -4,6 +4,7 @@
 #include <strings.h>
 #include <sys/socket.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 
@@ -88,6 +89,7 @@ struct HttpServer::Impl {
   AnswerCache cache;
   Transport http;
   int listen_fd = -1;
+  std::atomic<bool> stopping{false};
 
   // Everything before the handler; a refusal is answered here.
   void Dispatch(const httplib::Request& req, httplib::Response& res,
@@ -139,6 +141,7 @@ struct HttpServer::Impl {
     }
     if (!errors.empty()) return BadRequest(errors[0].pointer + " " + errors[0].message, errors);
     if (std::optional<Problem> p = Authorize(req, route, m.ids, q, reply)) return p;
+    q->cancelled = Canceller();
     q->path = req.path;
     q->query = &req.params;
     q->media_type = MediaType(req);
@@ -159,6 +162,18 @@ struct HttpServer::Impl {
       };
     }
     return std::nullopt;
+  }
+
+  // The request's give-up test: its budget ran out, its client hung up, or the daemon stops.
+  // Asked often by the policy search: the clock every time, the socket every 64th.
+  std::function<bool()> Canceller() {
+    const auto end = SteadyClock::now() + std::chrono::duration_cast<SteadyClock::duration>(
+                                              std::chrono::duration<double>(options.query_budget));
+    return [this, end, calls = 0, gone = false]() mutable {
+      if (gone || stopping.load(std::memory_order_relaxed) || SteadyClock::now() > end) return true;
+      if (++calls % 64 == 0) gone = Transport::ClientGone();
+      return gone;
+    };
   }
 
   // Whether the request's bearer token may call the route (server/auth.h); 401 without a valid
@@ -373,7 +388,10 @@ Status HttpServer::Run() {
   return OkStatus();
 }
 
-void HttpServer::Stop() { impl_->http.stop(); }
+void HttpServer::Stop() {
+  impl_->stopping = true;  // running queries give up (Canceller)
+  impl_->http.stop();
+}
 
 bool HttpServer::tls() const { return impl_->http.tls(); }
 

@@ -30,6 +30,7 @@ struct HttpOptions {
   std::string host = "127.0.0.1";
   int port = 7433;  // 0: any free port
   TransportOptions transport;
+  double query_budget = 1.0;  // seconds a query may compute (policy, decision, risk curve)
   bool log_requests = true;
   Limits limits;
 };

@@ -68,6 +68,11 @@ std::map<std::string, CLI::Option*> Options(CLI::App& app, DaemonSettings& s) {
                      "seconds from the headers to the end of the body and the answer")
           ->check(CLI::PositiveNumber)
           ->capture_default_str();
+  by_key["query_budget"] =
+      app.add_option("--query-budget", s.http.query_budget,
+                     "seconds a policy, decision or risk-curve query may compute (then 503)")
+          ->check(CLI::PositiveNumber)
+          ->capture_default_str();
   by_key["tls_cert"] =
       app.add_option("--tls-cert", t.tls_cert, "PEM certificate chain: serve HTTPS")
           ->envname("A3P_TLS_CERT")

@@ -16,6 +16,24 @@ std::optional<double> Deadline(QueryParams& p) {
   return p.Number("deadline", false, 0.0, kMaxDuration * 1e3, true, kDeadlineRule);
 }
 
+// The policy search with the request's budget.
+core::PolicyOptions Budgeted(const Request& q) {
+  core::PolicyOptions o;
+  o.propagation.cancelled = q.cancelled;
+  return o;
+}
+
+// Whether the search was given up; then the answer is 503 and nothing is kept.
+bool GaveUp(const Request& q, Reply& r) {
+  if (!q.Cancelled()) return false;
+  r.Problem(MakeProblem(http_errors::kUnavailable,
+                        "the query ran out of its time budget (a3pd --query-budget), its client "
+                        "left, or the daemon is stopping; a smaller question (fewer risk-curve "
+                        "steps) or a larger budget answers"));
+  r.no_store = true;
+  return true;
+}
+
 }  // namespace
 
 void Handlers::GetDecision(Request& q, Reply& r) {
@@ -29,7 +47,9 @@ void Handlers::GetDecision(Request& q, Reply& r) {
   query.state = *state;
   query.risk = *risk;
   r.no_store = query.explore;  // a random draw: never served again
+  query.policy = Budgeted(q);
   StatusOr<DecisionAnswer> d = Decide(*service_, q.ids[0], q.ids[1], query);
+  if (GaveUp(q, r)) return;
   if (!d.ok()) return r.Error(d.status());
   r.body = wire::EncodeDecision(*d);
 }
@@ -51,7 +71,9 @@ void Handlers::GetExplore(Request& q, Reply& r) {
   query.state = *state;
   query.greedy = *greedy == "risk" ? GreedyRule::kRisk : GreedyRule::kQ;
   if (u1) query.uniforms = std::make_pair(*u1, *u2);
+  query.policy = Budgeted(q);
   StatusOr<ExploreAnswer> a = Explore(*service_, q.ids[0], q.ids[1], query);
+  if (GaveUp(q, r)) return;
   if (!a.ok()) return r.Error(a.status());
   r.body = wire::EncodeExplore(*a);
 }
@@ -63,7 +85,9 @@ void Handlers::GetPolicy(Request& q, Reply& r) {
   if (auto problem = p.Problems()) return r.Problem(*problem);
   StatusOr<core::TaskModel> model = service_->Model(q.ids[0], q.ids[1]);
   if (!model.ok()) return r.Error(model.status());
-  const core::PolicyResult best = core::BestPolicy(*model, model->start, *risk, deadline);
+  const core::PolicyResult best =
+      core::BestPolicy(*model, model->start, *risk, deadline, -1, Budgeted(q));
+  if (GaveUp(q, r)) return;
   r.body = wire::EncodePolicy(*model, *risk, best);
 }
 
@@ -74,7 +98,9 @@ void Handlers::GetRiskCurve(Request& q, Reply& r) {
   if (auto problem = p.Problems()) return r.Problem(*problem);
   StatusOr<core::TaskModel> model = service_->Model(q.ids[0], q.ids[1]);
   if (!model.ok()) return r.Error(model.status());
-  const core::RiskCurve curve = core::ComputeRiskCurve(*model, steps.value_or(21), deadline);
+  const core::RiskCurve curve =
+      core::ComputeRiskCurve(*model, steps.value_or(21), deadline, Budgeted(q));
+  if (GaveUp(q, r)) return;
   r.body = wire::EncodeRiskCurve(*model, curve);
 }
 

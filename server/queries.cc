@@ -17,7 +17,7 @@ StatusOr<DecisionAnswer> Decide(Service& service, const std::string& robot, cons
   d.state = q.state;
   d.risk = q.risk;
   d.deadline = q.deadline;
-  d.result = core::Decide(d.model, s, q.risk, q.deadline);
+  d.result = core::Decide(d.model, s, q.risk, q.deadline, q.policy);
   d.chosen = d.result.approach;
   const auto& approaches = d.model.states[static_cast<std::size_t>(s)].approaches;
   if (q.explore) {
@@ -50,7 +50,7 @@ StatusOr<ExploreAnswer> Explore(Service& service, const std::string& robot, cons
     StatusOr<core::TaskModel> model = service.Model(robot, task);
     const int s = model.ok() ? model->Index(q.state) : -1;
     if (s >= 0 && !model->states[static_cast<std::size_t>(s)].approaches.empty()) {
-      const core::DecisionResult d = core::Decide(*model, s, *q.risk);
+      const core::DecisionResult d = core::Decide(*model, s, *q.risk, std::nullopt, q.policy);
       risk_choice = model->states[static_cast<std::size_t>(s)]
                         .approaches[static_cast<std::size_t>(d.approach)]
                         .name;

@@ -18,7 +18,8 @@ struct DecisionQuery {
   std::string state;
   double risk = 1.0;
   std::optional<double> deadline;
-  bool explore = false;  // apply the exploration rule to the risk-optimal approach
+  bool explore = false;        // apply the exploration rule to the risk-optimal approach
+  core::PolicyOptions policy;  // the search's options (its budget: propagation.cancelled)
 };
 
 struct DecisionAnswer {
@@ -48,6 +49,7 @@ struct ExploreQuery {
   GreedyRule greedy = GreedyRule::kQ;
   std::optional<double> risk;                         // REQUIRES: set with GreedyRule::kRisk
   std::optional<std::pair<double, double>> uniforms;  // empty: the service's generator
+  core::PolicyOptions policy;
 };
 
 struct ExploreAnswer {

@@ -47,6 +47,7 @@ struct Conn {
   bool received = false;     // a byte of the current request arrived
   const HttpError* refusal = nullptr;
   double body_timeout = 0.0;  // seconds, from the end of the headers
+  int fd = -1;
 };
 
 thread_local Conn* t_conn = nullptr;
@@ -333,6 +334,12 @@ void Transport::AnswerWritten(bool close) {
   t_conn->close_after |= close;
 }
 
+bool Transport::ClientGone() {
+  if (t_conn == nullptr || t_conn->fd < 0) return false;
+  pollfd p{t_conn->fd, POLLRDHUP, 0};
+  return ::poll(&p, 1, 0) > 0 && (p.revents & (POLLRDHUP | POLLHUP | POLLERR)) != 0;
+}
+
 std::size_t Transport::BodyBytes() { return t_conn == nullptr ? 0 : t_conn->body_bytes; }
 
 const HttpError* Transport::TransportRefusal() {
@@ -393,6 +400,7 @@ void Transport::Serve(int fd) {
       break;
     }
     conn = Conn{};
+    conn.fd = fd;
     conn.deadline = After(options_.header_timeout);  // HeadersRead moves it to the body's
     conn.body_timeout = options_.body_timeout;
     bool closed = false;

@@ -63,6 +63,9 @@ class Transport : public httplib::Server {
   static void AnswerWritten(bool close);
   // the bytes of the current request's body read so far.
   static std::size_t BodyBytes();
+  // Whether the client of the current request closed its connection (a query it no longer
+  // waits for can stop).
+  static bool ClientGone();
   // Why the current request failed in the transport (a limit or a deadline), for the error
   // handler's answer; null when it did not.
   static const HttpError* TransportRefusal();

@@ -1,0 +1,92 @@
+// Bounded work per query (issue #9): a cyclic task of 200 states is answered by the moment
+// search, a query past its budget is 503 problem+json and costs nothing after, and SIGTERM stops
+// the daemon within seconds while queries run.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <thread>
+
+#include "tests/daemon.h"
+
+namespace a3p::testing {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using nlohmann::json;
+
+std::string State(int i) { return "G" + std::to_string(1000 + i); }
+
+// G_i -a-> G_i+1 (10 s), G_i -b-> G_i-1 (5 s); the task ends after G_199's a.
+void FeedCycle(Api& api, int n) {
+  json outcomes = json::array();
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < 5; ++k) {
+      json a = {{"state", State(i)}, {"approach", "a"}, {"duration", 10.0 + 0.1 * k}};
+      if (i + 1 < n) {
+        a["next_state"] = State(i + 1);
+      } else {
+        a["end"] = true;
+      }
+      outcomes.push_back(a);
+      outcomes.push_back({{"state", State(i)},
+                          {"approach", "b"},
+                          {"duration", 5.0 + 0.1 * k},
+                          {"next_state", State(std::max(0, i - 1))}});
+    }
+  }
+  const Response r =
+      api.Post("/v1/robots/r1/tasks/cycle/outcomes", json{{"outcomes", outcomes}}.dump());
+  ASSERT_EQ(r.status, 200) << r.body;
+  ASSERT_EQ(api.Put("/v1/robots/r1/tasks/cycle", json{{"start", State(0)}}.dump()).status, 200);
+}
+
+double Seconds(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+TEST(BoundedWorkTest, ACyclicTaskOf200StatesIsAnsweredOrRefusedWithinItsBudget) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string(), {"--query-budget", "2", "--no-request-log"});
+  Api api(d.port());
+  FeedCycle(api, 200);
+  auto t0 = Clock::now();
+  const Response policy = api.Get("/v1/robots/r1/tasks/cycle/policy?risk=0.1");
+  ASSERT_EQ(policy.status, 200) << policy.body.substr(0, 300);
+  EXPECT_EQ(policy.json["method"], "moment-descent");
+  EXPECT_EQ(policy.json["policy"][State(0)], "a");
+  EXPECT_EQ(policy.json["policy"][State(199)], "a");
+  EXPECT_LT(Seconds(t0), 2.5);
+  t0 = Clock::now();
+  const Response curve = api.Get("/v1/robots/r1/tasks/cycle/risk-curve?steps=1001");
+  EXPECT_TRUE(curve.status == 200 || curve.status == 503) << curve.status;
+  if (curve.status == 503) {
+    EXPECT_EQ(curve.type, "application/problem+json");
+    EXPECT_NE(curve.json["detail"].get<std::string>().find("budget"), std::string::npos);
+  }
+  EXPECT_LT(Seconds(t0), 3.0) << "the risk curve outlived its budget";
+  EXPECT_EQ(api.Get("/healthz").status, 200);
+}
+
+TEST(BoundedWorkTest, SigtermStopsTheDaemonWhileQueriesRun) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string(), {"--query-budget", "60", "--no-request-log"});
+  {
+    Api api(d.port());
+    FeedCycle(api, 200);
+  }
+  std::vector<std::thread> queries;
+  for (int i = 0; i < 2; ++i) {
+    queries.emplace_back([&d] {
+      Api api(d.port());
+      (void)api.Get("/v1/robots/r1/tasks/cycle/risk-curve?steps=1001");
+    });
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const auto t0 = Clock::now();
+  EXPECT_EQ(d.Stop(), 0);
+  EXPECT_LT(Seconds(t0), 5.0) << "SIGTERM waited for running queries";
+  for (std::thread& t : queries) t.join();
+}
+
+}  // namespace
+}  // namespace a3p::testing

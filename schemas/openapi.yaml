@@ -70,6 +70,9 @@ paths:
     get:
       summary: "Robots with their task and outcome counts"
       operationId: getV1Robots
+      parameters:
+        - {name: limit, in: query, required: false, schema: {type: integer, minimum: 1, maximum: 10000, default: 1000}}
+        - {name: cursor, in: query, required: false, schema: {type: string}, description: "the next_cursor of the page before"}
       responses:
         '200':
           description: OK
@@ -84,6 +87,9 @@ paths:
     get:
       summary: "Fleet summary"
       operationId: getV1Summary
+      parameters:
+        - {name: limit, in: query, required: false, schema: {type: integer, minimum: 1, maximum: 10000, default: 1000}}
+        - {name: cursor, in: query, required: false, schema: {type: string}, description: "the next_cursor of the page before"}
       responses:
         '200':
           description: OK
@@ -126,6 +132,9 @@ paths:
     get:
       summary: "A robot's tasks"
       operationId: getV1RobotsRobotTasks
+      parameters:
+        - {name: limit, in: query, required: false, schema: {type: integer, minimum: 1, maximum: 10000, default: 1000}}
+        - {name: cursor, in: query, required: false, schema: {type: string}, description: "the next_cursor of the page before"}
       responses:
         '200':
           description: OK

@@ -60,6 +60,10 @@ std::optional<std::string> ApplyConfigFile(std::string_view text,
       e = positive(&s->http.limits.max_body);
     } else if (k == "snapshot_every") {
       e = positive(&s->service.snapshot_every);
+    } else if (k == "max_tasks_per_robot") {
+      e = positive(&s->service.max_tasks_per_robot);
+    } else if (k == "max_states_per_task") {
+      e = positive(&s->service.max_states_per_task);
     } else if (k == "max_batch") {
       e = positive(&s->http.limits.max_batch);
     } else if (k == "log_requests") {

@@ -1,6 +1,10 @@
 #include "server/handlers.h"
 
+#include "server/query_params.h"
+#include "server/validate.h"
 #include "server/wire.h"
+
+#include <tuple>
 
 namespace a3p::server {
 
@@ -40,14 +44,95 @@ void Handlers::MetricsText(Request&, Reply& r) {
   });
 }
 
-void Handlers::Robots(Request&, Reply& r) { r.body = wire::EncodeRobots(service_->Tasks()); }
+namespace {
 
-void Handlers::Summary(Request&, Reply& r) { r.body = wire::EncodeSummary(service_->Tasks()); }
+// A listing's page: `limit` (1..10000, default 1000) rows after `cursor` (the last key of the
+// page before, as the answer's next_cursor gave it: ids joined by '/'). nullopt after a problem.
+struct Page {
+  std::size_t limit = 1000;
+  std::vector<std::string> after;  // the key parts; empty: from the first
+};
+
+std::optional<Page> PageOf(const Request& q, std::size_t parts, Reply& r) {
+  QueryParams p(*q.query);
+  Page page;
+  page.limit = static_cast<std::size_t>(p.Int("limit", 1, 10000).value_or(1000));
+  if (const std::string* c = p.Raw("cursor")) {
+    std::size_t at = 0;
+    while (at <= c->size()) {
+      const std::size_t slash = std::min(c->find('/', at), c->size());
+      page.after.push_back(c->substr(at, slash - at));
+      at = slash + 1;
+    }
+    bool valid = page.after.size() == parts;
+    for (const std::string& id : page.after) valid = valid && ValidId(id);
+    if (!valid) p.Error("cursor", "is not a cursor this listing gave (next_cursor)");
+  }
+  if (auto problem = p.Problems()) {
+    r.Problem(*problem);
+    return std::nullopt;
+  }
+  return page;
+}
+
+}  // namespace
+
+void Handlers::Robots(Request& q, Reply& r) {
+  const std::optional<Page> page = PageOf(q, 1, r);
+  if (!page) return;
+  std::vector<wire::RobotRow> rows;
+  std::optional<std::string> next;
+  for (const TaskSummary& s : service_->Tasks()) {  // in (robot, task) order
+    if (!page->after.empty() && s.robot <= page->after[0]) continue;
+    if (rows.empty() || rows.back().robot != s.robot) {
+      if (rows.size() == page->limit) {
+        next = rows.back().robot;
+        break;
+      }
+      rows.push_back({s.robot, 0, 0});
+    }
+    ++rows.back().tasks;
+    rows.back().outcomes += s.outcomes;
+  }
+  r.body = wire::EncodeRobots(rows, next);
+}
+
+void Handlers::Summary(Request& q, Reply& r) {
+  const std::optional<Page> page = PageOf(q, 2, r);
+  if (!page) return;
+  const std::vector<TaskSummary> all = service_->Tasks();
+  std::vector<TaskSummary> rows;
+  std::optional<std::string> next;
+  for (const TaskSummary& s : all) {
+    if (!page->after.empty() &&
+        std::tie(s.robot, s.task) <= std::tie(page->after[0], page->after[1])) {
+      continue;
+    }
+    if (rows.size() == page->limit) {
+      next = rows.back().robot + "/" + rows.back().task;
+      break;
+    }
+    rows.push_back(s);
+  }
+  r.body = wire::EncodeSummary(all, rows, next);
+}
 
 void Handlers::TaskList(Request& q, Reply& r) {
+  const std::optional<Page> page = PageOf(q, 1, r);
+  if (!page) return;
   const std::vector<TaskSummary> tasks = service_->Tasks(q.ids[0]);
   if (tasks.empty()) return r.Error(NotFoundError("no robot '" + q.ids[0] + "'"));
-  r.body = wire::EncodeTaskList(q.ids[0], tasks);
+  std::vector<TaskSummary> rows;
+  std::optional<std::string> next;
+  for (const TaskSummary& s : tasks) {
+    if (!page->after.empty() && s.task <= page->after[0]) continue;
+    if (rows.size() == page->limit) {
+      next = rows.back().task;
+      break;
+    }
+    rows.push_back(s);
+  }
+  r.body = wire::EncodeTaskList(next, q.ids[0], rows);
 }
 
 void Handlers::PutTask(Request& q, Reply& r) {

@@ -18,6 +18,7 @@ StatusOr<ImportSession::Task*> ImportSession::TaskOf(const std::string& robot,
   auto it = tasks_.find(key);
   if (it == tasks_.end()) {
     Service& s = *service_;
+    if (!s.Find(robot, task)) RETURN_IF_ERROR(s.RoomForTask(robot));
     ASSIGN_OR_RETURN(const storage::TaskRecord rec,
                      s.store_->EnsureTask(robot, task, "robust", s.options_.clock()));
     Task t{rec.id, s.Find(robot, task), NewTaskState(rec), std::nullopt};
@@ -69,6 +70,12 @@ Status ImportSession::Append(ImportRow in) {
 Status ImportSession::Insert(Task& task, storage::LogRow& row) {
   RETURN_IF_ERROR(service_->store_->InsertOutcome(&row));
   service_->ApplyRow(*task.staged, row, &events_);
+  if (task.staged->table->states().size() > service_->options_.max_states_per_task) {
+    return FailedPreconditionError("task " + task.staged->robot + "/" + task.staged->task +
+                                   " would have more than --max-states-per-task (" +
+                                   std::to_string(service_->options_.max_states_per_task) +
+                                   ") states");
+  }
   ++result_.accepted;
   return OkStatus();
 }

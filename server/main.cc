@@ -99,6 +99,16 @@ std::map<std::string, CLI::Option*> Options(CLI::App& app, DaemonSettings& s) {
                                             "rows per task between table snapshots")
                                  ->check(CLI::PositiveNumber)
                                  ->capture_default_str();
+  by_key["max_tasks_per_robot"] =
+      app.add_option("--max-tasks-per-robot", s.service.max_tasks_per_robot,
+                     "tasks one robot may have (a write creating one more: 409)")
+          ->check(CLI::PositiveNumber)
+          ->capture_default_str();
+  by_key["max_states_per_task"] =
+      app.add_option("--max-states-per-task", s.service.max_states_per_task,
+                     "states one task may have (a write adding more: 409)")
+          ->check(CLI::PositiveNumber)
+          ->capture_default_str();
   by_key["log_requests"] = app.add_flag_function(
       "--no-request-log", [&s](std::int64_t) { s.http.log_requests = false; },
       "do not write one JSON line per request to stderr");

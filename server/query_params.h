@@ -32,6 +32,9 @@ class QueryParams {
   // Distinct ids separated by commas, at most `max`.
   std::vector<std::string> IdList(const char* name, std::size_t max);
 
+  // The parameter as given, or null when absent.
+  const std::string* Raw(const char* name) const { return Find(name); }
+
   // Adds a problem of a parameter (a rule that joins several).
   void Error(const char* name, std::string message);
   // The 400 answer to every problem recorded; nullopt when there was none.

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <set>
 
 #include "server/import_session.h"
 
@@ -108,6 +109,7 @@ StatusOr<std::shared_ptr<TaskState>> Service::FindOrCreate(const std::string& ro
 StatusOr<std::shared_ptr<TaskState>> Service::FindOrCreateLocked(const std::string& robot,
                                                                  const std::string& task) {
   if (auto t = Find(robot, task)) return t;
+  RETURN_IF_ERROR(RoomForTask(robot));
   ASSIGN_OR_RETURN(const storage::TaskRecord rec,
                    store_->EnsureTask(robot, task, "robust", options_.clock()));
   std::shared_ptr<TaskState> t = NewTaskState(rec);
@@ -123,6 +125,7 @@ StatusOr<IngestResult> Service::Ingest(const std::string& robot, const std::stri
   job.rows.reserve(steps.size());
   const std::int64_t now = options_.clock();
   for (StepIn& s : steps) job.rows.push_back(ToLogRow(std::move(s), job.task->id, now));
+  RETURN_IF_ERROR(CheckLimits(*job.task, job.rows));
   std::future<StatusOr<IngestResult>> done = job.done.get_future();
   {
     std::lock_guard<std::mutex> l(queue_mu_);
@@ -131,6 +134,53 @@ StatusOr<IngestResult> Service::Ingest(const std::string& robot, const std::stri
   }
   queue_cv_.notify_one();
   return done.get();
+}
+
+Status Service::RoomForTask(const std::string& robot) const {
+  std::shared_lock<std::shared_mutex> rl(tasks_mu_);
+  std::size_t n = 0;
+  for (auto it = tasks_.lower_bound({robot, ""}); it != tasks_.end() && it->first.first == robot;
+       ++it) {
+    ++n;
+  }
+  if (n < options_.max_tasks_per_robot) return OkStatus();
+  return FailedPreconditionError("robot '" + robot + "' has " + std::to_string(n) +
+                                 " tasks, the most a robot may have (--max-tasks-per-robot)");
+}
+
+Status Service::CheckLimits(const TaskState& t, const std::vector<LogRow>& rows) const {
+  std::lock_guard<std::mutex> l(t.mu);
+  const auto& states = t.table->states();
+  std::set<std::string> new_states;
+  std::map<std::string, std::set<std::string>> new_approaches;
+  auto state = [&](const std::string& s) {
+    if (!states.contains(s)) new_states.insert(s);
+  };
+  for (const LogRow& r : rows) {
+    state(r.state);
+    if (r.next_state) state(*r.next_state);
+    if (!r.approach) continue;
+    const auto it = states.find(r.state);
+    if (it == states.end() || !it->second.contains(*r.approach))
+      new_approaches[r.state].insert(*r.approach);
+  }
+  if (states.size() + new_states.size() > options_.max_states_per_task) {
+    return FailedPreconditionError("task " + t.robot + "/" + t.task + " would have " +
+                                   std::to_string(states.size() + new_states.size()) +
+                                   " states, more than --max-states-per-task (" +
+                                   std::to_string(options_.max_states_per_task) + ")");
+  }
+  for (const auto& [s, added] : new_approaches) {
+    const auto it = states.find(s);
+    const std::size_t had = it == states.end() ? 0 : it->second.size();
+    if (had + added.size() > options_.max_approaches_per_state) {
+      return FailedPreconditionError("state " + s + " would have " +
+                                     std::to_string(had + added.size()) +
+                                     " approaches, more than --max-approaches-per-state (" +
+                                     std::to_string(options_.max_approaches_per_state) + ")");
+    }
+  }
+  return OkStatus();
 }
 
 void Service::WriterLoop() {

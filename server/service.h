@@ -47,8 +47,13 @@ struct ServiceOptions {
   std::int64_t snapshot_every = 100000;  // rows per task between snapshots
   std::size_t max_group_rows = 50000;    // rows per group commit at most
   std::size_t max_open_episodes = 4096;  // per task; the oldest is dropped beyond
-  std::uint64_t explore_seed = 0;        // 0: seeded from the clock
-  Clock clock = SystemNowMs;             // what received_ms and created_at are stamped with
+  // Size limits, checked when a write is admitted (FailedPrecondition beyond): what keeps one
+  // task's queries and one robot's listings bounded (docs/api.md, "Limits").
+  std::size_t max_tasks_per_robot = 1000;
+  std::size_t max_states_per_task = 1000;  // states with outcomes, and next states named
+  std::size_t max_approaches_per_state = 256;
+  std::uint64_t explore_seed = 0;  // 0: seeded from the clock
+  Clock clock = SystemNowMs;       // what received_ms and created_at are stamped with
 };
 
 class ImportSession;
@@ -126,6 +131,10 @@ class Service {
   // Points jobs whose task was deleted since they were queued at the task's current state.
   // REQUIRES: store_mu_ held. Jobs that cannot be placed are answered and removed.
   void Reresolve(std::vector<Job*>& jobs);
+  // OK when the robot may have one more task.
+  Status RoomForTask(const std::string& robot) const;
+  // Whether the steps fit the task's size limits; the reason when not. Takes the task's lock.
+  Status CheckLimits(const TaskState& t, const std::vector<storage::LogRow>& rows) const;
   void WriterLoop();
   void CommitGroup(std::vector<Job*>& jobs);
   // Applies one logged row to a task's memory. REQUIRES: the task's lock.

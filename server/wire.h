@@ -41,10 +41,18 @@ std::string EncodeIngest(const IngestResult& r);
 std::string EncodeTable(const TaskState& t);
 std::string EncodeTaskInfo(const TaskState& t);
 std::string EncodeHistory(const TaskState& t);
-std::string EncodeTaskList(const std::optional<std::string>& robot,
+// Listings are pages (docs/api.md, "Pages"): `next_cursor`, when set, asks for the next one.
+std::string EncodeTaskList(const std::optional<std::string>& next_cursor,
+                           const std::optional<std::string>& robot,
                            const std::vector<TaskSummary>& tasks);
-std::string EncodeRobots(const std::vector<TaskSummary>& tasks);
-std::string EncodeSummary(const std::vector<TaskSummary>& tasks);
+struct RobotRow {
+  std::string robot;
+  std::int64_t tasks = 0, outcomes = 0;
+};
+std::string EncodeRobots(const std::vector<RobotRow>& page, const std::optional<std::string>& next);
+// The fleet's totals over every task, and one page of its tasks.
+std::string EncodeSummary(const std::vector<TaskSummary>& all, const std::vector<TaskSummary>& page,
+                          const std::optional<std::string>& next);
 std::string EncodeDecision(const DecisionAnswer& d);
 std::string EncodePolicy(const core::TaskModel& m, double risk, const core::PolicyResult& p);
 std::string EncodeRiskCurve(const core::TaskModel& m, const core::RiskCurve& c);

@@ -204,46 +204,47 @@ std::string EncodeHistory(const TaskState& t) {
   return j.dump();
 }
 
-std::string EncodeTaskList(const std::optional<std::string>& robot,
+std::string EncodeTaskList(const std::optional<std::string>& next_cursor,
+                           const std::optional<std::string>& robot,
                            const std::vector<TaskSummary>& tasks) {
   ojson j;
   if (robot) j["robot"] = *robot;
   ojson list = ojson::array();
   for (const TaskSummary& s : tasks) list.push_back(SummaryJson(s));
   j["tasks"] = std::move(list);
+  if (next_cursor) j["next_cursor"] = *next_cursor;
   return j.dump();
 }
 
-std::string EncodeRobots(const std::vector<TaskSummary>& tasks) {
-  std::map<std::string, std::pair<std::int64_t, std::int64_t>> robots;  // tasks, outcomes
-  for (const TaskSummary& s : tasks) {
-    auto& r = robots[s.robot];
-    ++r.first;
-    r.second += s.outcomes;
-  }
+std::string EncodeRobots(const std::vector<RobotRow>& page,
+                         const std::optional<std::string>& next) {
   ojson list = ojson::array();
-  for (const auto& [name, r] : robots) {
-    list.push_back({{"robot", name}, {"tasks", r.first}, {"outcomes", r.second}});
+  for (const RobotRow& r : page) {
+    list.push_back({{"robot", r.robot}, {"tasks", r.tasks}, {"outcomes", r.outcomes}});
   }
-  return ojson{{"robots", std::move(list)}}.dump();
+  ojson j{{"robots", std::move(list)}};
+  if (next) j["next_cursor"] = *next;
+  return j.dump();
 }
 
-std::string EncodeSummary(const std::vector<TaskSummary>& tasks) {
+std::string EncodeSummary(const std::vector<TaskSummary>& all, const std::vector<TaskSummary>& page,
+                          const std::optional<std::string>& next) {
   std::set<std::string> robots;
   std::int64_t outcomes = 0, entries = 0;
-  for (const TaskSummary& s : tasks) {
+  for (const TaskSummary& s : all) {
     robots.insert(s.robot);
     outcomes += s.outcomes;
     entries += s.entries;
   }
   ojson list = ojson::array();
-  for (const TaskSummary& s : tasks) list.push_back(SummaryJson(s));
-  return ojson{{"robots", robots.size()},
-               {"tasks", tasks.size()},
-               {"outcomes", outcomes},
-               {"entries", entries},
-               {"task_list", std::move(list)}}
-      .dump();
+  for (const TaskSummary& s : page) list.push_back(SummaryJson(s));
+  ojson j{{"robots", robots.size()},
+          {"tasks", all.size()},
+          {"outcomes", outcomes},
+          {"entries", entries},
+          {"task_list", std::move(list)}};
+  if (next) j["next_cursor"] = *next;
+  return j.dump();
 }
 
 std::string EncodeDecision(const DecisionAnswer& d) {

@@ -3,7 +3,9 @@
 // the daemon within seconds while queries run.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
+#include <set>
 #include <thread>
 
 #include "tests/daemon.h"
@@ -86,6 +88,62 @@ TEST(BoundedWorkTest, SigtermStopsTheDaemonWhileQueriesRun) {
   EXPECT_EQ(d.Stop(), 0);
   EXPECT_LT(Seconds(t0), 5.0) << "SIGTERM waited for running queries";
   for (std::thread& t : queries) t.join();
+}
+
+}  // namespace
+}  // namespace a3p::testing
+
+namespace a3p::testing {
+namespace {
+
+// Listings come in pages that add up to the whole; the size limits refuse with 409 and store
+// nothing.
+TEST(BoundedWorkTest, ListingsArePagedAndSizesAreLimited) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string(),
+           {"--max-tasks-per-robot", "5", "--max-states-per-task", "3", "--no-request-log"});
+  Api api(d.port());
+  const std::string outcome = R"({"state":"S","approach":"a","duration":3})";
+  for (int robot = 0; robot < 3; ++robot) {
+    for (int task = 0; task < 5; ++task) {
+      const Response r = api.Post(
+          "/v1/robots/r" + std::to_string(robot) + "/tasks/t" + std::to_string(task) + "/outcomes",
+          outcome);
+      ASSERT_EQ(r.status, 200) << r.body;
+    }
+  }
+  const Response sixth = api.Post("/v1/robots/r0/tasks/t5/outcomes", outcome);
+  EXPECT_EQ(sixth.status, 409) << sixth.body;
+  EXPECT_EQ(api.Post("/v1/import", "robot,task,state,approach,duration\nr0,t9,S,a,3\n", "text/csv")
+                .status,
+            409);
+  const Response states = api.Post(
+      "/v1/robots/r0/tasks/t0/outcomes",
+      R"({"outcomes":[{"state":"S2","approach":"a","duration":3},{"state":"S3","approach":"a","duration":3},{"state":"S4","approach":"a","duration":3}]})");
+  EXPECT_EQ(states.status, 409) << states.body;
+  EXPECT_EQ(api.Get("/v1/robots/r0/tasks/t0/table").json["outcomes"], 1);
+  // Pages of 4 tasks: 15 tasks in 4 pages, in order, none twice.
+  std::vector<std::string> seen;
+  std::string cursor;
+  for (int page = 0; page < 10; ++page) {
+    const Response r = api.Get("/v1/summary?limit=4" + (cursor.empty() ? "" : "&cursor=" + cursor));
+    ASSERT_EQ(r.status, 200) << r.body;
+    EXPECT_EQ(r.json["tasks"], 15);
+    for (const auto& t : r.json["task_list"])
+      seen.push_back(t["robot"].get<std::string>() + "/" + t["task"].get<std::string>());
+    if (!r.json.contains("next_cursor")) break;
+    cursor = r.json["next_cursor"];
+  }
+  EXPECT_EQ(seen.size(), 15u);
+  EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
+  EXPECT_EQ(std::set<std::string>(seen.begin(), seen.end()).size(), 15u);
+  const Response robots = api.Get("/v1/robots?limit=2");
+  EXPECT_EQ(robots.json["robots"].size(), 2u);
+  EXPECT_EQ(robots.json["next_cursor"], "r1");
+  EXPECT_EQ(api.Get("/v1/robots?cursor=r1").json["robots"][0]["robot"], "r2");
+  EXPECT_EQ(api.Get("/v1/robots/r0/tasks?limit=2&cursor=t1").json["tasks"][0]["task"], "t2");
+  EXPECT_EQ(api.Get("/v1/summary?cursor=bad").status, 400);
+  EXPECT_EQ(api.Get("/v1/summary?limit=0").status, 400);
 }
 
 }  // namespace

@@ -10,6 +10,10 @@ option(A3P_BUILD_BENCH "Build bench/ (reproduction and micro-benchmarks)" ON)
 option(A3P_UNITY "Build the server's files in batches (faster; see server/CMakeLists.txt)" ON)
 option(A3P_CHECKS "Register the repository checks as tests" ON)
 option(A3P_CLANG_CHECK "Register the clang build as a test (scripts/test.sh turns it on)" OFF)
+# Sanitizers for the whole build (scripts/check-clang.sh: address,undefined; scripts/check-tsan.sh:
+# thread), and the libFuzzer harnesses of tests/fuzz (clang only).
+set(A3P_SANITIZE "" CACHE STRING "-fsanitize= list for every target (empty: none)")
+option(A3P_FUZZ "Build the libFuzzer harnesses (tests/fuzz; needs clang)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
@@ -34,6 +38,15 @@ find_package(OpenSSL 3 REQUIRED)
 # with its pkg-config flags or the ABI differs silently. One imported target for every layer.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
+
+if(A3P_SANITIZE)
+  # Global on purpose: every object must be instrumented alike. Undefined behaviour is fatal.
+  add_compile_options(-fsanitize=${A3P_SANITIZE} -fno-omit-frame-pointer)
+  if(A3P_SANITIZE MATCHES "undefined")
+    add_compile_options(-fno-sanitize-recover=all)
+  endif()
+  add_link_options(-fsanitize=${A3P_SANITIZE})
+endif()
 
 # Warnings live on an interface target so no global flags are edited.
 add_library(a3p_warnings INTERFACE)

@@ -1,5 +1,6 @@
 #include "core/policy.h"
 
+#include <algorithm>
 #include <boost/math/distributions/normal.hpp>
 #include <cmath>
 #include <limits>
@@ -8,6 +9,7 @@ namespace a3p::core {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kMomentComponents = 64;  // per state, in moment-descent's propagation
 
 struct Search {
   const TaskModel& model;
@@ -21,10 +23,11 @@ struct Search {
 
   bool Cancelled() const { return options.propagation.Cancelled(); }
 
-  PolicyResult Evaluate(const Policy& p) const {
+  PolicyResult Evaluate(const Policy& p) const { return Evaluate(p, options.propagation); }
+  PolicyResult Evaluate(const Policy& p, const PropagationOptions& propagation) const {
     PolicyResult r;
     r.policy = p;
-    r.distribution = RemainingTime(model, p, from, options.propagation);
+    r.distribution = RemainingTime(model, p, from, propagation);
     if (r.distribution.mixture.empty()) {
       r.figures.expected_time = r.figures.var = r.figures.cvar = kInf;
     } else {
@@ -171,7 +174,18 @@ struct Search {
       }
       if (!improved) break;
     }
-    Offer(Evaluate(p));
+    if (!std::isfinite(score)) {  // every candidate loops for ever: nothing to propagate
+      PolicyResult r;
+      r.policy = p;
+      r.distribution.unfinished = 1.0;
+      r.figures.expected_time = r.figures.var = r.figures.cvar = kInf;
+      return Offer(std::move(r));
+    }
+    // The one propagation, with fewer components per state: on a long path the sum of many
+    // steps is smooth, and merging (Ward) costs the square of the components kept.
+    PropagationOptions propagation = options.propagation;
+    propagation.max_components = std::min(propagation.max_components, kMomentComponents);
+    Offer(Evaluate(p, propagation));
   }
 };
 

@@ -8,7 +8,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libboost-dev libeigen3-dev nlohmann-json3-dev
   libsqlite3-dev libcpp-httplib-dev libcli11-dev libssl-dev openssl
-  clang clang-format
+  clang clang-format libclang-rt-14-dev
   gnuplot-nox
 )
 

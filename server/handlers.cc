@@ -139,9 +139,10 @@ void Handlers::PutTask(Request& q, Reply& r) {
   TaskDefinition def;
   std::string canonical;
   if (auto p = wire::ParseDefinition(q.body, limits_, &def, &canonical)) return r.Problem(*p);
-  if (Status s = service_->PutDefinition(q.ids[0], q.ids[1], std::move(def), canonical); !s.ok())
-    return r.Error(s);
-  GetTask(q, r);
+  const Status s =
+      service_->PutDefinition(q.ids[0], q.ids[1], std::move(def), canonical,
+                              [&](const TaskState& t) { r.body = wire::EncodeTaskInfo(t); });
+  if (!s.ok()) r.Error(s);
 }
 
 void Handlers::GetTask(Request& q, Reply& r) {

@@ -341,7 +341,8 @@ std::vector<TaskSummary> Service::Tasks(const std::optional<std::string>& robot)
 }
 
 Status Service::PutDefinition(const std::string& robot, const std::string& task, TaskDefinition def,
-                              const std::string& canonical_json) {
+                              const std::string& canonical_json,
+                              const std::function<void(const TaskState&)>& then) {
   std::lock_guard<std::mutex> l(store_mu_);
   ASSIGN_OR_RETURN(const std::shared_ptr<TaskState> t, FindOrCreateLocked(robot, task));
   const std::string profile(core::ProfileName(def.profile));
@@ -356,11 +357,18 @@ Status Service::PutDefinition(const std::string& robot, const std::string& task,
               now.learner.drift.mode != asked.learner.drift.mode;
     t->definition = std::move(def);
     t->version = next_version_++;
+    if (!rebuild && then) then(*t);
   }
   if (!rebuild) return OkStatus();
   ASSIGN_OR_RETURN(const std::vector<storage::TaskRecord> recs, store_->Tasks());
   for (const storage::TaskRecord& rec : recs) {
-    if (rec.id == t->id) return LoadTask(rec, /*rebuild=*/true);
+    if (rec.id != t->id) continue;
+    RETURN_IF_ERROR(LoadTask(rec, /*rebuild=*/true));
+    if (then) {
+      std::lock_guard<std::mutex> tl(t->mu);
+      then(*t);
+    }
+    return OkStatus();
   }
   return InternalError("task vanished during PUT");
 }

@@ -81,8 +81,10 @@ class Service {
 
   // Stores a definition (creating the task); a change of profile rebuilds the task's table from
   // its log with the new profile.
+  // `then` runs on the task as stored, before any other write can change it (the PUT's answer).
   Status PutDefinition(const std::string& robot, const std::string& task, TaskDefinition def,
-                       const std::string& canonical_json);
+                       const std::string& canonical_json,
+                       const std::function<void(const TaskState&)>& then = {});
   Status DeleteTask(const std::string& robot, const std::string& task);
 
   std::unique_ptr<ImportSession> BeginImport();

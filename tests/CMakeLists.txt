@@ -27,6 +27,10 @@ if(TARGET reproduce)  # A3P_BUILD_BENCH
   add_dependencies(clients_test reproduce)
 endif()
 
+if(A3P_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
 # Repository checks (scripts/check-*.sh), as tests so the suite's summary reports them.
 if(A3P_CHECKS)
   foreach(check format layering configure)
@@ -34,8 +38,22 @@ if(A3P_CHECKS)
     set_tests_properties(RepoCheck.${check} PROPERTIES LABELS repo)
   endforeach()
   if(A3P_CLANG_CHECK)
+    # The clang build (ASan + UBSan, fuzzers), then the suite and the fuzzers run from it, and
+    # ThreadSanitizer over the concurrency tests: each alone, so that they do not slow the timed
+    # tests down.
     add_test(NAME RepoCheck.clang COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-clang.sh)
-    # Alone, so its build does not slow the timed tests down.
-    set_tests_properties(RepoCheck.clang PROPERTIES LABELS repo RUN_SERIAL TRUE TIMEOUT 2400)
+    set_tests_properties(RepoCheck.clang PROPERTIES LABELS repo RUN_SERIAL TRUE TIMEOUT 2400
+                         FIXTURES_SETUP clang_build)
+    add_test(NAME Sanitizers.suite COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-sanitized.sh suite)
+    foreach(harness json_bodies csv_rows snapshot)
+      add_test(NAME Fuzz.${harness}
+               COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-sanitized.sh fuzz ${harness} 40)
+      set_tests_properties(Fuzz.${harness} PROPERTIES LABELS repo RUN_SERIAL TRUE TIMEOUT 300
+                           FIXTURES_REQUIRED clang_build)
+    endforeach()
+    set_tests_properties(Sanitizers.suite PROPERTIES LABELS repo RUN_SERIAL TRUE TIMEOUT 2400
+                         FIXTURES_REQUIRED clang_build)
+    add_test(NAME Sanitizers.tsan COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-tsan.sh)
+    set_tests_properties(Sanitizers.tsan PROPERTIES LABELS repo RUN_SERIAL TRUE TIMEOUT 2400)
   endif()
 endif()

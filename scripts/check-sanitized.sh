@@ -22,8 +22,10 @@ case "${1:-}" in
     work=$(mktemp -d)
     trap 'rm -rf "$work"' EXIT
     cp -r "tests/fuzz/corpus/$name" "$work/corpus"
+    # A finding is kept in build-clang/fuzz/ (crash-*, leak-*, timeout-*) to replay:
+    # build-clang/fuzz/fuzz_NAME FILE.
     "build-clang/fuzz/fuzz_$name" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
-      -print_final_stats=1 "$work/corpus" 2>&1 | tail -n 12
+      -artifact_prefix=build-clang/fuzz/ -print_final_stats=1 "$work/corpus" 2>&1 | tail -n 12
     ;;
   *)
     echo "usage: $0 suite | fuzz NAME SECONDS" >&2

@@ -63,7 +63,9 @@ Status DecodeSnapshot(std::string_view bytes, TaskState* t) {
     }
     t->episodes.emplace(std::move(id), std::move(acc));
   }
-  if (!r.Int(&n) || n < 0) return bad;
+  // Three integers (24 bytes) a point: a count the bytes cannot hold is corrupt, not an
+  // allocation to try (found by tests/fuzz/fuzz_snapshot).
+  if (!r.Int(&n) || n < 0 || static_cast<std::uint64_t>(n) > r.remaining() / 24) return bad;
   std::vector<HistoryPoint> points(static_cast<std::size_t>(n));
   for (HistoryPoint& h : points) {
     if (!r.Int(&h.at_ms) || !r.Int(&h.outcomes) || !r.Int(&h.entries)) return bad;

@@ -84,7 +84,11 @@ void Daemon::Start() {
     if (err != nullptr) ::dup2(fileno(err), STDERR_FILENO);
     ::close(out[0]);
     ::close(out[1]);
-    std::vector<std::string> args{A3P_DAEMON_PATH, "--listen", listen_, "--db", db_};
+    // A3P_DAEMON: another build's a3pd (scripts/check-tsan.sh runs these tests against a
+    // ThreadSanitizer build of the daemon alone).
+    const char* daemon = std::getenv("A3P_DAEMON");
+    std::vector<std::string> args{daemon != nullptr && *daemon != '\0' ? daemon : A3P_DAEMON_PATH,
+                                  "--listen", listen_, "--db", db_};
     args.insert(args.end(), extra_.begin(), extra_.end());
     std::vector<char*> argv;
     for (std::string& a : args) argv.push_back(a.data());

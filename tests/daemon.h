@@ -26,7 +26,8 @@ class TempDir {
 
 class Daemon {
  public:
-  // Starts a3pd --listen 127.0.0.1:0 --db DB [extra...] and waits for "listening on".
+  // Starts a3pd --listen 127.0.0.1:0 --db DB [extra...] and waits for "listening on"; the
+  // binary is this build's, or $A3P_DAEMON.
   explicit Daemon(std::string db, std::vector<std::string> extra = {});
   ~Daemon();
   Daemon(const Daemon&) = delete;

@@ -1,11 +1,13 @@
 # a3pd in a container: Debian 12, built from this repository, serving on 0.0.0.0:7433 with its
-# database on the /data volume.
+# database on the /data volume. Off loopback a3pd needs a token (docs/ops.md, "Securing a3pd"):
 #   docker build -f docker/Dockerfile -t a3p .
-#   docker run -p 7433:7433 -v a3p-data:/data a3p
+#   head -c 32 /dev/urandom | base64 > admin.token
+#   docker run -p 127.0.0.1:7433:7433 -v a3p-data:/data -v $PWD/admin.token:/run/a3p/admin.token:ro \
+#     -e A3P_ADMIN_TOKEN_FILE=/run/a3p/admin.token a3p
 FROM debian:12 AS build
 RUN apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
       build-essential cmake pkg-config libboost-dev libeigen3-dev nlohmann-json3-dev \
-      libsqlite3-dev libcpp-httplib-dev libgtest-dev libbenchmark-dev \
+      libsqlite3-dev libcpp-httplib-dev libcli11-dev libssl-dev libgtest-dev libbenchmark-dev \
     && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
@@ -14,7 +16,7 @@ RUN cmake -S . -B /build -DCMAKE_BUILD_TYPE=Release -DA3P_BUILD_TESTS=OFF -DA3P_
 
 FROM debian:12-slim
 RUN apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
-      libsqlite3-0 libcpp-httplib0.11 curl \
+      libsqlite3-0 libcpp-httplib0.11 libssl3 curl \
     && rm -rf /var/lib/apt/lists/* \
     && useradd --system --home /data a3p && mkdir -p /data && chown a3p /data
 COPY --from=build /build/bin/a3pd /build/bin/a3p /build/bin/a3p-corridor /usr/local/bin/

@@ -12,6 +12,7 @@
 //   import       a CSV file of --import-rows rows, streamed; rows/s and a3pd's peak RSS, vs raw
 //                batched SQLite inserts (1000 rows per transaction) of the same rows
 //   startup      a3pd start-up time with --startup-outcomes logged outcomes
+//   tokens       decision and post with bearer tokens enforced, vs the same daemon build without
 #include <httplib.h>
 #include <signal.h>
 #include <sqlite3.h>
@@ -99,6 +100,9 @@ struct Load {
   double rate() const { return requests / seconds; }
 };
 
+// The bearer token the load clients send (the tokens scenario); empty: none.
+std::string g_token;
+
 // `conns` keep-alive connections for `seconds`, each sending request(i) in a loop.
 Load Run(int port, int conns, double seconds,
          const std::function<httplib::Result(httplib::Client&, long)>& request) {
@@ -113,6 +117,7 @@ Load Run(int port, int conns, double seconds,
       cli.set_keep_alive(true);
       cli.set_tcp_nodelay(true);
       cli.set_read_timeout(30, 0);
+      if (!g_token.empty()) cli.set_bearer_token_auth(g_token.c_str());
       long i = static_cast<long>(c) << 32;
       auto& l = lat[static_cast<std::size_t>(c)];
       l.reserve(1 << 20);
@@ -177,6 +182,7 @@ void FeedCorridor(int port, int episodes) {
   const auto d = *a3p::sim::LoadDomain(a3p::sim::BundledDomainPath("corridor"));
   a3p::sim::Sampler s(d, 1);
   httplib::Client cli("127.0.0.1", port);
+  if (!g_token.empty()) cli.set_bearer_token_auth(g_token.c_str());
   nlohmann::json batch = nlohmann::json::array();
   for (int e = 0; e < episodes; ++e) {
     for (const auto& st : s.Episode([&](int x) {
@@ -351,6 +357,50 @@ int main(int argc, char** argv) {
     Row(name, dec, &base);
     std::snprintf(name, sizeof name, "a3pd policy, %d conns", conns);
     Row(name, pol, &base);
+  }
+
+  {
+    // Same build, same machine, alternated: the token check (a SHA-256 and a hash lookup per
+    // request) is the only difference.
+    std::printf("\nTokens (16 conns; the ratio is with tokens enforced to without):\n");
+    const std::string token = "bench-admin-token-0123456789abcdefghijklmnopq";
+    std::FILE* f = std::fopen((dir / "admin.token").c_str(), "w");
+    std::fprintf(f, "%s\n", token.c_str());
+    std::fclose(f);
+    Proc secured = Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db",
+                          (dir / "secured.db").string(), "--no-request-log", "--admin-token-file",
+                          (dir / "admin.token").string()});
+    g_token = token;
+    FeedCorridor(secured.port, 5000);
+    const auto decision = [](httplib::Client& c, long) {
+      return c.Get("/v1/robots/pr2/tasks/corridor/decision?state=START&risk=0");
+    };
+    const auto post = [](httplib::Client& c, long i) {
+      return c.Post("/v1/robots/pr2/tasks/tokens/outcomes", OneOutcome(i), "application/json");
+    };
+    for (const auto& [what, request] :
+         {std::make_pair("decision",
+                         std::function<httplib::Result(httplib::Client&, long)>(decision)),
+          std::make_pair("post", std::function<httplib::Result(httplib::Client&, long)>(post))}) {
+      double off_rate = 0, on_rate = 0, off_p99 = 0, on_p99 = 0;
+      long errors = 0;
+      for (int round = 0; round < 2; ++round) {  // off, on, off, on
+        g_token.clear();
+        const Load off = Run(a3pd.port, 16, seconds / 2, request);
+        g_token = token;
+        const Load on = Run(secured.port, 16, seconds / 2, request);
+        off_rate += off.rate() / 2;
+        on_rate += on.rate() / 2;
+        off_p99 = std::max(off_p99, off.p99_ms);
+        on_p99 = std::max(on_p99, on.p99_ms);
+        errors += off.errors + on.errors;
+      }
+      std::printf("  %-9s without %8.0f/s p99 %.2f ms | with %8.0f/s p99 %.2f ms | ratio %.3f%s\n",
+                  what, off_rate, off_p99, on_rate, on_p99, on_rate / off_rate,
+                  errors ? "  (ERRORS)" : "");
+    }
+    g_token.clear();
+    Stop(secured);
   }
 
   std::printf("\nBatches of 100 outcomes with report ids, 16 conns, until the log holds %ld:\n",

@@ -118,27 +118,36 @@ struct Search {
     return p;
   }
 
-  void CoordinateDescent(int first) {
-    Policy p = ExpectedTimePolicy(first);
-    Offer(Evaluate(p));
+  // Changes one state's approach at a time while `improve` takes a change (making it the
+  // `current` policy): the loop both descents share.
+  template <typename Current, typename Improve>
+  void Descend(int first, Current current, Improve improve) {
     for (int round = 0; round < 20 && !Cancelled(); ++round) {
       bool improved = false;
       for (std::size_t s = 0; s < model.states.size() && !Cancelled(); ++s) {
         if (static_cast<int>(s) == from && first >= 0) continue;
         const auto n = model.states[s].approaches.size();
         for (std::size_t a = 0; a < n; ++a) {
-          if (best.policy[s] == static_cast<int>(a)) continue;
-          Policy q = best.policy;
+          if (current()[s] == static_cast<int>(a)) continue;
+          Policy q = current();
           q[s] = static_cast<int>(a);
-          PolicyResult r = Evaluate(q);
-          if (Better(r, best)) {
-            best = std::move(r);
-            improved = true;
-          }
+          improved |= improve(std::move(q));
         }
       }
       if (!improved) break;
     }
+  }
+
+  void CoordinateDescent(int first) {
+    Offer(Evaluate(ExpectedTimePolicy(first)));
+    Descend(
+        first, [&]() -> const Policy& { return best.policy; },
+        [&](Policy q) {
+          PolicyResult r = Evaluate(q);
+          if (!Better(r, best)) return false;
+          best = std::move(r);
+          return true;
+        });
   }
 
   // The Gaussian CVaR_r of the remaining time's exact moments: moment-descent's score.
@@ -155,25 +164,15 @@ struct Search {
   void MomentDescent(int first) {
     Policy p = ExpectedTimePolicy(first);
     double score = MomentScore(p);
-    for (int round = 0; round < 20 && !Cancelled(); ++round) {
-      bool improved = false;
-      for (std::size_t s = 0; s < model.states.size() && !Cancelled(); ++s) {
-        if (static_cast<int>(s) == from && first >= 0) continue;
-        const auto n = model.states[s].approaches.size();
-        for (std::size_t a = 0; a < n; ++a) {
-          if (p[s] == static_cast<int>(a)) continue;
-          Policy q = p;
-          q[s] = static_cast<int>(a);
+    Descend(
+        first, [&]() -> const Policy& { return p; },
+        [&](Policy q) {
           const double sq = MomentScore(q);
-          if (sq < score - 1e-12 * std::max(1.0, std::fabs(score))) {
-            p = std::move(q);
-            score = sq;
-            improved = true;
-          }
-        }
-      }
-      if (!improved) break;
-    }
+          if (sq >= score - 1e-12 * std::max(1.0, std::fabs(score))) return false;
+          p = std::move(q);
+          score = sq;
+          return true;
+        });
     if (!std::isfinite(score)) {  // every candidate loops for ever: nothing to propagate
       PolicyResult r;
       r.policy = p;

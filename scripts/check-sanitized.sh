@@ -7,6 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+export A3P_SANITIZED=1  # tests that bound a latency allow for the sanitizers' cost
 case "${1:-}" in
   suite)
     cd build-clang
@@ -14,7 +15,7 @@ case "${1:-}" in
     # test on a 2-core machine, they would measure the neighbour.
     timed='TransportTest.SlowHeaders|RaceTest.ASlowImport|BoundedWorkTest'
     ctest -j"$(nproc)" --timeout 900 --output-on-failure -LE repo -E "$timed" | tail -n 25
-    ctest -j1 --timeout 900 --output-on-failure -R "$timed" | tail -n 8
+    ctest -j1 --timeout 900 --output-on-failure -R "$timed" | tail -n 40
     ;;
   fuzz)
     name=$2

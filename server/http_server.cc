@@ -273,12 +273,12 @@ struct HttpServer::Impl {
     metrics.Request(t_route, req.method, res.status, secs);
     if (!options.log_requests) return;
     char line[768];
-    const int n =
-        std::snprintf(line, sizeof line,
-                      "{\"ts\":\"%s\",\"method\":\"%s\",\"route\":\"%s\",\"status\":%d,"
-                      "\"ms\":%.3f,\"bytes_in\":%zu,\"bytes_out\":%zu,\"remote\":\"%s\"}\n",
-                      wire::Rfc3339(SystemNowMs()).c_str(), req.method.c_str(), t_route, res.status,
-                      secs * 1e3, t_bytes_in, res.body.size(), req.remote_addr.c_str());
+    const int n = std::snprintf(
+        line, sizeof line,
+        "{\"ts\":\"%s\",\"method\":\"%s\",\"route\":\"%s\",\"status\":%d,"
+        "\"ms\":%.3f,\"bytes_in\":%zu,\"bytes_out\":%zu,\"remote\":\"%s\"}\n",
+        wire::Rfc3339(SystemNowMs()).c_str(), req.method.c_str(), t_route, res.status, secs * 1e3,
+        std::max(t_bytes_in, Transport::BodyBytes()), res.body.size(), req.remote_addr.c_str());
     if (n > 0)
       std::fwrite(line, 1, static_cast<std::size_t>(std::min<int>(n, sizeof line - 1)), stderr);
   }

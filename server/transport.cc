@@ -278,7 +278,6 @@ class ConnStream : public httplib::Stream {
 struct Transport::Clients {
   std::mutex mu;
   std::unordered_map<std::string, int> open;
-  std::size_t total = 0;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -346,11 +345,6 @@ const HttpError* Transport::TransportRefusal() {
   return t_conn == nullptr ? nullptr : t_conn->refusal;
 }
 
-std::size_t Transport::open_connections() const {
-  std::lock_guard<std::mutex> l(clients_->mu);
-  return clients_->total;
-}
-
 bool Transport::process_and_close_socket(socket_t sock) {
   if (WorkerPool::Shedding()) {
     RefuseAndClose(sock, http_errors::kUnavailable, "the daemon is at its connection limit");
@@ -368,13 +362,11 @@ bool Transport::process_and_close_socket(socket_t sock) {
       return true;
     }
     ++n;
-    ++clients_->total;
   }
   Serve(sock);
   {
     std::lock_guard<std::mutex> l(clients_->mu);
     if (--clients_->open[peer] == 0) clients_->open.erase(peer);
-    --clients_->total;
   }
   return true;
 }

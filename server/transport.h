@@ -61,7 +61,7 @@ class Transport : public httplib::Server {
   static void HeadersRead();
   // the answer was written; `close`: it said Connection: close, so the connection ends;
   static void AnswerWritten(bool close);
-  // the bytes of the current request's body read so far.
+  // the bytes of the current request's body read so far (the access log's bytes_in).
   static std::size_t BodyBytes();
   // Whether the client of the current request closed its connection (a query it no longer
   // waits for can stop).
@@ -69,9 +69,6 @@ class Transport : public httplib::Server {
   // Why the current request failed in the transport (a limit or a deadline), for the error
   // handler's answer; null when it did not.
   static const HttpError* TransportRefusal();
-
-  // Connections open now (for /metrics).
-  std::size_t open_connections() const;
 
  private:
   struct Clients;

@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <memory>
 #include <thread>
@@ -84,8 +86,14 @@ TEST(TransportTest, SlowHeadersFromOneAddressStarveNoOther) {
     EXPECT_EQ(p.first, 200);
     post.push_back(p.second);
   }
-  EXPECT_LT(P99(health), 0.100) << "healthz p99";
-  EXPECT_LT(P99(post), 0.100) << "post p99";
+  // The bound, 100 ms; under the sanitizers (scripts/check-sanitized.sh sets
+  // A3P_SANITIZED), where every request costs several times more, the run checks the behaviour
+  // with a bound of 1 s.
+  const double bound = std::getenv("A3P_SANITIZED") != nullptr ? 1.0 : 0.100;
+  std::printf("p99 under 200 trickling connections: healthz %.1f ms, post %.1f ms\n",
+              P99(health) * 1e3, P99(post) * 1e3);
+  EXPECT_LT(P99(health), bound) << "healthz p99";
+  EXPECT_LT(P99(post), bound) << "post p99";
   // Past the per-address cap (64) the flood was refused at once; the rest are cut at the header
   // deadline (3 s) however they trickle.
   int refused = 0;

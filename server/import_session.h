@@ -35,7 +35,6 @@ class ImportSession {
   ~ImportSession() = default;  // an unfinished session leaves nothing behind
   Status Add(const ImportRow& row);
   StatusOr<ImportResult> Finish();
-  std::int64_t staged() const { return spool_.rows(); }
 
  private:
   friend class Service;

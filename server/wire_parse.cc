@@ -258,7 +258,7 @@ std::optional<FieldError> ParseImportLine(std::string_view line, const Limits& l
   auto robot = f.Id("robot", true);
   auto task = f.Id("task", true);
   if (const auto seq = j.find("seq");  // non-negative literals are nlohmann's "unsigned"
-      seq != j.end() && !(seq->is_number_unsigned() && seq->get<std::uint64_t>() <= (1ULL << 53)))
+      seq != j.end() && !(seq->is_number_unsigned() && seq->get<double>() <= kMaxExactInteger))
     errors.push_back({"/seq", "must be an integer in [0, 2^53]"});
   if (!errors.empty()) return errors[0];
   ReadStep(j, "", false, true, &out->step, &errors);

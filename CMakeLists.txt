@@ -79,6 +79,7 @@ endfunction()
 
 add_subdirectory(core)
 add_subdirectory(storage)
+add_subdirectory(schemas)
 add_subdirectory(server)
 add_subdirectory(clients)
 # bench/ always: the in-process experiment library it defines is shared with the tests; its

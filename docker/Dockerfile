@@ -7,7 +7,7 @@
 FROM debian:12 AS build
 RUN apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
       build-essential cmake pkg-config libboost-dev libeigen3-dev nlohmann-json3-dev \
-      libsqlite3-dev libcpp-httplib-dev libcli11-dev libssl-dev libgtest-dev libbenchmark-dev \
+      libsqlite3-dev libcpp-httplib-dev libcli11-dev libssl-dev libyaml-cpp-dev libgtest-dev libbenchmark-dev \
     && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .

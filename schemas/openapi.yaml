@@ -2,14 +2,32 @@ openapi: 3.1.0
 info:
   title: a3p
   version: 1.0.0
+  summary: Which approach is fastest at a chosen risk, learned per robot and task.
   description: >-
-    A3P tables per robot and task over HTTP (docs/contract.md §4). Every body is described by a JSON
-    Schema (2020-12) in this folder; errors are RFC 9457 problem+json (problem.json).
+    a3pd keeps an A3P table per robot and task: for each (state, approach) a few Gaussian outcome
+    modes of the time it takes (the usual outcome and its rare outliers) and the expected time to
+    the task's end. Robots report outcomes; anyone with a token asks which approach to take at risk
+    level r in [0, 1] (1: the fastest on average; 0: the one that avoids outliers), with expected
+    time, CVaR, outlier probability and 95 % intervals. Every body is described by a JSON Schema
+    (2020-12) in this folder; every error is RFC 9457 problem+json naming the field and the reason.
+    docs/api.md lists the rules a schema cannot say.
 jsonSchemaDialect: https://json-schema.org/draft/2020-12/schema
 servers:
   - url: http://127.0.0.1:7433
+    description: a3pd's default address (loopback)
 security:
   - bearer: []
+tags:
+  - name: health
+    description: Liveness, readiness, metrics and this description; no token needed.
+  - name: reporting
+    description: What robots send (outcomes, episodes) and bulk imports of logged durations.
+  - name: deciding
+    description: Which approach at risk r, the behaviour decision while learning, policies, the risk curve.
+  - name: tasks
+    description: Task definitions, listings and the learned tables.
+  - name: tokens
+    description: Bearer tokens and their roles (admin only).
 components:
   securitySchemes:
     bearer:
@@ -20,424 +38,666 @@ components:
         (everything), reader (every GET), robot:ID (that robot's tasks; imports of its rows).
         401 without a valid token, 403 when the role does not reach (docs/ops.md).
   parameters:
-    robot: {name: robot, in: path, required: true, schema: {$ref: 'common.json#/$defs/id'}}
-    task: {name: task, in: path, required: true, schema: {$ref: 'common.json#/$defs/id'}}
+    robot: {name: robot, in: path, required: true, description: the robot's id, schema: {$ref: 'common.json#/$defs/id'}, example: pr2}
+    task: {name: task, in: path, required: true, description: the task's id, schema: {$ref: 'common.json#/$defs/id'}, example: corridor}
+    limit: {name: limit, in: query, required: false, description: the page's size, schema: {type: integer, minimum: 1, maximum: 10000, default: 1000}}
+    cursor: {name: cursor, in: query, required: false, description: the next_cursor of the page before, schema: {type: string, maxLength: 256}}
+    risk: {name: risk, in: query, required: true, description: 'the risk level: 1 minimises the expected time, 0 the worst outcomes (CVaR at 1 - r)', schema: {type: number, minimum: 0, maximum: 1}, example: 0.5}
+    deadline: {name: deadline, in: query, required: false, description: seconds; the answer adds the probability of finishing in time, schema: {type: number, exclusiveMinimum: 0}}
+    state: {name: state, in: query, required: true, description: the state the robot is in, schema: {$ref: 'common.json#/$defs/id'}, example: START}
+  headers:
+    WWW-Authenticate:
+      description: Bearer, with the error (RFC 6750)
+      schema: {type: string}
+    Retry-After:
+      description: seconds to wait before trying again
+      schema: {type: integer}
   responses:
+    BadRequest:
+      description: The request breaks a rule; `errors` names each field (a JSON pointer or /query/NAME) and why.
+      content:
+        application/problem+json:
+          schema: {$ref: 'problem.json'}
+          example: {type: 'urn:a3p:problem:invalid_argument', title: Bad Request, status: 400, code: invalid_argument, detail: '/query/risk must be a number in [0, 1]', errors: [{pointer: /query/risk, message: 'must be a number in [0, 1]'}]}
+    Unauthorized:
+      description: No valid token, where one is needed.
+      headers:
+        WWW-Authenticate: {$ref: '#/components/headers/WWW-Authenticate'}
+      content:
+        application/problem+json:
+          schema: {$ref: 'problem.json'}
+          example: {type: 'urn:a3p:problem:unauthenticated', title: Unauthorized, status: 401, code: unauthenticated, detail: a bearer token is needed}
+    Forbidden:
+      description: The token's role does not reach this (a reader writing, a robot another robot's task).
+      content:
+        application/problem+json:
+          schema: {$ref: 'problem.json'}
+          example: {type: 'urn:a3p:problem:permission_denied', title: Forbidden, status: 403, code: permission_denied, detail: 'role reader may not write'}
+    NotFound:
+      description: No such robot, task, state or token.
+      content:
+        application/problem+json:
+          schema: {$ref: 'problem.json'}
+          example: {type: 'urn:a3p:problem:not_found', title: Not Found, status: 404, code: not_found, detail: "no outcomes reported for state 'START'"}
+    Conflict:
+      description: The request is well formed but the task refuses it (no outcomes yet, a definition it breaks, a limit reached).
+      content:
+        application/problem+json:
+          schema: {$ref: 'problem.json'}
+          example: {type: 'urn:a3p:problem:failed_precondition', title: Conflict, status: 409, code: failed_precondition, detail: 'task pr2/corridor has no outcomes yet'}
+    TooLarge:
+      description: The body is over its limit (--max-body, for JSON bodies; imports are streamed).
+      content:
+        application/problem+json:
+          schema: {$ref: 'problem.json'}
+    UnsupportedMediaType:
+      description: The body's Content-Type is not one this operation reads.
+      content:
+        application/problem+json:
+          schema: {$ref: 'problem.json'}
+          example: {type: 'urn:a3p:problem:invalid_argument', title: Unsupported Media Type, status: 415, code: invalid_argument, detail: 'the body must be application/json', errors: [{pointer: /headers/content-type, message: must be application/json}]}
+    TooManyRequests:
+      description: This client address has too many connections open (--max-connections-per-client).
+      content:
+        application/problem+json:
+          schema: {$ref: 'problem.json'}
+    Unavailable:
+      description: Not ready, shedding load, stopping, or a query that gave up on its budget (--query-budget).
+      headers:
+        Retry-After: {$ref: '#/components/headers/Retry-After'}
+      content:
+        application/problem+json:
+          schema: {$ref: 'problem.json'}
     Problem:
-      description: The request was refused or failed (4xx or 5xx).
+      description: Any other refusal or failure (405, 408, 431, 500, 504), as problem+json.
       content:
         application/problem+json:
           schema: {$ref: 'problem.json'}
 paths:
   /healthz:
     get:
-      summary: "Liveness"
+      tags: [health]
+      summary: Liveness
+      description: 200 while the process serves HTTP, whatever the state of its tables. No token needed.
       operationId: getHealthz
       security: []
       responses:
         '200':
-          description: OK
+          description: Alive
           content:
             application/json:
               schema: {$ref: 'health.json'}
+              example: {status: ok, detail: alive}
+        '4XX': {$ref: '#/components/responses/Problem'}
   /readyz:
     get:
-      summary: "Readiness: database open, tables loaded"
+      tags: [health]
+      summary: 'Readiness: database open, tables loaded'
+      description: 200 once the database is open and every table is loaded; 503 while loading or stopping. No token needed.
       operationId: getReadyz
       security: []
       responses:
         '200':
-          description: OK
+          description: Ready
           content:
             application/json:
               schema: {$ref: 'health.json'}
+              example: {status: ok, detail: 'ready: 1 tasks loaded'}
         '503':
           description: Not ready
           content:
             application/json:
               schema: {$ref: 'health.json'}
+              example: {status: unavailable, detail: loading}
+        '4XX': {$ref: '#/components/responses/Problem'}
   /metrics:
     get:
-      summary: "Prometheus metrics (text format 0.0.4)"
+      tags: [health]
+      summary: Prometheus metrics
+      description: Counters, gauges and histograms in Prometheus' text format 0.0.4 (docs/ops.md lists them). Needs a reader token when tokens are enforced.
       operationId: getMetrics
       responses:
         '200':
-          description: OK
+          description: The metrics
           content:
             text/plain:
               schema: {type: string}
-  /v1/robots:
+              example: "# TYPE a3p_outcomes_ingested_total counter\na3p_outcomes_ingested_total 9000\n"
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+  /v1/openapi.json:
     get:
-      summary: "Robots with their task and outcome counts"
-      operationId: getV1Robots
-      parameters:
-        - {name: limit, in: query, required: false, schema: {type: integer, minimum: 1, maximum: 10000, default: 1000}}
-        - {name: cursor, in: query, required: false, schema: {type: string}, description: "the next_cursor of the page before"}
+      tags: [health]
+      summary: This description, as one document
+      description: The OpenAPI document with every schema it refers to bundled in (no external reference), for client generators. No token needed.
+      operationId: getOpenApi
+      security: []
       responses:
         '200':
-          description: OK
+          description: The OpenAPI 3.1 document
+          content:
+            application/json:
+              schema: {type: object}
+              example: {openapi: 3.1.0, info: {title: a3p, version: 1.0.0}, paths: {}}
+        '4XX': {$ref: '#/components/responses/Problem'}
+  /v1/robots:
+    get:
+      tags: [tasks]
+      summary: Robots with their task and outcome counts
+      description: Every robot that has a task, in id order, a page at a time (`limit`, `cursor`).
+      operationId: getV1Robots
+      parameters:
+        - $ref: '#/components/parameters/limit'
+        - $ref: '#/components/parameters/cursor'
+      responses:
+        '200':
+          description: A page of robots
           content:
             application/json:
               schema: {$ref: 'robots.json'}
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+              examples:
+                corridor: {$ref: 'examples/robots.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '5XX': {$ref: '#/components/responses/Problem'}
   /v1/summary:
     get:
-      summary: "Fleet summary"
+      tags: [tasks]
+      summary: Fleet summary
+      description: Totals over every robot, and one line per task (profile, outcomes, entries, drift), a page at a time.
       operationId: getV1Summary
       parameters:
-        - {name: limit, in: query, required: false, schema: {type: integer, minimum: 1, maximum: 10000, default: 1000}}
-        - {name: cursor, in: query, required: false, schema: {type: string}, description: "the next_cursor of the page before"}
+        - $ref: '#/components/parameters/limit'
+        - $ref: '#/components/parameters/cursor'
       responses:
         '200':
-          description: OK
+          description: A page of the fleet's tasks
           content:
             application/json:
               schema: {$ref: 'summary.json'}
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+              examples:
+                corridor: {$ref: 'examples/summary.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '5XX': {$ref: '#/components/responses/Problem'}
   /v1/import:
     post:
-      summary: "Bulk import of logged durations (streamed CSV or NDJSON)"
+      tags: [reporting]
+      summary: Bulk import of logged durations
+      description: >-
+        A streamed CSV or NDJSON body (chunked or not) of logged durations, any robots and tasks.
+        `strict` (default): one bad row and nothing is imported (400 listing every bad row);
+        `skip`: bad rows are listed in the answer and the others imported. Rows are committed
+        once, at the end; a row whose report_id was seen is a duplicate, not an error. A robot
+        token imports only its own robot's rows.
       operationId: postV1Import
       parameters:
         - name: mode
           in: query
           required: false
-          schema: {"enum": ["strict", "skip"], "default": "strict"}
+          description: strict (all or nothing) or skip (bad rows left out and listed)
+          schema: {enum: [strict, skip], default: strict}
       requestBody:
         required: true
+        description: CSV with a header line, or NDJSON (one import row per line)
         content:
           text/csv:
-            schema: {type: string, description: 'header robot,task,state,approach,duration[,episode,seq,report_id,at]'}
+            schema:
+              type: string
+              description: 'UTF-8 (a BOM is allowed); the header names the columns: robot,task,state,approach,duration and optionally episode,seq,report_id,at, in any order'
+            example: "robot,task,state,approach,duration\npr2,corridor,START,tuck,20.1\npr2,corridor,START,keep,2.3\n"
           application/x-ndjson:
-            schema: {$ref: 'import-row.json'}
+            schema:
+              type: string
+              description: newline-delimited JSON, one object per line; contentSchema is the schema of each line (an ImportRow); blank lines are skipped
+              contentMediaType: application/x-ndjson
+              contentSchema: {$ref: 'import-row.json'}
+            example: "{\"robot\":\"pr2\",\"task\":\"corridor\",\"state\":\"START\",\"approach\":\"tuck\",\"duration\":20.1}\n{\"robot\":\"pr2\",\"task\":\"corridor\",\"state\":\"START\",\"approach\":\"keep\",\"duration\":2.3}\n"
       responses:
         '200':
-          description: OK
+          description: Imported (with the rows left out, in skip mode)
           content:
             application/json:
               schema: {$ref: 'import-result.json'}
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+              examples:
+                skip: {$ref: 'examples/import-result.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/TooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+        '5XX': {$ref: '#/components/responses/Problem'}
   /v1/robots/{robot}/tasks:
     parameters:
       - $ref: '#/components/parameters/robot'
     get:
-      summary: "A robot's tasks"
+      tags: [tasks]
+      summary: A robot's tasks
+      description: The robot's tasks in id order, with their counts, a page at a time.
       operationId: getV1RobotsRobotTasks
       parameters:
-        - {name: limit, in: query, required: false, schema: {type: integer, minimum: 1, maximum: 10000, default: 1000}}
-        - {name: cursor, in: query, required: false, schema: {type: string}, description: "the next_cursor of the page before"}
+        - $ref: '#/components/parameters/limit'
+        - $ref: '#/components/parameters/cursor'
       responses:
         '200':
-          description: OK
+          description: A page of tasks
           content:
             application/json:
               schema: {$ref: 'task-list.json'}
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+              examples:
+                corridor: {$ref: 'examples/task-list.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '5XX': {$ref: '#/components/responses/Problem'}
   /v1/robots/{robot}/tasks/{task}:
     parameters:
       - $ref: '#/components/parameters/robot'
       - $ref: '#/components/parameters/task'
     put:
-      summary: "Store the task's definition (start, states, approaches, profile)"
+      tags: [tasks]
+      summary: Store the task's definition
+      description: >-
+        The start state, each state's approaches (so untried ones are explored), terminal states,
+        the learning profile, the logger's resolution and the drift rule. Creates the task when it
+        is new. A change of profile or resolution rebuilds the table from the task's log.
       operationId: putV1RobotsRobotTasksTask
       requestBody:
         required: true
         content:
           application/json:
             schema: {$ref: 'task-definition.json'}
+            example: {profile: robust, start: START, states: [{state: START, approaches: [keep, tuck]}, {state: DONE, terminal: true}]}
       responses:
         '200':
-          description: OK
+          description: Stored; the task as it now is
           content:
             application/json:
               schema: {$ref: 'task.json'}
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+              examples:
+                corridor: {$ref: 'examples/task.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/TooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+        '5XX': {$ref: '#/components/responses/Problem'}
     get:
-      summary: "The task: profile, counts, definition"
+      tags: [tasks]
+      summary: The task
+      description: Its profile, outcome and entry counts, and its definition when one was stored.
       operationId: getV1RobotsRobotTasksTask
       responses:
         '200':
-          description: OK
+          description: The task
           content:
             application/json:
               schema: {$ref: 'task.json'}
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+              examples:
+                corridor: {$ref: 'examples/task.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '5XX': {$ref: '#/components/responses/Problem'}
     delete:
-      summary: "Drop the task with its log"
+      tags: [tasks]
+      summary: Drop the task with its log
+      description: The task, its outcome log, snapshots and definition are deleted at once; posts racing the delete land in a fresh task.
       operationId: deleteV1RobotsRobotTasksTask
       responses:
         '204':
           description: Dropped
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+        '5XX': {$ref: '#/components/responses/Problem'}
   /v1/robots/{robot}/tasks/{task}/outcomes:
     parameters:
       - $ref: '#/components/parameters/robot'
       - $ref: '#/components/parameters/task'
     post:
-      summary: "Report outcomes; answered once durable"
+      tags: [reporting]
+      summary: Report outcomes
+      description: >-
+        One outcome or a batch: the time an approach took in a state. Answered once durable (the
+        whole batch committed, or none of it). Give each outcome a report_id and resend the same
+        body after a timeout: an outcome already stored is counted as a duplicate, never twice; a
+        report_id reused with a different outcome is refused (409).
       operationId: postV1RobotsRobotTasksTaskOutcomes
       requestBody:
         required: true
         content:
           application/json:
             schema: {$ref: 'outcomes-request.json'}
+            example: {outcomes: [{state: START, approach: tuck, duration: 19.7, report_id: pr2-0001-0}]}
       responses:
         '200':
-          description: OK
+          description: Stored (or already stored)
           content:
             application/json:
               schema: {$ref: 'ingest-result.json'}
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+              examples:
+                one: {$ref: 'examples/ingest-result.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/TooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+        '5XX': {$ref: '#/components/responses/Problem'}
   /v1/robots/{robot}/tasks/{task}/episodes:
     parameters:
       - $ref: '#/components/parameters/robot'
       - $ref: '#/components/parameters/task'
     post:
-      summary: "Report a whole episode (state-delayed rewards applied)"
+      tags: [reporting]
+      summary: Report a whole episode
+      description: >-
+        The steps of one run through the task in order; each step's expected time to go is
+        learned from the steps after it (state-delayed rewards). A step without an approach is a
+        plain state: its time counts, nothing is learned for it. Idempotent per report_id (default
+        `episode:index`).
       operationId: postV1RobotsRobotTasksTaskEpisodes
       requestBody:
         required: true
         content:
           application/json:
             schema: {$ref: 'episode-request.json'}
+            example: {episode: pr2-0001, steps: [{state: START, approach: tuck, duration: 19.7}, {state: NAV_PACKED, approach: auto, duration: 60.2}, {state: TASK, approach: auto, duration: 30.4}]}
       responses:
         '200':
-          description: OK
+          description: Stored (or already stored)
           content:
             application/json:
               schema: {$ref: 'ingest-result.json'}
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+              examples:
+                one: {$ref: 'examples/ingest-result.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/TooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+        '5XX': {$ref: '#/components/responses/Problem'}
   /v1/robots/{robot}/tasks/{task}/table:
     parameters:
       - $ref: '#/components/parameters/robot'
       - $ref: '#/components/parameters/task'
     get:
-      summary: "The whole A3P table"
+      tags: [tasks]
+      summary: The whole A3P table
+      description: Every (state, approach) entry with its outcome count, Q (expected time to go), outcome modes and drift state.
       operationId: getV1RobotsRobotTasksTaskTable
       responses:
         '200':
-          description: OK
+          description: The table
           content:
             application/json:
               schema: {$ref: 'table.json'}
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+              examples:
+                corridor: {$ref: 'examples/table.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '5XX': {$ref: '#/components/responses/Problem'}
   /v1/robots/{robot}/tasks/{task}/decision:
     parameters:
       - $ref: '#/components/parameters/robot'
       - $ref: '#/components/parameters/task'
     get:
-      summary: "Which approach in a state at risk r"
+      tags: [deciding]
+      summary: Which approach in a state at risk r
+      description: >-
+        The approach whose remaining-time distribution has the least CVaR at level r, with its
+        expected time, VaR, CVaR, outlier probability, 95 % intervals and every alternative's
+        figures. With `explore=true` the exploration rule may pick another approach; when it picks
+        one nobody has tried, the answer says `untried` and has no figures for it (there is no
+        outcome to have them from).
       operationId: getV1RobotsRobotTasksTaskDecision
       parameters:
-        - name: state
-          in: query
-          required: true
-          schema: {"$ref": "https://a3p.dev/schemas/common.json#/$defs/id"}
-        - name: risk
-          in: query
-          required: true
-          schema: {"type": "number", "minimum": 0, "maximum": 1}
-        - name: deadline
-          in: query
-          required: false
-          schema: {"type": "number", "exclusiveMinimum": 0}
+        - $ref: '#/components/parameters/state'
+        - $ref: '#/components/parameters/risk'
+        - $ref: '#/components/parameters/deadline'
         - name: explore
           in: query
           required: false
-          schema: {"type": "boolean"}
+          description: apply the exploration rule (true, false, 1 or 0)
+          schema: {type: boolean, default: false}
       responses:
         '200':
-          description: OK
+          description: The decision
           content:
             application/json:
               schema: {$ref: 'decision.json'}
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+              examples:
+                corridor: {$ref: 'examples/decision.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+        '5XX': {$ref: '#/components/responses/Problem'}
   /v1/robots/{robot}/tasks/{task}/explore:
     parameters:
       - $ref: '#/components/parameters/robot'
       - $ref: '#/components/parameters/task'
     get:
-      summary: "The behaviour decision: the greedy approach (least Q, or the policy's at risk r) with the exploration rule applied"
+      tags: [deciding]
+      summary: The behaviour decision of a learning robot
+      description: >-
+        The greedy approach (least Q, or the policy's at risk r with `greedy=risk`) with the
+        exploration rule applied: an approach whose outcomes are few or far apart is tried with a
+        probability that grows with its urgency. `u1`, `u2` replace the daemon's random draws
+        (tests and replays). `risk` is needed with `greedy=risk`, and only then.
       operationId: getV1RobotsRobotTasksTaskExplore
       parameters:
-        - name: state
-          in: query
-          required: true
-          schema: {"$ref": "https://a3p.dev/schemas/common.json#/$defs/id"}
+        - $ref: '#/components/parameters/state'
         - name: approaches
           in: query
           required: false
-          schema: {"type": "string", "description": "candidate approaches in order, comma-separated"}
+          description: candidate approaches in order, comma-separated (default the task's own)
+          schema: {type: string}
+          example: keep,tuck
         - name: greedy
           in: query
           required: false
-          schema: {"enum": ["q", "risk"], "default": "q"}
+          description: q (least expected time to go) or risk (the policy's at `risk`)
+          schema: {enum: [q, risk], default: q}
         - name: risk
           in: query
           required: false
-          schema: {"type": "number", "minimum": 0, "maximum": 1}
+          description: the risk level, with greedy=risk
+          schema: {type: number, minimum: 0, maximum: 1}
         - name: u1
           in: query
           required: false
-          schema: {"type": "number", "minimum": 0, "exclusiveMaximum": 1}
+          description: the first uniform draw, in [0, 1) (with u2)
+          schema: {type: number, minimum: 0, exclusiveMaximum: 1}
         - name: u2
           in: query
           required: false
-          schema: {"type": "number", "minimum": 0, "exclusiveMaximum": 1}
+          description: the second uniform draw, in [0, 1) (with u1)
+          schema: {type: number, minimum: 0, exclusiveMaximum: 1}
       responses:
         '200':
-          description: OK
+          description: The approach to run
           content:
             application/json:
               schema: {$ref: 'explore.json'}
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+              examples:
+                corridor: {$ref: 'examples/explore.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+        '5XX': {$ref: '#/components/responses/Problem'}
   /v1/robots/{robot}/tasks/{task}/policy:
     parameters:
       - $ref: '#/components/parameters/robot'
       - $ref: '#/components/parameters/task'
     get:
-      summary: "The whole-task policy at risk r"
+      tags: [deciding]
+      summary: The whole-task policy at risk r
+      description: One approach per state, from the start state, chosen for the least CVaR of the whole task's time at level r, with its figures and 95 % intervals.
       operationId: getV1RobotsRobotTasksTaskPolicy
       parameters:
-        - name: risk
-          in: query
-          required: true
-          schema: {"type": "number", "minimum": 0, "maximum": 1}
-        - name: deadline
-          in: query
-          required: false
-          schema: {"type": "number", "exclusiveMinimum": 0}
+        - $ref: '#/components/parameters/risk'
+        - $ref: '#/components/parameters/deadline'
       responses:
         '200':
-          description: OK
+          description: The policy
           content:
             application/json:
               schema: {$ref: 'policy.json'}
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+              examples:
+                corridor: {$ref: 'examples/policy.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+        '5XX': {$ref: '#/components/responses/Problem'}
   /v1/robots/{robot}/tasks/{task}/risk-curve:
     parameters:
       - $ref: '#/components/parameters/robot'
       - $ref: '#/components/parameters/task'
     get:
-      summary: "Policies over a grid of r, with switch points"
+      tags: [deciding]
+      summary: Policies over a grid of r, with switch points
+      description: The policy and its figures at `steps` risk levels evenly spaced in [0, 1], and each risk level where the policy changes (found by bisection).
       operationId: getV1RobotsRobotTasksTaskRiskCurve
       parameters:
         - name: steps
           in: query
           required: false
-          schema: {"type": "integer", "minimum": 2, "maximum": 1001, "default": 21}
-        - name: deadline
-          in: query
-          required: false
-          schema: {"type": "number", "exclusiveMinimum": 0}
+          description: grid points, ends included
+          schema: {type: integer, minimum: 2, maximum: 1001, default: 21}
+        - $ref: '#/components/parameters/deadline'
       responses:
         '200':
-          description: OK
+          description: The curve
           content:
             application/json:
               schema: {$ref: 'risk-curve.json'}
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+              examples:
+                corridor: {$ref: 'examples/risk-curve.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+        '5XX': {$ref: '#/components/responses/Problem'}
   /v1/robots/{robot}/tasks/{task}/history:
     parameters:
       - $ref: '#/components/parameters/robot'
       - $ref: '#/components/parameters/task'
     get:
-      summary: "Time series for dashboards"
+      tags: [tasks]
+      summary: The task's learning over time
+      description: Points of (time, outcomes, entries) since the daemon started, for dashboards.
       operationId: getV1RobotsRobotTasksTaskHistory
       responses:
         '200':
-          description: OK
+          description: The history
           content:
             application/json:
               schema: {$ref: 'history.json'}
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+              examples:
+                corridor: {$ref: 'examples/history.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '5XX': {$ref: '#/components/responses/Problem'}
   /v1/tokens:
     post:
-      summary: "Make a token (admin); its secret is answered this once"
+      tags: [tokens]
+      summary: Make a token
+      description: Admin only. The secret is in this answer and nowhere else (the daemon keeps its SHA-256).
       operationId: postV1Tokens
       requestBody:
         required: true
         content:
           application/json:
             schema: {$ref: 'token-request.json'}
+            example: {role: 'robot:pr2', name: pr2-lab}
       responses:
         '201':
           description: Made
           content:
             application/json:
               schema: {$ref: 'token.json'}
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+              example: {id: 3f2a9c41d0b7, role: 'robot:pr2', name: pr2-lab, created_at: '2026-12-15T21:10:10.845Z', token: a3p_4qJm9XWf0n8sVt2Lb6PzK1cRy7Ue3Hd5Ao0GiXw3Tb9}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '5XX': {$ref: '#/components/responses/Problem'}
     get:
-      summary: "The tokens, without their secrets (admin)"
+      tags: [tokens]
+      summary: The tokens, without their secrets
+      description: Admin only. Every token made, revoked ones with their revocation time.
       operationId: getV1Tokens
       responses:
         '200':
-          description: OK
+          description: The tokens
           content:
             application/json:
               schema: {$ref: 'token-list.json'}
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+              example: {tokens: [{id: 3f2a9c41d0b7, role: 'robot:pr2', name: pr2-lab, created_at: '2026-12-15T21:10:10.845Z'}]}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '5XX': {$ref: '#/components/responses/Problem'}
   /v1/tokens/{id}:
     parameters:
-      - {name: id, in: path, required: true, schema: {type: string, pattern: '^[0-9a-f]{12}$'}}
+      - {name: id, in: path, required: true, description: the token's id (GET /v1/tokens), schema: {type: string, pattern: '^[0-9a-f]{12}$'}, example: 3f2a9c41d0b7}
     delete:
-      summary: "Revoke a token at once (admin)"
+      tags: [tokens]
+      summary: Revoke a token
+      description: Admin only. Refused from the next request on; the last admin token cannot be revoked.
       operationId: deleteV1TokensId
       responses:
         '204':
           description: Revoked
-        '4XX':
-          $ref: '#/components/responses/Problem'
-        '5XX':
-          $ref: '#/components/responses/Problem'
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '5XX': {$ref: '#/components/responses/Problem'}

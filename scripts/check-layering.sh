@@ -7,7 +7,7 @@ allowed() {  # layer -> the include prefixes it may use
   case "$1" in
     core) echo "core/ a3p/" ;;
     storage) echo "storage/ core/ a3p/" ;;
-    server) echo "server/ storage/ core/ a3p/" ;;
+    server) echo "server/ storage/ core/ schemas/ a3p/" ;;
     clients) echo "clients/ a3p/" ;;
     include) echo "a3p/" ;;
   esac

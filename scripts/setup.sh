@@ -7,7 +7,7 @@ packages=(
   build-essential cmake pkg-config git
   libgtest-dev libgmock-dev libbenchmark-dev
   libboost-dev libeigen3-dev nlohmann-json3-dev
-  libsqlite3-dev libcpp-httplib-dev libcli11-dev libssl-dev openssl
+  libsqlite3-dev libcpp-httplib-dev libcli11-dev libssl-dev openssl libyaml-cpp-dev
   clang clang-format libclang-rt-14-dev
   gnuplot-nox
 )

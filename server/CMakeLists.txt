@@ -15,7 +15,7 @@ add_library(a3p::server ALIAS a3p_server)
 set_target_properties(a3p_server PROPERTIES UNITY_BUILD ${A3P_UNITY} UNITY_BUILD_BATCH_SIZE 8)
 target_include_directories(a3p_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(a3p_server
-  PUBLIC a3p::storage a3p::core Threads::Threads
+  PUBLIC a3p::storage a3p::core a3p::openapi Threads::Threads
   PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenSSL::SSL OpenSSL::Crypto
           a3p::warnings)
 

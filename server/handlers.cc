@@ -1,10 +1,11 @@
 #include "server/handlers.h"
 
+#include <tuple>
+
+#include "schemas/openapi_embed.h"
 #include "server/query_params.h"
 #include "server/validate.h"
 #include "server/wire.h"
-
-#include <tuple>
 
 namespace a3p::server {
 
@@ -20,6 +21,11 @@ void Handlers::Readyz(Request&, Reply& r) {
   const bool ready = service_->ready();
   r.status = ready ? 200 : 503;
   r.body = wire::EncodeHealth(ready, ready ? "database open, tables loaded" : "loading");
+}
+
+void Handlers::OpenApi(Request&, Reply& r) {
+  r.type = "application/json";
+  r.body = std::string(schemas::OpenApiJson());
 }
 
 void Handlers::MetricsText(Request&, Reply& r) {

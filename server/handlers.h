@@ -24,6 +24,7 @@ class Handlers {
   void Healthz(Request& q, Reply& r);
   void Readyz(Request& q, Reply& r);
   void MetricsText(Request& q, Reply& r);
+  void OpenApi(Request& q, Reply& r);  // the bundled description (schemas/openapi_embed.h)
   void Robots(Request& q, Reply& r);
   void Summary(Request& q, Reply& r);
   void TaskList(Request& q, Reply& r);

@@ -3,7 +3,9 @@
 namespace a3p::server {
 
 Access AccessOf(const Route& r) {
-  if (r.pattern == "/healthz" || r.pattern == "/readyz") return Access::kPublic;
+  if (r.pattern == "/healthz" || r.pattern == "/readyz" || r.pattern == "/v1/openapi.json") {
+    return Access::kPublic;  // probes, and the API's description (nothing in it is secret)
+  }
   if (r.pattern.rfind("/v1/tokens", 0) == 0) return Access::kAdmin;
   if (r.pattern == "/v1/import") return Access::kImport;
   const bool one_robot = r.pattern.find("{robot}") != std::string_view::npos;
@@ -24,6 +26,7 @@ RouteTable::RouteTable() {
       {"GET", "/healthz", &H::Healthz, {}, {}, false, true, {}, "health"},
       {"GET", "/readyz", &H::Readyz, {}, {}, false, true, {}, "health"},
       {"GET", "/metrics", &H::MetricsText, {}, {}, false, true, {}, {}},
+      {"GET", "/v1/openapi.json", &H::OpenApi, {}, {}, false, true, {}, {}},
       {"GET", "/v1/robots", &H::Robots, {"limit", "cursor"}, {}, false, false, {}, "robots"},
       {"GET", "/v1/summary", &H::Summary, {"limit", "cursor"}, {}, false, false, {}, "summary"},
       {"POST",

@@ -20,7 +20,7 @@ enum class BodyKind {
 
 // Who may call a route (server/auth.h): set by the table from the route's method and path.
 enum class Access {
-  kPublic,      // probes: /healthz, /readyz
+  kPublic,      // probes (/healthz, /readyz) and /v1/openapi.json
   kFleetRead,   // GETs across robots (/metrics, /v1/robots, /v1/summary): admin, reader
   kRobotRead,   // GETs of one robot's tasks: admin, reader, robot:{robot}
   kRobotWrite,  // writes of one robot's tasks: admin, robot:{robot}

@@ -1,50 +1,39 @@
-// The route table and schemas/openapi.yaml describe the same API: every route is an operation of
-// the document, with the request and response schemas the table names, and those files exist.
+// The route table and the OpenAPI description describe the same API: every route is an
+// operation of the bundled document a3pd serves (schemas/openapi_embed.h), with the request and
+// response schemas the table names, and the document has no operation the daemon lacks.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <filesystem>
-#include <fstream>
-#include <map>
-#include <sstream>
+#include <functional>
+#include <nlohmann/json.hpp>
 
+#include "schemas/openapi_embed.h"
 #include "server/http_server.h"
 #include "storage/store.h"
 
 namespace a3p::server {
 namespace {
 
-// path -> method -> the text of its operation in openapi.yaml (a line scan: paths at two spaces,
-// methods at four).
-std::map<std::string, std::map<std::string, std::string>> Operations(const std::string& yaml) {
-  std::map<std::string, std::map<std::string, std::string>> ops;
-  std::istringstream in(yaml);
-  std::string line, path, method;
-  bool in_paths = false;
-  while (std::getline(in, line)) {
-    if (line == "paths:") {
-      in_paths = true;
+// The component the bundler names a schema file: "task-list" -> TaskList.
+std::string ComponentRef(const std::string& file) {
+  std::string name;
+  bool up = true;
+  for (char c : file) {
+    if (c == '-') {
+      up = true;
       continue;
     }
-    if (!in_paths) continue;
-    if (line.size() > 3 && line.rfind("  /", 0) == 0 && line.back() == ':') {
-      path = line.substr(2, line.size() - 3);
-      method.clear();
-    } else if (line.size() > 5 && line.rfind("    ", 0) == 0 && line[4] != ' ' &&
-               line.back() == ':' && line.find("parameters") == std::string::npos) {
-      method = line.substr(4, line.size() - 5);
-    } else if (!method.empty()) {
-      ops[path][method] += line + "\n";
-    }
+    name += up ? static_cast<char>(std::toupper(static_cast<unsigned char>(c))) : c;
+    up = false;
   }
-  return ops;
+  return "#/components/schemas/" + name;
 }
 
 TEST(RoutesTest, EveryRouteIsAnOpenApiOperationWithItsSchemas) {
-  std::ifstream f(std::string(A3P_SOURCE_DIR) + "/schemas/openapi.yaml");
-  ASSERT_TRUE(f) << "schemas/openapi.yaml";
-  std::stringstream buf;
-  buf << f.rdbuf();
-  const auto ops = Operations(buf.str());
+  const nlohmann::json api = nlohmann::json::parse(schemas::OpenApiJson());
+  ASSERT_EQ(api.value("openapi", ""), "3.1.0");
+  const nlohmann::json& paths = api.at("paths");
   const auto dir =
       std::filesystem::temp_directory_path() / ("a3p_routes_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
@@ -57,25 +46,52 @@ TEST(RoutesTest, EveryRouteIsAnOpenApiOperationWithItsSchemas) {
       std::string method = r.method;
       for (char& c : method) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
       SCOPED_TRACE(r.method + " " + r.pattern);
-      const auto p = ops.find(r.pattern);
-      ASSERT_NE(p, ops.end()) << "path missing from openapi.yaml";
-      const auto m = p->second.find(method);
-      ASSERT_NE(m, p->second.end()) << "method missing from openapi.yaml";
+      ASSERT_TRUE(paths.contains(r.pattern)) << "path missing from openapi.yaml";
+      ASSERT_TRUE(paths[r.pattern].contains(method)) << "method missing from openapi.yaml";
+      const nlohmann::json& op = paths[r.pattern][method];
+      EXPECT_FALSE(op.value("summary", "").empty());
+      EXPECT_FALSE(op.value("description", "").empty());
+      EXPECT_FALSE(op.value("tags", nlohmann::json::array()).empty());
+      const std::string text = op.dump();
       for (const std::string& schema : {r.request_schema, r.response_schema}) {
         if (schema.empty()) continue;
-        EXPECT_TRUE(
-            std::filesystem::exists(std::string(A3P_SOURCE_DIR) + "/schemas/" + schema + ".json"))
-            << schema;
-        EXPECT_NE(m->second.find(schema + ".json"), std::string::npos)
+        EXPECT_NE(text.find("\"" + ComponentRef(schema) + "\""), std::string::npos)
             << schema << " not named by the operation";
       }
       ++checked;
     }
     std::size_t documented = 0;
-    for (const auto& [path, methods] : ops) documented += methods.size();
+    for (const auto& [path, item] : paths.items()) {
+      for (const auto& [key, value] : item.items()) documented += key != "parameters";
+    }
     EXPECT_EQ(checked, documented) << "openapi.yaml documents operations the daemon does not serve";
   }
   std::filesystem::remove_all(dir);
+}
+
+// Self-contained: every reference points into the document itself.
+TEST(RoutesTest, TheBundledDescriptionHasNoExternalReference) {
+  const nlohmann::json api = nlohmann::json::parse(schemas::OpenApiJson());
+  std::size_t refs = 0;
+  std::function<void(const nlohmann::json&)> walk = [&](const nlohmann::json& j) {
+    if (j.is_object()) {
+      for (const auto& [k, v] : j.items()) {
+        if (k == "$ref") {
+          ++refs;
+          const std::string ref = v.get<std::string>();
+          ASSERT_EQ(ref.rfind("#/", 0), 0u) << ref;
+          const nlohmann::json::json_pointer p(ref.substr(1));
+          EXPECT_TRUE(api.contains(p)) << ref << " resolves to nothing";
+        } else {
+          walk(v);
+        }
+      }
+    } else if (j.is_array()) {
+      for (const auto& v : j) walk(v);
+    }
+  };
+  walk(api);
+  EXPECT_GT(refs, 100u);
 }
 
 }  // namespace

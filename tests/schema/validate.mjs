@@ -19,7 +19,8 @@ const base = 'https://a3p.dev/schemas/';
 const ajv = new Ajv2020({ strict: true, allErrors: true, strictRequired: false, allowUnionTypes: true });
 addFormats(ajv);
 for (const f of fs.readdirSync(schemaDir).filter((f) => f.endsWith('.json'))) {
-  ajv.addSchema(JSON.parse(fs.readFileSync(path.join(schemaDir, f), 'utf8')));
+  // Keyed by a base URI so that the files' relative references resolve as they do on disk.
+  ajv.addSchema(JSON.parse(fs.readFileSync(path.join(schemaDir, f), 'utf8')), base + f);
 }
 const api = YAML.parse(fs.readFileSync(path.join(schemaDir, 'openapi.yaml'), 'utf8'));
 

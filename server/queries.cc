@@ -37,6 +37,7 @@ StatusOr<DecisionAnswer> Decide(Service& service, const std::string& robot, cons
       d.untried = choice.approach;
     }
   }
+  if (d.untried) return d;  // no outcome modes either
   for (const core::Component& m : approaches[static_cast<std::size_t>(d.chosen)].duration) {
     if (m.outlier) d.outliers.push_back({m.mean, m.sd, 0, m.weight, true, false});
   }

@@ -32,7 +32,7 @@ struct DecisionAnswer {
   core::DecisionResult result;
   std::vector<core::ModeInfo> outliers;  // the chosen approach's outlier modes
   // Set when exploration chose an approach the definition names but nobody has tried: the
-  // figures are then those of the best approach, and the answer says `untried`.
+  // answer says `untried` and has no figures (there is no outcome to draw them from).
   std::optional<std::string> untried;
 };
 

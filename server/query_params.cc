@@ -1,6 +1,7 @@
 #include "server/query_params.h"
 
 #include <algorithm>
+#include <cctype>
 
 #include "server/validate.h"
 
@@ -57,9 +58,12 @@ std::optional<int> QueryParams::Int(const char* name, int lo, int hi) {
 std::optional<bool> QueryParams::Bool(const char* name) {
   const std::string* v = Find(name);
   if (v == nullptr) return std::nullopt;
-  if (*v == "true" || *v == "1") return true;
-  if (*v == "false" || *v == "0") return false;
-  Error(name, "must be true or false");
+  // Any case: Python's str(True) is "True".
+  std::string lower = *v;
+  for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (lower == "true" || lower == "1") return true;
+  if (lower == "false" || lower == "0") return false;
+  Error(name, "must be true, false, 1 or 0");
   return std::nullopt;
 }
 

@@ -258,9 +258,13 @@ std::string EncodeDecision(const DecisionAnswer& d) {
   if (d.deadline) j["deadline"] = *d.deadline;
   j["approach"] = d.untried ? *d.untried : approaches[static_cast<std::size_t>(d.chosen)].name;
   j["explored"] = d.explored;
-  if (d.untried) j["untried"] = true;
-  j["method"] = best.method;
-  j.update(ResultJson(best));
+  if (d.untried) {
+    // Nobody has tried it: no figures to give (the alternatives are the tried approaches').
+    j["untried"] = true;
+  } else {
+    j["method"] = best.method;
+    j.update(ResultJson(best));
+  }
   ojson outliers = ojson::array();
   for (const core::ModeInfo& o : d.outliers) {
     outliers.push_back({{"mean", o.mean}, {"sd", o.sd}, {"probability", o.probability}});
@@ -274,7 +278,7 @@ std::string EncodeDecision(const DecisionAnswer& d) {
     alts.push_back(std::move(alt));
   }
   j["alternatives"] = std::move(alts);
-  j["policy"] = PolicyMap(m, best.policy);
+  if (!d.untried) j["policy"] = PolicyMap(m, best.policy);
   return j.dump();
 }
 

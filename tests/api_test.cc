@@ -141,15 +141,42 @@ TEST_F(ApiTest, TaskDefinitionIsStoredAndChangesTheProfile) {
   EXPECT_EQ(put.json["definition"]["start"], "START");
   EXPECT_EQ(api.Get("/v1/robots/r/tasks/corridor/table").json["profile"], "paper");
   EXPECT_EQ(api.Get("/v1/robots/r/tasks/corridor").json["definition"]["states"].size(), 4u);
-  // The untried approach of the definition is explored with urgency 1.
+  // The untried approach of the definition is explored with urgency 1. Its answer has no
+  // figures (nobody has an outcome of it); an explored tried approach answers its own.
   bool untried = false;
   for (int i = 0; i < 50 && !untried; ++i) {
     const Response r =
         api.Get("/v1/robots/r/tasks/corridor/decision?state=NAV_PACKED&risk=1&explore=true");
     ASSERT_EQ(r.status, 200);
     untried = r.json.value("untried", false) && r.json["approach"] == "new";
+    if (untried) {
+      for (const char* figure : {"expected_time", "cvar", "var", "method", "policy", "mixture"}) {
+        EXPECT_FALSE(r.json.contains(figure)) << figure << " of an approach nobody tried";
+      }
+      EXPECT_TRUE(r.json["outliers"].empty());
+      EXPECT_EQ(r.json["alternatives"].size(), 3u);
+    } else {
+      for (const json& alt : r.json["alternatives"]) {
+        if (alt["approach"] == r.json["approach"]) {
+          EXPECT_EQ(alt["expected_time"], r.json["expected_time"]) << r.body;
+        }
+      }
+    }
   }
   EXPECT_TRUE(untried);
+  // Booleans as every client spells them; anything else is refused naming the parameter.
+  for (const char* spelling : {"true", "True", "TRUE", "1", "false", "False", "0"}) {
+    EXPECT_EQ(api.Get(std::string("/v1/robots/r/tasks/corridor/decision?state=START&risk=1"
+                                  "&explore=") +
+                      spelling)
+                  .status,
+              200)
+        << spelling;
+  }
+  const Response yes =
+      api.Get("/v1/robots/r/tasks/corridor/decision?state=START&risk=1&explore=yes");
+  EXPECT_EQ(yes.status, 400);
+  EXPECT_EQ(yes.json["errors"][0]["pointer"], "/query/explore") << yes.body;
   EXPECT_EQ(api.Delete("/v1/robots/r/tasks/corridor").status, 204);
   EXPECT_EQ(api.Get("/v1/robots/r/tasks/corridor/table").status, 404);
 }

@@ -60,6 +60,8 @@ add_library(a3p::warnings ALIAS a3p_warnings)
 add_library(a3p_base INTERFACE)
 target_include_directories(a3p_base INTERFACE ${PROJECT_SOURCE_DIR}/include)
 add_library(a3p::base ALIAS a3p_base)
+# Every program's --version and a3pd's a3p_build_info (include/a3p/version.h).
+target_compile_definitions(a3p_base INTERFACE A3P_VERSION="${PROJECT_VERSION}")
 
 if(A3P_BUILD_TESTS)
   enable_testing()

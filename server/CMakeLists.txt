@@ -7,7 +7,7 @@ add_library(a3p_server
   validate.cc csv.cc wire_parse.cc wire_encode.cc problem.cc config.cc
   # HTTP: the route table, handlers, the answer cache, metrics and the transport.
   query_params.cc routes.cc auth.cc handlers.cc token_handlers.cc model_handlers.cc import_handler.cc answer_cache.cc
-  metrics.cc worker_pool.cc transport.cc http_server.cc)
+  metrics.cc process_metrics.cc worker_pool.cc transport.cc http_server.cc)
 add_library(a3p::server ALIAS a3p_server)
 # Its files share most of their headers: compiled in batches (CMake's unity build) they build
 # in about half the time. A3P_UNITY=OFF (the clang check) compiles each file alone, which checks

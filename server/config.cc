@@ -42,6 +42,10 @@ std::optional<std::string> ApplyConfigFile(std::string_view text,
       if (!v.is_number_integer() || v.get<std::int64_t>() < 0)
         return at + " must be an integer >= 0";
       if (!given(k)) s->http.transport.max_per_client = v.get<int>();
+    } else if (k == "metrics_tasks") {
+      if (!v.is_number_integer() || v.get<std::int64_t>() < 0)
+        return at + " must be an integer >= 0";
+      if (!given(k)) s->http.limits.metrics_tasks = v.get<std::size_t>();
     } else if (k == "query_budget") {
       if (!v.is_number() || v.get<double>() <= 0)
         return at + " must be a positive number of seconds";

@@ -1,8 +1,11 @@
 #include "server/handlers.h"
 
+#include <algorithm>
 #include <tuple>
 
+#include "a3p/version.h"
 #include "schemas/openapi_embed.h"
+#include "server/process_metrics.h"
 #include "server/query_params.h"
 #include "server/validate.h"
 #include "server/wire.h"
@@ -48,6 +51,20 @@ void Handlers::MetricsText(Request&, Reply& r) {
       {"a3p_tasks", "Tasks held in memory.", static_cast<double>(tasks.size())},
       {"a3p_table_entries", "Counted outcome modes over all tables.", static_cast<double>(entries)},
   });
+  // Per-task series for the tasks with the most outcomes only: one per task of a large fleet
+  // would swamp the scraper (--metrics-tasks).
+  std::vector<Metrics::TaskSeries> top;
+  for (const TaskSummary& t : tasks) top.push_back({t.robot, t.task, t.outcomes, t.entries});
+  const std::size_t n = std::min(top.size(), limits_.metrics_tasks);
+  std::partial_sort(top.begin(), top.begin() + static_cast<std::ptrdiff_t>(n), top.end(),
+                    [](const Metrics::TaskSeries& a, const Metrics::TaskSeries& b) {
+                      return std::tie(b.outcomes, a.robot, a.task) <
+                             std::tie(a.outcomes, b.robot, b.task);
+                    });
+  top.resize(n);
+  Metrics::RenderTasks(top, &r.body);
+  r.body += Metrics::BuildInfo(kVersion, kCompiler);
+  AppendProcessMetrics(&r.body);
 }
 
 namespace {

@@ -1,5 +1,7 @@
 #include "server/import_session.h"
 
+#include <chrono>
+
 #include "server/service.h"
 
 namespace a3p::server {
@@ -84,6 +86,7 @@ StatusOr<ImportResult> ImportSession::Finish() {
   Service& s = *service_;
   RETURN_IF_ERROR(spool_.Rewind());
   std::lock_guard<std::mutex> l(s.store_mu_);
+  const auto t0 = std::chrono::steady_clock::now();
   RETURN_IF_ERROR(s.store_->Begin());
   Status st = OkStatus();
   for (ImportRow row; st.ok();) {
@@ -106,6 +109,8 @@ StatusOr<ImportResult> ImportSession::Finish() {
     s.store_->Rollback();
     return st;
   }
+  s.CountCommit(static_cast<std::size_t>(result_.accepted),
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   SwapIn();
   s.StoreEvents(events_);
   result_.tasks = static_cast<std::int64_t>(tasks_.size());

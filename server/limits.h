@@ -15,6 +15,8 @@ struct Limits {
   std::size_t max_import_line = 1 << 16;     // bytes of one import line
   std::size_t max_listed_rejections = 1000;  // rejected import rows listed in an answer
   std::size_t max_problem_errors = 100;      // field errors listed in one problem
+  std::size_t metrics_tasks =
+      20;  // tasks with series of their own in /metrics (most outcomes first)
 };
 
 }  // namespace a3p::server

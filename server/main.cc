@@ -89,6 +89,11 @@ std::map<std::string, CLI::Option*> Options(CLI::App& app, DaemonSettings& s) {
       app.add_option("--max-batch", s.http.limits.max_batch, "most outcomes or steps per request")
           ->check(CLI::PositiveNumber)
           ->capture_default_str();
+  by_key["metrics_tasks"] =
+      app.add_option("--metrics-tasks", s.http.limits.metrics_tasks,
+                     "tasks with series of their own in /metrics, most outcomes first (0: none)")
+          ->envname("A3P_METRICS_TASKS")
+          ->capture_default_str();
   by_key["durability"] =
       app.add_option("--durability", s.store.durability,
                      "normal: commits survive the process being killed; full: also power loss "

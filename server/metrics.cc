@@ -1,6 +1,7 @@
 #include "server/metrics.h"
 
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 
 namespace a3p::server {
@@ -9,13 +10,16 @@ namespace {
 const std::vector<double> kLatencyBounds{0.0001, 0.00025, 0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025,
                                          0.05,   0.1,     0.25,   0.5,   1,      2.5,   10};
 
-std::string Num(double v) {
+}  // namespace
+
+std::string MetricNumber(double v) {
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
+  for (int precision = 1; precision <= 17; ++precision) {
+    std::snprintf(buf, sizeof buf, "%.*g", precision, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
   return buf;
 }
-
-}  // namespace
 
 Histogram::Histogram(std::vector<double> bounds)
     : bounds_(std::move(bounds)), counts_(bounds_.size() + 1, 0) {}
@@ -35,11 +39,11 @@ void Histogram::Render(const std::string& name, const std::string& labels, std::
   std::uint64_t cum = 0;
   for (std::size_t i = 0; i < counts_.size(); ++i) {
     cum += counts_[i];
-    const std::string le = i < bounds_.size() ? Num(bounds_[i]) : "+Inf";
+    const std::string le = i < bounds_.size() ? MetricNumber(bounds_[i]) : "+Inf";
     *out += name + "_bucket{" + sep + "le=\"" + le + "\"} " + std::to_string(cum) + "\n";
   }
   const std::string braces = labels.empty() ? "" : "{" + labels + "}";
-  *out += name + "_sum" + braces + " " + Num(sum_) + "\n";
+  *out += name + "_sum" + braces + " " + MetricNumber(sum_) + "\n";
   *out += name + "_count" + braces + " " + std::to_string(count_) + "\n";
 }
 
@@ -95,7 +99,42 @@ std::string Metrics::Render(
     const bool counter = name.ends_with("_total");
     out +=
         "# HELP " + name + " " + help + "\n# TYPE " + name + (counter ? " counter\n" : " gauge\n");
-    out += name + " " + Num(value) + "\n";
+    out += name + " " + MetricNumber(value) + "\n";
+  }
+  return out;
+}
+
+void Metrics::RenderTasks(const std::vector<TaskSeries>& tasks, std::string* out) {
+  if (tasks.empty()) return;
+  auto series = [&](const char* name, const char* help, auto value) {
+    *out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " gauge\n";
+    for (const TaskSeries& t : tasks) {
+      *out += std::string(name) + "{robot=\"" + LabelValue(t.robot) + "\",task=\"" +
+              LabelValue(t.task) + "\"} " + MetricNumber(static_cast<double>(value(t))) + "\n";
+    }
+  };
+  series("a3p_task_outcomes", "Outcomes of the task (the --metrics-tasks with the most).",
+         [](const TaskSeries& t) { return t.outcomes; });
+  series("a3p_task_entries", "Counted outcome modes of the task's table.",
+         [](const TaskSeries& t) { return t.entries; });
+}
+
+std::string Metrics::BuildInfo(const std::string& version, const std::string& compiler) {
+  return "# HELP a3p_build_info The build of this a3pd (always 1).\n"
+         "# TYPE a3p_build_info gauge\n"
+         "a3p_build_info{version=\"" +
+         LabelValue(version) + "\",compiler=\"" + LabelValue(compiler) + "\"} 1\n";
+}
+
+std::string Metrics::LabelValue(const std::string& v) {
+  std::string out;
+  for (char c : v) {
+    if (c == '\\' || c == '"') out += '\\';
+    if (c == '\n') {
+      out += "\\n";
+      continue;
+    }
+    out += c;
   }
   return out;
 }

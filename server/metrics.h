@@ -1,5 +1,6 @@
 // Metrics in the Prometheus text format (version 0.0.4): request counts by route, method and
-// status, request latency, and the writer's commit latency and group size, as histograms.
+// status, request latency, and the writer's commit latency and group size, as histograms; the
+// bounded per-task series and the build's identity.
 //
 // Thread safety: safe for concurrent use.
 #pragma once
@@ -15,6 +16,10 @@
 #include <vector>
 
 namespace a3p::server {
+
+// The shortest text that reads back as `v` ("0.005", not "0.0050000000000000001"), as
+// Prometheus' own clients write values and bucket bounds: queries match le="0.005" literally.
+std::string MetricNumber(double v);
 
 class Histogram {
  public:
@@ -38,6 +43,18 @@ class Metrics {
   void Commit(double seconds, double rows);
   // Renders every series; `gauges` are name -> value pairs appended as they are.
   std::string Render(const std::vector<std::tuple<std::string, std::string, double>>& gauges) const;
+
+  struct TaskSeries {
+    std::string robot, task;
+    std::int64_t outcomes = 0, entries = 0;
+  };
+  // Appends a3p_task_outcomes and a3p_task_entries{robot,task} for `tasks` (the caller bounds
+  // them: a series per task of a large fleet would swamp the scraper).
+  static void RenderTasks(const std::vector<TaskSeries>& tasks, std::string* out);
+  // a3p_build_info{version,compiler} 1.
+  static std::string BuildInfo(const std::string& version, const std::string& compiler);
+  // A label value in the text format's escaping (backslash, quote, newline).
+  static std::string LabelValue(const std::string& v);
 
  private:
   mutable std::mutex mu_;

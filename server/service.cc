@@ -275,16 +275,18 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
     SnapshotIfDue(t);
   }
   StoreEvents(events);
-  {
-    std::lock_guard<std::mutex> sl(stats_mu_);
-    stats_.outcomes_ingested += static_cast<std::int64_t>(total);
-    ++stats_.commits;
-    if (stats_.commit_seconds.size() < 100000) {
-      stats_.commit_seconds.push_back(commit_s);
-      stats_.group_rows.push_back(static_cast<double>(total));
-    }
-  }
+  CountCommit(total, commit_s);
   for (std::size_t j = 0; j < jobs.size(); ++j) jobs[j]->done.set_value(std::move(results[j]));
+}
+
+void Service::CountCommit(std::size_t rows, double seconds) {
+  std::lock_guard<std::mutex> sl(stats_mu_);
+  stats_.outcomes_ingested += static_cast<std::int64_t>(rows);
+  ++stats_.commits;
+  if (stats_.commit_seconds.size() < 100000) {  // drained by every scrape
+    stats_.commit_seconds.push_back(seconds);
+    stats_.group_rows.push_back(static_cast<double>(rows));
+  }
 }
 
 // ---------------------------------------------------------------------------------------------

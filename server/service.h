@@ -149,6 +149,8 @@ class Service {
   // Appends derived events in their own transaction; a failure loses nothing a replay would not
   // make again. REQUIRES: store_mu_ held.
   void StoreEvents(const std::vector<storage::EventRecord>& events);
+  // A commit of `rows` new outcomes (a group of posts, or an import) for /metrics.
+  void CountCommit(std::size_t rows, double seconds);
   Status ReplayLog(TaskState& t, std::int64_t after);
   void Publish(std::shared_ptr<TaskState> t);
 

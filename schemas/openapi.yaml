@@ -379,8 +379,9 @@ paths:
       description: >-
         One outcome or a batch: the time an approach took in a state. Answered once durable (the
         whole batch committed, or none of it). Give each outcome a report_id and resend the same
-        body after a timeout: an outcome already stored is counted as a duplicate, never twice; a
-        report_id reused with a different outcome is refused (409).
+        body after a timeout: an outcome already stored is counted as a duplicate, never twice.
+        A report_id names one outcome of the task for ever: an id reused for another outcome is
+        counted as a duplicate too, so make ids unique (robot, episode, step).
       operationId: postV1RobotsRobotTasksTaskOutcomes
       requestBody:
         required: true

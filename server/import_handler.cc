@@ -59,6 +59,8 @@ class Importer {
   // One line of the body; false stops the stream.
   bool Line(std::string_view l) {
     ++line_no_;
+    // A UTF-8 byte order mark opens the CSV files Excel writes: not part of the first line.
+    if (line_no_ == 1 && l.starts_with("\xEF\xBB\xBF")) l.remove_prefix(3);
     if (!l.empty() && l.back() == '\r') l.remove_suffix(1);
     if (l.empty()) return true;
     if (csv_ && !layout_) {

@@ -17,7 +17,7 @@ add_test(NAME SchemaTest.OpenApiOperationsHaveTheirSchemas
          COMMAND node ${PROJECT_SOURCE_DIR}/tests/schema/validate.mjs --check-spec)
 set_tests_properties(SchemaTest.OpenApiOperationsHaveTheirSchemas PROPERTIES LABELS unit)
 
-a3p_add_test(clients_test SOURCES clients_test.cc LIBS a3p_daemon_harness a3p::client a3p::experiment
+a3p_add_test(clients_test SOURCES clients_test.cc cli_test.cc LIBS a3p_daemon_harness a3p::client a3p::experiment
              LABELS e2e)
 target_compile_definitions(clients_test PRIVATE A3P_CORRIDOR_PATH="$<TARGET_FILE:a3p-corridor>"
                            A3P_CLI_PATH="$<TARGET_FILE:a3p>")

@@ -30,6 +30,28 @@ TEST(ImportTest, CsvImportLearnsTheRowsAndDedupesReportIds) {
   EXPECT_EQ(again.json["duplicates"], 3000);
 }
 
+// Excel writes "CSV UTF-8" with a byte order mark; Windows loggers end lines with CRLF.
+TEST(ImportTest, AByteOrderMarkAndCrlfLinesAreRead) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string());
+  Api api(d.port());
+  const Response csv =
+      api.Post("/v1/import", "\xEF\xBB\xBFrobot,task,state,approach,duration\r\nr,t,S,a,1.5\r\n",
+               "text/csv");
+  ASSERT_EQ(csv.status, 200) << csv.body;
+  EXPECT_EQ(csv.json["accepted"], 1);
+  const Response nd = api.Post("/v1/import",
+                               "\xEF\xBB\xBF{\"robot\":\"r\",\"task\":\"t\",\"state\":\"S\","
+                               "\"approach\":\"a\",\"duration\":2}\r\n",
+                               "application/x-ndjson");
+  ASSERT_EQ(nd.status, 200) << nd.body;
+  EXPECT_EQ(nd.json["accepted"], 1);
+  // Only at the very start: a mark inside the file is data, and refused as such.
+  const Response inside = api.Post(
+      "/v1/import", "robot,task,state,approach,duration\n\xEF\xBB\xBFr,t,S,a,1.5\n", "text/csv");
+  EXPECT_EQ(inside.status, 400) << inside.body;
+}
+
 TEST(ImportTest, SkipModeTakesGoodRowsAndListsBadOnesByLine) {
   TempDir dir;
   Daemon d((dir.path() / "a3p.db").string());

@@ -18,9 +18,31 @@ using nlohmann::json;
 
 std::atomic<std::uint64_t> g_next_id{1};
 
-Status FromAnswer(const httplib::Result& r) {
-  if (!r) return UnavailableError("no answer from the daemon: " + httplib::to_string(r.error()));
+// What went wrong on the way, in words a person can act on.
+std::string TransportError(httplib::Error e) {
+  switch (e) {
+    case httplib::Error::Connection:
+      return "connection refused or no route (is a3pd running there? --server, A3P_SERVER)";
+    case httplib::Error::ConnectionTimeout:
+      return "connection timed out";
+    case httplib::Error::Read:
+      return "the connection closed before the answer";
+    case httplib::Error::Write:
+      return "the connection closed while sending";
+    case httplib::Error::SSLConnection:
+      return "TLS handshake failed (an http:// daemon, or a TLS version it refuses?)";
+    case httplib::Error::SSLServerVerification:
+      return "the daemon's certificate is not trusted (--ca-file, A3P_CA_FILE)";
+    default:
+      return httplib::to_string(e);
+  }
+}
+
+Status FromAnswer(const httplib::Result& r, const std::string& url,
+                  const std::function<void(int, const std::string&)>& on_problem) {
+  if (!r) return UnavailableError("cannot reach " + url + ": " + TransportError(r.error()));
   if (r->status >= 200 && r->status < 300) return OkStatus();
+  if (on_problem) on_problem(r->status, r->body);
   const json p = json::parse(r->body, nullptr, false);
   std::string msg = "HTTP " + std::to_string(r->status);
   std::string code;
@@ -137,6 +159,11 @@ struct Client::Impl {
     return *c;
   }
 
+  std::string Url() const { return scheme + "://" + host + ":" + std::to_string(port); }
+  Status Answer(const ClientOptions& o, const httplib::Result& r) const {
+    return FromAnswer(r, Url(), o.on_problem);
+  }
+
   // Runs `call` and retries transport failures when `retry` (answers, even errors, are final).
   httplib::Result Call(const ClientOptions& o, bool retry,
                        const std::function<httplib::Result(httplib::Client&)>& call) {
@@ -169,8 +196,8 @@ Client::Client(ClientOptions options)
 Client::~Client() = default;
 
 Status Client::Health() {
-  return FromAnswer(
-      impl_->Call(options_, true, [](httplib::Client& c) { return c.Get("/readyz"); }));
+  return impl_->Answer(
+      options_, impl_->Call(options_, true, [](httplib::Client& c) { return c.Get("/readyz"); }));
 }
 
 StatusOr<IngestAck> Client::Report(const std::string& robot, const std::string& task,
@@ -186,7 +213,7 @@ StatusOr<IngestAck> Client::Report(const std::string& robot, const std::string& 
   httplib::Result r = impl_->Call(options_, idempotent, [&](httplib::Client& c) {
     return c.Post(path.c_str(), body, "application/json");
   });
-  if (Status s = FromAnswer(r); !s.ok()) return s;
+  if (Status s = impl_->Answer(options_, r); !s.ok()) return s;
   return AckOf(json::parse(r->body, nullptr, false));
 }
 
@@ -208,22 +235,23 @@ StatusOr<IngestAck> Client::ReportEpisode(const std::string& robot, const std::s
   httplib::Result r = impl_->Call(options_, idempotent, [&](httplib::Client& c) {
     return c.Post(path.c_str(), body, "application/json");
   });
-  if (Status s = FromAnswer(r); !s.ok()) return s;
+  if (Status s = impl_->Answer(options_, r); !s.ok()) return s;
   return AckOf(json::parse(r->body, nullptr, false));
 }
 
 Status Client::PutDefinition(const std::string& robot, const std::string& task,
                              const std::string& definition_json) {
   const std::string path = "/v1/robots/" + robot + "/tasks/" + task;
-  return FromAnswer(impl_->Call(options_, true, [&](httplib::Client& c) {
+  return impl_->Answer(options_, impl_->Call(options_, true, [&](httplib::Client& c) {
     return c.Put(path.c_str(), definition_json, "application/json");
   }));
 }
 
 Status Client::DeleteTask(const std::string& robot, const std::string& task) {
   const std::string path = "/v1/robots/" + robot + "/tasks/" + task;
-  return FromAnswer(
-      impl_->Call(options_, true, [&](httplib::Client& c) { return c.Delete(path.c_str()); }));
+  return impl_->Answer(options_, impl_->Call(options_, true, [&](httplib::Client& c) {
+    return c.Delete(path.c_str());
+  }));
 }
 
 StatusOr<std::string> Client::CreateToken(const std::string& role, const std::string& name) {
@@ -232,7 +260,7 @@ StatusOr<std::string> Client::CreateToken(const std::string& role, const std::st
   httplib::Result r = impl_->Call(options_, false, [&](httplib::Client& c) {
     return c.Post("/v1/tokens", body, "application/json");
   });
-  if (Status s = FromAnswer(r); !s.ok()) return s;
+  if (Status s = impl_->Answer(options_, r); !s.ok()) return s;
   return r->body;
 }
 
@@ -240,14 +268,15 @@ StatusOr<std::string> Client::ListTokens() { return GetJson("/v1/tokens"); }
 
 Status Client::RevokeToken(const std::string& id) {
   const std::string path = "/v1/tokens/" + id;
-  return FromAnswer(
-      impl_->Call(options_, true, [&](httplib::Client& c) { return c.Delete(path.c_str()); }));
+  return impl_->Answer(options_, impl_->Call(options_, true, [&](httplib::Client& c) {
+    return c.Delete(path.c_str());
+  }));
 }
 
 StatusOr<std::string> Client::GetJson(const std::string& path) {
   httplib::Result r =
       impl_->Call(options_, true, [&](httplib::Client& c) { return c.Get(path.c_str()); });
-  if (Status s = FromAnswer(r); !s.ok()) return s;
+  if (Status s = impl_->Answer(options_, r); !s.ok()) return s;
   return r->body;
 }
 
@@ -371,23 +400,50 @@ StatusOr<ImportAnswer> Client::Import(
   auto in = std::make_shared<std::ifstream>(path, std::ios::binary);
   if (!*in) return NotFoundError("cannot open " + path);
   in->seekg(0, std::ios::end);
-  const auto size = static_cast<std::size_t>(in->tellg());
+  const auto size = static_cast<std::uint64_t>(in->tellg());
   in->seekg(0);
+  BodySource body{[in](char* buf, std::size_t n) {
+                    in->read(buf, static_cast<std::streamsize>(n));
+                    return static_cast<std::size_t>(in->gcount());
+                  },
+                  size};
+  return Import(std::move(body), content_type, mode, progress);
+}
+
+StatusOr<ImportAnswer> Client::Import(
+    BodySource body, const std::string& content_type, const std::string& mode,
+    const std::function<void(std::uint64_t, std::uint64_t)>& progress) {
   httplib::Client& c = impl_->Http(options_);
   c.set_read_timeout(3600, 0);
   c.set_write_timeout(3600, 0);
-  httplib::Result r =
-      c.Post(("/v1/import?mode=" + UrlEncode(mode)).c_str(), size,
-             [in, size, progress](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
-               std::vector<char> buf(std::min<std::size_t>(length, 1 << 16));
-               in->seekg(static_cast<std::streamoff>(offset));
-               in->read(buf.data(), static_cast<std::streamsize>(buf.size()));
-               sink.write(buf.data(), static_cast<std::size_t>(in->gcount()));
-               if (progress) progress(offset + static_cast<std::size_t>(in->gcount()), size);
-               return true;
-             },
-             content_type.c_str());
-  if (Status s = FromAnswer(r); !s.ok()) return s;
+  const std::string path = "/v1/import?mode=" + UrlEncode(mode);
+  const std::uint64_t total = body.size.value_or(0);
+  std::uint64_t sent = 0;
+  std::vector<char> buf(1 << 16);
+  // Sequential reads: httplib asks for the body in order, once (no retry of a stream).
+  auto next = [&](httplib::DataSink& sink) {
+    const std::size_t n = body.read(buf.data(), buf.size());
+    if (n == 0) return false;
+    sent += n;
+    if (progress) progress(sent, total);
+    return sink.write(buf.data(), n);
+  };
+  httplib::Result r = body.size ? c.Post(
+                                      path.c_str(), static_cast<std::size_t>(*body.size),
+                                      [&](std::size_t, std::size_t, httplib::DataSink& sink) {
+                                        if (!next(sink) && sent < total)
+                                          return false;  // the file shrank
+                                        return true;
+                                      },
+                                      content_type.c_str())
+                                : c.Post(
+                                      path.c_str(),
+                                      [&](std::size_t, httplib::DataSink& sink) {
+                                        if (!next(sink)) sink.done();
+                                        return true;
+                                      },
+                                      content_type.c_str());
+  if (Status s = impl_->Answer(options_, r); !s.ok()) return s;
   const json j = json::parse(r->body, nullptr, false);
   ImportAnswer a;
   a.rows = j.value("rows", 0);
@@ -399,6 +455,20 @@ StatusOr<ImportAnswer> Client::Import(
   }
   a.json = r->body;
   return a;
+}
+
+StatusOr<std::string> Client::Send(const std::string& method, const std::string& path,
+                                   const std::string& body, const std::string& content_type) {
+  // Only reads and deletes are retried: a write whose answer was lost may have been applied.
+  const bool retry = method == "GET" || method == "DELETE";
+  httplib::Result r = impl_->Call(options_, retry, [&](httplib::Client& c) {
+    if (method == "GET") return c.Get(path.c_str());
+    if (method == "DELETE") return c.Delete(path.c_str());
+    if (method == "PUT") return c.Put(path.c_str(), body, content_type.c_str());
+    return c.Post(path.c_str(), body, content_type.c_str());
+  });
+  if (Status s = impl_->Answer(options_, r); !s.ok()) return s;
+  return r->body;
 }
 
 }  // namespace a3p::client

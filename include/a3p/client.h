@@ -1,8 +1,9 @@
 // The a3p client library: the v1 HTTP API as typed calls, results as Status / StatusOr.
 //
-// Errors: a transport failure (no daemon, connection reset, timeout) is Unavailable; an answer of
-// the daemon's is mapped back from its problem+json `code` (InvalidArgument for 400, NotFound for
-// 404, ...), with the daemon's detail and first field error in the message.
+// Errors: a transport failure (no daemon, connection reset, timeout) is Unavailable, its message
+// naming the daemon's URL; an answer of the daemon's is mapped back from its problem+json `code`
+// (InvalidArgument for 400, NotFound for 404, ...), with the daemon's detail and first field error
+// in the message (options.on_problem sees the whole answer).
 //
 // Retries: a transport failure is retried (options.retries times, with backoff) only where a
 // retry cannot count anything twice: reads, and reports whose every outcome has a report id.
@@ -32,6 +33,17 @@ struct ClientOptions {
   double timeout_seconds = 10.0;
   int retries = 3;
   double backoff_seconds = 0.05;  // doubled after each retry
+  // Called with every answer that is not 2xx (its status and body, problem+json): the CLI's
+  // --json prints it as it is, and lists every field error the Status message sums up.
+  std::function<void(int status, const std::string& body)> on_problem;
+};
+
+// A request body streamed from anywhere (a file, stdin): `read` fills at most `n` bytes of `buf`
+// and returns how many, 0 at the end. With `size` the body is sent with a Content-Length (and
+// progress has a total); without, chunked.
+struct BodySource {
+  std::function<std::size_t(char* buf, std::size_t n)> read;
+  std::optional<std::uint64_t> size;
 };
 
 struct Outcome {
@@ -174,9 +186,18 @@ class Client {
                                   std::optional<std::pair<double, double>> uniforms = std::nullopt,
                                   std::optional<double> risk = std::nullopt);
   // Streams a CSV or NDJSON file to POST /v1/import; `progress(bytes_sent, total)`.
+  // `progress(sent, total)`: total is 0 when the size is unknown.
+  StatusOr<ImportAnswer> Import(
+      BodySource body, const std::string& content_type, const std::string& mode,
+      const std::function<void(std::uint64_t, std::uint64_t)>& progress = {});
+  // The file at `path`; NotFound when it cannot be opened.
   StatusOr<ImportAnswer> Import(
       const std::string& path, const std::string& content_type, const std::string& mode,
       const std::function<void(std::uint64_t, std::uint64_t)>& progress = {});
+  // Any request; the body of a 2xx answer as received (the CLI's commands).
+  StatusOr<std::string> Send(const std::string& method, const std::string& path,
+                             const std::string& body = "",
+                             const std::string& content_type = "application/json");
   // GET of any path; the body as received (the CLI's --json).
   StatusOr<std::string> GetJson(const std::string& path_and_query);
 

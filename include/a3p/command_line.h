@@ -1,20 +1,46 @@
 // The command-line conventions every a3p program shares, on CLI11: `--help` prints the usage
-// with each option's default (exit 0); a usage error prints the reason (exit 2).
+// with each option's default, per subcommand (exit 0); `--version` prints the program and its
+// version (exit 0); `--flag=value` and `--flag value` both work; a usage error — an unknown
+// command, a stray argument, a missing or bad value — prints the reason (exit 2).
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <cstdio>
 #include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "a3p/version.h"
 
 namespace a3p {
 
 inline constexpr int kUsageExit = 2;
 
 inline void ParseOrExit(CLI::App& app, int argc, char** argv) {
+  app.set_version_flag("--version", app.get_name() + " " + kVersion);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
     std::exit(app.exit(e));
+  } catch (const CLI::CallForAllHelp& e) {
+    std::exit(app.exit(e));
+  } catch (const CLI::CallForVersion& e) {
+    std::exit(app.exit(e));
   } catch (const CLI::ParseError& e) {
+    // CLI11 reads an unknown command as "a subcommand is required": say what was typed.
+    CLI::App* at = &app;  // the innermost command given (`a3p token frob`: token)
+    while (!at->get_subcommands().empty()) at = at->get_subcommands().front();
+    const std::vector<std::string> rest = app.remaining();
+    if (!at->get_subcommands({}).empty() && !rest.empty() && rest.front().rfind("-", 0) != 0) {
+      std::string known;
+      for (const CLI::App* sub : at->get_subcommands({})) {
+        known += (known.empty() ? "" : ", ") + sub->get_name();
+      }
+      std::fprintf(stderr, "%s: unknown command '%s' (commands: %s; --help explains them)\n",
+                   app.get_name().c_str(), rest.front().c_str(), known.c_str());
+      std::exit(kUsageExit);
+    }
+    std::fprintf(stderr, "%s: ", app.get_name().c_str());
     (void)app.exit(e);
     std::exit(kUsageExit);
   }

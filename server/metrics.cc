@@ -1,5 +1,6 @@
 #include "server/metrics.h"
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -14,6 +15,11 @@ const std::vector<double> kLatencyBounds{0.0001, 0.00025, 0.0005, 0.001, 0.0025,
 
 std::string MetricNumber(double v) {
   char buf[32];
+  // Whole numbers in full (6300, not 6.3e+03: %g's shortest form would use an exponent).
+  if (v == std::floor(v) && std::fabs(v) < 1e15) {
+    std::snprintf(buf, sizeof buf, "%.0f", v);
+    return buf;
+  }
   for (int precision = 1; precision <= 17; ++precision) {
     std::snprintf(buf, sizeof buf, "%.*g", precision, v);
     if (std::strtod(buf, nullptr) == v) break;

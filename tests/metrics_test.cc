@@ -59,6 +59,9 @@ TEST(MetricsTest, ImportsAndPostsAreCountedAndEverySeriesIsWellFormed) {
   EXPECT_NE(text.find("le=\"2.5\""), std::string::npos);
   EXPECT_EQ(std::regex_search(text, std::regex(R"(le="[0-9.]*[0-9]{9,}")")), false)
       << "a bucket bound printed with more digits than it has";
+  EXPECT_EQ(std::regex_search(text, std::regex(R"(\n[a-z_]+(\{[^}]*\})? [0-9.]+e\+)")), false)
+      << "a whole number printed with an exponent";
+  EXPECT_NE(text.find("\na3p_commit_batch_rows_bucket{le=\"16384\"} 2\n"), std::string::npos);
 
   // Per-task series: the three tasks with the most outcomes only (t4: 5, t3: 4, t0: 1 + 2).
   EXPECT_EQ(Value(text, R"(a3p_task_outcomes{robot="r",task="t4"})"), 5);

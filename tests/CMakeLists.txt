@@ -27,6 +27,10 @@ if(TARGET reproduce)  # A3P_BUILD_BENCH
   add_dependencies(clients_test reproduce)
 endif()
 
+# The Python client's pytest suite against this build's a3pd (scripts/check-python.sh).
+add_test(NAME Python.client COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-python.sh)
+set_tests_properties(Python.client PROPERTIES LABELS e2e ENVIRONMENT "A3P_DAEMON=$<TARGET_FILE:a3pd>")
+
 if(A3P_FUZZ)
   add_subdirectory(fuzz)
 endif()

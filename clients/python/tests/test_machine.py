@@ -1,0 +1,117 @@
+"""The Python TaskMachine against a real daemon: the corridor learned through it reaches the
+paper's policies; a daemon away costs no report; a robot process and the daemon both killed
+mid-run and restarted learn every step exactly once."""
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+import types
+
+import pytest
+
+import corridor  # examples/corridor.py
+from a3p import Client, LearningState, PlainState, ReportQueue, StepResult, TaskMachine
+
+EXAMPLE = os.path.join(os.path.dirname(corridor.__file__), "corridor.py")
+
+
+def test_the_corridor_learned_through_the_python_machine_reaches_the_papers_policies(daemon):
+    # The paper's experiment reaches its policies within 2,000 episodes; so must this.
+    assert corridor.main(["--server", daemon.url, "--episodes", "2000", "--seed", "7"]) == 0
+    c = Client(daemon.url)
+    assert c.policy("pr2-py", "corridor", 1.0)["policy"] == {"START": "tuck", "NAV_PACKED": "auto", "TASK": "auto"}
+    assert c.policy("pr2-py", "corridor", 0.0)["policy"] == {"START": "keep", "NAV_UNPACKED": "auto", "TASK": "auto"}
+    table = c.table("pr2-py", "corridor")
+    assert table["outcomes"] == 6000  # three steps an episode, each once
+
+
+def test_plain_states_timing_and_a_daemon_away(daemon, tmp_path):
+    c = Client(daemon.url, retries=0)
+    m = TaskMachine(c, "pr2", "fig2", str(tmp_path / "q.db"))
+    m.add(LearningState("NAV", {"auto": lambda: StepResult("done", 5.0), "tele": lambda: "done"},
+                        {"done": "REPORT"}), start=True)
+    m.add(PlainState("REPORT", lambda: time.sleep(0.01) or "done", {"done": None}))
+    trace = m.run(risk=0.5)
+    assert [s.state for s in trace.steps] == ["NAV", "REPORT"]
+    assert trace.steps[1].approach is None and trace.steps[1].duration >= 0.01
+    assert not any(s.fallback or s.queued for s in trace.steps)
+    daemon.kill9()
+    away = m.run(risk=0.5)
+    assert away.steps[0].fallback and away.steps[0].approach == "auto"  # the default
+    assert all(s.queued for s in away.steps) and len(m.queue) == 2
+    daemon.start()
+    assert m.flush() and len(m.queue) == 0
+    assert c.table("pr2", "fig2")["outcomes"] == 2  # the learning steps (a plain state's time goes to NAV)
+
+
+def test_a_refused_report_does_not_block_the_queue(daemon):
+    q = ReportQueue()
+    c = Client(daemon.url)
+    q.put("pr2", "t", {"state": "S", "approach": "a", "duration": 1.0, "report_id": "ok-1"})
+    q.put("pr2", "t", {"state": "S", "approach": "a", "duration": -5.0, "report_id": "bad"})
+    q.put("pr2", "t", {"state": "S", "approach": "a", "duration": 2.0, "report_id": "ok-2"})
+    assert q.flush(c)
+    assert c.table("pr2", "t")["outcomes"] == 2
+    [(robot, task, outcome, reason)] = q.refused()
+    assert outcome["report_id"] == "bad" and "duration" in reason
+
+
+def _robot(daemon_url, queue, episodes, seed):
+    return subprocess.Popen([sys.executable, EXAMPLE, "--server", daemon_url, "--episodes", str(episodes),
+                             "--seed", str(seed), "--queue", queue, "--robot", "crash"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def test_killing_the_daemon_and_the_robot_mid_run_loses_nothing_and_counts_nothing_twice(daemon, tmp_path):
+    queue = str(tmp_path / "robot-queue.db")
+    # Round 1: the robot learns; the daemon is killed under it, the robot keeps running on its
+    # defaults and queueing, then is killed too, mid-episode.
+    robot = _robot(daemon.url, queue, 100000, 1)
+    time.sleep(1.5)
+    daemon.kill9()
+    time.sleep(0.5)
+    robot.send_signal(signal.SIGKILL)
+    robot.wait(10)
+    # Round 2: both come back; the robot sends what it left first, then learns on.
+    daemon.start()
+    robot = _robot(daemon.url, queue, 100000, 2)
+    time.sleep(1.0)
+    robot.send_signal(signal.SIGKILL)
+    robot.wait(10)
+    # Round 3: a run to the end, which delivers everything.
+    assert _robot(daemon.url, queue, 5, 3).wait(60) == 0
+    q = ReportQueue(queue)
+    assert len(q) == 0
+    queued = q.queued_total()
+    assert queued > 300, "the robot ran too little to test anything"
+    # A kill inside an episode cuts it: its last step waits for a successor that never came
+    # (the next process starts a new episode), so it is logged but not learned; the queue counts
+    # such episodes (a kill between two episodes cuts none). Everything else is learned, once.
+    cut = q.abandoned_total()
+    assert cut <= 2
+    learned = Client(daemon.url).table("crash", "corridor")["outcomes"]
+    assert learned == queued - cut, f"{queued} steps queued by the robot, {cut} cut, {learned} learned"
+
+
+def test_as_smach_states(daemon, monkeypatch):
+    # smach is ROS's: a stand-in with its State interface shows the wiring.
+    class State:
+        def __init__(self, outcomes):
+            self.outcomes = outcomes
+
+    monkeypatch.setitem(sys.modules, "smach", types.SimpleNamespace(State=State))
+    from a3p.smach_state import Episode
+
+    episode = Episode(Client(daemon.url), "pr2", "fig2", risk=0.1)
+    nav = episode.state(LearningState("START_NAV", {"NavTele": lambda: "NAV_COMPLETE",
+                                                    "NavAuto": lambda: StepResult("NAV_COMPLETE", 3.0)},
+                                      {"NAV_COMPLETE": "REPORT", "NAV_FAIL": None}))
+    report = episode.state(PlainState("REPORT", lambda: "done", {"done": None}))
+    assert sorted(nav.outcomes) == ["NAV_COMPLETE", "NAV_FAIL"]
+    for _ in range(10):  # SMACH runs the states; one episode each time
+        assert nav.execute(None) == "NAV_COMPLETE"
+        assert report.execute(None) == "done"
+    assert Client(daemon.url).table("pr2", "fig2")["outcomes"] == 10  # one learning step an episode

@@ -15,8 +15,10 @@ jsonSchemaDialect: https://json-schema.org/draft/2020-12/schema
 servers:
   - url: http://127.0.0.1:7433
     description: a3pd's default address (loopback)
+# A token once any exists, and always off loopback; a fresh daemon on loopback takes none.
 security:
   - bearer: []
+  - {}
 tags:
   - name: health
     description: Liveness, readiness, metrics and this description; no token needed.
@@ -486,8 +488,12 @@ paths:
         - name: explore
           in: query
           required: false
-          description: apply the exploration rule (true, false, 1 or 0)
-          schema: {type: boolean, default: false}
+          description: apply the exploration rule (true, false, 1 or 0; the daemon also takes any case of true and false)
+          schema:
+            anyOf:
+              - {type: boolean}
+              - {type: string, enum: ['1', '0']}
+            default: false
       responses:
         '200':
           description: The decision

@@ -23,12 +23,17 @@ for p in "${packages[@]}"; do
   fi
 done
 install_node_modules() {
-  # Ajv and friends for tests/schema, pinned by its package-lock.json.
-  local dir
-  dir="$(cd "$(dirname "$0")/.." && pwd)/tests/schema"
-  if [ ! -d "$dir/node_modules/ajv" ]; then
+  # Pinned by their package-lock.json: Ajv for tests/schema; redocly, spectral, prism,
+  # openapi-typescript and tsc for tests/api (scripts/check-api.sh).
+  local root
+  root="$(cd "$(dirname "$0")/.." && pwd)"
+  if [ ! -d "$root/tests/schema/node_modules/ajv" ]; then
     echo "setup: installing the schema checker's npm packages" >&2
-    (cd "$dir" && npm ci --no-audit --no-fund --silent >/dev/null)
+    (cd "$root/tests/schema" && npm ci --no-audit --no-fund --silent >/dev/null)
+  fi
+  if [ ! -d "$root/tests/api/node_modules/@stoplight/prism-cli" ]; then
+    echo "setup: installing the API tools' npm packages" >&2
+    (cd "$root/tests/api" && npm ci --no-audit --no-fund --silent >/dev/null)
   fi
 }
 

@@ -2,12 +2,12 @@
 # The API description as third-party tools use it (npm packages pinned by tests/api's lockfile):
 #   1. redocly lint and spectral lint, warnings failing, of schemas/openapi.yaml (many files)
 #      and of the bundled build/openapi.json a3pd serves;
-#   2. openapi-typescript: the generated types must be the committed clients/ts/src/api.d.ts,
-#      and the typed client must compile with tsc;
+#   2. openapi-typescript on a3pd's /v1/openapi.json: the types must be the committed
+#      clients/ts/src/api.d.ts, and the typed client must compile with tsc;
 #   3. prism proxy --errors in front of a real a3pd: the simulator, the CLI and the route suite
 #      (tests/api/routes.mjs, every route and error status) go through it; any answer that does
 #      not match the description fails.
-# Needs build/ (scripts/build.sh). Traffic stays on 127.0.0.1.
+# Needs a build: $A3P_BUILD_DIR, default build/ (scripts/build.sh). Traffic stays on 127.0.0.1.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
@@ -16,7 +16,8 @@ if [ ! -d "$api/node_modules/@stoplight/prism-cli" ]; then
   (cd "$api" && npm ci --no-audit --no-fund --silent >/dev/null)
 fi
 bin=$root/$api/node_modules/.bin
-bundle=$root/build/openapi.json
+build=${A3P_BUILD_DIR:-$root/build}
+bundle=$build/openapi.json
 [ -f "$bundle" ] || { echo "check-api: no $bundle (build first)" >&2; exit 1; }
 work=$(mktemp -d)
 pids=()
@@ -24,30 +25,39 @@ cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; rm -r
 trap cleanup EXIT
 
 echo "== lint"
-"$bin/redocly" lint --config "$api/redocly.yaml" schemas/openapi.yaml "$bundle" 2>&1 | grep -vE "^\s*$|Deprecation|Node.js 20|═|║" || true
-"$bin/redocly" lint --config "$api/redocly.yaml" schemas/openapi.yaml "$bundle" >/dev/null 2>&1
+if ! "$bin/redocly" lint --config "$api/redocly.yaml" schemas/openapi.yaml "$bundle" >"$work/redocly.log" 2>&1; then
+  cat "$work/redocly.log" >&2
+  exit 1
+fi
+grep -E "validated|valid" "$work/redocly.log"
 "$bin/spectral" lint -q -r "$api/.spectral.yaml" -F warn schemas/openapi.yaml "$bundle"
 echo "spectral: no warning or error"
 
+echo "== a3pd"
+free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
+"$build/bin/a3pd" --db "$work/a3p.db" --listen 127.0.0.1:0 --new-admin-token --no-request-log \
+  --max-body 1048576 --query-budget 1 >"$work/a3pd.out" 2>"$work/a3pd.err" &
+pids+=($!)
+for _ in $(seq 100); do grep -q "admin token" "$work/a3pd.out" 2>/dev/null && break; sleep 0.1; done
+daemon_port=$(sed -n 's/^listening on 127.0.0.1:\([0-9]*\).*/\1/p' "$work/a3pd.out")
+token=$(sed -n 's/^admin token[^:]*: //p' "$work/a3pd.out")
+[ -n "$daemon_port" ] && [ -n "$token" ] || { cat "$work/a3pd.out" "$work/a3pd.err" >&2; exit 1; }
 echo "== codegen"
-"$bin/openapi-typescript" "$bundle" -o "$work/api.d.ts" >/dev/null 2>&1
+# From the daemon, as a newcomer would: the served document is the bundle, and generates.
+node -e 'const [u, f] = process.argv.slice(1);
+  fetch(u).then((r) => r.text()).then((t) => {
+    if (t !== require("fs").readFileSync(f, "utf8")) { console.error(`${u} is not ${f}`); process.exit(1); }
+  });' "http://127.0.0.1:$daemon_port/v1/openapi.json" "$bundle"
+"$bin/openapi-typescript" "http://127.0.0.1:$daemon_port/v1/openapi.json" -o "$work/api.d.ts" >/dev/null 2>&1
 if ! diff -q "$work/api.d.ts" clients/ts/src/api.d.ts >/dev/null; then
   echo "clients/ts/src/api.d.ts is not what openapi-typescript makes of the description: regenerate it with" >&2
   echo "  $api/node_modules/.bin/openapi-typescript build/openapi.json -o clients/ts/src/api.d.ts" >&2
   exit 1
 fi
 "$bin/tsc" -p clients/ts/tsconfig.json
-echo "openapi-typescript types current; tsc compiled clients/ts"
+echo "openapi-typescript: types from /v1/openapi.json current; tsc compiled clients/ts"
 
 echo "== prism proxy --errors over real traffic"
-free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
-build/bin/a3pd --db "$work/a3p.db" --listen 127.0.0.1:0 --new-admin-token --no-request-log \
-  --max-body 4096 --query-budget 0.05 >"$work/a3pd.out" 2>"$work/a3pd.err" &
-pids+=($!)
-for _ in $(seq 100); do grep -q "admin token" "$work/a3pd.out" 2>/dev/null && break; sleep 0.1; done
-daemon_port=$(sed -n 's/^listening on 127.0.0.1:\([0-9]*\).*/\1/p' "$work/a3pd.out")
-token=$(sed -n 's/^admin token[^:]*: //p' "$work/a3pd.out")
-[ -n "$daemon_port" ] && [ -n "$token" ] || { cat "$work/a3pd.out" "$work/a3pd.err" >&2; exit 1; }
 prism_port=$(free_port)
 "$bin/prism" proxy "$bundle" "http://127.0.0.1:$daemon_port" --errors --host 127.0.0.1 \
   --port "$prism_port" >"$work/prism.log" 2>&1 &
@@ -57,9 +67,9 @@ grep -q "Prism is listening" "$work/prism.log" || { cat "$work/prism.log" >&2; e
 proxy="http://127.0.0.1:$prism_port"
 export A3P_TOKEN=$token
 
-build/bin/a3p-corridor --server "$proxy" --robot sim --episodes 200 --quiet >/dev/null
+"$build/bin/a3p-corridor" --server "$proxy" --robot sim --episodes 200 --quiet >/dev/null
 node "$api/routes.mjs" "$proxy" "http://127.0.0.1:$daemon_port" "$token"
-cli="build/bin/a3p --server $proxy"
+cli="$build/bin/a3p --server $proxy"
 for args in "robots" "summary" "table --robot sim --task corridor" "history --robot sim --task corridor" \
     "decision --robot sim --task corridor --state START --risk 0" \
     "decision --robot sim --task corridor --state START --risk 1 --explore" \

@@ -30,7 +30,8 @@ endif()
 # The description as redocly, spectral, openapi-typescript + tsc and prism use it, over real
 # traffic (scripts/check-api.sh).
 add_test(NAME Api.thirdPartyTools COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-api.sh)
-set_tests_properties(Api.thirdPartyTools PROPERTIES LABELS e2e)
+set_tests_properties(Api.thirdPartyTools PROPERTIES LABELS e2e
+                     ENVIRONMENT "A3P_BUILD_DIR=${CMAKE_BINARY_DIR}")
 
 # The Python client's pytest suite against this build's a3pd (scripts/check-python.sh).
 add_test(NAME Python.client COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-python.sh)

@@ -59,6 +59,23 @@ const reader = (await send(daemon, { method: 'POST', path: '/v1/tokens', body: J
 const robot3 = (await send(daemon, { method: 'POST', path: '/v1/tokens', body: JSON.stringify({ role: 'robot:pr3', name: 'pr3' }) })).json;
 
 const outcome = (state, approach, duration, extra = {}) => ({ state, approach, duration, ...extra });
+
+// A task whose risk curve outlives any budget: a cycle of 200 states (G_i -a-> G_i+1, G_i -b->
+// G_i-1), set up on the daemon directly. Its 1,001-point curve takes far longer than the
+// daemon's --query-budget of 1 s here, while every other question takes milliseconds.
+{
+  const g = (i) => `G${1000 + i}`;
+  const cycle = [];
+  for (let i = 0; i < 200; i++) {
+    for (let k = 0; k < 5; k++) {
+      cycle.push(outcome(g(i), 'a', 10 + 0.1 * k, i + 1 < 200 ? { next_state: g(i + 1) } : { end: true }));
+      cycle.push(outcome(g(i), 'b', 5 + 0.1 * k, { next_state: g(Math.max(0, i - 1)) }));
+    }
+  }
+  const r = await send(daemon, { method: 'POST', path: '/v1/robots/pr2/tasks/cycle/outcomes', body: JSON.stringify({ outcomes: cycle }) });
+  if (r.status !== 200) throw new Error(`the cycle was not stored: ${r.text}`);
+  await send(daemon, { method: 'PUT', path: '/v1/robots/pr2/tasks/cycle', body: JSON.stringify({ start: g(0) }) });
+}
 const post = (path, body, extra = {}) => ({ method: 'POST', path, body: JSON.stringify(body), ...extra });
 
 // Health and description.
@@ -119,11 +136,9 @@ await check('404 no such task', { path: '/v1/robots/pr2/tasks/nothing/table' }, 
 await check('404 no outcomes in that state', { path: `${task}/decision?state=NOWHERE&risk=1` }, 404);
 await check('404 no such token', { method: 'DELETE', path: '/v1/tokens/000000000000' }, 404);
 await check('409 a policy before any outcome', { path: '/v1/robots/pr2/tasks/empty/policy?risk=1' }, 409);
-await check('413 a body over --max-body', post(`${task}/outcomes`, { outcomes: Array.from({ length: 200 }, (_, i) => outcome('START', 'tuck', 20 + i / 1000)) }), 413);
+await check('413 a body over --max-body (1 MiB here)', post(`${task}/outcomes`, { outcomes: Array.from({ length: 9000 }, (_, i) => outcome('START', 'tuck', 20 + i / 1000, { report_id: `big-${i}-${'x'.repeat(64)}` })) }), 413);
 await check('415 not JSON', { method: 'POST', path: `${task}/outcomes`, type: 'text/plain', body: '{"state":"S","approach":"a","duration":1}' }, 415);
-// The simulator's corridor (run before this suite): its 1,001-point curve takes ~0.14 s, over
-// the daemon's --query-budget 0.05 s here, while one decision takes ~2 ms.
-await check('503 over the query budget', { path: '/v1/robots/sim/tasks/corridor/risk-curve?steps=1001' }, 503);
+await check('503 over the query budget', { path: '/v1/robots/pr2/tasks/cycle/risk-curve?steps=1001' }, 503);
 
 // Deletes last.
 await check('a token revoked', { method: 'DELETE', path: `/v1/tokens/${robot3.id}` }, 204);

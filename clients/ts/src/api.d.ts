@@ -557,7 +557,7 @@ export interface components {
             before: components["schemas"]["Regime"];
             after: components["schemas"]["Regime"];
         };
-        /** @description seconds */
+        /** @description seconds, from a microsecond (shorter is a clock glitch or a denormal) to 10^7 */
         Duration: number;
         /** POST /v1/robots/{r}/tasks/{t}/episodes */
         EpisodeRequest: {

@@ -278,7 +278,10 @@ struct HttpServer::Impl {
         "{\"ts\":\"%s\",\"method\":\"%s\",\"route\":\"%s\",\"status\":%d,"
         "\"ms\":%.3f,\"bytes_in\":%zu,\"bytes_out\":%zu,\"remote\":\"%s\"}\n",
         wire::Rfc3339(SystemNowMs()).c_str(), req.method.c_str(), t_route, res.status, secs * 1e3,
-        std::max(t_bytes_in, Transport::BodyBytes()), res.body.size(), req.remote_addr.c_str());
+        // The body as the handler read it (chunked framing removed); for a body refused before
+        // it was read, what came off the wire (the lingering close drains it).
+        t_bytes_in > 0 ? t_bytes_in : Transport::BodyBytes(), res.body.size(),
+        req.remote_addr.c_str());
     if (n > 0)
       std::fwrite(line, 1, static_cast<std::size_t>(std::min<int>(n, sizeof line - 1)), stderr);
   }

@@ -5,12 +5,17 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "a3p/version.h"
 #include "tests/daemon.h"
@@ -94,6 +99,45 @@ TEST(MetricsTest, ImportsAndPostsAreCountedAndEverySeriesIsWellFormed) {
   ASSERT_NE(WEXITSTATUS(status), 127) << "promtool is missing: scripts/setup.sh installs it";
   EXPECT_EQ(status, 0) << out;
   EXPECT_EQ(out, "") << out;
+}
+
+// The access log (stderr, one JSON line per request): bytes_in is the body as received, sized
+// or chunked.
+TEST(MetricsTest, TheAccessLogCountsEveryBodyByte) {
+  TempDir dir;
+  const std::string db = (dir.path() / "a3p.db").string();
+  Daemon d(db);
+  Api api(d.port());
+  const std::string post = R"({"state":"S","approach":"a","duration":2.5})";
+  ASSERT_EQ(api.Post("/v1/robots/r/tasks/t/outcomes", post).status, 200);
+  const std::string csv = Csv(3);
+  std::size_t sent = 0;
+  const httplib::Result chunked = api.raw().Post(
+      "/v1/import",
+      [&](std::size_t, httplib::DataSink& sink) {
+        const std::size_t n = std::min<std::size_t>(7, csv.size() - sent);  // small chunks
+        sink.write(csv.data() + sent, n);
+        sent += n;
+        if (sent == csv.size()) sink.done();
+        return true;
+      },
+      "text/csv");
+  ASSERT_TRUE(chunked);
+  ASSERT_EQ(chunked->status, 200) << chunked->body;
+  std::vector<nlohmann::json> lines;
+  for (int i = 0; i < 100 && lines.size() < 2; ++i) {  // the line follows the answer
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    lines.clear();
+    std::ifstream log(db + ".log");
+    for (std::string l; std::getline(log, l);) {
+      const nlohmann::json j = nlohmann::json::parse(l, nullptr, false);
+      if (j.is_object() && j.value("method", "") == "POST") lines.push_back(j);
+    }
+  }
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(lines[0]["bytes_in"], post.size());
+  EXPECT_EQ(lines[1]["route"], "/v1/import");
+  EXPECT_EQ(lines[1]["bytes_in"], csv.size());
 }
 
 TEST(MetricsTest, NoPerTaskSeriesWithMetricsTasksZero) {

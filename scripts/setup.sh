@@ -9,7 +9,7 @@ packages=(
   libboost-dev libeigen3-dev nlohmann-json3-dev
   libsqlite3-dev libcpp-httplib-dev libcli11-dev libssl-dev openssl libyaml-cpp-dev
   clang clang-format libclang-rt-14-dev
-  gnuplot-nox prometheus python3-pytest python3-venv
+  gnuplot-nox prometheus python3-pytest python3-venv python3-mypy
 )
 
 # The schema checks of the integration tests run Ajv on Node.js; Debian's nodejs will do when the

@@ -1,16 +1,14 @@
 """The Python TaskMachine against a real daemon: the corridor learned through it reaches the
 paper's policies; a daemon away costs no report; a robot process and the daemon both killed
 mid-run and restarted learn every step exactly once."""
-import json
 import os
-import random
 import signal
+import sqlite3
 import subprocess
 import sys
 import time
 import types
 
-import pytest
 
 import corridor  # examples/corridor.py
 from a3p import Client, LearningState, PlainState, ReportQueue, StepResult, TaskMachine
@@ -65,20 +63,41 @@ def _robot(daemon_url, queue, episodes, seed):
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
+def _queued(queue):
+    """Steps the robot process has queued so far (read-only: it is writing the file)."""
+    if not os.path.exists(queue):
+        return 0
+    db = sqlite3.connect(f"file:{queue}?mode=ro", uri=True, timeout=5)
+    try:
+        row = db.execute("SELECT value FROM meta WHERE key = 'queued'").fetchone()
+        return int(row[0]) if row else 0
+    except sqlite3.OperationalError:  # the tables are not made yet
+        return 0
+    finally:
+        db.close()
+
+
+def _wait_for(queue, steps, seconds=60):
+    deadline = time.monotonic() + seconds
+    while _queued(queue) < steps:
+        assert time.monotonic() < deadline, f"the robot queued {_queued(queue)} of {steps} steps in {seconds} s"
+        time.sleep(0.02)
+
+
 def test_killing_the_daemon_and_the_robot_mid_run_loses_nothing_and_counts_nothing_twice(daemon, tmp_path):
     queue = str(tmp_path / "robot-queue.db")
     # Round 1: the robot learns; the daemon is killed under it, the robot keeps running on its
-    # defaults and queueing, then is killed too, mid-episode.
+    # defaults and queueing, then is killed too, mid-run.
     robot = _robot(daemon.url, queue, 100000, 1)
-    time.sleep(1.5)
+    _wait_for(queue, 150)
     daemon.kill9()
-    time.sleep(0.5)
+    _wait_for(queue, _queued(queue) + 30)
     robot.send_signal(signal.SIGKILL)
     robot.wait(10)
     # Round 2: both come back; the robot sends what it left first, then learns on.
     daemon.start()
     robot = _robot(daemon.url, queue, 100000, 2)
-    time.sleep(1.0)
+    _wait_for(queue, _queued(queue) + 150)
     robot.send_signal(signal.SIGKILL)
     robot.wait(10)
     # Round 3: a run to the end, which delivers everything.
@@ -86,7 +105,7 @@ def test_killing_the_daemon_and_the_robot_mid_run_loses_nothing_and_counts_nothi
     q = ReportQueue(queue)
     assert len(q) == 0
     queued = q.queued_total()
-    assert queued > 300, "the robot ran too little to test anything"
+    assert queued >= 330
     # A kill inside an episode cuts it: its last step waits for a successor that never came
     # (the next process starts a new episode), so it is logged but not learned; the queue counts
     # such episodes (a kill between two episodes cuts none). Everything else is learned, once.

@@ -121,7 +121,7 @@ class Client:
             if attempt:
                 time.sleep(delay)
                 delay *= 2
-            req = urllib.request.Request(url, data=body, method=method, headers=headers)  # type: ignore[arg-type]
+            req = urllib.request.Request(url, data=body, method=method, headers=headers)
             try:
                 with urllib.request.urlopen(req, timeout=timeout or self.timeout, context=self._ssl) as r:
                     data = r.read()

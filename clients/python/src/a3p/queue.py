@@ -13,7 +13,10 @@ from __future__ import annotations
 import json
 import sqlite3
 import time
-from typing import Dict, List, Tuple
+from typing import Any, Dict, List, Tuple
+
+# A row of the pending table: (seq, robot, task, outcome JSON).
+Row = Tuple[Any, ...]
 
 from .client import Client, ProblemError, Unreachable
 from .types import Outcome
@@ -138,7 +141,7 @@ class ReportQueue:
                 continue
             self._forget([r[0] for r in run])
 
-    def _send_one_by_one(self, client: Client, run: List[tuple]) -> bool:
+    def _send_one_by_one(self, client: Client, run: List[Row]) -> bool:
         for row in run:
             try:
                 client.report(row[1], row[2], [json.loads(row[3])])
@@ -152,7 +155,7 @@ class ReportQueue:
             self._forget([row[0]])
         return True
 
-    def _refuse(self, row: tuple, e: ProblemError) -> None:
+    def _refuse(self, row: Row, e: ProblemError) -> None:
         with self._db:
             self._db.execute("BEGIN")
             self._db.execute("INSERT INTO refused(seq, robot, task, outcome, reason) VALUES(?,?,?,?,?)",

@@ -46,7 +46,7 @@ class Episode:
 
     def state(self, spec: Union[LearningState, PlainState]) -> Any:
         """A smach.State that runs ``spec`` (raises ImportError when smach is missing)."""
-        import smach  # ROS's; imported here so the rest of a3p works without it
+        import smach  # type: ignore[import]  # ROS's; imported here so a3p works without it
 
         episode = self
 

@@ -9,7 +9,6 @@ import sys
 import time
 import types
 
-
 import corridor  # examples/corridor.py
 from a3p import Client, LearningState, PlainState, ReportQueue, StepResult, TaskMachine
 

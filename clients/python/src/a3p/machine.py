@@ -134,46 +134,59 @@ class TaskMachine:
         except A3PError:
             return state.default or names[0], True
 
+    def new_episode(self) -> str:
+        """Sends what an earlier run (or process) left, then names a new episode."""
+        self.queue.flush(self.client)
+        return f"ep-{self._run}-{self.queue.counter('episodes')}"
+
+    def step(self, state: Union[LearningState, PlainState], episode: str, index: int, risk: float,
+             explore: bool = True, greedy_q: bool = False,
+             uniforms: Optional[Callable[[], Tuple[float, float]]] = None,
+             last: bool = False) -> Tuple[Step, Optional[str]]:
+        """Runs step ``index`` of ``episode`` in ``state``: chooses the approach (a learning
+        state), acts, times it, queues its report (durable) and sends it. Returns the step and the
+        state it leads to (None: the end; ``last`` ends the episode anyway)."""
+        approach: Optional[str] = None
+        fallback = False
+        if isinstance(state, LearningState):
+            approach, fallback = self.choose(state, risk, explore, greedy_q, uniforms)
+            action = state.approaches.get(approach) or state.approaches[state.default or ""]
+        else:
+            action = state.action
+        t0 = time.monotonic()
+        result = action()
+        elapsed = time.monotonic() - t0
+        if not isinstance(result, StepResult):
+            result = StepResult("done" if result is None else str(result))
+        duration = result.duration if result.duration is not None else elapsed
+        if result.outcome not in state.transitions:
+            raise ValueError(f"state {state.name} has no transition for outcome {result.outcome!r}")
+        target = state.transitions[result.outcome]
+        outcome: Outcome = {"state": state.name, "duration": max(duration, MIN_DURATION),
+                            "episode": episode, "report_id": f"{episode}-{index}"}
+        if approach is not None:
+            outcome["approach"] = approach
+        if target is None or last:
+            outcome["end"] = True
+        self.queue.put(self.robot, self.task, outcome)  # durable before it is sent
+        delivered = self.queue.flush(self.client)
+        return Step(state.name, approach, result.outcome, duration, fallback, not delivered), \
+            (None if last else target)
+
     def run(self, risk: float = 0.0, explore: bool = True, greedy_q: bool = False,
             uniforms: Optional[Callable[[], Tuple[float, float]]] = None, max_steps: int = 1000) -> Trace:
         """Runs one episode from the start state and reports each step."""
         self.check()
-        self.queue.flush(self.client)  # what an earlier run (or process) left first
-        trace = Trace(episode=f"ep-{self._run}-{self.queue.counter('episodes')}")
+        trace = Trace(episode=self.new_episode())
         name: Optional[str] = self.start
         for index in range(max_steps):
             assert name is not None
-            state = self.states[name]
-            approach: Optional[str] = None
-            fallback = False
-            if isinstance(state, LearningState):
-                approach, fallback = self.choose(state, risk, explore, greedy_q, uniforms)
-                action = state.approaches.get(approach) or state.approaches[state.default or ""]
-            else:
-                action = state.action
-            t0 = time.monotonic()
-            result = action()
-            elapsed = time.monotonic() - t0
-            if not isinstance(result, StepResult):
-                result = StepResult("done" if result is None else str(result))
-            duration = result.duration if result.duration is not None else elapsed
-            if result.outcome not in state.transitions:
-                raise ValueError(f"state {name} has no transition for outcome {result.outcome!r}")
-            target = state.transitions[result.outcome]
-            end = target is None or index + 1 == max_steps
-            outcome: Outcome = {"state": name, "duration": max(duration, MIN_DURATION),
-                                "episode": trace.episode, "report_id": f"{trace.episode}-{index}"}
-            if approach is not None:
-                outcome["approach"] = approach
-            if end:
-                outcome["end"] = True
-            self.queue.put(self.robot, self.task, outcome)  # durable before it is sent
-            delivered = self.queue.flush(self.client)
-            trace.steps.append(Step(name, approach, result.outcome, duration, fallback, not delivered))
-            trace.total += duration
-            if end:
+            step, name = self.step(self.states[name], trace.episode, index, risk, explore, greedy_q,
+                                   uniforms, last=index + 1 == max_steps)
+            trace.steps.append(step)
+            trace.total += step.duration
+            if name is None:
                 break
-            name = target
         return trace
 
     def flush(self) -> bool:

@@ -22,11 +22,10 @@ reported through the episode's queue exactly as TaskMachine does.
 """
 from __future__ import annotations
 
-import time
 from typing import Any, Optional, Union
 
 from .client import Client
-from .machine import MIN_DURATION, LearningState, PlainState, StepResult, TaskMachine
+from .machine import LearningState, PlainState, TaskMachine
 from .queue import ReportQueue
 
 __all__ = ["Episode"]
@@ -61,31 +60,11 @@ class Episode:
 
     def step(self, spec: Union[LearningState, PlainState]) -> str:
         """Runs one state: choose (a learning state), act, time, report; its outcome label."""
-        m = self._machine
         if self.id is None:
-            m.queue.flush(m.client)
-            self.id = f"ep-{m._run}-{m.queue.counter('episodes')}"
+            self.id = self._machine.new_episode()
             self._index = 0
-        approach: Optional[str] = None
-        if isinstance(spec, LearningState):
-            approach, _ = m.choose(spec, self.risk, self.explore, greedy_q=False)
-            action = spec.approaches.get(approach) or spec.approaches[spec.default or ""]
-        else:
-            action = spec.action
-        t0 = time.monotonic()
-        result = action()
-        elapsed = time.monotonic() - t0
-        if not isinstance(result, StepResult):
-            result = StepResult("done" if result is None else str(result))
-        end = spec.transitions.get(result.outcome, None) is None
-        outcome = {"state": spec.name, "episode": self.id, "report_id": f"{self.id}-{self._index}",
-                   "duration": max(result.duration if result.duration is not None else elapsed, MIN_DURATION)}
-        if approach is not None:
-            outcome["approach"] = approach
-        if end:
-            outcome["end"] = True
-            self.id = None
+        step, target = self._machine.step(spec, self.id, self._index, self.risk, self.explore)
         self._index += 1
-        m.queue.put(m.robot, m.task, outcome)  # type: ignore[arg-type]
-        m.queue.flush(m.client)
-        return result.outcome
+        if target is None:
+            self.id = None  # the next state run begins a new episode
+        return step.outcome

@@ -35,7 +35,8 @@ set_tests_properties(Api.thirdPartyTools PROPERTIES LABELS e2e
 
 # The Python client's pytest suite against this build's a3pd (scripts/check-python.sh).
 add_test(NAME Python.client COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-python.sh)
-set_tests_properties(Python.client PROPERTIES LABELS e2e ENVIRONMENT "A3P_DAEMON=$<TARGET_FILE:a3pd>")
+set_tests_properties(Python.client PROPERTIES LABELS e2e
+                     ENVIRONMENT "A3P_DAEMON=$<TARGET_FILE:a3pd>;A3P_BUILD_DIR=${CMAKE_BINARY_DIR}")
 
 if(A3P_FUZZ)
   add_subdirectory(fuzz)

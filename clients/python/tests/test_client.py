@@ -2,6 +2,7 @@
 retries that count nothing twice, tokens."""
 import io
 import json
+import subprocess
 
 import pytest
 
@@ -99,3 +100,18 @@ def test_tokens_and_roles(make_daemon):
     admin.revoke_token(made["id"])
     with pytest.raises(ProblemError):
         robot.table("pr2", "t")
+
+
+def test_https_with_the_daemons_certificate(make_daemon, tmp_path):
+    cert, key = str(tmp_path / "cert.pem"), str(tmp_path / "key.pem")
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "2",
+                    "-subj", "/CN=127.0.0.1", "-addext", "subjectAltName=IP:127.0.0.1",
+                    "-keyout", key, "-out", cert], check=True, capture_output=True)
+    d = make_daemon("--tls-cert", cert, "--tls-key", key)
+    assert d.url.startswith("https://")
+    c = Client(d.url, ca_file=cert)
+    assert c.report("pr2", "t", [{"state": "S", "approach": "a", "duration": 1.0}])["accepted"] == 1
+    # Not trusting the certificate is no answer at all: it is never skipped.
+    with pytest.raises(Unreachable) as e:
+        Client(d.url, retries=0).table("pr2", "t")
+    assert "CERTIFICATE_VERIFY_FAILED" in str(e.value) or "certificate" in str(e.value).lower()

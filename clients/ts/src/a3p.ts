@@ -22,7 +22,8 @@ export class A3pClient {
   private async call<T>(method: string, path: string, query?: object, body?: unknown): Promise<T> {
     const params = new URLSearchParams();
     for (const [k, v] of Object.entries(query ?? {})) if (v !== undefined) params.set(k, String(v));
-    const url = `${this.base}${path}${params.size ? `?${params}` : ""}`;
+    const qs = params.toString(); // (URLSearchParams.size is missing in older browsers)
+    const url = `${this.base}${path}${qs ? `?${qs}` : ""}`;
     const headers: Record<string, string> = { Accept: "application/json" };
     if (this.token) headers.Authorization = `Bearer ${this.token}`;
     if (body !== undefined) headers["Content-Type"] = "application/json";

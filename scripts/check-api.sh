@@ -4,9 +4,10 @@
 #      and of the bundled build/openapi.json a3pd serves;
 #   2. openapi-typescript on a3pd's /v1/openapi.json: the types must be the committed
 #      clients/ts/src/api.d.ts, and the typed client must compile with tsc;
-#   3. prism proxy --errors in front of a real a3pd: the simulator, the CLI and the route suite
-#      (tests/api/routes.mjs, every route and error status) go through it; any answer that does
-#      not match the description fails.
+#   3. prism proxy --errors in front of a real a3pd: the simulator, the route suite
+#      (tests/api/routes.mjs, every route and error status), the compiled TypeScript client
+#      (tests/api/ts_client.mjs) and the CLI go through it; any answer that does not match the
+#      description fails.
 # Needs a build: $A3P_BUILD_DIR, default build/ (scripts/build.sh). Traffic stays on 127.0.0.1.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -69,6 +70,10 @@ export A3P_TOKEN=$token
 
 "$build/bin/a3p-corridor" --server "$proxy" --robot sim --episodes 200 --quiet >/dev/null
 node "$api/routes.mjs" "$proxy" "http://127.0.0.1:$daemon_port" "$token"
+# The typed TypeScript client, compiled, through the proxy too.
+mkdir -p "$work/ts" && echo '{"type": "module"}' >"$work/ts/package.json"
+"$bin/tsc" -p clients/ts/tsconfig.json --noEmit false --outDir "$work/ts"
+node "$api/ts_client.mjs" "$work/ts/a3p.js" "$proxy" "$token"
 cli="$build/bin/a3p --server $proxy"
 for args in "robots" "summary" "table --robot sim --task corridor" "history --robot sim --task corridor" \
     "decision --robot sim --task corridor --state START --risk 0" \

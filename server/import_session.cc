@@ -78,6 +78,16 @@ Status ImportSession::Insert(Task& task, storage::LogRow& row) {
                                    std::to_string(service_->options_.max_states_per_task) +
                                    ") states");
   }
+  if (row.approach) {
+    const auto it = task.staged->table->states().find(row.state);
+    if (it != task.staged->table->states().end() &&
+        it->second.size() > service_->options_.max_approaches_per_state) {
+      return FailedPreconditionError("state " + row.state + " of " + task.staged->robot + "/" +
+                                     task.staged->task + " would have more than " +
+                                     std::to_string(service_->options_.max_approaches_per_state) +
+                                     " approaches");
+    }
+  }
   ++result_.accepted;
   return OkStatus();
 }

@@ -122,6 +122,13 @@ TEST(BoundedWorkTest, ListingsArePagedAndSizesAreLimited) {
       R"({"outcomes":[{"state":"S2","approach":"a","duration":3},{"state":"S3","approach":"a","duration":3},{"state":"S4","approach":"a","duration":3}]})");
   EXPECT_EQ(states.status, 409) << states.body;
   EXPECT_EQ(api.Get("/v1/robots/r0/tasks/t0/table").json["outcomes"], 1);
+  // An import past 256 approaches in a state is refused whole, like a post.
+  std::string wide = "robot,task,state,approach,duration\n";
+  for (int a = 0; a < 257; ++a) wide += "r1,t0,S,a" + std::to_string(a) + ",3\n";
+  const Response imported = api.Post("/v1/import", wide, "text/csv");
+  EXPECT_EQ(imported.status, 409) << imported.body;
+  EXPECT_NE(imported.body.find("approaches"), std::string::npos) << imported.body;
+  EXPECT_EQ(api.Get("/v1/robots/r1/tasks/t0/table").json["outcomes"], 1);
   // Pages of 4 tasks: 15 tasks in 4 pages, in order, none twice.
   std::vector<std::string> seen;
   std::string cursor;

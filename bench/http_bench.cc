@@ -14,9 +14,7 @@
 //   startup      a3pd start-up time with --startup-outcomes logged outcomes
 //   tokens       decision and post with bearer tokens enforced, vs the same daemon build without
 #include <httplib.h>
-#include <signal.h>
 #include <sqlite3.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -33,134 +31,14 @@
 #include <vector>
 
 #include "a3p/command_line.h"
+#include "bench/load.h"
 #include "clients/sim/sampler.h"
 
 namespace {
 
+using namespace a3p::bench;
 using Clock = std::chrono::steady_clock;
 namespace fs = std::filesystem;
-
-struct Proc {
-  pid_t pid = -1;
-  int port = 0;
-};
-
-Proc Spawn(std::vector<std::string> args) {
-  int out[2];
-  if (::pipe(out) != 0) std::abort();
-  Proc p;
-  p.pid = ::fork();
-  if (p.pid == 0) {
-    ::dup2(out[1], STDOUT_FILENO);
-    FILE* null = std::fopen("/dev/null", "w");
-    ::dup2(fileno(null), STDERR_FILENO);
-    ::close(out[0]);
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    std::_Exit(127);
-  }
-  ::close(out[1]);
-  std::string line;
-  char c;
-  while (::read(out[0], &c, 1) == 1 && c != '\n') line += c;
-  ::close(out[0]);
-  const auto colon = line.rfind(':');
-  if (colon == std::string::npos) {
-    std::fprintf(stderr, "http_bench: %s did not start: %s\n", args[0].c_str(), line.c_str());
-    std::exit(1);
-  }
-  p.port = std::stoi(line.substr(colon + 1));
-  return p;
-}
-
-void Stop(Proc& p) {
-  if (p.pid <= 0) return;
-  ::kill(p.pid, SIGTERM);
-  int st;
-  ::waitpid(p.pid, &st, 0);
-  p.pid = -1;
-}
-
-long PeakRssKb(pid_t pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
-  }
-  return -1;
-}
-
-struct Load {
-  double seconds = 0;
-  long requests = 0;
-  long errors = 0;
-  double p50_ms = 0, p99_ms = 0;
-  double rate() const { return requests / seconds; }
-};
-
-// The bearer token the load clients send (the tokens scenario); empty: none.
-std::string g_token;
-
-// `conns` keep-alive connections for `seconds`, each sending request(i) in a loop.
-Load Run(int port, int conns, double seconds,
-         const std::function<httplib::Result(httplib::Client&, long)>& request) {
-  std::atomic<bool> stop{false};
-  std::vector<std::vector<float>> lat(static_cast<std::size_t>(conns));
-  std::vector<long> errs(static_cast<std::size_t>(conns), 0);
-  std::vector<std::thread> ts;
-  const auto t0 = Clock::now();
-  for (int c = 0; c < conns; ++c) {
-    ts.emplace_back([&, c] {
-      httplib::Client cli("127.0.0.1", port);
-      cli.set_keep_alive(true);
-      cli.set_tcp_nodelay(true);
-      cli.set_read_timeout(30, 0);
-      if (!g_token.empty()) cli.set_bearer_token_auth(g_token.c_str());
-      long i = static_cast<long>(c) << 32;
-      auto& l = lat[static_cast<std::size_t>(c)];
-      l.reserve(1 << 20);
-      while (!stop.load(std::memory_order_relaxed)) {
-        const auto a = Clock::now();
-        auto r = request(cli, i++);
-        const auto b = Clock::now();
-        if (!r || r->status != 200) {
-          ++errs[static_cast<std::size_t>(c)];
-          continue;
-        }
-        l.push_back(std::chrono::duration<float, std::milli>(b - a).count());
-      }
-    });
-  }
-  std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
-  stop = true;
-  for (auto& t : ts) t.join();
-  Load out;
-  out.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  std::vector<float> all;
-  for (auto& l : lat) all.insert(all.end(), l.begin(), l.end());
-  for (long e : errs) out.errors += e;
-  out.requests = static_cast<long>(all.size());
-  if (!all.empty()) {
-    std::sort(all.begin(), all.end());
-    out.p50_ms = all[all.size() / 2];
-    out.p99_ms = all[std::min(all.size() - 1, all.size() * 99 / 100)];
-  }
-  return out;
-}
-
-void Row(const char* name, const Load& l, const Load* base, const char* unit = "req/s",
-         double per_request = 1.0) {
-  std::printf("  %-34s %10.0f %-10s p50 %6.2f ms  p99 %6.2f ms  errors %ld", name,
-              l.rate() * per_request, unit, l.p50_ms, l.p99_ms, l.errors);
-  if (base != nullptr) {
-    std::printf("   | rate %.0f%% of minimal, p99 %.2fx", 100.0 * l.rate() / base->rate(),
-                base->p99_ms > 0 ? l.p99_ms / base->p99_ms : 0.0);
-  }
-  std::printf("\n");
-  std::fflush(stdout);
-}
 
 std::string OneOutcome(long i) {
   return R"({"state":"NAV_PACKED","approach":"auto","duration":)" +
@@ -178,11 +56,11 @@ std::string HundredOutcomes(long i) {
   return s + "]}";
 }
 
-void FeedCorridor(int port, int episodes) {
+void FeedCorridor(int port, int episodes, const std::string& token = "") {
   const auto d = *a3p::sim::LoadDomain(a3p::sim::BundledDomainPath("corridor"));
   a3p::sim::Sampler s(d, 1);
   httplib::Client cli("127.0.0.1", port);
-  if (!g_token.empty()) cli.set_bearer_token_auth(g_token.c_str());
+  if (!token.empty()) cli.set_bearer_token_auth(token.c_str());
   nlohmann::json batch = nlohmann::json::array();
   for (int e = 0; e < episodes; ++e) {
     for (const auto& st : s.Episode([&](int x) {
@@ -370,8 +248,7 @@ int main(int argc, char** argv) {
     Proc secured = Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db",
                           (dir / "secured.db").string(), "--no-request-log", "--admin-token-file",
                           (dir / "admin.token").string()});
-    g_token = token;
-    FeedCorridor(secured.port, 5000);
+    FeedCorridor(secured.port, 5000, token);
     const auto decision = [](httplib::Client& c, long) {
       return c.Get("/v1/robots/pr2/tasks/corridor/decision?state=START&risk=0");
     };
@@ -385,10 +262,8 @@ int main(int argc, char** argv) {
       double off_rate = 0, on_rate = 0, off_p99 = 0, on_p99 = 0;
       long errors = 0;
       for (int round = 0; round < 2; ++round) {  // off, on, off, on
-        g_token.clear();
         const Load off = Run(a3pd.port, 16, seconds / 2, request);
-        g_token = token;
-        const Load on = Run(secured.port, 16, seconds / 2, request);
+        const Load on = Run(secured.port, 16, seconds / 2, request, token);
         off_rate += off.rate() / 2;
         on_rate += on.rate() / 2;
         off_p99 = std::max(off_p99, off.p99_ms);
@@ -399,7 +274,6 @@ int main(int argc, char** argv) {
                   what, off_rate, off_p99, on_rate, on_p99, on_rate / off_rate,
                   errors ? "  (ERRORS)" : "");
     }
-    g_token.clear();
     Stop(secured);
   }
 

@@ -147,14 +147,15 @@ class Client:
 
     # -- reporting ------------------------------------------------------------------------------
 
-    def report(self, robot: str, task: str, outcomes: Sequence[Outcome]) -> IngestResult:
+    def report(self, robot: str, task: str, outcomes: Sequence[Outcome], retry: bool = True) -> IngestResult:
         """Reports outcomes (one batch, committed together). An outcome without a report_id gets
-        one, so that the report can be retried without counting anything twice."""
+        one, so that the report can be retried without counting anything twice. ``retry=False``:
+        one attempt (a ReportQueue is its own retry)."""
         batch = [dict(o) for o in outcomes]
         for o in batch:
             o.setdefault("report_id", uuid.uuid4().hex)
         body = json.dumps({"outcomes": batch}).encode()
-        return cast(IngestResult, self.request("POST", self._task(robot, task, "/outcomes"), body, retry=True))
+        return cast(IngestResult, self.request("POST", self._task(robot, task, "/outcomes"), body, retry=retry))
 
     def report_episode(self, robot: str, task: str, episode: str, steps: Sequence[Outcome]) -> IngestResult:
         """A whole episode, steps in order (their report ids default to ``episode:index``)."""
@@ -200,16 +201,17 @@ class Client:
     # -- deciding -------------------------------------------------------------------------------
 
     def decision(self, robot: str, task: str, state: str, risk: float,
-                 deadline: Optional[float] = None, explore: bool = False) -> Decision:
+                 deadline: Optional[float] = None, explore: bool = False, retry: bool = True) -> Decision:
         """The approach to take in ``state`` at risk level ``risk`` (0: avoid outliers, 1: fastest
         on average), with its figures and 95 % intervals; ``untried`` when exploration chose an
         approach nobody has tried (then no figures)."""
-        return cast(Decision, self.request("GET", self._task(robot, task, "/decision"), retry=True,
+        return cast(Decision, self.request("GET", self._task(robot, task, "/decision"), retry=retry,
                                            params={"state": state, "risk": risk, "deadline": deadline,
                                                    "explore": explore}))
 
     def explore(self, robot: str, task: str, state: str, approaches: Optional[Sequence[str]] = None,
-                risk: Optional[float] = None, uniforms: Optional[Sequence[float]] = None) -> ExploreAnswer:
+                risk: Optional[float] = None, uniforms: Optional[Sequence[float]] = None,
+                retry: bool = True) -> ExploreAnswer:
         """What a learning robot should run: the greedy approach (least Q, or the policy's at
         ``risk``) with the exploration rule applied."""
         params: Dict[str, Any] = {"state": state}
@@ -219,7 +221,8 @@ class Client:
             params.update(greedy="risk", risk=risk)
         if uniforms is not None:
             params.update(u1=repr(float(uniforms[0])), u2=repr(float(uniforms[1])))
-        return cast(ExploreAnswer, self.request("GET", self._task(robot, task, "/explore"), params=params, retry=True))
+        return cast(ExploreAnswer, self.request("GET", self._task(robot, task, "/explore"), params=params,
+                                                retry=retry))
 
     def policy(self, robot: str, task: str, risk: float, deadline: Optional[float] = None) -> Policy:
         return cast(Policy, self.request("GET", self._task(robot, task, "/policy"), retry=True,

@@ -120,13 +120,14 @@ class TaskMachine:
                uniforms: Optional[Callable[[], Tuple[float, float]]] = None) -> Tuple[str, bool]:
         """The approach to run in ``state`` and whether it is the fallback (daemon away)."""
         names = list(state.approaches)
+        # One attempt: a robot whose daemon is away takes its default at once, not after retries.
         try:
             if explore:
                 answer = self.client.explore(self.robot, self.task, state.name, names,
                                              risk=None if greedy_q else risk,
-                                             uniforms=uniforms() if uniforms else None)
+                                             uniforms=uniforms() if uniforms else None, retry=False)
                 return answer["approach"], False
-            return self.client.decision(self.robot, self.task, state.name, risk)["approach"], False
+            return self.client.decision(self.robot, self.task, state.name, risk, retry=False)["approach"], False
         except ProblemError as e:
             if e.status == 404 or e.status == 409:
                 return state.default or names[0], False  # nothing learned yet

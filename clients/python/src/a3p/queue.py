@@ -126,7 +126,7 @@ class ReportQueue:
             run = rows[:end]
             outcomes = [json.loads(r[3]) for r in run]
             try:
-                client.report(robot, task, outcomes)
+                client.report(robot, task, outcomes, retry=False)  # the queue is the retry
             except Unreachable:
                 return False
             except ProblemError as e:
@@ -144,7 +144,7 @@ class ReportQueue:
     def _send_one_by_one(self, client: Client, run: List[Row]) -> bool:
         for row in run:
             try:
-                client.report(row[1], row[2], [json.loads(row[3])])
+                client.report(row[1], row[2], [json.loads(row[3])], retry=False)
             except Unreachable:
                 return False
             except ProblemError as e:

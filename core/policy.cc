@@ -267,6 +267,13 @@ PolicyResult BestPolicy(const TaskModel& model, int from, double risk,
     search.CoordinateDescent(first);
     search.best.method = "coordinate-descent";
   }
+  if (search.best.policy.empty()) {
+    // Cancelled before a single policy was evaluated: an empty answer the caller discards.
+    search.best.policy.assign(model.states.size(), -1);
+    search.best.figures.expected_time = search.best.figures.var = search.best.figures.cvar =
+        std::numeric_limits<double>::infinity();
+    return std::move(search.best);
+  }
   search.best.policy = Reachable(model, search.best.policy, from);
   search.best.intervals = Intervals(model, search.best.policy, from, search.best.distribution,
                                     search.best.figures, risk);

@@ -163,3 +163,25 @@ TEST(PolicyTest, ASearchStopsWhenCancelled) {
 
 }  // namespace
 }  // namespace a3p::core
+
+namespace a3p::core {
+namespace {
+
+// A search cancelled before it evaluated any policy (a query's budget already spent) answers
+// an empty policy with infinite figures, which the caller discards; it used to read past an
+// empty policy.
+TEST(PolicyTest, ASearchCancelledAtOnceAnswersNothingAndDoesNotCrash) {
+  const TaskModel m = TwoWay();
+  PolicyOptions o;
+  o.propagation.cancelled = [] { return true; };
+  const PolicyResult r = BestPolicy(m, 0, 0.5, std::nullopt, -1, o);
+  EXPECT_EQ(r.policy, Policy(m.states.size(), -1));
+  EXPECT_TRUE(std::isinf(r.figures.expected_time));
+  const DecisionResult d = Decide(m, 0, 0.5, std::nullopt, o);
+  EXPECT_LE(d.alternatives.size(), m.states[0].approaches.size());
+  const RiskCurve c = ComputeRiskCurve(m, 5, std::nullopt, o);
+  EXPECT_LE(c.points.size(), 5u);
+}
+
+}  // namespace
+}  // namespace a3p::core

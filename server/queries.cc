@@ -19,6 +19,8 @@ StatusOr<DecisionAnswer> Decide(Service& service, const std::string& robot, cons
   d.deadline = q.deadline;
   d.result = core::Decide(d.model, s, q.risk, q.deadline, q.policy);
   d.chosen = d.result.approach;
+  // Cancelled (the query's budget ran out) before any approach was weighed: nothing to answer.
+  if (d.chosen < 0) return UnavailableError("the decision was given up");
   const auto& approaches = d.model.states[static_cast<std::size_t>(s)].approaches;
   if (q.explore) {
     const std::pair<double, double> u = service.Uniforms();
@@ -52,6 +54,7 @@ StatusOr<ExploreAnswer> Explore(Service& service, const std::string& robot, cons
     const int s = model.ok() ? model->Index(q.state) : -1;
     if (s >= 0 && !model->states[static_cast<std::size_t>(s)].approaches.empty()) {
       const core::DecisionResult d = core::Decide(*model, s, *q.risk, std::nullopt, q.policy);
+      if (d.approach < 0) return UnavailableError("the decision was given up");  // cancelled
       risk_choice = model->states[static_cast<std::size_t>(s)]
                         .approaches[static_cast<std::size_t>(d.approach)]
                         .name;

@@ -5,6 +5,8 @@ project(a3p VERSION 0.1.0 LANGUAGES CXX)
 option(A3P_WERROR "Treat compiler warnings as errors" OFF)
 option(A3P_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(A3P_BUILD_BENCH "Build bench/ (reproduction and micro-benchmarks)" ON)
+# The web page a3pd serves at / (clients/dashboard): needs Node.js and npm at build time.
+option(A3P_DASHBOARD "Build and embed the dashboard (clients/dashboard; needs npm)" ON)
 # The repository checks run as tests: clang-format drift, include layering, every option
 # combination configuring, and (A3P_CLANG_CHECK) a second, clang build of everything.
 option(A3P_UNITY "Build the server's files in batches (faster; see server/CMakeLists.txt)" ON)
@@ -34,6 +36,9 @@ find_package(CLI11 2.1 REQUIRED CONFIG)
 # TLS for a3pd (server/transport.cc) and token hashing: Debian's OpenSSL 3, which cpp-httplib
 # is built against already.
 find_package(OpenSSL 3 REQUIRED)
+# a3pd compresses answers itself with zlib (server/browser.h): cpp-httplib's own compression is
+# brotli at its slowest setting.
+find_package(ZLIB REQUIRED)
 # Debian's cpp-httplib is a split build: its implementation is in libcpp-httplib.so, so compile
 # with its pkg-config flags or the ABI differs silently. One imported target for every layer.
 find_package(PkgConfig REQUIRED)

@@ -7,7 +7,8 @@
 FROM debian:12 AS build
 RUN apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
       build-essential cmake pkg-config libboost-dev libeigen3-dev nlohmann-json3-dev \
-      libsqlite3-dev libcpp-httplib-dev libcli11-dev libssl-dev libyaml-cpp-dev libgtest-dev libbenchmark-dev \
+      libsqlite3-dev libcpp-httplib-dev libcli11-dev libssl-dev libyaml-cpp-dev zlib1g-dev libgtest-dev libbenchmark-dev \
+      nodejs npm \
     && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
@@ -26,5 +27,7 @@ VOLUME /data
 EXPOSE 7433
 ENV A3P_LISTEN=0.0.0.0:7433 A3P_DB=/data/a3p.db A3P_DOMAINS=/usr/local/share/a3p/domains
 HEALTHCHECK --interval=10s --timeout=3s CMD curl -fsS http://127.0.0.1:7433/readyz || exit 1
+# The dashboard (clients/dashboard) is bundled by npm's esbuild at build time (nodejs, npm above)
+# and embedded in a3pd; nothing of it is fetched at run time.
 # SIGTERM (docker stop) stops a3pd cleanly: in-flight requests finish, snapshots are written.
 ENTRYPOINT ["/usr/local/bin/a3pd"]

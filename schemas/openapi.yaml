@@ -633,8 +633,22 @@ paths:
     get:
       tags: [tasks]
       summary: The task's learning over time
-      description: Points of (time, outcomes, entries) since the daemon started, for dashboards.
+      description: >-
+        What a dashboard draws of the task's learning, from its whole log: points sampled every
+        `stride` outcomes (at most 128; the stride doubles as the log grows), each with the
+        counters, every pair's counted modes and Q, and the risk-optimal policy at r = 0, 0.5
+        and 1; the events (modes made, merged, split, retired; drift; new definitions); and each
+        pair's newest 256 durations. `since`, `limit` and `cursor` page the points.
       operationId: getV1RobotsRobotTasksTaskHistory
+      parameters:
+        - name: since
+          in: query
+          required: false
+          description: only points and events at or after this time
+          schema: {$ref: 'common.json#/$defs/timestamp'}
+          example: '2026-12-16T10:00:00Z'
+        - $ref: '#/components/parameters/limit'
+        - {name: cursor, in: query, required: false, description: the next_cursor of the page before, schema: {type: string, pattern: '^[0-9]{1,16}$'}}
       responses:
         '200':
           description: The history
@@ -648,6 +662,68 @@ paths:
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
         '4XX': {$ref: '#/components/responses/Problem'}
+        '5XX': {$ref: '#/components/responses/Problem'}
+  /v1/tasks/{task}/fleet:
+    parameters:
+      - $ref: '#/components/parameters/task'
+    get:
+      tags: [tasks]
+      summary: One task over the fleet
+      description: >-
+        Every robot that has the task (in robot order, paged), with its counters, drift events,
+        and the risk-optimal policy from its start state at `risk` with its figures: what a
+        robot-vs-robot comparison draws, in one request. The policies share one query budget.
+      operationId: getV1TasksTaskFleet
+      parameters:
+        - name: risk
+          in: query
+          required: false
+          description: the risk level r in [0, 1]
+          schema: {type: number, minimum: 0, maximum: 1, default: 1}
+        - {name: limit, in: query, required: false, description: robots per page, schema: {type: integer, minimum: 1, maximum: 1000, default: 100}}
+        - $ref: '#/components/parameters/cursor'
+      responses:
+        '200':
+          description: The fleet's robots with the task
+          content:
+            application/json:
+              schema: {$ref: 'fleet.json'}
+              examples:
+                corridor: {$ref: 'examples/fleet.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+        '5XX': {$ref: '#/components/responses/Problem'}
+  /v1/events:
+    get:
+      tags: [tasks]
+      summary: Live changes (Server-Sent Events)
+      description: >-
+        A text/event-stream of what changes, as it is committed: `outcomes` (a task's new
+        outcomes: its counters after them), `table-event` (a mode made, merged, split or retired,
+        or a drift), `definition`, `deleted`; `reset` when changes were missed (the client then
+        reloads). Each frame's id resumes the stream (Last-Event-ID); a comment every 15 s keeps
+        idle proxies from closing it. At most --max-event-streams streams are open (503 beyond).
+      operationId: getV1Events
+      parameters:
+        - {name: robot, in: query, required: false, description: only this robot's changes, schema: {$ref: 'common.json#/$defs/id'}}
+        - {name: task, in: query, required: false, description: only this task's changes, schema: {$ref: 'common.json#/$defs/id'}}
+        - {name: Last-Event-ID, in: header, required: false, description: the id of the last frame seen, schema: {type: string, maxLength: 64}}
+      responses:
+        '200':
+          description: The stream; it ends when the client or the daemon closes it
+          content:
+            text/event-stream:
+              schema: {type: string}
+              example: "retry: 2000\n\nid: 1765879200000.7\nevent: outcomes\ndata: {\"robot\":\"pr2\",\"task\":\"corridor\",\"at\":\"2026-12-16T10:00:00.000Z\",\"outcomes\":601,\"entries\":17}\n\n"
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '4XX': {$ref: '#/components/responses/Problem'}
+        '503': {$ref: '#/components/responses/Unavailable'}
         '5XX': {$ref: '#/components/responses/Problem'}
   /v1/tokens:
     post:

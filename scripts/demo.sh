@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job: install what is missing, build, start a3pd on ./a3p.db, run the corridor simulator
-# against it (a robot learning the paper's corridor over HTTP), print what it learned, and leave
-# the daemon serving until Ctrl-C (when not on a terminal, it stops by itself after the demo).
+# against it (a robot learning the paper's corridor over HTTP), print what it learned and the
+# dashboard's address, and leave the daemon serving until Ctrl-C (when not on a terminal, it stops by itself after the demo).
 #   EPISODES=N scripts/demo.sh    (default 10000)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -28,6 +28,7 @@ echo "simulating $episodes corridor episodes of robot pr2 over HTTP..."
 "$bin/a3p-corridor" --server "$url" --robot pr2 --task corridor --episodes "$episodes"
 echo
 echo "the CLI asks the same daemon:  A3P_SERVER=$url $bin/a3p risk-curve --robot pr2 --task corridor"
+echo "the dashboard shows what pr2 learned:  $url/#/task/pr2/corridor   (fleet: $url/)"
 if [ -t 0 ] && [ -t 1 ]; then
   echo "a3pd keeps serving $url - Ctrl-C stops it."
   wait "$daemon" || true

@@ -7,9 +7,10 @@ packages=(
   build-essential cmake pkg-config git
   libgtest-dev libgmock-dev libbenchmark-dev
   libboost-dev libeigen3-dev nlohmann-json3-dev
-  libsqlite3-dev libcpp-httplib-dev libcli11-dev libssl-dev openssl libyaml-cpp-dev
+  libsqlite3-dev libcpp-httplib-dev libcli11-dev libssl-dev openssl libyaml-cpp-dev zlib1g-dev
   clang clang-format libclang-rt-14-dev
   gnuplot-nox prometheus python3-pytest python3-venv python3-mypy
+  chromium
 )
 
 # The schema checks of the integration tests run Ajv on Node.js; Debian's nodejs will do when the
@@ -24,7 +25,7 @@ for p in "${packages[@]}"; do
 done
 install_node_modules() {
   # Pinned by their package-lock.json: Ajv for tests/schema; redocly, spectral, prism,
-  # openapi-typescript and tsc for tests/api (scripts/check-api.sh).
+  # openapi-typescript and tsc for tests/api (scripts/check-api.sh); the dashboard's.
   local root
   root="$(cd "$(dirname "$0")/.." && pwd)"
   if [ ! -d "$root/tests/schema/node_modules/ajv" ]; then
@@ -34,6 +35,15 @@ install_node_modules() {
   if [ ! -d "$root/tests/api/node_modules/@stoplight/prism-cli" ]; then
     echo "setup: installing the API tools' npm packages" >&2
     (cd "$root/tests/api" && npm ci --no-audit --no-fund --silent >/dev/null)
+  fi
+  # esbuild, uPlot and tsc for the dashboard a3pd embeds; playwright-core for its browser test.
+  if [ ! -d "$root/clients/dashboard/node_modules/uplot" ]; then
+    echo "setup: installing the dashboard's npm packages" >&2
+    (cd "$root/clients/dashboard" && npm ci --no-audit --no-fund --silent >/dev/null)
+  fi
+  if [ ! -d "$root/tests/dashboard/node_modules/playwright-core" ]; then
+    echo "setup: installing the browser test's npm packages" >&2
+    (cd "$root/tests/dashboard" && npm ci --no-audit --no-fund --silent >/dev/null)
   fi
 }
 

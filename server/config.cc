@@ -70,6 +70,16 @@ std::optional<std::string> ApplyConfigFile(std::string_view text,
       e = positive(&s->service.max_states_per_task);
     } else if (k == "max_batch") {
       e = positive(&s->http.limits.max_batch);
+    } else if (k == "max_event_streams") {
+      e = positive(&s->http.limits.max_event_streams);
+    } else if (k == "cors_origin") {
+      if (!v.is_array()) return at + " must be an array of origins";
+      std::vector<std::string> origins;
+      for (const nlohmann::json& o : v) {
+        if (!o.is_string()) return at + " must be an array of origins";
+        origins.push_back(o.get<std::string>());
+      }
+      if (!given(k)) s->http.cors_origins = std::move(origins);
     } else if (k == "log_requests") {
       if (!v.is_boolean()) return at + " must be true or false";
       if (!given(k)) s->http.log_requests = v.get<bool>();
@@ -90,7 +100,24 @@ std::optional<std::string> CheckSettings(const DaemonSettings& s) {
     return "--durability is normal or full";
   if (s.http.transport.tls_cert.empty() != s.http.transport.tls_key.empty())
     return "--tls-cert and --tls-key go together";
+  for (const std::string& o : s.http.cors_origins) {
+    if (!ValidOrigin(o))
+      return "--cors-origin takes SCHEME://HOST[:PORT] (no path, no trailing /) or *, got '" + o +
+             "'";
+  }
   return std::nullopt;
+}
+
+bool ValidOrigin(std::string_view o) {
+  if (o == "*") return true;
+  const std::size_t scheme = o.find("://");
+  if (scheme == std::string_view::npos || scheme == 0) return false;
+  const std::string_view rest = o.substr(scheme + 3);
+  if (rest.empty()) return false;
+  for (const char c : rest) {
+    if (c == '/' || c == '?' || c == '#' || c == ' ' || c == '*') return false;
+  }
+  return true;
 }
 
 bool IsLoopback(const std::string& host) {

@@ -42,6 +42,9 @@ std::optional<std::string> ApplyConfigFile(std::string_view text,
 // Checks the merged settings; the reason when they are not valid.
 std::optional<std::string> CheckSettings(const DaemonSettings& s);
 
+// Whether `o` is an origin a browser sends (scheme://host[:port]) or "*".
+bool ValidOrigin(std::string_view o);
+
 // Whether HOST is a loopback address (127.0.0.0/8, ::1, localhost): only such a daemon may run
 // without a token.
 bool IsLoopback(const std::string& host);

@@ -6,6 +6,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -26,11 +27,17 @@ struct Request {
   BodyReader read_body;          // routes that stream their body only
   // A robot:ID token's robot: an import may carry rows of that robot only (server/auth.h).
   std::optional<std::string> robot_scope;
+  std::optional<std::string> last_event_id;  // the Last-Event-ID header (GET /v1/events)
   // True once the request should be given up: its time budget ran out, its client left, or
   // the daemon is stopping (server/http_server.cc). Long work asks it between steps.
   std::function<bool()> cancelled;
   bool Cancelled() const { return cancelled && cancelled(); }
 };
+
+// A streamed answer (GET /v1/events): writes frames with `write` until `stop` says the client
+// left or the daemon stops; `write` returns false once the connection failed.
+using StreamWriter = std::function<void(const std::function<bool(std::string_view)>& write,
+                                        const std::function<bool()>& stop)>;
 
 struct Reply {
   int status = 200;
@@ -39,6 +46,8 @@ struct Reply {
   bool close = false;     // the request's body was not read to its end: close the connection
   bool no_store = false;  // the answer is not a function of the task's version (random draws)
   std::vector<std::pair<std::string, std::string>> headers;
+  StreamWriter stream;  // set: the body is streamed (chunked) by it, `body` is unused
+  bool asset = false;   // one of the dashboard's fixed files (compressed once)
 
   void Problem(const server::Problem& p);
   void Error(const Status& s) { Problem(ProblemFrom(s)); }

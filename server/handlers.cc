@@ -50,6 +50,8 @@ void Handlers::MetricsText(Request&, Reply& r) {
        static_cast<double>(s.drift_events)},
       {"a3p_tasks", "Tasks held in memory.", static_cast<double>(tasks.size())},
       {"a3p_table_entries", "Counted outcome modes over all tables.", static_cast<double>(entries)},
+      {"a3p_event_streams", "Open GET /v1/events streams.",
+       static_cast<double>(streams_.load(std::memory_order_relaxed))},
   });
   // Per-task series for the tasks with the most outcomes only: one per task of a large fleet
   // would swamp the scraper (--metrics-tasks).
@@ -201,12 +203,6 @@ void Handlers::Ingest(Request& q, std::vector<StepIn> steps, Reply& r) {
 void Handlers::GetTable(Request& q, Reply& r) {
   const Status s = service_->WithTask(q.ids[0], q.ids[1],
                                       [&](const TaskState& t) { r.body = wire::EncodeTable(t); });
-  if (!s.ok()) r.Error(s);
-}
-
-void Handlers::GetHistory(Request& q, Reply& r) {
-  const Status s = service_->WithTask(q.ids[0], q.ids[1],
-                                      [&](const TaskState& t) { r.body = wire::EncodeHistory(t); });
   if (!s.ok()) r.Error(s);
 }
 

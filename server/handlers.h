@@ -3,8 +3,12 @@
 // streamed route, ready to read). Each reads its parameters (server/query_params.h), calls the
 // Service or the model queries (server/queries.h), and fills the Reply: its answer, or its
 // problem. Definitions: handlers.cc (health, listings, tasks, writes), model_handlers.cc
-// (decision, explore, policy, risk curve), import_handler.cc (the streamed import).
+// (decision, explore, policy, risk curve), import_handler.cc (the streamed import),
+// dashboard_handlers.cc (history, fleet view, the change stream).
 #pragma once
+
+#include <atomic>
+#include <string>
 
 #include "server/exchange.h"
 #include "server/limits.h"
@@ -19,7 +23,7 @@ class Handlers {
  public:
   // `auth` null: a daemon without tokens (the token routes answer 409).
   Handlers(Service* service, Metrics* metrics, const Limits& limits, Auth* auth = nullptr)
-      : service_(service), metrics_(metrics), limits_(limits), auth_(auth) {}
+      : service_(service), metrics_(metrics), limits_(limits), auth_(auth), run_(RunId()) {}
 
   void Healthz(Request& q, Reply& r);
   void Readyz(Request& q, Reply& r);
@@ -34,7 +38,10 @@ class Handlers {
   void PostOutcomes(Request& q, Reply& r);
   void PostEpisode(Request& q, Reply& r);
   void GetTable(Request& q, Reply& r);
+  // Dashboards (server/dashboard_handlers.cc).
   void GetHistory(Request& q, Reply& r);
+  void GetFleet(Request& q, Reply& r);
+  void Events(Request& q, Reply& r);
   void GetDecision(Request& q, Reply& r);
   void GetExplore(Request& q, Reply& r);
   void GetPolicy(Request& q, Reply& r);
@@ -47,10 +54,13 @@ class Handlers {
 
  private:
   void Ingest(Request& q, std::vector<StepIn> steps, Reply& r);
+  static std::string RunId();
   Service* service_;
   Metrics* metrics_;
   Limits limits_;
   Auth* auth_;
+  std::atomic<int> streams_{0};  // open GET /v1/events answers
+  std::string run_;              // this process's run id, in change ids (a restart is seen)
 };
 
 }  // namespace a3p::server

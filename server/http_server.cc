@@ -10,6 +10,7 @@
 
 #include "server/answer_cache.h"
 #include "server/auth.h"
+#include "server/browser.h"
 #include "server/handlers.h"
 #include "server/metrics.h"
 #include "server/routes.h"
@@ -58,12 +59,22 @@ std::string Join(const std::vector<std::string>& v, const char* sep) {
   return out;
 }
 
-void Send(Reply& r, httplib::Response& res) {
+// `stop`: when a streamed answer must end (the daemon stops or its client left).
+void Send(Reply& r, httplib::Response& res, std::function<bool()> stop = {}) {
   // A request whose body is still on the wire cannot be followed by another on this connection.
   if (r.close) res.set_header("Connection", "close");
   for (const auto& [k, v] : r.headers) res.set_header(k, v);
   res.status = r.status;
-  if (r.type.empty()) {
+  if (r.stream) {
+    res.set_chunked_content_provider(r.type, [stream = std::move(r.stream), stop = std::move(stop)](
+                                                 std::size_t, httplib::DataSink& sink) {
+      Transport::Streaming();
+      stream([&](std::string_view s) { return sink.write(s.data(), s.size()); },
+             [&] { return (stop && stop()) || Transport::ClientGone(); });
+      sink.done();
+      return true;
+    });
+  } else if (r.type.empty()) {
     res.body.clear();
   } else {
     res.set_content(std::move(r.body), r.type.c_str());
@@ -96,19 +107,42 @@ struct HttpServer::Impl {
                 const httplib::ContentReader* reader) {
     Reply reply;
     reply.close = reader != nullptr;  // until the body is read: a refusal leaves it on the wire
-    Request q;
-    const Route* route = nullptr;
-    if (std::optional<Problem> p = Admit(req, reader, &route, &q, &reply)) {
-      reply.Problem(*p);
-      return Send(reply, res);
+    const std::string origin = AllowedOrigin(options.cors_origins, req.get_header_value("Origin"));
+    const std::string& if_none_match = req.get_header_value("If-None-Match");
+    // `_` is a browser's cache-buster: never a parameter, never part of the answer.
+    std::multimap<std::string, std::string> params = req.params;
+    params.erase("_");
+    if (req.method == "OPTIONS") {
+      t_route = "options";
+      const RouteTable::Match m = routes.Find(req.method, req.path);
+      if (m.allowed.empty()) {
+        reply.Problem(MakeProblem(http_errors::kNotFound, "no route " + req.path));
+      } else {
+        AnswerOptions(m.allowed, origin, reply);
+      }
+    } else if ((req.method == "GET" || req.method == "HEAD") &&
+               ServeAsset(req.path, if_none_match, reply)) {
+      t_route = "dashboard";
+    } else {
+      Request q;
+      const Route* route = nullptr;
+      if (std::optional<Problem> p = Admit(req, params, reader, &route, &q, &reply)) {
+        reply.Problem(*p);
+      } else {
+        Serve(*route, q, reply);
+      }
+      if (req.method == "GET" && !reply.stream) AddValidators(if_none_match, reply);
     }
-    Serve(*route, q, reply);
-    Send(reply, res);
+    if (!origin.empty()) AddCorsHeaders(origin, reply);
+    if (req.method != "HEAD") Compress(Transport::AcceptEncoding(), reply);
+    Send(reply, res, [this] { return stopping.load(std::memory_order_relaxed); });
   }
 
   // Finds the route, checks the request against it and fills `q`; the problem when it is refused.
-  std::optional<Problem> Admit(const httplib::Request& req, const httplib::ContentReader* reader,
-                               const Route** found, Request* q, Reply* reply) {
+  std::optional<Problem> Admit(const httplib::Request& req,
+                               const std::multimap<std::string, std::string>& params,
+                               const httplib::ContentReader* reader, const Route** found,
+                               Request* q, Reply* reply) {
     RouteTable::Match m = routes.Find(req.method, req.path);
     if (m.route == nullptr) {
       if (m.allowed.empty()) {
@@ -129,12 +163,11 @@ struct HttpServer::Impl {
       if (!ValidId(m.ids[i])) errors.push_back({"/path/" + m.id_names[i], kIdRule});
     }
     if (!route.lenient_query) {
-      for (auto it = req.params.begin(); it != req.params.end();
-           it = req.params.upper_bound(it->first)) {
+      for (auto it = params.begin(); it != params.end(); it = params.upper_bound(it->first)) {
         const std::string& k = it->first;
         if (std::find(route.params.begin(), route.params.end(), k) == route.params.end()) {
           errors.push_back({"/query/" + k, "is not a parameter of this route"});
-        } else if (req.params.count(k) > 1) {
+        } else if (params.count(k) > 1) {
           errors.push_back({"/query/" + k, "is given more than once"});
         }
       }
@@ -143,7 +176,8 @@ struct HttpServer::Impl {
     if (std::optional<Problem> p = Authorize(req, route, m.ids, q, reply)) return p;
     q->cancelled = Canceller();
     q->path = req.path;
-    q->query = &req.params;
+    q->query = &params;
+    if (req.has_header("Last-Event-ID")) q->last_event_id = req.get_header_value("Last-Event-ID");
     q->media_type = MediaType(req);
     q->ids = std::move(m.ids);
     if (reader != nullptr && route.body == BodyKind::kJson) {

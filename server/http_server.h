@@ -33,6 +33,9 @@ struct HttpOptions {
   double query_budget = 1.0;  // seconds a query may compute (policy, decision, risk curve)
   bool log_requests = true;
   Limits limits;
+  // Origins whose pages may call the API from a browser (CORS); "*": any. Empty: none (the
+  // dashboard a3pd serves itself needs none: same origin).
+  std::vector<std::string> cors_origins;
 };
 
 class HttpServer {

@@ -146,6 +146,7 @@ void ImportSession::SwapIn() {
     }
     t->new_ids.insert(t->new_ids.end(), staged.new_ids.begin(), staged.new_ids.end());
     t->version = s.next_version_++;
+    s.PublishOutcomes(*t, {}, 0);
     s.SnapshotIfDue(*t);
   }
 }

@@ -16,7 +16,8 @@ struct Limits {
   std::size_t max_listed_rejections = 1000;  // rejected import rows listed in an answer
   std::size_t max_problem_errors = 100;      // field errors listed in one problem
   std::size_t metrics_tasks =
-      20;  // tasks with series of their own in /metrics (most outcomes first)
+      20;                      // tasks with series of their own in /metrics (most outcomes first)
+  int max_event_streams = 64;  // open GET /v1/events streams; more are answered 503
 };
 
 }  // namespace a3p::server

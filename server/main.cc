@@ -94,6 +94,17 @@ std::map<std::string, CLI::Option*> Options(CLI::App& app, DaemonSettings& s) {
                      "tasks with series of their own in /metrics, most outcomes first (0: none)")
           ->envname("A3P_METRICS_TASKS")
           ->capture_default_str();
+  by_key["max_event_streams"] =
+      app.add_option("--max-event-streams", s.http.limits.max_event_streams,
+                     "open GET /v1/events streams at most (more: 503)")
+          ->check(CLI::PositiveNumber)
+          ->capture_default_str();
+  by_key["cors_origin"] =
+      app.add_option("--cors-origin", s.http.cors_origins,
+                     "an origin whose pages may call the API (repeat for more; * for any): "
+                     "CORS headers and preflights answered for it")
+          ->envname("A3P_CORS_ORIGIN")
+          ->delimiter(',');
   by_key["durability"] =
       app.add_option("--durability", s.store.durability,
                      "normal: commits survive the process being killed; full: also power loss "

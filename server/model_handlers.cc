@@ -55,6 +55,7 @@ void Handlers::GetDecision(Request& q, Reply& r) {
 }
 
 void Handlers::GetExplore(Request& q, Reply& r) {
+  r.no_store = true;  // a random draw (unless u1, u2 are given): never cached
   QueryParams p(*q.query);
   ExploreQuery query;
   const auto state = p.Id("state", true);

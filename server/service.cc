@@ -62,16 +62,20 @@ void Service::ApplyRow(TaskState& t, const LogRow& row, std::vector<EventRecord>
       it = t.episodes.emplace(*row.episode, core::EpisodeAccumulator()).first;
     }
     const core::Step step{row.state, row.approach, row.duration, row.end};
-    for (const core::Outcome& o : it->second.Push(step)) t.table->Apply(o, &evs);
+    for (const core::Outcome& o : it->second.Push(step)) {
+      t.table->Apply(o, &evs);
+      t.history.AddDuration(o.state, o.approach, o.duration);
+    }
     if (row.end) t.episodes.erase(it);
   } else if (row.approach) {
     t.table->Apply({row.state, *row.approach, row.duration, row.next_state, row.end}, &evs);
+    t.history.AddDuration(row.state, *row.approach, row.duration);
   }
   t.applied_upto = row.id;
   t.version = next_version_++;
   ++t.log_rows;
   ++t.since_snapshot;
-  t.history.Record(row.received_ms, t.table->outcomes(), t.table->entries());
+  t.history.Record(*t.table, StartOf(t), row.received_ms, row.id);
   for (core::Event& e : evs) {
     if (events != nullptr) {
       std::string detail;
@@ -272,11 +276,23 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
     for (std::size_t e = before; e < events.size(); ++e) {
       results[j].events.push_back(EventOf(events[e]));
     }
+    if (results[j].accepted > 0) PublishOutcomes(t, events, before);
     SnapshotIfDue(t);
   }
   StoreEvents(events);
   CountCommit(total, commit_s);
   for (std::size_t j = 0; j < jobs.size(); ++j) jobs[j]->done.set_value(std::move(results[j]));
+}
+
+void Service::PublishOutcomes(const TaskState& t, const std::vector<EventRecord>& events,
+                              std::size_t from) {
+  const std::int64_t at = t.history.last_at_ms();
+  for (std::size_t e = from; e < events.size(); ++e) {
+    changes_.Publish({0, Change::Kind::kTableEvent, t.robot, t.task, events[e].at_ms,
+                      t.table->outcomes(), t.table->entries(), EventOf(events[e])});
+  }
+  changes_.Publish({0, Change::Kind::kOutcomes, t.robot, t.task, at, t.table->outcomes(),
+                    t.table->entries(), std::nullopt});
 }
 
 void Service::CountCommit(std::size_t rows, double seconds) {
@@ -311,11 +327,7 @@ StatusOr<std::uint64_t> Service::Version(const std::string& robot, const std::st
 StatusOr<core::TaskModel> Service::Model(const std::string& robot, const std::string& task) const {
   StatusOr<core::TaskModel> model = FailedPreconditionError("no outcomes yet");
   RETURN_IF_ERROR(WithTask(robot, task, [&](const TaskState& t) {
-    std::optional<std::string> start;
-    if (t.definition && t.definition->start && t.table->states().contains(*t.definition->start)) {
-      start = t.definition->start;
-    }
-    model = core::ModelFromTable(*t.table, start);
+    model = core::ModelFromTable(*t.table, StartOf(t));
   }));
   if (!model.ok()) {
     return FailedPreconditionError("task " + robot + "/" + task + ": " + model.status().message());
@@ -337,7 +349,8 @@ std::vector<TaskSummary> Service::Tasks(const std::optional<std::string>& robot)
     out.push_back({t->robot, t->task, std::string(core::ProfileName(t->table->profile())),
                    t->table->outcomes(), t->table->entries(),
                    static_cast<std::int64_t>(t->table->states().size()), t->created_ms,
-                   t->history.points().empty() ? t->created_ms : t->history.points().back().at_ms});
+                   t->history.last_at_ms() == 0 ? t->created_ms : t->history.last_at_ms(),
+                   t->history.drift_events()});
   }
   return out;
 }
@@ -359,20 +372,25 @@ Status Service::PutDefinition(const std::string& robot, const std::string& task,
               now.learner.drift.mode != asked.learner.drift.mode;
     t->definition = std::move(def);
     t->version = next_version_++;
-    if (!rebuild && then) then(*t);
   }
-  if (!rebuild) return OkStatus();
-  ASSIGN_OR_RETURN(const std::vector<storage::TaskRecord> recs, store_->Tasks());
-  for (const storage::TaskRecord& rec : recs) {
-    if (rec.id != t->id) continue;
-    RETURN_IF_ERROR(LoadTask(rec, /*rebuild=*/true));
-    if (then) {
-      std::lock_guard<std::mutex> tl(t->mu);
-      then(*t);
-    }
-    return OkStatus();
+  if (rebuild) {
+    ASSIGN_OR_RETURN(const std::vector<storage::TaskRecord> recs, store_->Tasks());
+    const auto rec = std::find_if(recs.begin(), recs.end(),
+                                  [&](const storage::TaskRecord& r) { return r.id == t->id; });
+    if (rec == recs.end()) return InternalError("task vanished during PUT");
+    RETURN_IF_ERROR(LoadTask(*rec, /*rebuild=*/true));
   }
-  return InternalError("task vanished during PUT");
+  std::lock_guard<std::mutex> tl(t->mu);
+  // The change is an event of the task's history (after a rebuild, which starts it afresh).
+  const std::int64_t now = options_.clock();
+  const EventRecord defined{t->id, t->applied_upto,     now, std::string(kDefinitionEvent), "", "",
+                            0.0,   t->table->entries(), ""};
+  t->history.AddEvent({now, t->applied_upto, EventOf(defined), true});
+  StoreEvents({defined});
+  changes_.Publish({0, Change::Kind::kDefinition, robot, task, now, t->table->outcomes(),
+                    t->table->entries(), std::nullopt});
+  if (then) then(*t);
+  return OkStatus();
 }
 
 Status Service::DeleteTask(const std::string& robot, const std::string& task) {
@@ -383,8 +401,11 @@ Status Service::DeleteTask(const std::string& robot, const std::string& task) {
   if (!t) return NotFoundError("no task '" + task + "' of robot '" + robot + "'");
   if (Status s = store_->DeleteTask(t->id); !s.ok()) return s;
   t->retired = true;
-  std::unique_lock<std::shared_mutex> wl(tasks_mu_);
-  tasks_.erase({robot, task});
+  {
+    std::unique_lock<std::shared_mutex> wl(tasks_mu_);
+    tasks_.erase({robot, task});
+  }
+  changes_.Publish({0, Change::Kind::kDeleted, robot, task, options_.clock(), 0, 0, std::nullopt});
   return OkStatus();
 }
 

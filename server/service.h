@@ -4,8 +4,8 @@
 // Data flow of a write (Ingest): the request was validated at the edge; its rows join the queue of
 // the writer thread, which takes every queued request at once (group commit), drops report ids it
 // has already seen, appends the rest to the log in one transaction, commits, applies them to the
-// in-memory tables, and only then wakes the requests up. Acknowledged means committed. Reads
-// (WithTask, Model) take the task's lock and never touch the disk. Imports:
+// in-memory tables, tells the change feed, and only then wakes the requests up. Acknowledged means
+// committed. Reads (WithTask, Model) take the task's lock and never touch the disk. Imports:
 // server/import_session.h.
 //
 // Start-up: per task, the latest snapshot (table state up to a log id), the report-id hashes
@@ -36,6 +36,7 @@
 
 #include "a3p/status.h"
 #include "core/task_model.h"
+#include "server/change_feed.h"
 #include "server/clock.h"
 #include "server/task_state.h"
 #include "server/types.h"
@@ -93,6 +94,9 @@ class Service {
   Status Rebuild();
   // Writes a snapshot of every task with rows since its last one.
   Status SnapshotAll();
+
+  // What changed, in order (GET /v1/events).
+  const ChangeFeed& changes() const { return changes_; }
 
   // Two uniforms for the exploration rule, from the service's own generator.
   std::pair<double, double> Uniforms();
@@ -152,6 +156,9 @@ class Service {
   // A commit of `rows` new outcomes (a group of posts, or an import) for /metrics.
   void CountCommit(std::size_t rows, double seconds);
   Status ReplayLog(TaskState& t, std::int64_t after);
+  // Tells the change feed of a task's new outcomes and table events. REQUIRES: t.mu held.
+  void PublishOutcomes(const TaskState& t, const std::vector<storage::EventRecord>& events,
+                       std::size_t from);
   void Publish(std::shared_ptr<TaskState> t);
 
   std::unique_ptr<storage::Store> store_;
@@ -173,6 +180,7 @@ class Service {
   mutable std::mutex stats_mu_;
   Stats stats_;
   std::atomic<bool> ready_{false};
+  ChangeFeed changes_;
   std::atomic<std::uint64_t> next_version_{1};
 };
 

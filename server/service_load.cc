@@ -64,7 +64,8 @@ Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
     RETURN_IF_ERROR(store_->DeleteEventsAfter(t->id, t->applied_upto));
     ASSIGN_OR_RETURN(const std::vector<EventRecord> events,
                      store_->Events(t->id, History::kMaxEvents));
-    for (const EventRecord& e : events) t->history.AddEvent({e.at_ms, e.log_id, EventOf(e)});
+    for (const EventRecord& e : events)
+      t->history.AddEvent({e.at_ms, e.log_id, EventOf(e), e.kind == kDefinitionEvent});
   }
   RETURN_IF_ERROR(ReplayLog(*t, t->applied_upto));
   t->version = next_version_++;

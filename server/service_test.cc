@@ -127,16 +127,18 @@ TEST_F(ServiceTest, TimesComeFromTheInjectedClock) {
   o.clock = [&now] { return now; };
   auto service = std::move(*Service::Open(std::move(*storage::OpenSqliteStore(Db())), o));
   ASSERT_TRUE(service->Ingest("r", "t", Steps(2, 0)).ok());
-  now += 120'000;  // two minutes later: a new history point
+  now += 120'000;  // two minutes later
   ASSERT_TRUE(service->Ingest("r", "t", Steps(2, 2)).ok());
   ASSERT_TRUE(service
                   ->WithTask("r", "t",
                              [&](const TaskState& t) {
                                EXPECT_EQ(t.created_ms, 1'700'000'000'000);
-                               ASSERT_EQ(t.history.points().size(), 2u);
-                               EXPECT_EQ(t.history.points()[0].at_ms, 1'700'000'000'000);
-                               EXPECT_EQ(t.history.points()[1].at_ms, 1'700'000'120'000);
-                               EXPECT_EQ(t.history.points()[1].outcomes, 4);
+                               // A point per outcome while the log is short (stride 1).
+                               ASSERT_EQ(t.history.points().size(), 4u);
+                               EXPECT_EQ(t.history.points().front().at_ms, 1'700'000'000'000);
+                               EXPECT_EQ(t.history.points().back().at_ms, 1'700'000'120'000);
+                               EXPECT_EQ(t.history.points().back().outcomes, 4);
+                               EXPECT_EQ(t.history.last_at_ms(), 1'700'000'120'000);
                              })
                   .ok());
   const std::vector<TaskSummary> tasks = service->Tasks();

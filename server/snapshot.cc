@@ -6,7 +6,9 @@ namespace a3p::server {
 namespace {
 
 constexpr std::int64_t kSnapshotMagic = 0x53505333;  // "3SPS"
-constexpr std::int64_t kSnapshotVersion = 1;
+// 2: the history holds pair modes and policies (server/history.h). A snapshot of another
+// version is not read: the task is rebuilt from its log (server/service_load.cc).
+constexpr std::int64_t kSnapshotVersion = 2;
 }  // namespace
 
 std::string EncodeSnapshot(const TaskState& t) {
@@ -28,12 +30,9 @@ std::string EncodeSnapshot(const TaskState& t) {
       w.Double(p->duration);
     }
   }
-  w.Int(static_cast<std::int64_t>(t.history.points().size()));
-  for (const HistoryPoint& h : t.history.points()) {
-    w.Int(h.at_ms);
-    w.Int(h.outcomes);
-    w.Int(h.entries);
-  }
+  std::string history;
+  t.history.Encode(&history);
+  w.String(history);
   return out;
 }
 
@@ -42,10 +41,12 @@ Status DecodeSnapshot(std::string_view bytes, TaskState* t) {
   const Status bad = DataLossError("snapshot of task " + std::to_string(t->id) + " is corrupt");
   std::int64_t magic, version, n;
   std::string table;
-  if (!r.Int(&magic) || magic != kSnapshotMagic || !r.Int(&version) ||
-      version != kSnapshotVersion || !r.String(&table)) {
-    return bad;
+  if (!r.Int(&magic) || magic != kSnapshotMagic || !r.Int(&version)) return bad;
+  if (version != kSnapshotVersion) {
+    return FailedPreconditionError("snapshot format " + std::to_string(version) + ", not " +
+                                   std::to_string(kSnapshotVersion));
   }
+  if (!r.String(&table)) return bad;
   StatusOr<core::Table> decoded = core::Table::Decode(table);
   if (!decoded.ok()) return decoded.status();
   t->table = std::make_unique<core::Table>(std::move(decoded).value());
@@ -63,14 +64,8 @@ Status DecodeSnapshot(std::string_view bytes, TaskState* t) {
     }
     t->episodes.emplace(std::move(id), std::move(acc));
   }
-  // Three integers (24 bytes) a point: a count the bytes cannot hold is corrupt, not an
-  // allocation to try (found by tests/fuzz/fuzz_snapshot).
-  if (!r.Int(&n) || n < 0 || static_cast<std::uint64_t>(n) > r.remaining() / 24) return bad;
-  std::vector<HistoryPoint> points(static_cast<std::size_t>(n));
-  for (HistoryPoint& h : points) {
-    if (!r.Int(&h.at_ms) || !r.Int(&h.outcomes) || !r.Int(&h.entries)) return bad;
-  }
-  t->history.set_points(std::move(points));
+  std::string history;
+  if (!r.String(&history) || !t->history.Decode(history)) return bad;
   return r.done() ? OkStatus() : bad;
 }
 

@@ -34,6 +34,12 @@ core::Event EventOf(const storage::EventRecord& r) {
   return e;
 }
 
+std::optional<std::string> StartOf(const TaskState& t) {
+  if (t.definition && t.definition->start && t.table->states().contains(*t.definition->start))
+    return t.definition->start;
+  return std::nullopt;
+}
+
 std::unique_ptr<TaskState> NewTaskState(const storage::TaskRecord& rec) {
   auto t = std::make_unique<TaskState>();
   t->id = rec.id;

@@ -53,6 +53,9 @@ struct TaskState : TaskMemory {
   bool retired = false;
 };
 
+// The definition's start state when the table has it (else the model finds the start itself).
+std::optional<std::string> StartOf(const TaskState& t);
+
 // A fresh, empty task state for a stored task (its profile's empty table).
 std::unique_ptr<TaskState> NewTaskState(const storage::TaskRecord& rec);
 
@@ -60,6 +63,9 @@ std::unique_ptr<TaskState> NewTaskState(const storage::TaskRecord& rec);
 storage::LogRow ToLogRow(StepIn step, std::int64_t task_id, std::int64_t received_ms);
 
 core::Profile ProfileOf(std::string_view name);
+
+// The kind of a stored event that records a new definition (not a table event).
+inline constexpr std::string_view kDefinitionEvent = "definition";
 
 // The table event a stored event record describes.
 core::Event EventOf(const storage::EventRecord& r);

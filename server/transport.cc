@@ -48,6 +48,7 @@ struct Conn {
   const HttpError* refusal = nullptr;
   double body_timeout = 0.0;  // seconds, from the end of the headers
   int fd = -1;
+  std::string accept_encoding;  // the request's, hidden from cpp-httplib (see Serve)
 };
 
 thread_local Conn* t_conn = nullptr;
@@ -327,6 +328,11 @@ void Transport::HeadersRead() {
   t_conn->deadline = After(t_conn->body_timeout);
 }
 
+void Transport::Streaming() {
+  if (t_conn == nullptr) return;
+  t_conn->deadline = SteadyClock::time_point::max();
+}
+
 void Transport::AnswerWritten(bool close) {
   if (t_conn == nullptr) return;
   t_conn->answered = true;
@@ -337,6 +343,11 @@ bool Transport::ClientGone() {
   if (t_conn == nullptr || t_conn->fd < 0) return false;
   pollfd p{t_conn->fd, POLLRDHUP, 0};
   return ::poll(&p, 1, 0) > 0 && (p.revents & (POLLRDHUP | POLLHUP | POLLERR)) != 0;
+}
+
+const std::string& Transport::AcceptEncoding() {
+  static const std::string kNone;
+  return t_conn == nullptr ? kNone : t_conn->accept_encoding;
 }
 
 std::size_t Transport::BodyBytes() { return t_conn == nullptr ? 0 : t_conn->body_bytes; }
@@ -396,7 +407,13 @@ void Transport::Serve(int fd) {
     conn.deadline = After(options_.header_timeout);  // HeadersRead moves it to the body's
     conn.body_timeout = options_.body_timeout;
     bool closed = false;
-    const bool ok = process_request(stream, stopping(), closed, nullptr);
+    // cpp-httplib would compress answers itself, with brotli at its slowest quality (0.4 s for a
+    // 230 kB answer): the header is taken away before it sees it, and the dispatcher compresses
+    // (server/browser.h).
+    const bool ok = process_request(stream, stopping(), closed, [](httplib::Request& req) {
+      if (t_conn != nullptr) t_conn->accept_encoding = req.get_header_value("Accept-Encoding");
+      req.headers.erase("Accept-Encoding");
+    });
     if (conn.refusal != nullptr && !conn.answered && conn.received) {
       const std::string text = RefusalText(
           *conn.refusal, conn.refusal->http == 408 ? "the request did not arrive in time"

@@ -61,6 +61,11 @@ class Transport : public httplib::Server {
   static void HeadersRead();
   // the answer was written; `close`: it said Connection: close, so the connection ends;
   static void AnswerWritten(bool close);
+  // the answer is a stream (server-sent events) that lasts until its client or the daemon
+  // ends it: no deadline for the whole answer, each write still bounded by `io_timeout`;
+  static void Streaming();
+  // the current request's Accept-Encoding (cpp-httplib is not shown it: it would compress);
+  static const std::string& AcceptEncoding();
   // the bytes of the current request's body read so far (the access log's bytes_in).
   static std::size_t BodyBytes();
   // Whether the client of the current request closed its connection (a query it no longer

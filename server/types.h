@@ -73,6 +73,7 @@ struct TaskSummary {
   std::int64_t states = 0;
   std::int64_t created_ms = 0;
   std::int64_t last_ms = 0;
+  std::int64_t drift_events = 0;  // among the history's kept events (server/history.h)
 };
 
 }  // namespace a3p::server

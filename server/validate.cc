@@ -71,6 +71,33 @@ bool ValidTimestamp(std::string_view s) {
   return false;
 }
 
+std::optional<std::int64_t> TimestampMs(std::string_view s) {
+  if (!ValidTimestamp(s)) return std::nullopt;
+  // Days from 1970-01-01 of a civil date (H. Hinnant's days_from_civil).
+  const std::int64_t m = Num(s, 5, 2), d = Num(s, 8, 2);
+  const std::int64_t y = Num(s, 0, 4) - (m <= 2 ? 1 : 0);
+  const std::int64_t era = (y >= 0 ? y : y - 399) / 400;
+  const std::int64_t yoe = y - era * 400;
+  const std::int64_t doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
+  const std::int64_t days = era * 146097 + yoe * 365 + yoe / 4 - yoe / 100 + doy - 719468;
+  std::int64_t ms = ((days * 24 + Num(s, 11, 2)) * 60 + Num(s, 14, 2)) * 60'000 +
+                    std::int64_t{Num(s, 17, 2)} * 1000;
+  std::size_t i = 19;
+  if (s[i] == '.') {
+    std::int64_t frac = 0, digits = 0;
+    for (++i; i < s.size() && s[i] >= '0' && s[i] <= '9'; ++i) {
+      if (digits++ < 3) frac = frac * 10 + (s[i] - '0');
+    }
+    for (; digits < 3; ++digits) frac *= 10;
+    ms += frac;
+  }
+  if (s[i] == '+' || s[i] == '-') {
+    const std::int64_t offset = (Num(s, i + 1, 2) * 60 + Num(s, i + 4, 2)) * 60'000;
+    ms += s[i] == '+' ? -offset : offset;
+  }
+  return ms;
+}
+
 std::optional<std::string> DurationProblem(double d) {
   if (!std::isfinite(d)) return "must be a finite number of seconds";
   if (d < kMinDuration) return "must be >= 1e-6 seconds (1 microsecond)";

@@ -2,6 +2,7 @@
 // query strings): one definition of a valid id, duration, report id and timestamp.
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -14,6 +15,9 @@ bool ValidId(std::string_view s);
 bool ValidReportId(std::string_view s);
 // RFC 3339 date-time: 2026-12-13T15:04:05Z, fractions and numeric offsets allowed.
 bool ValidTimestamp(std::string_view s);
+// A valid timestamp as Unix milliseconds (fractions below a millisecond dropped, a leap second
+// read as the next second's start); nullopt when it is not valid.
+std::optional<std::int64_t> TimestampMs(std::string_view s);
 // A duration in seconds: finite, 1e-6 <= d <= 1e7 (a microsecond is below any logger's
 // resolution; smaller values are clock glitches or denormals). Returns the reason when not.
 std::optional<std::string> DurationProblem(double d);

@@ -34,6 +34,16 @@ TEST(ValidateTest, TimestampsAreRfc3339DateTimes) {
   }
 }
 
+TEST(ValidateTest, TimestampsReadAsUnixMilliseconds) {
+  EXPECT_EQ(TimestampMs("1970-01-01T00:00:00Z"), 0);
+  EXPECT_EQ(TimestampMs("2023-11-14T22:13:20Z"), 1'700'000'000'000);  // date -d @1700000000
+  EXPECT_EQ(TimestampMs("2023-11-14T23:13:20.123456+01:00"), 1'700'000'000'123);
+  EXPECT_EQ(TimestampMs("2023-11-14T21:43:20.5-00:30"), 1'700'000'000'500);
+  EXPECT_EQ(TimestampMs("2024-02-29T00:00:00Z"), 1'709'164'800'000);
+  EXPECT_EQ(TimestampMs("1969-12-31T23:59:59Z"), -1000);
+  EXPECT_FALSE(TimestampMs("2026-02-29T00:00:00Z").has_value());
+}
+
 TEST(ValidateTest, DurationsArePositiveFiniteAndBounded) {
   EXPECT_FALSE(DurationProblem(1e-6).has_value());
   EXPECT_FALSE(DurationProblem(1e7).has_value());

@@ -11,6 +11,7 @@
 
 #include "a3p/status.h"
 #include "core/policy.h"
+#include "server/change_feed.h"
 #include "server/limits.h"
 #include "server/problem.h"
 #include "server/queries.h"
@@ -40,7 +41,28 @@ std::optional<FieldError> ParseImportLine(std::string_view line, const Limits& l
 std::string EncodeIngest(const IngestResult& r);
 std::string EncodeTable(const TaskState& t);
 std::string EncodeTaskInfo(const TaskState& t);
-std::string EncodeHistory(const TaskState& t);
+
+// GET .../history: the points and events after `after` (a log id: the cursor) and at or after
+// `since_ms`, at most `limit` points, with the events up to the last point given (all of the
+// rest when no point is left out); next_cursor when points were left out.
+struct HistoryPage {
+  std::optional<std::int64_t> since_ms;
+  std::int64_t after = 0;
+  std::size_t limit = 1000;
+};
+std::string EncodeHistory(const TaskState& t, const HistoryPage& page);
+
+// GET /v1/tasks/{task}/fleet: one row per robot with the task; `policy` when it has outcomes.
+struct FleetRow {
+  TaskSummary summary;
+  std::optional<core::TaskModel> model;
+  std::optional<core::PolicyResult> policy;  // from the model's start state at the risk asked
+};
+std::string EncodeFleet(const std::string& task, double risk, const std::vector<FleetRow>& rows,
+                        const std::optional<std::string>& next);
+
+// One change as a Server-Sent Events frame (id "RUN.SEQ", event name, one data line).
+std::string EncodeChange(const Change& c, std::string_view run);
 // Listings are pages (docs/api.md, "Pages"): `next_cursor`, when set, asks for the next one.
 std::string EncodeTaskList(const std::optional<std::string>& next_cursor,
                            const std::optional<std::string>& robot,

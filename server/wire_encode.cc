@@ -5,12 +5,12 @@
 #include <set>
 
 #include "server/wire.h"
+#include "server/wire_parts.h"
 
 namespace a3p::server::wire {
-namespace {
+namespace parts {
 
 using nlohmann::json;
-using ojson = nlohmann::ordered_json;
 
 ojson Figures(const core::RiskFigures& f, const std::vector<core::Component>& mixture) {
   ojson j;
@@ -80,7 +80,8 @@ ojson SummaryJson(const TaskSummary& s) {
           {"entries", s.entries},
           {"states", s.states},
           {"created_at", Rfc3339(s.created_ms)},
-          {"last_at", Rfc3339(s.last_ms)}};
+          {"last_at", Rfc3339(s.last_ms)},
+          {"drift_events", s.drift_events}};
 }
 
 ojson EventJson(const core::Event& e) {
@@ -104,7 +105,9 @@ ojson TaskHeader(const TaskState& t) {
   return j;
 }
 
-}  // namespace
+}  // namespace parts
+
+using namespace parts;
 
 std::string Rfc3339(std::int64_t ms) {
   const std::time_t secs = static_cast<std::time_t>(ms / 1000);
@@ -180,27 +183,6 @@ std::string EncodeTaskInfo(const TaskState& t) {
   } else {
     j["definition"] = nullptr;
   }
-  return j.dump();
-}
-
-std::string EncodeHistory(const TaskState& t) {
-  ojson j;
-  j["robot"] = t.robot;
-  j["task"] = t.task;
-  j["outcomes"] = t.table->outcomes();
-  j["entries"] = t.table->entries();
-  ojson points = ojson::array();
-  for (const HistoryPoint& p : t.history.points()) {
-    points.push_back({{"at", Rfc3339(p.at_ms)}, {"outcomes", p.outcomes}, {"entries", p.entries}});
-  }
-  j["points"] = std::move(points);
-  ojson events = ojson::array();
-  for (const HistoryEvent& e : t.history.events()) {
-    ojson ev = {{"at", Rfc3339(e.at_ms)}};
-    ev.update(EventJson(e.event));
-    events.push_back(std::move(ev));
-  }
-  j["events"] = std::move(events);
   return j.dump();
 }
 

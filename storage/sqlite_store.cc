@@ -321,7 +321,8 @@ class SqliteStore final : public Store {
         {&insert_event_,
          "INSERT INTO events(task_id, log_id, at_ms, kind, state, approach, mean, "
          "entries, detail) VALUES(?,?,?,?,?,?,?,?,?)"},
-        {&delete_events_after_, "DELETE FROM events WHERE task_id = ? AND log_id > ?"},
+        {&delete_events_after_,
+         "DELETE FROM events WHERE task_id = ? AND log_id > ? AND kind <> 'definition'"},
         {&events_,
          "SELECT log_id, at_ms, kind, state, approach, mean, entries, detail FROM events "
          "WHERE task_id = ? ORDER BY id DESC LIMIT ?"},

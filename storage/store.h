@@ -122,7 +122,8 @@ class Store {
   virtual Status DeleteRows(Rows rows, std::int64_t task_id) = 0;
 
   virtual Status InsertEvents(std::span<const EventRecord> events) = 0;
-  // Drops the task's events caused by log ids > after (a replay of the tail makes them again).
+  // Drops the task's events caused by log ids > after (a replay of the tail makes them again),
+  // but for those of kind "definition" (a new task definition: no replay makes those).
   virtual Status DeleteEventsAfter(std::int64_t task_id, std::int64_t after) = 0;
   // The task's most recent `limit` events, oldest first.
   virtual StatusOr<std::vector<EventRecord>> Events(std::int64_t task_id, std::int64_t limit) = 0;

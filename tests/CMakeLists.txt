@@ -11,8 +11,8 @@ target_compile_definitions(a3p_daemon_harness PUBLIC A3P_DAEMON_PATH="$<TARGET_F
 add_dependencies(a3p_daemon_harness a3pd)
 a3p_add_test(daemon_test SOURCES api_test.cc bad_input_test.cc durability_test.cc import_test.cc
              real_logs_test.cc race_test.cc transport_test.cc auth_test.cc
-             bounded_work_test.cc metrics_test.cc
-             LIBS a3p_daemon_harness LABELS integration)
+             bounded_work_test.cc metrics_test.cc dashboard_api_test.cc
+             LIBS a3p_daemon_harness ZLIB::ZLIB LABELS integration)
 add_test(NAME SchemaTest.OpenApiOperationsHaveTheirSchemas
          COMMAND node ${PROJECT_SOURCE_DIR}/tests/schema/validate.mjs --check-spec)
 set_tests_properties(SchemaTest.OpenApiOperationsHaveTheirSchemas PROPERTIES LABELS unit)

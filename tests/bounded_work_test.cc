@@ -8,6 +8,7 @@
 #include <set>
 #include <thread>
 
+#include "tests/corridor_feed.h"
 #include "tests/daemon.h"
 
 namespace a3p::testing {
@@ -67,6 +68,25 @@ TEST(BoundedWorkTest, ACyclicTaskOf200StatesIsAnsweredOrRefusedWithinItsBudget) 
   }
   EXPECT_LT(Seconds(t0), 3.0) << "the risk curve outlived its budget";
   EXPECT_EQ(api.Get("/healthz").status, 200);
+}
+
+// A budget spent before the search weighed a single policy (a microsecond) answers 503 on
+// every query route; the daemon used to read past an empty policy and crash.
+TEST(BoundedWorkTest, AQueryWhoseBudgetIsSpentAtOnceAnswers503) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string(), {"--query-budget", "0.000001", "--no-request-log"});
+  Api api(d.port());
+  FeedUniformEpisodes(api, "r", "corridor", 300, 4, 300);
+  const std::string t = "/v1/robots/r/tasks/corridor";
+  for (const std::string& q :
+       {t + "/decision?state=START&risk=0.5", t + "/decision?state=START&risk=0.5&explore=1",
+        t + "/explore?state=START&greedy=risk&risk=0.5", t + "/policy?risk=0",
+        t + "/risk-curve?steps=11", std::string("/v1/tasks/corridor/fleet?risk=0")}) {
+    const Response r = api.Get(q);
+    EXPECT_EQ(r.status, 503) << q << ": " << r.body;
+  }
+  EXPECT_EQ(api.Get("/healthz").status, 200) << "still serving";
+  EXPECT_EQ(d.Stop(), 0);
 }
 
 TEST(BoundedWorkTest, SigtermStopsTheDaemonWhileQueriesRun) {

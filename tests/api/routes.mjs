@@ -102,6 +102,9 @@ for (const [name, path] of [
   ['decision, explored', `${task}/decision?state=START&risk=1&explore=true`],
   ['explore', `${task}/explore?state=START`], ['explore, greedy by risk', `${task}/explore?state=START&greedy=risk&risk=0.2&u1=0.5&u2=0.5`],
   ['policy', `${task}/policy?risk=1`], ['risk curve', `${task}/risk-curve?steps=5`],
+  ['history, a page', `${task}/history?limit=2`], ['history since', `${task}/history?since=2026-01-01T00:00:00Z`],
+  ['fleet', '/v1/tasks/corridor/fleet?risk=0'], ['fleet, a page', '/v1/tasks/corridor/fleet?limit=1'],
+  ['a cache-buster', '/v1/summary?_=1765880000000'],
 ]) {
   await check(name, { path }, 200);
 }
@@ -126,6 +129,21 @@ await check('400 a bad cursor', { path: '/v1/robots?cursor=..%2F..' }, 400);
 await check('400 risk out of range', { path: `${task}/policy?risk=2` }, 400);
 await check('400 a negative duration', post(`${task}/outcomes`, outcome('S', 'a', -1)), 400);
 await check('400 a strict import with a bad row', { method: 'POST', path: '/v1/import', type: 'text/csv', body: 'robot,task,state,approach,duration\npr2,corridor,START,keep,x\n' }, 400);
+await check('400 a history since no time', { path: `${task}/history?since=yesterday` }, 400);
+await check('404 a fleet of nobody', { path: '/v1/tasks/nobody/fleet' }, 404);
+// The change stream never ends, so it is read from the daemon directly (a proxy waits for the
+// end of an answer): its type and first frame.
+{
+  cases++;
+  const ac = new AbortController();
+  const r = await fetch(`${daemon}/v1/events`, { headers: { Authorization: `Bearer ${admin}` }, signal: ac.signal });
+  const first = new TextDecoder().decode((await r.body.getReader().read()).value);
+  ac.abort();
+  const ok = r.status === 200 && r.headers.get('content-type') === 'text/event-stream' && first.startsWith('retry: ');
+  console.log(`${ok ? 'PASS' : 'FAIL'} 200 the change stream (text/event-stream, direct)`);
+  if (!ok) failures++;
+  seen.set(200, (seen.get(200) ?? 0) + 1);
+}
 await check('400 an unknown parameter', { path: `${task}/table?frobnicate=1` }, 400);
 await check('401 no token', { path: `${task}/table`, token: '' }, 401);
 await check('401 a wrong token', { path: `${task}/table`, token: 'a3p_' + 'x'.repeat(43) }, 401);

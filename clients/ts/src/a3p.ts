@@ -45,8 +45,15 @@ export class A3pClient {
   table(robot: string, task: string): Promise<Schemas["Table"]> {
     return this.call("GET", this.task(robot, task, "/table"));
   }
-  history(robot: string, task: string): Promise<Schemas["History"]> {
-    return this.call("GET", this.task(robot, task, "/history"));
+  history(robot: string, task: string, query?: Query<TaskPath<"/history">>): Promise<Schemas["History"]> {
+    return this.call("GET", this.task(robot, task, "/history"), query);
+  }
+  fleet(task: string, query?: Query<"/v1/tasks/{task}/fleet">): Promise<Schemas["Fleet"]> {
+    return this.call("GET", `/v1/tasks/${encodeURIComponent(task)}/fleet`, query);
+  }
+  /** The daemon's base URL and token, for a stream of GET /v1/events (see the dashboard). */
+  get connection(): { base: string; token: string | undefined } {
+    return { base: this.base, token: this.token };
   }
   decision(robot: string, task: string, query: Query<TaskPath<"/decision">>): Promise<Schemas["Decision"]> {
     return this.call("GET", this.task(robot, task, "/decision"), query);

@@ -446,9 +446,55 @@ export interface paths {
         };
         /**
          * The task's learning over time
-         * @description Points of (time, outcomes, entries) since the daemon started, for dashboards.
+         * @description What a dashboard draws of the task's learning, from its whole log: points sampled every `stride` outcomes (at most 128; the stride doubles as the log grows), each with the counters, every pair's counted modes and Q, and the risk-optimal policy at r = 0, 0.5 and 1; the events (modes made, merged, split, retired; drift; new definitions); and each pair's newest 256 durations. `since`, `limit` and `cursor` page the points.
          */
         get: operations["getV1RobotsRobotTasksTaskHistory"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/v1/tasks/{task}/fleet": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /**
+                 * @description the task's id
+                 * @example corridor
+                 */
+                task: components["parameters"]["task"];
+            };
+            cookie?: never;
+        };
+        /**
+         * One task over the fleet
+         * @description Every robot that has the task (in robot order, paged), with its counters, drift events, and the risk-optimal policy from its start state at `risk` with its figures: what a robot-vs-robot comparison draws, in one request. The policies share one query budget.
+         */
+        get: operations["getV1TasksTaskFleet"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/v1/events": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Live changes (Server-Sent Events)
+         * @description A text/event-stream of what changes, as it is committed: `outcomes` (a task's new outcomes: its counters after them), `table-event` (a mode made, merged, split or retired, or a drift), `definition`, `deleted`; `reset` when changes were missed (the client then reloads). Each frame's id resumes the stream (Last-Event-ID); a comment every 15 s keeps idle proxies from closing it. At most --max-event-streams streams are open (503 beyond).
+         */
+        get: operations["getV1Events"];
         put?: never;
         post?: never;
         delete?: never;
@@ -579,6 +625,7 @@ export interface components {
             mean: number;
             entries: number;
             drift?: components["schemas"]["Drift"];
+            log_id?: number;
         };
         /** GET /v1/robots/{r}/tasks/{t}/explore: the behaviour decision of a learning robot */
         Explore: {
@@ -602,24 +649,87 @@ export interface components {
             mixture: components["schemas"]["Component"][];
             intervals?: components["schemas"]["Intervals"];
         };
+        /**
+         * GET /v1/tasks/{task}/fleet
+         * @description One task over the fleet: per robot that has it, its counters and the risk-optimal policy from its start state at the risk asked.
+         */
+        Fleet: {
+            task: components["schemas"]["Id"];
+            risk: components["schemas"]["Probability"];
+            robots: {
+                robot: components["schemas"]["Id"];
+                outcomes: number;
+                entries: number;
+                states: number;
+                last_at: components["schemas"]["Timestamp"];
+                drift_events: number;
+                start?: components["schemas"]["Id"];
+                approach?: components["schemas"]["Id"];
+                policy?: components["schemas"]["PolicyMap"];
+                figures?: components["schemas"]["Figures"];
+                /** @enum {unknown} */
+                method?: "exhaustive" | "coordinate-descent" | "moment-descent";
+            }[];
+            next_cursor?: string;
+        };
         /** GET /healthz, /readyz */
         Health: {
             /** @enum {unknown} */
             status: "ok" | "unavailable";
             detail: string;
         };
-        /** GET /v1/robots/{r}/tasks/{t}/history */
+        /**
+         * GET /v1/robots/{r}/tasks/{t}/history
+         * @description A task's learning, sampled every `stride` outcomes (server/history.h): points with every pair's counted modes and Q and the risk-optimal policy at r = 0, 0.5, 1; the events; each pair's newest durations.
+         */
         History: {
             robot: components["schemas"]["Id"];
             task: components["schemas"]["Id"];
+            /** @enum {unknown} */
+            profile: "paper" | "robust";
             outcomes: number;
             entries: number;
+            /** @description outcomes between two points */
+            stride: number;
             points: {
                 at: components["schemas"]["Timestamp"];
+                log_id: number;
                 outcomes: number;
                 entries: number;
+                pairs: {
+                    state: components["schemas"]["Id"];
+                    approach: components["schemas"]["Id"];
+                    n: number;
+                    q: number;
+                    modes: {
+                        mean: number;
+                        sd: number;
+                        probability: components["schemas"]["Probability"];
+                        outlier: boolean;
+                    }[];
+                }[];
+                /** @description empty when the policy search did not fit its budget at this point */
+                policies: {
+                    risk: components["schemas"]["Probability"];
+                    expected_time: number;
+                    cvar: number;
+                    policy: components["schemas"]["PolicyMap"];
+                }[];
             }[];
-            events: (components["schemas"]["Event"] & Record<string, never>)[];
+            events: ((components["schemas"]["Event"] & Record<string, never>) | {
+                at: components["schemas"]["Timestamp"];
+                log_id: number;
+                /** @constant */
+                kind: "definition";
+                entries: number;
+            })[];
+            recent: {
+                state: components["schemas"]["Id"];
+                approach: components["schemas"]["Id"];
+                durations: number[];
+            }[];
+            /** @description ask again with cursor=this for the points after this page */
+            next_cursor?: string;
         };
         Id: string;
         /** Answer to POST /v1/import */
@@ -841,6 +951,8 @@ export interface components {
             states: number;
             created_at: components["schemas"]["Timestamp"];
             last_at: components["schemas"]["Timestamp"];
+            /** @description drift events among the task's kept history events */
+            drift_events: number;
         };
         /** Format: date-time */
         Timestamp: string;
@@ -1834,7 +1946,17 @@ export interface operations {
     };
     getV1RobotsRobotTasksTaskHistory: {
         parameters: {
-            query?: never;
+            query?: {
+                /**
+                 * @description only points and events at or after this time
+                 * @example 2026-12-16T10:00:00Z
+                 */
+                since?: components["schemas"]["Timestamp"];
+                /** @description the page's size */
+                limit?: components["parameters"]["limit"];
+                /** @description the next_cursor of the page before */
+                cursor?: string;
+            };
             header?: never;
             path: {
                 /**
@@ -1865,6 +1987,87 @@ export interface operations {
             401: components["responses"]["Unauthorized"];
             403: components["responses"]["Forbidden"];
             404: components["responses"]["NotFound"];
+            "4XX": components["responses"]["Problem"];
+            "5XX": components["responses"]["Problem"];
+        };
+    };
+    getV1TasksTaskFleet: {
+        parameters: {
+            query?: {
+                /** @description the risk level r in [0, 1] */
+                risk?: number;
+                /** @description robots per page */
+                limit?: number;
+                /** @description the next_cursor of the page before */
+                cursor?: components["parameters"]["cursor"];
+            };
+            header?: never;
+            path: {
+                /**
+                 * @description the task's id
+                 * @example corridor
+                 */
+                task: components["parameters"]["task"];
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The fleet's robots with the task */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Fleet"];
+                };
+            };
+            400: components["responses"]["BadRequest"];
+            401: components["responses"]["Unauthorized"];
+            403: components["responses"]["Forbidden"];
+            404: components["responses"]["NotFound"];
+            503: components["responses"]["Unavailable"];
+            "4XX": components["responses"]["Problem"];
+            "5XX": components["responses"]["Problem"];
+        };
+    };
+    getV1Events: {
+        parameters: {
+            query?: {
+                /** @description only this robot's changes */
+                robot?: components["schemas"]["Id"];
+                /** @description only this task's changes */
+                task?: components["schemas"]["Id"];
+            };
+            header?: {
+                /** @description the id of the last frame seen */
+                "Last-Event-ID"?: string;
+            };
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The stream; it ends when the client or the daemon closes it */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    /**
+                     * @example retry: 2000
+                     *
+                     *     id: 1765879200000.7
+                     *     event: outcomes
+                     *     data: {"robot":"pr2","task":"corridor","at":"2026-12-16T10:00:00.000Z","outcomes":601,"entries":17}
+                     */
+                    "text/event-stream": string;
+                };
+            };
+            400: components["responses"]["BadRequest"];
+            401: components["responses"]["Unauthorized"];
+            403: components["responses"]["Forbidden"];
+            503: components["responses"]["Unavailable"];
             "4XX": components["responses"]["Problem"];
             "5XX": components["responses"]["Problem"];
         };

@@ -1,0 +1,37 @@
+// Robot against robot on one task: each robot's entries, chosen approach at the start, and
+// expected time with its 95 % interval at the risk level of the slider (GET /v1/tasks/T/fleet).
+import type { A3pClient } from "../../ts/src/a3p";
+import { barChart } from "./charts";
+import { h } from "./dom";
+import { ago, count, figure } from "./format";
+
+export async function renderCompare(api: A3pClient, root: HTMLElement, task: string, risk: number): Promise<void> {
+  const f = await api.fleet(task, { risk });
+  const chart = h("div", { class: "chart" });
+  const rows = f.robots.map((r) =>
+    h(
+      "tr",
+      { "data-robot": r.robot },
+      h("th", { scope: "row" }, h("a", { href: `#/task/${encodeURIComponent(r.robot)}/${encodeURIComponent(task)}` }, r.robot)),
+      h("td", { class: "r" }, count(r.outcomes)),
+      h("td", { class: "r" }, count(r.entries, "compare-entries")),
+      h("td", {}, r.approach ?? "–"),
+      h("td", { class: "r" }, r.figures ? figure(r.figures.expected_time, " s", "compare-expected") : "–"),
+      h("td", { class: "r" }, r.figures?.intervals ? h("span", {}, figure(r.figures.intervals.expected_time[0]), " – ", figure(r.figures.intervals.expected_time[1])) : "–"),
+      h("td", { class: "r" }, r.figures ? figure(r.figures.cvar, " s") : "–"),
+      h("td", {}, ago(r.last_at)),
+      h("td", {}, r.drift_events > 0 ? h("span", { class: "flag" }, `drift × ${r.drift_events}`) : "–"),
+    ),
+  );
+  root.replaceChildren(
+    h("h2", {}, `Robots on ${task}`, h("span", { class: "muted" }, ` at r = ${risk}`)),
+    chart,
+    h(
+      "table",
+      { class: "list", "aria-label": `robots on ${task}` },
+      h("thead", {}, h("tr", {}, ...["robot", "outcomes", "entries", "start choice", "expected time", "95 % interval", "CVaR", "last report", "drift"].map((c) => h("th", { scope: "col" }, c)))),
+      h("tbody", {}, ...rows),
+    ),
+  );
+  barChart(chart, f.robots.map((r) => r.robot), f.robots.map((r) => r.figures?.expected_time ?? null), "expected time (s)", `expected time per robot on ${task} at r = ${risk}`);
+}

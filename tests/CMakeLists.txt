@@ -33,6 +33,17 @@ add_test(NAME Api.thirdPartyTools COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-ap
 set_tests_properties(Api.thirdPartyTools PROPERTIES LABELS e2e
                      ENVIRONMENT "A3P_BUILD_DIR=${CMAKE_BINARY_DIR}")
 
+# The dashboard in Debian's chromium (scripts/check-dashboard.sh).
+if(A3P_DASHBOARD)
+  add_test(NAME Dashboard.browser COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-dashboard.sh)
+  set_tests_properties(Dashboard.browser PROPERTIES LABELS e2e
+                       ENVIRONMENT "A3P_BUILD_DIR=${CMAKE_BINARY_DIR}")
+endif()
+
+# The alert rules, the Prometheus config and the Grafana board (scripts/check-ops.sh).
+add_test(NAME Ops.monitoring COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-ops.sh)
+set_tests_properties(Ops.monitoring PROPERTIES LABELS e2e ENVIRONMENT "A3P_BUILD_DIR=${CMAKE_BINARY_DIR}")
+
 # The Python client's pytest suite against this build's a3pd (scripts/check-python.sh).
 add_test(NAME Python.client COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-python.sh)
 set_tests_properties(Python.client PROPERTIES LABELS e2e

@@ -4,12 +4,22 @@
 #include <boost/math/distributions/normal.hpp>
 #include <cmath>
 #include <limits>
+#include <map>
 
 namespace a3p::core {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kMomentComponents = 64;  // per state, in moment-descent's propagation
+// Per state, while candidates are ranked (exhaustive, coordinate-descent): the winner is then
+// propagated with the caller's options for its figures. A mixture merged by moments to 64
+// components keeps CVaR to well under the gap between policies worth telling apart, and makes
+// each candidate ~8x cheaper on long chains (a 5-state chain convolves 8^5 components).
+constexpr int kRankComponents = 64;
+
+// Propagated distributions by (components cap, policy): a risk curve asks for the best policy
+// at many risk levels, and a policy's distribution does not depend on the level.
+using DistributionCache = std::map<std::pair<int, Policy>, Distribution>;
 
 struct Search {
   const TaskModel& model;
@@ -17,6 +27,7 @@ struct Search {
   double risk;
   std::optional<double> deadline;
   const PolicyOptions& options;
+  DistributionCache* cache = nullptr;
 
   bool has_best = false;
   PolicyResult best;
@@ -24,10 +35,30 @@ struct Search {
   bool Cancelled() const { return options.propagation.Cancelled(); }
 
   PolicyResult Evaluate(const Policy& p) const { return Evaluate(p, options.propagation); }
+  // A candidate's figures for ranking (kRankComponents).
+  PolicyResult Rank(const Policy& p) const {
+    PropagationOptions ranking = options.propagation;
+    ranking.max_components = std::min(ranking.max_components, kRankComponents);
+    return Evaluate(p, ranking);
+  }
   PolicyResult Evaluate(const Policy& p, const PropagationOptions& propagation) const {
     PolicyResult r;
     r.policy = p;
-    r.distribution = RemainingTime(model, p, from, propagation);
+    if (cache != nullptr) {
+      const auto key = std::make_pair(propagation.max_components, p);
+      auto it = cache->find(key);
+      if (it == cache->end()) {
+        Distribution d = RemainingTime(model, p, from, propagation);
+        if (propagation.Cancelled()) {
+          r.distribution = std::move(d);  // incomplete: not kept
+        } else {
+          it = cache->emplace(key, std::move(d)).first;
+        }
+      }
+      if (it != cache->end()) r.distribution = it->second;
+    } else {
+      r.distribution = RemainingTime(model, p, from, propagation);
+    }
     if (r.distribution.mixture.empty()) {
       r.figures.expected_time = r.figures.var = r.figures.cvar = kInf;
     } else {
@@ -77,7 +108,7 @@ struct Search {
     const int s = FirstOpen(p);
     if (s < 0) {
       ++count;
-      if (evaluate) Offer(Evaluate(p));
+      if (evaluate) Offer(Rank(p));
       return;
     }
     const auto n = model.states[static_cast<std::size_t>(s)].approaches.size();
@@ -139,11 +170,11 @@ struct Search {
   }
 
   void CoordinateDescent(int first) {
-    Offer(Evaluate(ExpectedTimePolicy(first)));
+    Offer(Rank(ExpectedTimePolicy(first)));
     Descend(
         first, [&]() -> const Policy& { return best.policy; },
         [&](Policy q) {
-          PolicyResult r = Evaluate(q);
+          PolicyResult r = Rank(q);
           if (!Better(r, best)) return false;
           best = std::move(r);
           return true;
@@ -247,9 +278,12 @@ Policy Reachable(const TaskModel& model, const Policy& p, int from) {
 
 }  // namespace
 
-PolicyResult BestPolicy(const TaskModel& model, int from, double risk,
-                        std::optional<double> deadline, int first, const PolicyOptions& options) {
-  Search search{model, from, risk, deadline, options, false, {}};
+namespace {
+
+PolicyResult BestPolicyCached(const TaskModel& model, int from, double risk,
+                              std::optional<double> deadline, int first,
+                              const PolicyOptions& options, DistributionCache* cache) {
+  Search search{model, from, risk, deadline, options, cache, false, {}};
   Policy p(model.states.size(), -1);
   if (first >= 0) p[static_cast<std::size_t>(from)] = first;
   const GraphShape shape = ShapeFrom(model, from);
@@ -267,6 +301,12 @@ PolicyResult BestPolicy(const TaskModel& model, int from, double risk,
     search.CoordinateDescent(first);
     search.best.method = "coordinate-descent";
   }
+  if (search.has_best && search.best.method != "moment-descent") {
+    // The winner's figures from the full propagation, not the ranking's.
+    std::string method = std::move(search.best.method);
+    search.best = search.Evaluate(search.best.policy);
+    search.best.method = std::move(method);
+  }
   if (search.best.policy.empty()) {
     // Cancelled before a single policy was evaluated: an empty answer the caller discards.
     search.best.policy.assign(model.states.size(), -1);
@@ -278,6 +318,13 @@ PolicyResult BestPolicy(const TaskModel& model, int from, double risk,
   search.best.intervals = Intervals(model, search.best.policy, from, search.best.distribution,
                                     search.best.figures, risk);
   return std::move(search.best);
+}
+
+}  // namespace
+
+PolicyResult BestPolicy(const TaskModel& model, int from, double risk,
+                        std::optional<double> deadline, int first, const PolicyOptions& options) {
+  return BestPolicyCached(model, from, risk, deadline, first, options, nullptr);
 }
 
 DecisionResult Decide(const TaskModel& model, int state, double risk,
@@ -304,9 +351,11 @@ DecisionResult Decide(const TaskModel& model, int state, double risk,
 RiskCurve ComputeRiskCurve(const TaskModel& model, int steps, std::optional<double> deadline,
                            const PolicyOptions& options) {
   RiskCurve curve;
+  DistributionCache cache;
   for (int i = 0; i < steps && !options.propagation.Cancelled(); ++i) {
     const double r = static_cast<double>(i) / static_cast<double>(steps - 1);
-    curve.points.push_back({r, BestPolicy(model, model.start, r, deadline, -1, options)});
+    curve.points.push_back(
+        {r, BestPolicyCached(model, model.start, r, deadline, -1, options, &cache)});
   }
   for (std::size_t i = 0; i + 1 < curve.points.size(); ++i) {
     const Policy& lo_policy = curve.points[i].result.policy;
@@ -318,7 +367,7 @@ RiskCurve ComputeRiskCurve(const TaskModel& model, int steps, std::optional<doub
     Policy above = hi_policy;
     while (hi - lo > 5e-4 && !options.propagation.Cancelled()) {
       const double mid = 0.5 * (lo + hi);
-      Policy p = BestPolicy(model, model.start, mid, deadline, -1, options).policy;
+      Policy p = BestPolicyCached(model, model.start, mid, deadline, -1, options, &cache).policy;
       if (p == lo_policy) {
         lo = mid;
       } else {

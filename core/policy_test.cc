@@ -185,3 +185,66 @@ TEST(PolicyTest, ASearchCancelledAtOnceAnswersNothingAndDoesNotCrash) {
 
 }  // namespace
 }  // namespace a3p::core
+
+namespace a3p::core {
+namespace {
+
+// The quadratic merge CompactMixture replaced: the closest neighbours (first from the left on a
+// tie) merged one pair at a time. The heap must give the very same mixture.
+std::vector<Component> NaiveCompact(std::vector<Component> mix, std::size_t cap) {
+  bool unused = false;
+  CompactMixture(mix, static_cast<int>(mix.size() + 1), &unused);  // sorted, duplicates merged
+  while (mix.size() > cap) {
+    std::size_t best = 0;
+    double best_gap = INFINITY;
+    for (std::size_t i = 0; i + 1 < mix.size(); ++i) {
+      const double gap = (mix[i + 1].mean - mix[i].mean) /
+                         std::max(mix[i].sd + mix[i + 1].sd, 1e-300) *
+                         std::min(mix[i].weight, mix[i + 1].weight);
+      if (gap < best_gap) best_gap = gap, best = i;
+    }
+    Component& a = mix[best];
+    const Component b = mix[best + 1];
+    const double w = a.weight + b.weight;
+    const double m = (a.weight * a.mean + b.weight * b.mean) / w;
+    const double v = (a.weight * (a.sd * a.sd + (a.mean - m) * (a.mean - m)) +
+                      b.weight * (b.sd * b.sd + (b.mean - m) * (b.mean - m))) /
+                     w;
+    a = {w, m, std::sqrt(v), a.outlier || b.outlier};
+    mix.erase(mix.begin() + static_cast<std::ptrdiff_t>(best + 1));
+  }
+  return mix;
+}
+
+TEST(CompactMixtureTest, TheHeapMergesExactlyAsTheQuadraticScan) {
+  std::uint64_t seed = 42;
+  const auto next = [&] {
+    seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(seed >> 11) / 9007199254740992.0;
+  };
+  for (int trial = 0; trial < 50; ++trial) {
+    std::vector<Component> mix;
+    const int n = 2 + static_cast<int>(next() * 900);
+    for (int i = 0; i < n; ++i) {
+      // Rounded means and sds give ties, duplicates and equal gaps.
+      mix.push_back({0.001 + next(), std::round(next() * 400) / 4, std::round(next() * 20) / 4,
+                     next() < 0.05});
+    }
+    for (const std::size_t cap : {1u, 8u, 64u, 512u}) {
+      std::vector<Component> fast = mix;
+      bool approximated = false;
+      CompactMixture(fast, static_cast<int>(cap), &approximated);
+      const std::vector<Component> slow = NaiveCompact(mix, cap);
+      ASSERT_EQ(fast.size(), slow.size()) << "trial " << trial << " cap " << cap;
+      for (std::size_t i = 0; i < fast.size(); ++i) {
+        ASSERT_EQ(fast[i].weight, slow[i].weight) << trial << "/" << cap << "/" << i;
+        ASSERT_EQ(fast[i].mean, slow[i].mean);
+        ASSERT_EQ(fast[i].sd, slow[i].sd);
+        ASSERT_EQ(fast[i].outlier, slow[i].outlier);
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace a3p::core

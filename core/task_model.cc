@@ -5,6 +5,8 @@
 #include <Eigen/SparseLU>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <functional>
 #include <map>
 
 namespace a3p::core {
@@ -23,38 +25,9 @@ void MergeNeighbours(std::vector<Component>& mix, std::size_t i) {
   mix.erase(mix.begin() + static_cast<std::ptrdiff_t>(i + 1));
 }
 
-// Merges identical components, then closest neighbours by moments until at most `cap` remain.
-void Compact(std::vector<Component>& mix, int cap, bool* approximated) {
-  if (mix.size() <= 1) return;
-  std::sort(mix.begin(), mix.end(), [](const Component& a, const Component& b) {
-    if (a.mean != b.mean) return a.mean < b.mean;
-    if (a.sd != b.sd) return a.sd < b.sd;
-    return a.outlier < b.outlier;
-  });
-  std::size_t w = 0;
-  for (std::size_t i = 1; i < mix.size(); ++i) {
-    if (mix[i].mean == mix[w].mean && mix[i].sd == mix[w].sd && mix[i].outlier == mix[w].outlier) {
-      mix[w].weight += mix[i].weight;
-    } else {
-      mix[++w] = mix[i];
-    }
-  }
-  mix.resize(w + 1);
-  while (static_cast<int>(mix.size()) > cap) {
-    *approximated = true;
-    std::size_t best = 0;
-    double best_gap = INFINITY;
-    for (std::size_t i = 0; i + 1 < mix.size(); ++i) {
-      const double gap = (mix[i + 1].mean - mix[i].mean) /
-                         std::max(mix[i].sd + mix[i + 1].sd, 1e-300) *
-                         std::min(mix[i].weight, mix[i + 1].weight);
-      if (gap < best_gap) {
-        best_gap = gap;
-        best = i;
-      }
-    }
-    MergeNeighbours(mix, best);
-  }
+// A merge of neighbours a and b (by moments) ranks by this gap, the smallest first.
+double MergeGap(const Component& a, const Component& b) {
+  return (b.mean - a.mean) / std::max(a.sd + b.sd, 1e-300) * std::min(a.weight, b.weight);
 }
 
 // Merges the adjacent pair of the same outlier flag whose union costs least in Ward's sense
@@ -81,6 +54,81 @@ std::vector<Component> Reduced(std::vector<Component> mix, std::size_t cap) {
 }
 
 }  // namespace
+
+// Merges identical components, then closest neighbours (MergeGap) one pair at a time until at
+// most `cap` remain. The smallest gap is kept in a heap and the components in a linked list,
+// so a mixture of n components costs O(n log n), not O(n^2) (a chain of five states convolves
+// 8^5 components); ties go to the leftmost pair, as a scan from the left would.
+void CompactMixture(std::vector<Component>& mix, int cap, bool* approximated) {
+  if (mix.size() <= 1) return;
+  std::sort(mix.begin(), mix.end(), [](const Component& a, const Component& b) {
+    if (a.mean != b.mean) return a.mean < b.mean;
+    if (a.sd != b.sd) return a.sd < b.sd;
+    return a.outlier < b.outlier;
+  });
+  std::size_t w = 0;
+  for (std::size_t i = 1; i < mix.size(); ++i) {
+    if (mix[i].mean == mix[w].mean && mix[i].sd == mix[w].sd && mix[i].outlier == mix[w].outlier) {
+      mix[w].weight += mix[i].weight;
+    } else {
+      mix[++w] = mix[i];
+    }
+  }
+  mix.resize(w + 1);
+  const std::size_t n = mix.size();
+  if (n <= static_cast<std::size_t>(std::max(cap, 1))) return;
+  *approximated = true;
+  constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+  std::vector<std::size_t> next(n), prev(n);
+  std::vector<std::uint32_t> version(n, 0);
+  std::vector<char> alive(n, 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    next[i] = i + 1 < n ? i + 1 : kNone;
+    prev[i] = i == 0 ? kNone : i - 1;
+  }
+  struct Candidate {
+    double gap;
+    std::size_t left;
+    std::uint32_t left_version, right_version;
+    bool operator>(const Candidate& o) const { return gap != o.gap ? gap > o.gap : left > o.left; }
+  };
+  std::vector<Candidate> heap;
+  heap.reserve(2 * n);
+  const auto push = [&](std::size_t l) {
+    const std::size_t r = next[l];
+    heap.push_back({MergeGap(mix[l], mix[r]), l, version[l], version[r]});
+    std::push_heap(heap.begin(), heap.end(), std::greater<>());
+  };
+  for (std::size_t i = 0; i + 1 < n; ++i) push(i);
+  for (std::size_t count = n; count > static_cast<std::size_t>(std::max(cap, 1));) {
+    std::pop_heap(heap.begin(), heap.end(), std::greater<>());
+    const Candidate c = heap.back();
+    heap.pop_back();
+    const std::size_t l = c.left, r = next[l];
+    if (!alive[l] || version[l] != c.left_version || r == kNone || version[r] != c.right_version)
+      continue;  // stale: one side merged since
+    Component& a = mix[l];
+    const Component& b = mix[r];
+    const double wsum = a.weight + b.weight;
+    const double m = (a.weight * a.mean + b.weight * b.mean) / wsum;
+    const double v = (a.weight * (a.sd * a.sd + (a.mean - m) * (a.mean - m)) +
+                      b.weight * (b.sd * b.sd + (b.mean - m) * (b.mean - m))) /
+                     wsum;
+    a = {wsum, m, std::sqrt(v), a.outlier || b.outlier};
+    alive[r] = 0;
+    next[l] = next[r];
+    if (next[r] != kNone) prev[next[r]] = l;
+    ++version[l];
+    --count;
+    if (prev[l] != kNone) push(prev[l]);
+    if (next[l] != kNone) push(l);
+  }
+  std::size_t out = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (alive[i]) mix[out++] = mix[i];
+  }
+  mix.resize(out);
+}
 
 int TaskModel::Index(const std::string& state) const {
   const auto it =
@@ -191,7 +239,7 @@ Distribution RemainingTime(const TaskModel& model, const Policy& policy, int fro
     }
     for (std::size_t s = 0; s < n; ++s) {
       if (next[s].empty()) continue;
-      Compact(next[s], options.max_components, &out.approximated);
+      CompactMixture(next[s], options.max_components, &out.approximated);
       in_flight = true;
       std::swap(here[s], next[s]);
       next[s].clear();
@@ -200,7 +248,7 @@ Distribution RemainingTime(const TaskModel& model, const Policy& policy, int fro
   for (const auto& h : here) {
     for (const Component& c : h) out.unfinished += c.weight;
   }
-  Compact(out.mixture, options.max_components, &out.approximated);
+  CompactMixture(out.mixture, options.max_components, &out.approximated);
   return out;
 }
 

@@ -54,6 +54,10 @@ struct TaskModel {
   int Index(const std::string& state) const;
 };
 
+// Sorts a mixture by mean, merges identical components, then merges the closest neighbours by
+// moments until at most `cap` remain (setting *approximated when it merged any). O(n log n).
+void CompactMixture(std::vector<Component>& mix, int cap, bool* approximated);
+
 // Builds the model of a table. The start state is `start` when given, else the state that opens
 // episodes: one never named as a next state (the one with most outcomes if several, or if every
 // state is named, the one with most outcomes). FailedPrecondition for an empty table, NotFound

@@ -672,7 +672,7 @@ paths:
       description: >-
         Every robot that has the task (in robot order, paged), with its counters, drift events,
         and the risk-optimal policy from its start state at `risk` with its figures: what a
-        robot-vs-robot comparison draws, in one request. The policies share one query budget.
+        robot-vs-robot comparison draws, in one request. The policies share the request's query budget: past it the remaining rows come without a policy and `complete` is false.
       operationId: getV1TasksTaskFleet
       parameters:
         - name: risk

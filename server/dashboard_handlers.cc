@@ -49,6 +49,9 @@ void Handlers::GetFleet(Request& q, Reply& r) {
   const std::string& task = q.ids[0];
   std::vector<wire::FleetRow> rows;
   std::optional<std::string> next;
+  // The policies share the request's budget: past it, the rows still come, without policies,
+  // and the answer says it is incomplete (a dashboard shows the rest rather than nothing).
+  bool complete = true;
   for (TaskSummary& s : service_->Tasks()) {  // in (robot, task) order
     if (s.task != task || (cursor != nullptr && s.robot <= *cursor)) continue;
     if (rows.size() == limit) {
@@ -56,24 +59,39 @@ void Handlers::GetFleet(Request& q, Reply& r) {
       break;
     }
     wire::FleetRow row{std::move(s), std::nullopt, std::nullopt};
-    if (StatusOr<core::TaskModel> m = service_->Model(row.summary.robot, task); m.ok()) {
-      core::PolicyOptions o;
-      o.propagation.cancelled = q.cancelled;
-      row.policy = core::BestPolicy(*m, m->start, risk.value_or(1.0), std::nullopt, -1, o);
-      row.model = std::move(*m);
+    const auto key = std::make_tuple(row.summary.robot, task, risk.value_or(1.0));
+    const StatusOr<std::uint64_t> version = service_->Version(row.summary.robot, task);
+    {
+      std::lock_guard<std::mutex> l(fleet_mu_);
+      const auto it = fleet_cache_.find(key);
+      if (version.ok() && it != fleet_cache_.end() && it->second.version == *version) {
+        row.model = it->second.model;
+        row.policy = it->second.policy;
+      }
     }
-    if (q.Cancelled()) {
-      r.no_store = true;
-      return r.Problem(MakeProblem(http_errors::kUnavailable,
-                                   "the fleet's policies ran out of the query budget (a3pd "
-                                   "--query-budget), or the client left: ask for fewer robots "
-                                   "(limit) or allow a larger budget"));
+    if (complete && !row.policy) {
+      if (StatusOr<core::TaskModel> m = service_->Model(row.summary.robot, task); m.ok()) {
+        core::PolicyOptions o;
+        o.propagation.cancelled = q.cancelled;
+        core::PolicyResult best =
+            core::BestPolicy(*m, m->start, risk.value_or(1.0), std::nullopt, -1, o);
+        if (q.Cancelled()) {
+          complete = false;
+        } else {
+          row.policy = std::move(best);
+          row.model = std::move(*m);
+          std::lock_guard<std::mutex> l(fleet_mu_);
+          if (fleet_cache_.size() >= 4096) fleet_cache_.clear();
+          if (version.ok()) fleet_cache_[key] = {*version, *row.model, *row.policy};
+        }
+      }
     }
     rows.push_back(std::move(row));
   }
   if (rows.empty() && cursor == nullptr)
     return r.Error(NotFoundError("no robot has task '" + task + "'"));
-  r.body = wire::EncodeFleet(task, risk.value_or(1.0), rows, next);
+  r.no_store = !complete;
+  r.body = wire::EncodeFleet(task, risk.value_or(1.0), complete, rows, next);
 }
 
 void Handlers::Events(Request& q, Reply& r) {

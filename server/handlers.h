@@ -8,8 +8,12 @@
 #pragma once
 
 #include <atomic>
+#include <map>
+#include <mutex>
 #include <string>
+#include <tuple>
 
+#include "core/policy.h"
 #include "server/exchange.h"
 #include "server/limits.h"
 #include "server/metrics.h"
@@ -60,7 +64,17 @@ class Handlers {
   Limits limits_;
   Auth* auth_;
   std::atomic<int> streams_{0};  // open GET /v1/events answers
-  std::string run_;              // this process's run id, in change ids (a restart is seen)
+  // The fleet view's policies by (robot, task, risk), valid while the task's version is the
+  // one they were found at: a dashboard asks again at every change of one robot's table, and
+  // only that robot's policy is searched again. Bounded: full, it starts over.
+  struct FleetPolicy {
+    std::uint64_t version = 0;
+    core::TaskModel model;
+    core::PolicyResult policy;
+  };
+  std::mutex fleet_mu_;
+  std::map<std::tuple<std::string, std::string, double>, FleetPolicy> fleet_cache_;
+  std::string run_;  // this process's run id, in change ids (a restart is seen)
 };
 
 }  // namespace a3p::server

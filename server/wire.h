@@ -58,8 +58,9 @@ struct FleetRow {
   std::optional<core::TaskModel> model;
   std::optional<core::PolicyResult> policy;  // from the model's start state at the risk asked
 };
-std::string EncodeFleet(const std::string& task, double risk, const std::vector<FleetRow>& rows,
-                        const std::optional<std::string>& next);
+// `complete`: every row that has outcomes has its policy (false: the query budget ran out).
+std::string EncodeFleet(const std::string& task, double risk, bool complete,
+                        const std::vector<FleetRow>& rows, const std::optional<std::string>& next);
 
 // One change as a Server-Sent Events frame (id "RUN.SEQ", event name, one data line).
 std::string EncodeChange(const Change& c, std::string_view run);

@@ -104,8 +104,8 @@ std::string EncodeHistory(const TaskState& t, const HistoryPage& page) {
   return j.dump();
 }
 
-std::string EncodeFleet(const std::string& task, double risk, const std::vector<FleetRow>& rows,
-                        const std::optional<std::string>& next) {
+std::string EncodeFleet(const std::string& task, double risk, bool complete,
+                        const std::vector<FleetRow>& rows, const std::optional<std::string>& next) {
   ojson list = ojson::array();
   for (const FleetRow& r : rows) {
     const TaskSummary& s = r.summary;
@@ -124,7 +124,7 @@ std::string EncodeFleet(const std::string& task, double risk, const std::vector<
     }
     list.push_back(std::move(row));
   }
-  ojson j = {{"task", task}, {"risk", risk}, {"robots", std::move(list)}};
+  ojson j = {{"task", task}, {"risk", risk}, {"complete", complete}, {"robots", std::move(list)}};
   if (next) j["next_cursor"] = *next;
   return j.dump();
 }

@@ -81,10 +81,15 @@ TEST(BoundedWorkTest, AQueryWhoseBudgetIsSpentAtOnceAnswers503) {
   for (const std::string& q :
        {t + "/decision?state=START&risk=0.5", t + "/decision?state=START&risk=0.5&explore=1",
         t + "/explore?state=START&greedy=risk&risk=0.5", t + "/policy?risk=0",
-        t + "/risk-curve?steps=11", std::string("/v1/tasks/corridor/fleet?risk=0")}) {
+        t + "/risk-curve?steps=11"}) {
     const Response r = api.Get(q);
     EXPECT_EQ(r.status, 503) << q << ": " << r.body;
   }
+  // The fleet view answers what fitted: the rows, without policies.
+  const Response fleet = api.Get("/v1/tasks/corridor/fleet?risk=0");
+  EXPECT_EQ(fleet.status, 200) << fleet.body;
+  EXPECT_EQ(fleet.json["complete"], false);
+  EXPECT_FALSE(fleet.json["robots"][0].contains("policy"));
   EXPECT_EQ(api.Get("/healthz").status, 200) << "still serving";
   EXPECT_EQ(d.Stop(), 0);
 }

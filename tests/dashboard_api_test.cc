@@ -161,6 +161,7 @@ TEST_F(DashboardApiTest, FleetViewHasEveryRobotsPolicyInOneRequest) {
   const Response f = api.Get("/v1/tasks/corridor/fleet?risk=0");
   ASSERT_EQ(f.status, 200) << f.body;
   ASSERT_EQ(f.json["robots"].size(), 3u);
+  EXPECT_EQ(f.json["complete"], true);
   for (const json& row : f.json["robots"]) {
     const std::string robot = row["robot"];
     const json p = api.Get("/v1/robots/" + robot + "/tasks/corridor/policy?risk=0").json;

@@ -107,6 +107,7 @@ try {
   const p1 = await call("GET", `${T}/policy?risk=1`, null, reader), p0 = await call("GET", `${T}/policy?risk=0`, null, reader);
   check(JSON.stringify(p1.policy) !== JSON.stringify(p0.policy), "the two policies differ (tuck at r = 1, keep at r = 0)");
   const curve = await call("GET", `${T}/risk-curve?steps=21`, null, reader);
+  await page.waitForSelector('[data-testid="switch-point"]', { timeout: 10000 });
   const switches = await page.$$eval('[data-testid="switch-point"]', (els) => els.map((e) => Number(e.dataset.value)));
   check(switches.length > 0 && JSON.stringify(switches) === JSON.stringify(curve.switch_points.map((s) => s.risk)), `switch points ${JSON.stringify(switches)} are the API's`);
 

@@ -6,7 +6,10 @@ import { h } from "./dom";
 import { ago, count, figure } from "./format";
 
 export async function renderCompare(api: A3pClient, root: HTMLElement, task: string, risk: number): Promise<void> {
-  const f = await api.fleet(task, { risk });
+  // An incomplete answer (the budget ran out) is asked again: the daemon keeps the policies it
+  // found, so each round adds robots, up to 5 rounds.
+  let f = await api.fleet(task, { risk });
+  for (let round = 0; !f.complete && round < 4; ++round) f = await api.fleet(task, { risk });
   const chart = h("div", { class: "chart" });
   const rows = f.robots.map((r) =>
     h(
@@ -16,15 +19,17 @@ export async function renderCompare(api: A3pClient, root: HTMLElement, task: str
       h("td", { class: "r" }, count(r.outcomes)),
       h("td", { class: "r" }, count(r.entries, "compare-entries")),
       h("td", {}, r.approach ?? "–"),
-      h("td", { class: "r" }, r.figures ? figure(r.figures.expected_time, " s", "compare-expected") : "–"),
+      h("td", { class: "r" }, r.figures ? figure(r.figures.expected_time, " s", "compare-expected") : r.outcomes > 0 && !f.complete ? h("span", { class: "muted", title: "the request's query budget ran out before this robot's policy" }, "over budget") : "–"),
       h("td", { class: "r" }, r.figures?.intervals ? h("span", {}, figure(r.figures.intervals.expected_time[0]), " – ", figure(r.figures.intervals.expected_time[1])) : "–"),
       h("td", { class: "r" }, r.figures ? figure(r.figures.cvar, " s") : "–"),
       h("td", {}, ago(r.last_at)),
       h("td", {}, r.drift_events > 0 ? h("span", { class: "flag" }, `drift × ${r.drift_events}`) : "–"),
     ),
   );
+  const incomplete = f.complete ? [] : [h("p", { class: "message", "data-testid": "fleet-incomplete" }, "The query budget ran out before every robot's policy was found (a3pd --query-budget): the rows without figures were not computed.")];
   root.replaceChildren(
     h("h2", {}, `Robots on ${task}`, h("span", { class: "muted" }, ` at r = ${risk}`)),
+    ...incomplete,
     chart,
     h(
       "table",

@@ -5,7 +5,7 @@ import { renderCompare } from "./compare";
 import { byId } from "./dom";
 import { renderFleet } from "./fleet";
 import { follow, type Change, type LiveState } from "./live";
-import { loadTask, renderPolicy, renderTask, type TaskData } from "./task";
+import { fillCurve, loadTask, renderPolicy, renderTask, type TaskData } from "./task";
 
 type Route = { view: "fleet" } | { view: "task"; robot: string; task: string } | { view: "compare"; task: string };
 
@@ -60,8 +60,13 @@ async function render(): Promise<void> {
         if (r.view === "fleet") await renderFleet(api, view);
         else if (r.view === "compare") await renderCompare(api, view, r.task, risk());
         else {
-          current = await loadTask(api, r.robot, r.task, risk());
-          renderTask(view, r.robot, r.task, current);
+          const d = await loadTask(api, r.robot, r.task, risk());
+          const previous = current;
+          current = d;
+          // The curve of the table before stays until the new one comes (it changes slowly).
+          if (previous?.curve && previous.table.robot === r.robot && previous.table.task === r.task) d.curve = previous.curve;
+          renderTask(view, r.robot, r.task, d);
+          void fillCurve(api, view, r.robot, r.task, d);
         }
         message.hidden = true;
         document.body.dataset.rendered = String(Date.now());

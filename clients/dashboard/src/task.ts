@@ -1,7 +1,7 @@
 // One task of one robot: the policy at the slider's risk level on the task graph, the risk curve
 // with its switch points, each pair's modes over its recent durations, learning over time
 // (Fig. 5 of the paper: entries and mode means per pair), and the events.
-import type { A3pClient, Schemas } from "../../ts/src/a3p";
+import { ProblemError, type A3pClient, type Schemas } from "../../ts/src/a3p";
 import { densityChart, lineChart, palette, whenVisible, type Line } from "./charts";
 import { h } from "./dom";
 import { ago, count, figure, num, pct } from "./format";
@@ -14,11 +14,24 @@ export interface TaskData {
   policy: Schemas["Policy"] | null;
 }
 
+/** What the view draws at once; the risk curve (a search at many risk levels, the costliest
+ *  answer) follows into its panel (fillCurve). */
 export async function loadTask(api: A3pClient, robot: string, task: string, risk: number): Promise<TaskData> {
   const [table, history] = await Promise.all([api.table(robot, task), api.history(robot, task)]);
   if (table.outcomes === 0) return { table, history, curve: null, policy: null };
-  const [curve, policy] = await Promise.all([api.riskCurve(robot, task, { steps: 21 }), api.policy(robot, task, { risk })]);
-  return { table, history, curve, policy };
+  return { table, history, curve: null, policy: await api.policy(robot, task, { risk }) };
+}
+
+export async function fillCurve(api: A3pClient, root: HTMLElement, robot: string, task: string, d: TaskData): Promise<void> {
+  const panel = root.querySelector<HTMLElement>('section[aria-label="risk curve"]');
+  if (!panel) return;
+  try {
+    d.curve = await api.riskCurve(robot, task, { steps: 21 });
+    if (panel.isConnected) curvePanel(panel, d.curve);
+  } catch (e) {
+    const why = e instanceof ProblemError ? e.problem.detail : String(e);
+    panel.replaceChildren(h("h3", {}, "Risk curve"), h("p", { class: "muted", "data-testid": "curve-unavailable" }, `Not available: ${why}`));
+  }
 }
 
 function policyText(p: Record<string, string>): string {
@@ -183,12 +196,13 @@ export function renderTask(root: HTMLElement, robot: string, task: string, d: Ta
     ),
     h("p", {}, h("a", { href: `#/compare/${encodeURIComponent(task)}` }, `compare the robots on ${task}`)),
   );
-  if (!d.curve || !d.policy) {
+  if (!d.policy) {
     root.replaceChildren(header, h("p", {}, "No outcomes yet."));
     return;
   }
   const graph = h("section", { class: "panel wide", "aria-label": "task graph and policy" }, h("h3", {}, `Policy at r = ${d.policy.risk}`), h("div", { class: "graph-box", id: "graph" }, taskGraph(t, d.policy.start, d.policy.policy)), policyPanel(d.policy));
-  const curve = curvePanel(h("section", { class: "panel", "aria-label": "risk curve" }), d.curve);
+  const curve = h("section", { class: "panel", "aria-label": "risk curve" }, h("h3", {}, "Risk curve"), h("p", { class: "muted" }, "computing the policy at 21 risk levels…"));
+  if (d.curve) curvePanel(curve, d.curve);
   const learning = h("section", { class: "panel", "aria-label": "learning over time" });
   const modes = h("section", { class: "panel wide", "aria-label": "outcome modes" });
   const events = h("section", { class: "panel wide", "aria-label": "events" });

@@ -472,7 +472,7 @@ export interface paths {
         };
         /**
          * One task over the fleet
-         * @description Every robot that has the task (in robot order, paged), with its counters, drift events, and the risk-optimal policy from its start state at `risk` with its figures: what a robot-vs-robot comparison draws, in one request. The policies share one query budget.
+         * @description Every robot that has the task (in robot order, paged), with its counters, drift events, and the risk-optimal policy from its start state at `risk` with its figures: what a robot-vs-robot comparison draws, in one request. The policies share the request's query budget: past it the remaining rows come without a policy and `complete` is false.
          */
         get: operations["getV1TasksTaskFleet"];
         put?: never;
@@ -651,11 +651,13 @@ export interface components {
         };
         /**
          * GET /v1/tasks/{task}/fleet
-         * @description One task over the fleet: per robot that has it, its counters and the risk-optimal policy from its start state at the risk asked.
+         * @description One task over the fleet: per robot that has it, its counters and the risk-optimal policy from its start state at the risk asked. The policies share the request's query budget: rows past it come without one (complete: false).
          */
         Fleet: {
             task: components["schemas"]["Id"];
             risk: components["schemas"]["Probability"];
+            /** @description false: the query budget ran out before every robot's policy was found; the rows after it have no policy */
+            complete: boolean;
             robots: {
                 robot: components["schemas"]["Id"];
                 outcomes: number;

@@ -12,16 +12,19 @@
 namespace a3p::core {
 namespace {
 
-// Replaces mix[i] and mix[i + 1] by one component of their weight, mean and variance.
-void MergeNeighbours(std::vector<Component>& mix, std::size_t i) {
-  Component& a = mix[i];
-  const Component& b = mix[i + 1];
+// One component of a's and b's weight, mean and variance.
+Component Merged(const Component& a, const Component& b) {
   const double w = a.weight + b.weight;
   const double m = (a.weight * a.mean + b.weight * b.mean) / w;
   const double v = (a.weight * (a.sd * a.sd + (a.mean - m) * (a.mean - m)) +
                     b.weight * (b.sd * b.sd + (b.mean - m) * (b.mean - m))) /
                    w;
-  a = {w, m, std::sqrt(v), a.outlier || b.outlier};
+  return {w, m, std::sqrt(v), a.outlier || b.outlier};
+}
+
+// Replaces mix[i] and mix[i + 1] by their merge.
+void MergeNeighbours(std::vector<Component>& mix, std::size_t i) {
+  mix[i] = Merged(mix[i], mix[i + 1]);
   mix.erase(mix.begin() + static_cast<std::ptrdiff_t>(i + 1));
 }
 
@@ -107,14 +110,7 @@ void CompactMixture(std::vector<Component>& mix, int cap, bool* approximated) {
     const std::size_t l = c.left, r = next[l];
     if (!alive[l] || version[l] != c.left_version || r == kNone || version[r] != c.right_version)
       continue;  // stale: one side merged since
-    Component& a = mix[l];
-    const Component& b = mix[r];
-    const double wsum = a.weight + b.weight;
-    const double m = (a.weight * a.mean + b.weight * b.mean) / wsum;
-    const double v = (a.weight * (a.sd * a.sd + (a.mean - m) * (a.mean - m)) +
-                      b.weight * (b.sd * b.sd + (b.mean - m) * (b.mean - m))) /
-                     wsum;
-    a = {wsum, m, std::sqrt(v), a.outlier || b.outlier};
+    mix[l] = Merged(mix[l], mix[r]);
     alive[r] = 0;
     next[l] = next[r];
     if (next[r] != kNone) prev[next[r]] = l;

@@ -20,6 +20,8 @@ echo "tsc: the dashboard type-checks (strict)"
 shots="$build/dashboard-shots"
 (cd tests/dashboard && node dashboard.mjs "$build" "$shots")
 if [ "$docs" -eq 1 ]; then
-  cp "$shots/fleet.png" "$shots/task.png" "$shots/compare.png" docs/img/
+  cp "$shots/fleet.png" docs/img/dashboard-fleet.png
+  cp "$shots/task-r0.png" docs/img/dashboard-task.png
+  cp "$shots/compare.png" docs/img/dashboard-compare.png
   echo "copied three screenshots to docs/img"
 fi

@@ -6,55 +6,53 @@
 #include <cstdio>
 #include <map>
 #include <mutex>
+#include <optional>
 
 #include "server/dashboard_assets.h"
 
 namespace a3p::server {
 namespace {
 
-// Whether an If-None-Match list (`"a", W/"b"` or `*`) names `etag` (weak comparison, RFC 9110).
-bool Matches(std::string_view list, std::string_view etag) {
-  if (list == "*") return true;
-  std::size_t at = 0;
-  while (at < list.size()) {
-    std::size_t end = list.find(',', at);
-    if (end == std::string_view::npos) end = list.size();
-    std::string_view one = list.substr(at, end - at);
-    while (!one.empty() && one.front() == ' ') one.remove_prefix(1);
-    while (!one.empty() && one.back() == ' ') one.remove_suffix(1);
-    if (one.substr(0, 2) == "W/") one.remove_prefix(2);
-    // Either representation's tag (gzip or not): a 304 carries neither.
-    if (one == etag) return true;
-    if (one.size() == etag.size() + 3 &&
-        one.substr(0, etag.size() - 1) == etag.substr(0, etag.size() - 1) &&
-        one.substr(etag.size() - 1) == "-gz\"") {
-      return true;
-    }
+std::string_view Trimmed(std::string_view s) {
+  while (!s.empty() && s.front() == ' ') s.remove_prefix(1);
+  while (!s.empty() && s.back() == ' ') s.remove_suffix(1);
+  return s;
+}
+
+// Whether `pred` holds for an item of a comma-separated header list (items trimmed).
+template <typename Pred>
+bool AnyItem(std::string_view list, Pred pred) {
+  for (std::size_t at = 0; at < list.size();) {
+    const std::size_t end = std::min(list.find(',', at), list.size());
+    if (pred(Trimmed(list.substr(at, end - at)))) return true;
     at = end + 1;
   }
   return false;
 }
 
+// Whether an If-None-Match list (`"a", W/"b"` or `*`) names `etag` (weak comparison, RFC 9110),
+// in either representation (gzip or not): a 304 carries neither.
+bool Matches(std::string_view list, std::string_view etag) {
+  if (list == "*") return true;
+  const std::string gz = std::string(etag.substr(0, etag.size() - 1)) + "-gz\"";
+  return AnyItem(list, [&](std::string_view one) {
+    if (one.substr(0, 2) == "W/") one.remove_prefix(2);
+    return one == etag || one == gz;
+  });
+}
+
 // Whether an Accept-Encoding list takes gzip (and does not refuse it with q=0).
 bool TakesGzip(std::string_view accept) {
-  std::size_t at = 0;
-  while (at < accept.size()) {
-    std::size_t end = accept.find(',', at);
-    if (end == std::string_view::npos) end = accept.size();
-    std::string_view one = accept.substr(at, end - at);
-    while (!one.empty() && one.front() == ' ') one.remove_prefix(1);
+  std::optional<bool> verdict;
+  AnyItem(accept, [&](std::string_view one) {
     const std::size_t semi = one.find(';');
-    std::string_view name = one.substr(0, semi);
-    while (!name.empty() && name.back() == ' ') name.remove_suffix(1);
-    if (name == "gzip" || name == "x-gzip" || name == "*") {
-      if (semi == std::string_view::npos) return true;
-      std::string_view q = one.substr(semi + 1);
-      while (!q.empty() && q.front() == ' ') q.remove_prefix(1);
-      return !(q == "q=0" || q == "q=0.0" || q == "q=0.00" || q == "q=0.000");
-    }
-    at = end + 1;
-  }
-  return false;
+    const std::string_view name = Trimmed(one.substr(0, semi));
+    if (name != "gzip" && name != "x-gzip" && name != "*") return false;
+    const std::string_view q = semi == std::string_view::npos ? "" : Trimmed(one.substr(semi + 1));
+    verdict = !(q == "q=0" || q == "q=0.0" || q == "q=0.00" || q == "q=0.000");
+    return true;
+  });
+  return verdict.value_or(false);
 }
 
 std::string Gzip(std::string_view in, int level) {

@@ -170,7 +170,8 @@ export function barChart(el: HTMLElement, labels: string[], values: (number | nu
     el,
     {
       height: 220,
-      scales: { x: { time: false, range: [-0.5, Math.max(0.5, labels.length - 0.5)] } },
+      // Bars start at 0: a bar's length is its value.
+      scales: { x: { time: false, range: [-0.5, Math.max(0.5, labels.length - 0.5)] }, y: { range: (_u: uPlot, _min: number, max: number) => [0, max > 0 ? max * 1.1 : 1] } },
       axes: [{ values: (_u: uPlot, ticks: number[]) => ticks.map((t) => (Number.isInteger(t) ? (labels[t] ?? "") : "")), incrs: [1] }, { label: yLabel, size: 60 }],
       series: [{ label: "robot" }, { label: yLabel, stroke: palette[0], fill: "rgba(0,114,178,0.45)", paths: uPlot.paths.bars!({ size: [0.6, 80] }), points: { show: false } }],
       legend: { show: false },

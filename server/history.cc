@@ -1,5 +1,6 @@
 #include "server/history.h"
 
+#include <algorithm>
 #include <chrono>
 
 #include "core/bytes.h"
@@ -53,6 +54,10 @@ HistoryPoint History::Sample(const core::Table& table, const std::optional<std::
     }
   }
   if (!with_policies || table.states().size() > kMaxPolicyStates) return p;
+  double candidates = 1;
+  for (const auto& [state, approaches] : table.states())
+    candidates *= static_cast<double>(std::max<std::size_t>(approaches.size(), 1));
+  if (candidates > kMaxPolicyCandidates) return p;
   StatusOr<core::TaskModel> model = core::ModelFromTable(table, start);
   if (!model.ok()) return p;
   const auto end = std::chrono::steady_clock::now() +

@@ -72,7 +72,8 @@ class History {
   static constexpr std::size_t kMaxPoints = 128;
   static constexpr std::size_t kMaxEvents = 1000;
   static constexpr std::array<double, 3> kRiskLevels = {0.0, 0.5, 1.0};
-  static constexpr double kPolicyBudgetMs = 20.0;
+  static constexpr double kPolicyBudgetMs = 250.0;  // a safety net: the size bounds decide
+  static constexpr double kMaxPolicyCandidates = 1024;
   static constexpr std::size_t kMaxPolicyStates = 64;
   static constexpr std::int64_t kPolicyEvery = 8;
   static constexpr std::size_t kRecent = 256;

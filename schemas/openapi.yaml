@@ -28,6 +28,8 @@ tags:
     description: Which approach at risk r, the behaviour decision while learning, policies, the risk curve.
   - name: tasks
     description: Task definitions, listings and the learned tables.
+  - name: operations
+    description: Backups of the whole database (admin).
   - name: tokens
     description: Bearer tokens and their roles (admin only).
 components:
@@ -724,6 +726,35 @@ paths:
         '403': {$ref: '#/components/responses/Forbidden'}
         '4XX': {$ref: '#/components/responses/Problem'}
         '503': {$ref: '#/components/responses/Unavailable'}
+        '5XX': {$ref: '#/components/responses/Problem'}
+  /v1/backup:
+    get:
+      tags: [operations]
+      summary: A consistent copy of the whole database
+      description: >-
+        Admin only. The SQLite database as it was at one commit (every outcome acknowledged before
+        the request is in it), taken while the daemon goes on serving and writing; it holds the
+        log, tasks, snapshots, events and the tokens' hashes. `a3p backup --out FILE` writes it
+        to a file; `a3pd --restore FILE` makes a database of it (docs/ops.md, "Backup and
+        restore"). The copy is made before the first byte is sent (the daemon's folder needs room
+        for it), then streamed; one backup at a time (409 while one is taken).
+      operationId: getV1Backup
+      responses:
+        '200':
+          description: The database file
+          headers:
+            A3p-Backup-Bytes: {description: the size of the copy (the body is chunked), schema: {type: integer, minimum: 0}}
+            A3p-Backup-Last-Log-Id: {description: the newest outcome in the copy (0 for none), schema: {type: integer, minimum: 0}}
+            A3p-Backup-Outcomes: {description: outcomes in the copy, schema: {type: integer, minimum: 0}}
+            A3p-Backup-Schema-Version: {description: the database schema version of the copy, schema: {type: integer, minimum: 1}}
+            Content-Disposition: {description: 'a file name with the time of the copy: attachment; filename="a3p-20261216T101500Z.db"', schema: {type: string}}
+          content:
+            application/vnd.sqlite3:
+              schema: {type: string, format: binary}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '4XX': {$ref: '#/components/responses/Problem'}
         '5XX': {$ref: '#/components/responses/Problem'}
   /v1/tokens:
     post:

@@ -39,7 +39,7 @@ add_library(a3p_server
   # The edge: field rules, the JSON and CSV codecs, problems.
   validate.cc csv.cc wire_parse.cc wire_encode.cc wire_dashboard.cc problem.cc config.cc
   # HTTP: the route table, handlers, the answer cache, metrics, browsers and the transport.
-  query_params.cc routes.cc auth.cc handlers.cc token_handlers.cc model_handlers.cc dashboard_handlers.cc
+  query_params.cc routes.cc auth.cc handlers.cc token_handlers.cc backup_handler.cc model_handlers.cc dashboard_handlers.cc
   import_handler.cc answer_cache.cc metrics.cc process_metrics.cc browser.cc worker_pool.cc transport.cc http_server.cc)
 add_library(a3p::server ALIAS a3p_server)
 # Its files share most of their headers: compiled in batches (CMake's unity build) they build
@@ -52,7 +52,7 @@ target_link_libraries(a3p_server
   PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenSSL::SSL OpenSSL::Crypto ZLIB::ZLIB
           a3p::warnings)
 
-add_executable(a3pd main.cc)
+add_executable(a3pd main.cc options.cc)
 target_link_libraries(a3pd PRIVATE a3p::server CLI11::CLI11 a3p::warnings)
 
 if(A3P_BUILD_TESTS)

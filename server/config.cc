@@ -1,7 +1,13 @@
 #include "server/config.h"
 
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <nlohmann/json.hpp>
+
+#include "server/auth.h"
 
 namespace a3p::server {
 
@@ -80,6 +86,25 @@ std::optional<std::string> ApplyConfigFile(std::string_view text,
         origins.push_back(o.get<std::string>());
       }
       if (!given(k)) s->http.cors_origins = std::move(origins);
+    } else if (k == "address_file") {
+      std::string f;
+      e = str(&f);
+      if (!e && !given(k)) s->address_file = f;
+    } else if (k == "admin_token_file") {
+      std::string f;
+      e = str(&f);
+      if (!e && !given(k)) s->admin_token_file = f;
+    } else if (k == "token_file") {
+      if (!v.is_array()) return at + " must be an array of \"ROLE=FILE\" strings";
+      std::vector<std::string> specs;
+      for (const nlohmann::json& o : v) {
+        if (!o.is_string()) return at + " must be an array of \"ROLE=FILE\" strings";
+        specs.push_back(o.get<std::string>());
+      }
+      if (!given(k)) s->token_files = std::move(specs);
+    } else if (k == "insecure_no_auth") {
+      if (!v.is_boolean()) return at + " must be true or false";
+      if (!given(k)) s->insecure_no_auth = v.get<bool>();
     } else if (k == "log_requests") {
       if (!v.is_boolean()) return at + " must be true or false";
       if (!given(k)) s->http.log_requests = v.get<bool>();
@@ -100,12 +125,41 @@ std::optional<std::string> CheckSettings(const DaemonSettings& s) {
     return "--durability is normal or full";
   if (s.http.transport.tls_cert.empty() != s.http.transport.tls_key.empty())
     return "--tls-cert and --tls-key go together";
+  // Files are read after the database is open: say now when one cannot be.
+  auto unreadable = [](const std::string& flag,
+                       const std::string& file) -> std::optional<std::string> {
+    if (file.empty() || ::access(file.c_str(), R_OK) == 0) return std::nullopt;
+    return flag + " " + file + ": " + std::strerror(errno);
+  };
+  if (auto e = unreadable("--tls-cert", s.http.transport.tls_cert)) return e;
+  if (auto e = unreadable("--tls-key", s.http.transport.tls_key)) return e;
+  if (s.admin_token_file) {
+    if (auto e = unreadable("--admin-token-file", *s.admin_token_file)) return e;
+  }
+  for (const std::string& spec : s.token_files) {
+    std::string role, file;
+    if (!SplitTokenFile(spec, &role, &file)) {
+      return "--token-file takes ROLE=FILE (reader=/run/secrets/reader), got '" + spec + "'";
+    }
+    if (!ParseRole(role)) {
+      return "--token-file " + spec + ": the role must be admin, reader or robot:ID";
+    }
+    if (auto e = unreadable("--token-file", file)) return e;
+  }
   for (const std::string& o : s.http.cors_origins) {
     if (!ValidOrigin(o))
       return "--cors-origin takes SCHEME://HOST[:PORT] (no path, no trailing /) or *, got '" + o +
              "'";
   }
   return std::nullopt;
+}
+
+bool SplitTokenFile(const std::string& spec, std::string* role, std::string* file) {
+  const std::size_t eq = spec.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 == spec.size()) return false;
+  *role = spec.substr(0, eq);
+  *file = spec.substr(eq + 1);
+  return true;
 }
 
 bool ValidOrigin(std::string_view o) {

@@ -2,14 +2,15 @@
 // configures (HttpOptions, Limits, ServiceOptions, StoreOptions) and the members below; the
 // command line (server/main.cc, CLI11) is built on these values, so `a3pd --help` prints them.
 //
-// Precedence: a flag, then the environment (A3P_LISTEN, A3P_DB), then --config FILE (a JSON
-// object), then the default.
+// Precedence: a flag, then the environment (A3P_ and the flag's name: server/options.h), then
+// --config FILE (a JSON object), then the default.
 #pragma once
 
 #include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "server/http_server.h"
 #include "server/service.h"
@@ -22,8 +23,11 @@ struct DaemonSettings {
   std::string db = "./a3p.db";
   std::optional<std::string> config;  // --config FILE
   bool rebuild = false;
+  std::optional<std::string> restore;       // --restore BACKUP: copy it to `db`, then exit
+  std::optional<std::string> address_file;  // where to write the URL once listening
   // Tokens (server/auth.h, docs/ops.md "Securing a3pd").
   std::optional<std::string> admin_token_file;  // a secret to adopt as an admin token
+  std::vector<std::string> token_files;         // ROLE=FILE: secrets to adopt with their role
   bool new_admin_token = false;                 // make one and print it once
   bool insecure_no_auth = false;                // never ask for tokens, on any address
   HttpOptions http;
@@ -41,6 +45,9 @@ std::optional<std::string> ApplyConfigFile(std::string_view text,
 
 // Checks the merged settings; the reason when they are not valid.
 std::optional<std::string> CheckSettings(const DaemonSettings& s);
+
+// "ROLE=FILE" of --token-file split; false when it is not that shape.
+bool SplitTokenFile(const std::string& spec, std::string* role, std::string* file);
 
 // Whether `o` is an origin a browser sends (scheme://host[:port]) or "*".
 bool ValidOrigin(std::string_view o);

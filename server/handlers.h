@@ -26,8 +26,15 @@ class Auth;
 class Handlers {
  public:
   // `auth` null: a daemon without tokens (the token routes answer 409).
-  Handlers(Service* service, Metrics* metrics, const Limits& limits, Auth* auth = nullptr)
-      : service_(service), metrics_(metrics), limits_(limits), auth_(auth), run_(RunId()) {}
+  // `database`: the file GET /v1/backup copies (empty: none).
+  Handlers(Service* service, Metrics* metrics, const Limits& limits, Auth* auth = nullptr,
+           std::string database = {})
+      : service_(service),
+        metrics_(metrics),
+        limits_(limits),
+        auth_(auth),
+        database_(std::move(database)),
+        run_(RunId()) {}
 
   void Healthz(Request& q, Reply& r);
   void Readyz(Request& q, Reply& r);
@@ -55,6 +62,8 @@ class Handlers {
   void CreateToken(Request& q, Reply& r);
   void ListTokens(Request& q, Reply& r);
   void RevokeToken(Request& q, Reply& r);
+  // Operations (server/backup_handler.cc).
+  void Backup(Request& q, Reply& r);
 
  private:
   void Ingest(Request& q, std::vector<StepIn> steps, Reply& r);
@@ -63,6 +72,8 @@ class Handlers {
   Metrics* metrics_;
   Limits limits_;
   Auth* auth_;
+  std::string database_;
+  std::atomic<bool> backup_running_{false};
   std::atomic<int> streams_{0};  // open GET /v1/events answers
   // The fleet view's policies by (robot, task, risk), valid while the task's version is the
   // one they were found at: a dashboard asks again at every change of one robot's table, and

@@ -88,7 +88,7 @@ struct HttpServer::Impl {
       : service(s),
         auth(a),
         options(std::move(o)),
-        handlers(s, &metrics, options.limits, a),
+        handlers(s, &metrics, options.limits, a, options.database),
         http(options.transport) {}
 
   Service* service;

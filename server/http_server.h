@@ -36,6 +36,7 @@ struct HttpOptions {
   // Origins whose pages may call the API from a browser (CORS); "*": any. Empty: none (the
   // dashboard a3pd serves itself needs none: same origin).
   std::vector<std::string> cors_origins;
+  std::string database;  // the database file GET /v1/backup copies (empty: none)
 };
 
 class HttpServer {

@@ -3,7 +3,6 @@
 #include <signal.h>
 #include <unistd.h>
 
-#include <CLI/CLI.hpp>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -17,7 +16,10 @@
 #include "server/auth.h"
 #include "server/config.h"
 #include "server/http_server.h"
+#include "server/options.h"
 #include "server/service.h"
+#include "storage/backup.h"
+#include "storage/database_file.h"
 #include "storage/store.h"
 #include "storage/token_store.h"
 
@@ -30,135 +32,14 @@ using a3p::server::DaemonSettings;
   std::exit(a3p::kUsageExit);
 }
 
-// The command line over the settings' own defaults; returns the option of each config key.
-std::map<std::string, CLI::Option*> Options(CLI::App& app, DaemonSettings& s) {
-  std::map<std::string, CLI::Option*> by_key;
-  by_key["listen"] =
-      app.add_option("--listen", s.listen, "address to serve; port 0 picks a free one")
-          ->envname("A3P_LISTEN")
-          ->capture_default_str();
-  by_key["db"] = app.add_option("--db", s.db, "SQLite database (created if missing)")
-                     ->envname("A3P_DB")
-                     ->capture_default_str();
-  app.add_option("--config", s.config,
-                 "JSON settings: the long flags' names with _ for - (flags and environment "
-                 "win over it)");
-  a3p::server::TransportOptions& t = s.http.transport;
-  by_key["threads"] = app.add_option("--threads", t.threads, "HTTP workers kept")
-                          ->check(CLI::PositiveNumber)
-                          ->capture_default_str();
-  by_key["max_connections"] =
-      app.add_option("--max-connections", t.max_connections,
-                     "open connections at most (the pool grows to it; beyond: 503 at once)")
-          ->check(CLI::PositiveNumber)
-          ->capture_default_str();
-  by_key["max_connections_per_client"] =
-      app.add_option("--max-connections-per-client", t.max_per_client,
-                     "open connections per client address (beyond: 429 at once); 0: no cap, "
-                     "for a daemon behind a proxy")
-          ->check(CLI::NonNegativeNumber)
-          ->capture_default_str();
-  by_key["header_timeout"] =
-      app.add_option("--header-timeout", t.header_timeout,
-                     "seconds from a request's first byte to the end of its headers (408)")
-          ->check(CLI::PositiveNumber)
-          ->capture_default_str();
-  by_key["body_timeout"] =
-      app.add_option("--body-timeout", t.body_timeout,
-                     "seconds from the headers to the end of the body and the answer")
-          ->check(CLI::PositiveNumber)
-          ->capture_default_str();
-  by_key["query_budget"] =
-      app.add_option("--query-budget", s.http.query_budget,
-                     "seconds a policy, decision or risk-curve query may compute (then 503)")
-          ->check(CLI::PositiveNumber)
-          ->capture_default_str();
-  by_key["tls_cert"] =
-      app.add_option("--tls-cert", t.tls_cert, "PEM certificate chain: serve HTTPS")
-          ->envname("A3P_TLS_CERT")
-          ->check(CLI::ExistingFile);
-  by_key["tls_key"] = app.add_option("--tls-key", t.tls_key, "PEM private key of --tls-cert")
-                          ->envname("A3P_TLS_KEY")
-                          ->check(CLI::ExistingFile);
-  by_key["max_body"] =
-      app.add_option("--max-body", s.http.limits.max_body,
-                     "largest JSON body in bytes (imports are streamed, unbounded)")
-          ->check(CLI::PositiveNumber)
-          ->capture_default_str();
-  by_key["max_batch"] =
-      app.add_option("--max-batch", s.http.limits.max_batch, "most outcomes or steps per request")
-          ->check(CLI::PositiveNumber)
-          ->capture_default_str();
-  by_key["metrics_tasks"] =
-      app.add_option("--metrics-tasks", s.http.limits.metrics_tasks,
-                     "tasks with series of their own in /metrics, most outcomes first (0: none)")
-          ->envname("A3P_METRICS_TASKS")
-          ->capture_default_str();
-  by_key["max_event_streams"] =
-      app.add_option("--max-event-streams", s.http.limits.max_event_streams,
-                     "open GET /v1/events streams at most (more: 503)")
-          ->check(CLI::PositiveNumber)
-          ->capture_default_str();
-  by_key["cors_origin"] =
-      app.add_option("--cors-origin", s.http.cors_origins,
-                     "an origin whose pages may call the API (repeat for more; * for any): "
-                     "CORS headers and preflights answered for it")
-          ->envname("A3P_CORS_ORIGIN")
-          ->delimiter(',');
-  by_key["durability"] =
-      app.add_option("--durability", s.store.durability,
-                     "normal: commits survive the process being killed; full: also power loss "
-                     "(fsync per group commit)")
-          ->check(CLI::IsMember({"normal", "full"}))
-          ->capture_default_str();
-  by_key["snapshot_every"] = app.add_option("--snapshot-every", s.service.snapshot_every,
-                                            "rows per task between table snapshots")
-                                 ->check(CLI::PositiveNumber)
-                                 ->capture_default_str();
-  by_key["max_tasks_per_robot"] =
-      app.add_option("--max-tasks-per-robot", s.service.max_tasks_per_robot,
-                     "tasks one robot may have (a write creating one more: 409)")
-          ->check(CLI::PositiveNumber)
-          ->capture_default_str();
-  by_key["max_states_per_task"] =
-      app.add_option("--max-states-per-task", s.service.max_states_per_task,
-                     "states one task may have (a write adding more: 409)")
-          ->check(CLI::PositiveNumber)
-          ->capture_default_str();
-  by_key["log_requests"] = app.add_flag_function(
-      "--no-request-log", [&s](std::int64_t) { s.http.log_requests = false; },
-      "do not write one JSON line per request to stderr");
-  app.add_flag("--rebuild", s.rebuild, "rebuild every table from the outcome log, then serve");
-  app.add_option("--admin-token-file", s.admin_token_file,
-                 "adopt the token in FILE (>= 32 characters) as an admin token")
-      ->envname("A3P_ADMIN_TOKEN_FILE")
-      ->check(CLI::ExistingFile);
-  app.add_flag("--new-admin-token", s.new_admin_token,
-               "make an admin token and print it once on stdout");
-  app.add_flag("--insecure-no-auth", s.insecure_no_auth,
-               "never ask for tokens, even off loopback (anyone who reaches the port may write)");
-  return by_key;
-}
-
-DaemonSettings Settings(int argc, char** argv) {
-  DaemonSettings s;
-  CLI::App app{"a3pd: the a3p daemon (docs/ops.md)", "a3pd"};
-  const std::map<std::string, CLI::Option*> by_key = Options(app, s);
-  a3p::ParseOrExit(app, argc, argv);
-  if (s.config) {
-    std::ifstream in(*s.config);
-    if (!in) Die("cannot read config file " + *s.config);
-    std::stringstream buf;
-    buf << in.rdbuf();
-    auto given = [&](std::string_view key) {
-      const auto it = by_key.find(std::string(key));
-      return it != by_key.end() && it->second->count() > 0;
-    };
-    if (auto why = a3p::server::ApplyConfigFile(buf.str(), given, &s)) Die(*s.config + ": " + *why);
-  }
-  if (auto why = a3p::server::CheckSettings(s)) Die(*why);
-  (void)a3p::server::SplitListen(s.listen, &s.http.host, &s.http.port);
-  return s;
+// Adopts the first line of `file` as a token of `role`.
+void AdoptFile(a3p::server::Auth& auth, const std::string& role, const std::string& file) {
+  std::ifstream in(file);
+  std::string secret;
+  std::getline(in, secret);
+  while (!secret.empty() && (secret.back() == '\r' || secret.back() == ' ')) secret.pop_back();
+  if (a3p::Status st = auth.Adopt(secret, role, "from " + file); !st.ok())
+    Die(file + ": " + st.message());
 }
 
 // The token registry, with the adopted admin token when one is given.
@@ -171,21 +52,45 @@ std::unique_ptr<a3p::server::Auth> Tokens(const DaemonSettings& s) {
   }
   auto auth = a3p::server::Auth::Open(std::move(store));
   if (!auth.ok()) Die("cannot load the tokens of " + s.db + ": " + auth.status().ToString());
-  if (s.admin_token_file) {
-    std::ifstream in(*s.admin_token_file);
-    std::string secret;
-    std::getline(in, secret);
-    while (!secret.empty() && (secret.back() == '\r' || secret.back() == ' ')) secret.pop_back();
-    if (a3p::Status st = (*auth)->Adopt(secret, "admin", "from --admin-token-file"); !st.ok())
-      Die(*s.admin_token_file + ": " + st.message());
+  if (s.admin_token_file) AdoptFile(**auth, "admin", *s.admin_token_file);
+  for (const std::string& spec : s.token_files) {
+    std::string role, file;
+    (void)a3p::server::SplitTokenFile(spec, &role, &file);  // checked by CheckSettings
+    AdoptFile(**auth, role, file);
   }
   return std::move(auth).value();
+}
+
+// Writes the URL a client on this host reaches the daemon at (0.0.0.0 and :: as loopback), by
+// rename so a probe never reads half of it.
+void WriteAddress(const std::string& file, const std::string& host, int port, bool tls) {
+  std::string h = host == "0.0.0.0" ? "127.0.0.1" : host == "::" ? "::1" : host;
+  if (h.find(':') != std::string::npos) h = "[" + h + "]";
+  const std::string tmp = file + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << (tls ? "https://" : "http://") << h << ":" << port << "\n";
+    if (!out) Die("cannot write --address-file " + file);
+  }
+  if (std::rename(tmp.c_str(), file.c_str()) != 0) Die("cannot write --address-file " + file);
+}
+
+// --restore: the backup checked and copied to --db, which must not exist.
+int Restore(const DaemonSettings& s) {
+  if (auto problem = a3p::storage::DatabaseProblem(s.db)) Die(*problem);
+  auto info = a3p::storage::RestoreDatabase(*s.restore, s.db);
+  if (!info.ok()) Die("cannot restore " + *s.restore + ": " + info.status().message());
+  std::printf("restored %s to %s: %lld outcomes of %lld tasks (up to log id %lld)\n",
+              s.restore->c_str(), s.db.c_str(), static_cast<long long>(info->outcomes),
+              static_cast<long long>(info->tasks), static_cast<long long>(info->last_log_id));
+  return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  DaemonSettings settings = Settings(argc, argv);
+  DaemonSettings settings = a3p::server::ParseSettings(argc, argv);
+  if (settings.restore) return Restore(settings);
 
   // SIGINT and SIGTERM are taken by one thread with sigwait, so no handler runs in a worker.
   sigset_t stop_signals;
@@ -195,10 +100,13 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   signal(SIGPIPE, SIG_IGN);
 
+  if (auto problem = a3p::storage::DatabaseProblem(settings.db)) Die(*problem);
+  auto lock = a3p::storage::DatabaseLock::Take(settings.db);
+  if (!lock.ok()) Die(lock.status().message());
   auto store = a3p::storage::OpenSqliteStore(settings.db, settings.store);
-  if (!store.ok()) Die("cannot open " + settings.db + ": " + store.status().ToString());
+  if (!store.ok()) Die(a3p::storage::ExplainOpenFailure(settings.db, store.status()));
   auto service = a3p::server::Service::Open(std::move(store).value(), settings.service);
-  if (!service.ok()) Die("cannot load " + settings.db + ": " + service.status().ToString());
+  if (!service.ok()) Die(a3p::storage::ExplainOpenFailure(settings.db, service.status()));
   if (settings.rebuild) {
     if (a3p::Status s = (*service)->Rebuild(); !s.ok()) Die("rebuild failed: " + s.ToString());
     std::fprintf(stderr, "a3pd: rebuilt every table from the outcome log\n");
@@ -237,6 +145,7 @@ int main(int argc, char** argv) {
   // On stdout, not in the log (stderr): shown this once.
   if (!new_token.empty()) std::printf("admin token (shown once, keep it): %s\n", new_token.c_str());
   std::fflush(stdout);
+  if (settings.address_file) WriteAddress(*settings.address_file, http.host, *port, server.tls());
   const a3p::Status run = server.Run();
   stopped = true;
   // Run returned: either a signal stopped it, or the listener failed (then wake the waiter).
@@ -247,6 +156,7 @@ int main(int argc, char** argv) {
     waiter.join();
   }
   service->reset();  // drains the writer, writes snapshots, closes the database
+  if (settings.address_file) std::remove(settings.address_file->c_str());
   if (!run.ok()) Die(run.ToString());
   return 0;
 }

@@ -7,6 +7,7 @@ Access AccessOf(const Route& r) {
     return Access::kPublic;  // probes, and the API's description (nothing in it is secret)
   }
   if (r.pattern.rfind("/v1/tokens", 0) == 0) return Access::kAdmin;
+  if (r.pattern == "/v1/backup") return Access::kAdmin;  // every table, and the tokens' hashes
   if (r.pattern == "/v1/import") return Access::kImport;
   const bool one_robot = r.pattern.find("{robot}") != std::string_view::npos;
   if (r.method == "GET") return one_robot ? Access::kRobotRead : Access::kFleetRead;
@@ -119,6 +120,7 @@ RouteTable::RouteTable() {
       {"POST", "/v1/tokens", &H::CreateToken, {}, json, false, false, "token-request", "token"},
       {"GET", "/v1/tokens", &H::ListTokens, {}, {}, false, false, {}, "token-list"},
       {"DELETE", "/v1/tokens/{id}", &H::RevokeToken, {}, {}, false, false, {}, {}},
+      {"GET", "/v1/backup", &H::Backup, {}, {}, false, false, {}, {}},
   };
   for (Route& r : routes_) {
     segments_.push_back(SplitPath(r.pattern));

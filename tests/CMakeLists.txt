@@ -17,8 +17,9 @@ add_test(NAME SchemaTest.OpenApiOperationsHaveTheirSchemas
          COMMAND node ${PROJECT_SOURCE_DIR}/tests/schema/validate.mjs --check-spec)
 set_tests_properties(SchemaTest.OpenApiOperationsHaveTheirSchemas PROPERTIES LABELS unit)
 
-a3p_add_test(clients_test SOURCES clients_test.cc cli_test.cc LIBS a3p_daemon_harness a3p::client a3p::experiment
-             LABELS e2e)
+find_package(SQLite3 REQUIRED)  # ops_test reads the backups it makes
+a3p_add_test(clients_test SOURCES clients_test.cc cli_test.cc ops_test.cc
+             LIBS a3p_daemon_harness a3p::client a3p::experiment SQLite::SQLite3 LABELS e2e)
 target_compile_definitions(clients_test PRIVATE A3P_CORRIDOR_PATH="$<TARGET_FILE:a3p-corridor>"
                            A3P_CLI_PATH="$<TARGET_FILE:a3p>")
 add_dependencies(clients_test a3p-corridor a3p)

@@ -16,25 +16,6 @@
 namespace a3p::testing {
 namespace {
 
-struct Ran {
-  int code = -1;
-  std::string out, err;
-};
-
-// Runs `command` with sh; stdout and stderr apart.
-Ran Sh(const std::string& command, const TempDir& dir) {
-  const std::string err_file = (dir.path() / "stderr.txt").string();
-  Ran r;
-  FILE* p = ::popen((command + " 2>" + err_file).c_str(), "r");
-  char buf[4096];
-  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) r.out.append(buf, n);
-  const int status = ::pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream e(err_file);
-  r.err.assign(std::istreambuf_iterator<char>(e), std::istreambuf_iterator<char>());
-  return r;
-}
-
 const std::string kCli = A3P_CLI_PATH;
 
 class CliTest : public ::testing::Test {

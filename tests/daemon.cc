@@ -129,6 +129,19 @@ int Daemon::Stop() {
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
+Ran Sh(const std::string& command, const TempDir& dir) {
+  const std::string err_file = (dir.path() / "stderr.txt").string();
+  Ran r;
+  FILE* p = ::popen((command + " 2>" + err_file).c_str(), "r");
+  char buf[4096];
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) r.out.append(buf, n);
+  const int status = ::pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream e(err_file);
+  r.err.assign(std::istreambuf_iterator<char>(e), std::istreambuf_iterator<char>());
+  return r;
+}
+
 Api::Api(int port) : client_("127.0.0.1", port) {
   client_.set_keep_alive(true);
   client_.set_tcp_nodelay(true);

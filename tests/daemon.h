@@ -75,6 +75,14 @@ class Api {
   httplib::Client client_;
 };
 
+// A command's exit code (-1: killed by a signal), stdout and stderr.
+struct Ran {
+  int code = -1;
+  std::string out, err;
+};
+// Runs `command` with sh; stdout and stderr apart (stderr through a file in `dir`).
+Ran Sh(const std::string& command, const TempDir& dir);
+
 // Records one answer for the schema check (thread-safe).
 void Capture(const std::string& method, const std::string& path, const Response& r);
 

@@ -2,8 +2,12 @@
 
 #include <httplib.h>
 
+#include <unistd.h>
+
 #include <atomic>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -122,7 +126,9 @@ struct Client::Impl {
     if (!c) {
       c = std::make_unique<httplib::Client>(scheme + "://" + host + ":" + std::to_string(port));
       if (scheme == "https") {
-        c->enable_server_certificate_verification(true);
+        const bool loopback =
+            host == "localhost" || host == "::1" || host == "[::1]" || host.rfind("127.", 0) == 0;
+        c->enable_server_certificate_verification(!(o.loopback_unverified && loopback));
         if (!o.ca_file.empty()) c->set_ca_cert_path(o.ca_file.c_str());
       }
       if (!o.token.empty()) c->set_bearer_token_auth(o.token.c_str());
@@ -333,6 +339,53 @@ StatusOr<std::string> Client::Send(const std::string& method, const std::string&
   });
   if (Status s = impl_->Answer(options_, r); !s.ok()) return s;
   return r->body;
+}
+
+}  // namespace a3p::client
+
+namespace a3p::client {
+
+StatusOr<BackupAnswer> Client::Backup(const std::string& out,
+                                      const std::function<void(std::uint64_t)>& progress) {
+  if (std::ifstream(out).good()) {
+    return FailedPreconditionError(out + " exists: a backup never overwrites a file");
+  }
+  const std::string part = out + ".part";
+  std::FILE* f = std::fopen(part.c_str(), "wb");
+  if (f == nullptr) return FailedPreconditionError("cannot write " + part);
+  httplib::Client& c = impl_->Http(options_);
+  c.set_read_timeout(3600, 0);  // the copy of a large database is made before the first byte
+  std::uint64_t got = 0;
+  bool written = true;
+  // Not retried: a second attempt would copy the database again from the start.
+  httplib::Result r = c.Get(
+      "/v1/backup", [](const httplib::Response&) { return true; },
+      [&](const char* data, std::size_t n) {
+        written = std::fwrite(data, 1, n, f) == n;
+        got += n;
+        if (progress) progress(got);
+        return written;
+      });
+  const bool synced = std::fflush(f) == 0 && ::fsync(fileno(f)) == 0;
+  std::fclose(f);
+  auto fail = [&](Status s) {
+    std::remove(part.c_str());
+    return s;
+  };
+  if (Status s = impl_->Answer(options_, r); !s.ok()) return fail(s);
+  if (!written || !synced) return fail(InternalError("cannot write " + part));
+  BackupAnswer a;
+  a.bytes = std::atoll(r->get_header_value("A3p-Backup-Bytes").c_str());
+  a.last_log_id = std::atoll(r->get_header_value("A3p-Backup-Last-Log-Id").c_str());
+  a.outcomes = std::atoll(r->get_header_value("A3p-Backup-Outcomes").c_str());
+  if (static_cast<std::uint64_t>(a.bytes) != got) {
+    return fail(UnavailableError("the backup was cut short: " + std::to_string(got) + " of " +
+                                 std::to_string(a.bytes) + " bytes (see the daemon's log)"));
+  }
+  if (std::rename(part.c_str(), out.c_str()) != 0) {
+    return fail(InternalError("cannot rename " + part + " to " + out));
+  }
+  return a;
 }
 
 }  // namespace a3p::client

@@ -14,6 +14,7 @@
 
 #include "a3p/client.h"
 #include "a3p/command_line.h"
+#include "clients/tools/cli_ops.h"
 #include "clients/tools/cli_output.h"
 #include "clients/tools/import_source.h"
 #include "clients/tools/print_table.h"
@@ -148,7 +149,9 @@ int main(int argc, char** argv) {
   CLI::App app{kAbout, "a3p"};
   app.fallthrough();  // --server, --json, --token may follow the command
   app.require_subcommand(1);
-  app.add_option("--server", server, "the daemon")->envname("A3P_SERVER")->capture_default_str();
+  CLI::Option* server_flag = app.add_option("--server", server, "the daemon")
+                                 ->envname("A3P_SERVER")
+                                 ->capture_default_str();
   app.add_flag("--json", as_json,
                "print the daemon's JSON answer as it is (errors: problem+json, on stdout)");
   client::ClientOptions options;
@@ -167,6 +170,18 @@ int main(int argc, char** argv) {
   CLI::App* token_list = token->add_subcommand("list", "the tokens, without their secrets");
   CLI::App* token_revoke = token->add_subcommand("revoke", "refuse a token from now on");
   token_revoke->add_option("ID", token_id, "the token's id (a3p token list)")->required();
+
+  // Operations.
+  double health_timeout = 3;
+  CLI::App* health = app.add_subcommand(
+      "health", "is the daemon ready? (the container's probe: exit 0 ready, 3 no answer, 5 not)");
+  health->add_option("--timeout", health_timeout, "seconds to wait for the answer")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  std::string backup_out;
+  CLI::App* backup = app.add_subcommand(
+      "backup", "write a consistent copy of the daemon's database to a file (admin)");
+  backup->add_option("--out", backup_out, "the file to write (must not exist)")->required();
 
   // Reporting.
   std::string file, mode = "strict", format = "auto";
@@ -263,6 +278,10 @@ int main(int argc, char** argv) {
   ParseOrExit(app, argc, argv);
 
   Output out(as_json);
+  if (health->parsed()) {
+    options.server = HealthUrl(server_flag->count() > 0, server);
+    return Health(options, health_timeout, out);
+  }
   options.server = server;
   options.on_problem = [&out](int status, const std::string& body) { out.Problem(status, body); };
   client::Client c(options);
@@ -298,6 +317,7 @@ int main(int argc, char** argv) {
                 [&](const json&) { std::printf("revoked %s\n", token_id.c_str()); });
   }
   if (import->parsed()) return Import(c, out, file, format, mode);
+  if (backup->parsed()) return Backup(c, out, backup_out);
 
   const TaskArgs& t = task_args;
   const std::string name = t.robot + "/" + t.task;

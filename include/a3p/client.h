@@ -30,6 +30,9 @@ struct ClientOptions {
   std::string token;    // bearer token (a3p_...); empty: none (a daemon without tokens)
   std::string ca_file;  // https: PEM CA bundle the server's certificate must chain to;
                         // empty: the system's. Certificates are always verified.
+  // https to a loopback address only (health probes: a certificate names the daemon's public
+  // host, not 127.0.0.1): the certificate is not verified. Ignored for any other host.
+  bool loopback_unverified = false;
   double timeout_seconds = 10.0;
   int retries = 3;
   double backoff_seconds = 0.05;  // doubled after each retry
@@ -147,6 +150,13 @@ struct ImportAnswer {
   std::string json;
 };
 
+// GET /v1/backup as written to a file: what the daemon said the copy holds.
+struct BackupAnswer {
+  std::int64_t bytes = 0;
+  std::int64_t last_log_id = 0;  // the newest outcome in the copy
+  std::int64_t outcomes = 0;
+};
+
 class Client {
  public:
   explicit Client(ClientOptions options = {});
@@ -157,6 +167,11 @@ class Client {
   const ClientOptions& options() const { return options_; }
 
   Status Health();
+  // A consistent copy of the daemon's database (admin), written to `out` (which must not exist:
+  // FailedPrecondition) through `out`.part, checked against the size the daemon announced,
+  // fsynced, then renamed. `progress(received)` is called as it arrives.
+  StatusOr<BackupAnswer> Backup(const std::string& out,
+                                const std::function<void(std::uint64_t)>& progress = {});
   StatusOr<IngestAck> Report(const std::string& robot, const std::string& task,
                              const std::vector<Outcome>& outcomes);
   StatusOr<IngestAck> ReportEpisode(const std::string& robot, const std::string& task,

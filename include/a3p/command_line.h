@@ -42,6 +42,16 @@ inline void ParseOrExit(CLI::App& app, int argc, char** argv) {
     }
     std::fprintf(stderr, "%s: ", app.get_name().c_str());
     (void)app.exit(e);
+    // A value from the environment: say which variable gave it.
+    const std::string what = e.what();
+    for (const CLI::Option* o : app.get_options()) {
+      const std::string& env = o->get_envname();
+      const char* value = env.empty() ? nullptr : std::getenv(env.c_str());
+      if (value == nullptr || o->get_lnames().empty()) continue;
+      if (what.find("--" + o->get_lnames().front()) == std::string::npos) continue;
+      std::fprintf(stderr, "%s: --%s came from the environment: %s=%s\n", app.get_name().c_str(),
+                   o->get_lnames().front().c_str(), env.c_str(), value);
+    }
     std::exit(kUsageExit);
   }
 }

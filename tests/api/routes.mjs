@@ -159,6 +159,12 @@ await check('415 not JSON', { method: 'POST', path: `${task}/outcomes`, type: 't
 await check('503 over the query budget', { path: '/v1/robots/pr2/tasks/cycle/risk-curve?steps=1001' }, 503);
 
 // Deletes last.
+const backup = await check('a backup of the whole database', { path: '/v1/backup' }, 200);
+if (!backup.type.startsWith('application/vnd.sqlite3') || !backup.text.startsWith('SQLite format 3')) {
+  console.log(`FAIL     the backup is not an SQLite file (${backup.type})`);
+  failures++;
+}
+await check('403 a reader asks for a backup', { path: '/v1/backup', token: reader }, 403);
 await check('a token revoked', { method: 'DELETE', path: `/v1/tokens/${robot3.id}` }, 204);
 await check('a task deleted', { method: 'DELETE', path: other }, 204);
 

@@ -503,6 +503,26 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/v1/backup": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * A consistent copy of the whole database
+         * @description Admin only. The SQLite database as it was at one commit (every outcome acknowledged before the request is in it), taken while the daemon goes on serving and writing; it holds the log, tasks, snapshots, events and the tokens' hashes. `a3p backup --out FILE` writes it to a file; `a3pd --restore FILE` makes a database of it (docs/ops.md, "Backup and restore"). The copy is made before the first byte is sent (the daemon's folder needs room for it), then streamed; one backup at a time (409 while one is taken).
+         */
+        get: operations["getV1Backup"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/v1/tokens": {
         parameters: {
             query?: never;
@@ -2070,6 +2090,41 @@ export interface operations {
             401: components["responses"]["Unauthorized"];
             403: components["responses"]["Forbidden"];
             503: components["responses"]["Unavailable"];
+            "4XX": components["responses"]["Problem"];
+            "5XX": components["responses"]["Problem"];
+        };
+    };
+    getV1Backup: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The database file */
+            200: {
+                headers: {
+                    /** @description the size of the copy (the body is chunked) */
+                    "A3p-Backup-Bytes"?: number;
+                    /** @description the newest outcome in the copy (0 for none) */
+                    "A3p-Backup-Last-Log-Id"?: number;
+                    /** @description outcomes in the copy */
+                    "A3p-Backup-Outcomes"?: number;
+                    /** @description the database schema version of the copy */
+                    "A3p-Backup-Schema-Version"?: number;
+                    /** @description a file name with the time of the copy: attachment; filename="a3p-20261216T101500Z.db" */
+                    "Content-Disposition"?: string;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/vnd.sqlite3": string;
+                };
+            };
+            401: components["responses"]["Unauthorized"];
+            403: components["responses"]["Forbidden"];
+            409: components["responses"]["Conflict"];
             "4XX": components["responses"]["Problem"];
             "5XX": components["responses"]["Problem"];
         };

@@ -12,6 +12,7 @@ option(A3P_DASHBOARD "Build and embed the dashboard (clients/dashboard; needs np
 option(A3P_UNITY "Build the server's files in batches (faster; see server/CMakeLists.txt)" ON)
 option(A3P_CHECKS "Register the repository checks as tests" ON)
 option(A3P_CLANG_CHECK "Register the clang build as a test (scripts/test.sh turns it on)" OFF)
+option(A3P_CONTAINER_CHECK "Register the container test (scripts/container-test.sh) as a test" OFF)
 # Sanitizers for the whole build (scripts/check-clang.sh: address,undefined; scripts/check-tsan.sh:
 # thread), and the libFuzzer harnesses of tests/fuzz (clang only).
 set(A3P_SANITIZE "" CACHE STRING "-fsanitize= list for every target (empty: none)")

@@ -14,7 +14,7 @@ promtool test rules docker/prometheus/alerts_test.yml
 # The config names a token file the container mounts: point it at a temporary one here.
 cp docker/prometheus/alerts.yml "$work/"
 echo "not-a-real-token" >"$work/reader.token"
-sed "s|/etc/prometheus/a3p-reader.token|$work/reader.token|" docker/prometheus/prometheus.yml >"$work/prometheus.yml"
+sed "s|/run/secrets/a3p_reader_token|$work/reader.token|" docker/prometheus/prometheus.yml >"$work/prometheus.yml"
 promtool check config "$work/prometheus.yml"
 
 "$build/bin/a3pd" --db "$work/a3p.db" --listen 127.0.0.1:0 --no-request-log >"$work/out" 2>"$work/err" &

@@ -79,4 +79,10 @@ if(A3P_CHECKS)
     add_test(NAME Sanitizers.tsan COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-tsan.sh)
     set_tests_properties(Sanitizers.tsan PROPERTIES LABELS repo RUN_SERIAL TRUE TIMEOUT 2400)
   endif()
+  if(A3P_CONTAINER_CHECK)
+    # docker/Dockerfile built and run, docker/compose.yaml brought up (scripts/container-test.sh):
+    # alone, since a cold image build takes both cores for minutes.
+    add_test(NAME Container.image COMMAND ${PROJECT_SOURCE_DIR}/scripts/container-test.sh)
+    set_tests_properties(Container.image PROPERTIES LABELS repo RUN_SERIAL TRUE TIMEOUT 2400)
+  endif()
 endif()

@@ -103,6 +103,7 @@ int main(int argc, char** argv) {
   if (auto problem = a3p::storage::DatabaseProblem(settings.db)) Die(*problem);
   auto lock = a3p::storage::DatabaseLock::Take(settings.db);
   if (!lock.ok()) Die(lock.status().message());
+  a3p::storage::RemoveStaleCopies(settings.db);
   auto store = a3p::storage::OpenSqliteStore(settings.db, settings.store);
   if (!store.ok()) Die(a3p::storage::ExplainOpenFailure(settings.db, store.status()));
   auto service = a3p::server::Service::Open(std::move(store).value(), settings.service);

@@ -132,8 +132,7 @@ StatusOr<BackupInfo> InspectBackup(const std::string& file) {
     return FailedPreconditionError(file + " is not a file");
   }
   // Read-only and immutable: a backup on a read-only mount has no -wal or -shm to make.
-  auto db = OpenDb(Uri(file),
-                   SQLITE_OPEN_READONLY | SQLITE_OPEN_URI | SQLITE_OPEN_NOMUTEX);
+  auto db = OpenDb(Uri(file), SQLITE_OPEN_READONLY | SQLITE_OPEN_URI | SQLITE_OPEN_NOMUTEX);
   if (!db.ok()) return FailedPreconditionError(file + ": " + db.status().message());
   Stmt check;
   if (Status s = check.Prepare(db->get(), "PRAGMA quick_check"); !s.ok()) {
@@ -162,8 +161,7 @@ StatusOr<BackupInfo> RestoreDatabase(const std::string& from, const std::string&
   }
   auto info = InspectBackup(from);
   if (!info.ok()) return info.status();
-  auto src = OpenDb(Uri(from),
-                    SQLITE_OPEN_READONLY | SQLITE_OPEN_URI | SQLITE_OPEN_NOMUTEX);
+  auto src = OpenDb(Uri(from), SQLITE_OPEN_READONLY | SQLITE_OPEN_URI | SQLITE_OPEN_NOMUTEX);
   if (!src.ok()) return src.status();
   const std::string part = db + ".restoring";
   std::filesystem::remove(part);

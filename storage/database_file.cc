@@ -42,12 +42,12 @@ std::string PermissionFix(const std::string& what) {
 }
 
 std::optional<std::string> FileProblem(const std::string& file) {
-  struct stat st{};
+  struct stat st {};
   if (::stat(file.c_str(), &st) != 0) return std::nullopt;  // absent: it will be created
   if (S_ISDIR(st.st_mode)) return file + " is a folder, not a database file: give --db FILE";
   if (::access(file.c_str(), R_OK | W_OK) != 0 && errno == EACCES) {
-    return "permission denied: a3pd (" + Who() + ") cannot write " + file + " (" + Owner(st) +
-           ")" + PermissionFix(file);
+    return "permission denied: a3pd (" + Who() + ") cannot write " + file + " (" + Owner(st) + ")" +
+           PermissionFix(file);
   }
   return std::nullopt;
 }
@@ -56,7 +56,7 @@ std::optional<std::string> FileProblem(const std::string& file) {
 
 std::optional<std::string> DatabaseProblem(const std::string& db) {
   const std::string dir = Folder(db);
-  struct stat st{};
+  struct stat st {};
   if (::stat(dir.c_str(), &st) != 0) {
     if (errno == EACCES) {
       return "permission denied: a3pd (" + Who() + ") cannot reach the folder " + dir +
@@ -66,15 +66,16 @@ std::optional<std::string> DatabaseProblem(const std::string& db) {
            ") or point --db at a file in a folder that exists";
   }
   if (!S_ISDIR(st.st_mode)) return dir + " is not a folder";
-  struct statvfs vfs{};
+  struct statvfs vfs {};
   if (::statvfs(dir.c_str(), &vfs) == 0 && (vfs.f_flag & ST_RDONLY) != 0) {
-    return dir + " is on a read-only file system: a3pd writes its database there; mount a "
-                 "writable volume (containers: -v a3p-data:/data) or point --db elsewhere";
+    return dir +
+           " is on a read-only file system: a3pd writes its database there; mount a "
+           "writable volume (containers: -v a3p-data:/data) or point --db elsewhere";
   }
   for (const char* suffix : {"", "-wal", "-shm", "-lock"}) {
     if (auto p = FileProblem(db + suffix)) return p;
   }
-  struct stat file{};
+  struct stat file {};
   const bool exists = ::stat(db.c_str(), &file) == 0;
   if (::access(dir.c_str(), W_OK | X_OK) != 0 && errno == EACCES) {
     // SQLite makes -wal and -shm files beside the database, so even an existing one needs it.
@@ -88,12 +89,11 @@ std::optional<std::string> DatabaseProblem(const std::string& db) {
 std::string ExplainOpenFailure(const std::string& db, const Status& failure) {
   if (auto p = DatabaseProblem(db)) return *p;
   const std::string& m = failure.message();
-  struct statvfs vfs{};
+  struct statvfs vfs {};
   const std::string dir = Folder(db);
-  const bool full =
-      failure.code() == StatusCode::kResourceExhausted ||
-      (::statvfs(dir.c_str(), &vfs) == 0 &&
-       static_cast<unsigned long long>(vfs.f_bavail) * vfs.f_frsize < (1ULL << 20));
+  const bool full = failure.code() == StatusCode::kResourceExhausted ||
+                    (::statvfs(dir.c_str(), &vfs) == 0 &&
+                     static_cast<unsigned long long>(vfs.f_bavail) * vfs.f_frsize < (1ULL << 20));
   if (full) {
     return "the file system of " + dir + " is full (" +
            std::to_string(static_cast<unsigned long long>(vfs.f_bavail) * vfs.f_frsize) +
@@ -115,6 +115,18 @@ std::string ExplainOpenFailure(const std::string& db, const Status& failure) {
   return "cannot open " + db + ": " + failure.ToString();
 }
 
+void RemoveStaleCopies(const std::string& db) {
+  const std::filesystem::path path(db);
+  const std::string prefix = path.filename().string() + ".backup-";
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(Folder(db), ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) == 0 || name == path.filename().string() + ".restoring") {
+      std::filesystem::remove(entry.path(), ec);
+    }
+  }
+}
+
 StatusOr<DatabaseLock> DatabaseLock::Take(const std::string& db) {
   // A file of its own, not the database: closing any descriptor of the database file would drop
   // the POSIX locks SQLite holds on it.
@@ -125,8 +137,7 @@ StatusOr<DatabaseLock> DatabaseLock::Take(const std::string& db) {
   }
   if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
     ::close(fd);
-    return FailedPreconditionError(db +
-                                   " is in use by another a3pd (it holds " + path +
+    return FailedPreconditionError(db + " is in use by another a3pd (it holds " + path +
                                    "): one daemon per database; stop the other first");
   }
   return DatabaseLock(fd);

@@ -66,10 +66,10 @@ TEST_F(OpsTest, SettingsComeFromFlagsThenTheEnvironmentThenTheConfigFile) {
   EXPECT_EQ(r.out.rfind("listening on 127.0.0.3:", 0), 0u) << r.out << r.err;
   r = RunDaemon("A3P_LISTEN=127.0.0.2:0 A3P_CONFIG=" + config, "--db a.db");
   EXPECT_EQ(r.out.rfind("listening on 127.0.0.2:", 0), 0u) << "environment over config file\n"
-                                                            << r.out << r.err;
+                                                           << r.out << r.err;
   r = RunDaemon("A3P_LISTEN=127.0.0.2:0", "--db a.db --config " + config + " --listen 127.0.0.4:0");
   EXPECT_EQ(r.out.rfind("listening on 127.0.0.4:", 0), 0u) << "flag over environment\n"
-                                                            << r.out << r.err;
+                                                           << r.out << r.err;
   r = RunDaemon("A3P_DB=" + Path("env.db"), "--listen 127.0.0.1:0");
   EXPECT_EQ(r.out.rfind("listening on", 0), 0u) << r.err;
   EXPECT_TRUE(std::filesystem::exists(Path("env.db")));
@@ -78,8 +78,7 @@ TEST_F(OpsTest, SettingsComeFromFlagsThenTheEnvironmentThenTheConfigFile) {
   r = RunDaemon("A3P_THREADS=many", "--db a.db --listen 127.0.0.1:0");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--threads: must be a number > 0, got 'many'"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("came from the environment: A3P_THREADS=many"), std::string::npos)
-      << r.err;
+  EXPECT_NE(r.err.find("came from the environment: A3P_THREADS=many"), std::string::npos) << r.err;
   r = RunDaemon("A3P_DURABILITY=sometimes", "--db a.db --listen 127.0.0.1:0");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("A3P_DURABILITY=sometimes"), std::string::npos) << r.err;
@@ -92,10 +91,10 @@ TEST_F(OpsTest, SettingsComeFromFlagsThenTheEnvironmentThenTheConfigFile) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--token-file takes ROLE=FILE"), std::string::npos) << r.err;
   r = RunDaemon("A3P_TOKEN_FILE=boss=" + File("t", std::string(40, 'x')),
-             "--db a.db --listen 127.0.0.1:0");
+                "--db a.db --listen 127.0.0.1:0");
   EXPECT_NE(r.err.find("the role must be admin, reader or robot:ID"), std::string::npos) << r.err;
   r = RunDaemon("A3P_TLS_CERT=" + Path("none.pem") + " A3P_TLS_KEY=" + Path("none.pem"),
-             "--db a.db --listen 127.0.0.1:0");
+                "--db a.db --listen 127.0.0.1:0");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--tls-cert " + Path("none.pem") + ": No such file"), std::string::npos)
       << r.err;
@@ -164,7 +163,12 @@ TEST_F(OpsTest, ADatabaseThatCannotBeOpenedIsExplained) {
 }
 
 TEST_F(OpsTest, OneDaemonPerDatabase) {
+  // What a daemon killed while copying left behind goes at the next start.
+  File("a3p.db.backup-1234", "half a copy");
+  File("a3p.db.restoring", "half a restore");
   Daemon first(Path("a3p.db"));
+  EXPECT_FALSE(std::filesystem::exists(Path("a3p.db.backup-1234")));
+  EXPECT_FALSE(std::filesystem::exists(Path("a3p.db.restoring")));
   const Ran second = RunDaemon("", "--listen 127.0.0.1:0 --db " + Path("a3p.db"));
   EXPECT_EQ(second.code, 2);
   EXPECT_NE(second.err.find("is in use by another a3pd"), std::string::npos) << second.err;
@@ -287,9 +291,9 @@ TEST_F(OpsTest, ABackupUnderWriteLoadRestoresEveryAcknowledgedOutcome) {
   EXPECT_EQ(restore.code, 2);
   EXPECT_NE(restore.err.find("a restore never overwrites a database"), std::string::npos)
       << restore.err;
-  restore = Sh(kDaemon + " --restore " + File("junk", std::string(5000, 'j')) + " --db " +
-                   Path("other.db"),
-               dir);
+  restore = Sh(
+      kDaemon + " --restore " + File("junk", std::string(5000, 'j')) + " --db " + Path("other.db"),
+      dir);
   EXPECT_EQ(restore.code, 2);
   EXPECT_NE(restore.err.find("is not an SQLite database"), std::string::npos) << restore.err;
   EXPECT_FALSE(std::filesystem::exists(Path("other.db")));
@@ -303,9 +307,8 @@ TEST_F(OpsTest, ABackupUnderWriteLoadRestoresEveryAcknowledgedOutcome) {
 TEST_F(OpsTest, BackupsAreForAdminsAndHealthFollowsTheWrittenAddress) {
   const std::string admin = File("admin.token", "a3p_" + std::string(40, 'a') + "\n");
   const std::string reader = File("reader.token", "a3p_" + std::string(40, 'r') + "\n");
-  Daemon d(Path("a3p.db"),
-                    {"--admin-token-file", admin, "--token-file", "reader=" + reader,
-                     "--address-file", Path("a3pd.url")});
+  Daemon d(Path("a3p.db"), {"--admin-token-file", admin, "--token-file", "reader=" + reader,
+                            "--address-file", Path("a3pd.url")});
   const std::string cli = kCli + " --server " + d.url() + " ";
   Ran r = Sh(cli + "backup --out " + Path("b0.db"), dir);
   EXPECT_EQ(r.code, 4) << "no token: refused";

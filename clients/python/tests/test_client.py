@@ -102,6 +102,23 @@ def test_tokens_and_roles(make_daemon):
         robot.table("pr2", "t")
 
 
+def test_a_backup_is_the_whole_database_for_admins(make_daemon, tmp_path):
+    d = make_daemon("--new-admin-token")
+    admin = Client(d.url, token=d.token)
+    admin.report("pr2", "t", [{"state": "S", "approach": "a", "duration": 1.5}] * 3)
+    b = admin.backup(tmp_path / "copy.db")
+    assert b["outcomes"] == 3 and b["last_log_id"] == 3
+    data = (tmp_path / "copy.db").read_bytes()
+    assert data.startswith(b"SQLite format 3") and len(data) == b["bytes"]
+    with pytest.raises(FileExistsError):
+        admin.backup(tmp_path / "copy.db")
+    reader = Client(d.url, token=admin.create_token("reader")["token"])
+    with pytest.raises(ProblemError) as e:
+        reader.backup(tmp_path / "refused.db")
+    assert e.value.status == 403
+    assert not list(tmp_path.glob("refused.db*"))
+
+
 def test_https_with_the_daemons_certificate(make_daemon, tmp_path):
     cert, key = str(tmp_path / "cert.pem"), str(tmp_path / "key.pem")
     subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "2",

@@ -21,6 +21,7 @@ import uuid
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Union, cast
 
 from .types import (
+    Backup,
     Decision,
     ExploreAnswer,
     History,
@@ -69,6 +70,22 @@ class ProblemError(A3PError):
 
 def _bool(v: bool) -> str:
     return "true" if v else "false"
+
+
+def _problem(e: urllib.error.HTTPError) -> "ProblemError":
+    data = e.read()
+    try:
+        problem = json.loads(data)
+    except ValueError:
+        problem = {"detail": data.decode("utf-8", "replace") or e.reason}
+    return ProblemError(e.code, problem)
+
+
+def _remove(path: str) -> None:
+    try:
+        os.remove(path)
+    except OSError:
+        pass
 
 
 class Client:
@@ -127,14 +144,9 @@ class Client:
                     data = r.read()
                     return json.loads(data) if data else None
             except urllib.error.HTTPError as e:
-                data = e.read()
-                try:
-                    problem = json.loads(data)
-                except ValueError:
-                    problem = {"detail": data.decode("utf-8", "replace") or e.reason}
                 if e.code == 503 and retry and attempt < self.retries:
                     continue  # shedding or stopping: worth another try
-                raise ProblemError(e.code, problem) from None
+                raise _problem(e) from None
             except (urllib.error.URLError, OSError) as e:
                 reason = getattr(e, "reason", e)
                 if attempt >= (self.retries if retry else 0):
@@ -293,5 +305,43 @@ class Client:
 
     def revoke_token(self, token_id: str) -> None:
         self.request("DELETE", f"/v1/tokens/{urllib.parse.quote(token_id, safe='')}", retry=True)
+
+    # -- operations (admin) ---------------------------------------------------------------------
+
+    def backup(self, out: Union[str, "os.PathLike[str]"]) -> Backup:
+        """Writes a consistent copy of the daemon's whole database to ``out`` (which must not
+        exist: FileExistsError), through ``out.part``, checked against the size the daemon
+        announced, fsynced, then renamed. Not retried: a retry would copy it all again."""
+        path = os.fspath(out)
+        if os.path.exists(path):
+            raise FileExistsError(path)
+        part = path + ".part"
+        headers = {"Authorization": "Bearer " + self.token} if self.token else {}
+        req = urllib.request.Request(self.server + "/v1/backup", headers=headers)
+        got = 0
+        try:
+            with urllib.request.urlopen(req, timeout=3600, context=self._ssl) as r, open(part, "wb") as f:
+                while True:
+                    block = r.read(1 << 16)
+                    if not block:
+                        break
+                    f.write(block)
+                    got += len(block)
+                f.flush()
+                os.fsync(f.fileno())
+                announced = {k: int(r.headers.get("A3p-Backup-" + k.replace("_", "-").title(), "-1"))
+                             for k in ("bytes", "outcomes", "last_log_id")}
+        except urllib.error.HTTPError as e:
+            _remove(part)
+            raise _problem(e) from None
+        except (urllib.error.URLError, OSError) as e:
+            _remove(part)
+            raise Unreachable(self.server, str(getattr(e, "reason", e))) from None
+        if got != announced["bytes"]:
+            _remove(part)
+            raise A3PError(f"the backup was cut short: {got} of {announced['bytes']} bytes")
+        os.replace(part, path)
+        return Backup(file=path, bytes=got, outcomes=announced["outcomes"],
+                      last_log_id=announced["last_log_id"])
 
 

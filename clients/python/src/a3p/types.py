@@ -211,3 +211,12 @@ class Token(TypedDict, total=False):
 
 class TokenList(TypedDict, total=False):
     tokens: List[Token]
+
+
+class Backup(TypedDict):
+    """What ``Client.backup`` wrote: the file, its size, its outcomes and the newest one's log id."""
+
+    file: str
+    bytes: int
+    outcomes: int
+    last_log_id: int

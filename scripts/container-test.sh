@@ -134,8 +134,8 @@ check "restarted on the same volume: healthy" wait_healthy "$prefix-2" 30
 check "the outcome survived the restart" read_back
 check "the simulator runs inside against it (200 corridor episodes)" \
   "${CE[@]}" exec -e "A3P_TOKEN=$token" "$prefix-2" a3p-corridor --server "$api" --episodes 200 --seed 3 --quiet
-check "a3p backup inside writes to the WORKDIR" \
-  "${CE[@]}" exec -e "A3P_TOKEN=$token" "$prefix-2" a3p --server "$api" backup --out backup.db
+check "a3p backup inside writes to the WORKDIR (the daemon found without --server)" \
+  "${CE[@]}" exec -e "A3P_TOKEN=$token" "$prefix-2" a3p backup --out backup.db
 check "the backup is on the volume" "${CE[@]}" exec "$prefix-2" test -s /data/backup.db
 "${CE[@]}" stop -t 20 "$prefix-2" >/dev/null 2>>"$work/engine.log"
 

@@ -330,6 +330,12 @@ TEST_F(OpsTest, BackupsAreForAdminsAndHealthFollowsTheWrittenAddress) {
   r = Sh("A3P_ADDRESS_FILE=" + Path("a3pd.url") + " " + kCli + " health", dir);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.out, "ready: " + d.url() + "\n");
+  // Every command finds the daemon there when --server is not given (docker exec a3pd a3p ...).
+  r = Sh("A3P_ADDRESS_FILE=" + Path("a3pd.url") + " A3P_TOKEN=a3p_" + std::string(40, 'r') + " " +
+             kCli + " summary",
+         dir);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("0 robots, 0 tasks"), std::string::npos) << r.out;
   EXPECT_EQ(d.Stop(), 0);
   EXPECT_FALSE(std::filesystem::exists(Path("a3pd.url"))) << "removed at a clean stop";
   r = Sh("A3P_LISTEN=127.0.0.1:" + std::to_string(d.port()) + " " + kCli + " health --timeout 1",

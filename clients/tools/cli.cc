@@ -149,9 +149,11 @@ int main(int argc, char** argv) {
   CLI::App app{kAbout, "a3p"};
   app.fallthrough();  // --server, --json, --token may follow the command
   app.require_subcommand(1);
-  CLI::Option* server_flag = app.add_option("--server", server, "the daemon")
-                                 ->envname("A3P_SERVER")
-                                 ->capture_default_str();
+  CLI::Option* server_flag =
+      app.add_option("--server", server,
+                     "the daemon (not given: the URL in $A3P_ADDRESS_FILE, else $A3P_LISTEN)")
+          ->envname("A3P_SERVER")
+          ->capture_default_str();
   app.add_flag("--json", as_json,
                "print the daemon's JSON answer as it is (errors: problem+json, on stdout)");
   client::ClientOptions options;
@@ -278,11 +280,8 @@ int main(int argc, char** argv) {
   ParseOrExit(app, argc, argv);
 
   Output out(as_json);
-  if (health->parsed()) {
-    options.server = HealthUrl(server_flag->count() > 0, server);
-    return Health(options, health_timeout, out);
-  }
-  options.server = server;
+  options.server = DaemonUrl(server_flag->count() > 0, server);
+  if (health->parsed()) return Health(options, health_timeout, out);
   options.on_problem = [&out](int status, const std::string& body) { out.Problem(status, body); };
   client::Client c(options);
   auto send = [&](const std::string& method, const std::string& path,

@@ -8,7 +8,7 @@
 
 namespace a3p::tools {
 
-std::string HealthUrl(bool server_given, const std::string& fallback) {
+std::string DaemonUrl(bool server_given, const std::string& fallback) {
   if (server_given) return fallback;
   if (const char* file = std::getenv("A3P_ADDRESS_FILE"); file != nullptr && *file != '\0') {
     std::ifstream in(file);

@@ -34,10 +34,10 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(CLI11 2.1 REQUIRED CONFIG)
-# TLS for a3pd (server/transport.cc) and token hashing: Debian's OpenSSL 3, which cpp-httplib
+# TLS for a3pd (server/net/transport.cc) and token hashing: Debian's OpenSSL 3, which cpp-httplib
 # is built against already.
 find_package(OpenSSL 3 REQUIRED)
-# a3pd compresses answers itself with zlib (server/browser.h): cpp-httplib's own compression is
+# a3pd compresses answers itself with zlib (server/http/browser.h): cpp-httplib's own compression is
 # brotli at its slowest setting.
 find_package(ZLIB REQUIRED)
 # Debian's cpp-httplib is a split build: its implementation is in libcpp-httplib.so, so compile

@@ -1,7 +1,7 @@
 // The one byte codec of every stored blob: table and task snapshots (core/codec.h,
-// server/snapshot.h) and the report-id hash chunks (storage/). Little-endian 64-bit integers,
-// IEEE-754 doubles as their bits, length-prefixed strings. The reader never reads past its
-// buffer: every call says whether it had the bytes.
+// server/service/snapshot.h) and the report-id hash chunks (storage/). Little-endian 64-bit
+// integers, IEEE-754 doubles as their bits, length-prefixed strings. The reader never reads past
+// its buffer: every call says whether it had the bytes.
 #pragma once
 
 #include <cstdint>

@@ -2,7 +2,7 @@
 # docs/architecture.md.
 # The dashboard's files (clients/dashboard), bundled by esbuild and embedded (dashboard_assets.h).
 # embed_assets is a build tool; with A3P_DASHBOARD=OFF nothing is embedded and / answers 404.
-add_executable(embed_assets embed_assets.cc)
+add_executable(embed_assets http/embed_assets.cc)
 target_link_libraries(embed_assets PRIVATE a3p::warnings)
 set_target_properties(embed_assets PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tools)
 set(A3P_DASHBOARD_SRC ${PROJECT_SOURCE_DIR}/clients/dashboard)
@@ -33,14 +33,23 @@ endif()
 add_library(a3p_dashboard_assets STATIC ${assets_cc})
 target_include_directories(a3p_dashboard_assets PRIVATE ${PROJECT_SOURCE_DIR})
 
+# The rooms, each a folder, lowest first: a room includes only the rooms below it
+# (docs/architecture.md, "Server"; checked by scripts/check-layering.sh).
 add_library(a3p_server
-  # The service: memory, the writer, imports.
-  history.cc task_state.cc snapshot.cc change_feed.cc service.cc service_load.cc import_spool.cc import_session.cc queries.cc
-  # The edge: field rules, the JSON and CSV codecs, problems.
-  validate.cc csv.cc wire_parse.cc wire_encode.cc wire_dashboard.cc problem.cc config.cc
-  # HTTP: the route table, handlers, the answer cache, metrics, browsers and the transport.
-  query_params.cc routes.cc auth.cc handlers.cc token_handlers.cc backup_handler.cc model_handlers.cc dashboard_handlers.cc
-  import_handler.cc answer_cache.cc metrics.cc process_metrics.cc browser.cc worker_pool.cc transport.cc http_server.cc)
+  # service: the daemon's memory and its writes, no HTTP, no JSON but a definition's stored form.
+  service/history.cc service/task_state.cc service/snapshot.cc service/definition_codec.cc
+  service/change_feed.cc service/ledger.cc service/service.cc service/service_load.cc
+  service/import_spool.cc service/import_session.cc service/queries.cc service/validate.cc
+  service/auth.cc service/backup_copy.cc
+  # wire: the JSON and CSV codecs, problems, query parameters.
+  wire/csv.cc wire/wire_parse.cc wire/wire_encode.cc wire/wire_dashboard.cc wire/wire_tokens.cc
+  wire/problem.cc wire/query_params.cc
+  # net: the connections (knows no route): deadlines, caps, TLS, the worker pool.
+  net/worker_pool.cc net/transport.cc
+  # http: the route table, handlers, browsers, metrics, and the dispatch on the transport.
+  http/routes.cc http/handlers.cc http/token_handlers.cc http/backup_handler.cc
+  http/model_handlers.cc http/dashboard_handlers.cc http/import_handler.cc http/answer_cache.cc
+  http/metrics.cc http/process_metrics.cc http/browser.cc http/http_server.cc)
 add_library(a3p::server ALIAS a3p_server)
 # Its files share most of their headers: compiled in batches (CMake's unity build) they build
 # in about half the time. A3P_UNITY=OFF (the clang check) compiles each file alone, which checks
@@ -52,11 +61,13 @@ target_link_libraries(a3p_server
   PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenSSL::SSL OpenSSL::Crypto ZLIB::ZLIB
           a3p::warnings)
 
-add_executable(a3pd main.cc options.cc)
-target_link_libraries(a3pd PRIVATE a3p::server CLI11::CLI11 a3p::warnings)
+# The program: settings (flags, environment, config file) and the daemon's life.
+add_executable(a3pd daemon/main.cc daemon/options.cc daemon/config.cc)
+target_link_libraries(a3pd PRIVATE a3p::server CLI11::CLI11 nlohmann_json::nlohmann_json a3p::warnings)
 
 if(A3P_BUILD_TESTS)
-  a3p_add_test(server_test SOURCES validate_test.cc wire_test.cc service_test.cc routes_test.cc
+  a3p_add_test(server_test SOURCES service/validate_test.cc service/service_test.cc
+               service/definition_codec_test.cc wire/wire_test.cc http/routes_test.cc
                LIBS a3p::server nlohmann_json::nlohmann_json LABELS unit)
   target_compile_definitions(server_test PRIVATE A3P_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

@@ -3,7 +3,7 @@
 // "robot:ID"), a name, and when it was made and revoked. Its own SQLite connection: token
 // changes are rare and must not wait on, or hold up, the outcome writer.
 //
-// Thread safety: none; the owner (server/auth.h) serialises calls.
+// Thread safety: none; the owner (server/service/auth.h) serialises calls.
 #pragma once
 
 #include <sqlite3.h>

@@ -56,10 +56,14 @@ endif()
 
 # Repository checks (scripts/check-*.sh), as tests so the suite's summary reports them.
 if(A3P_CHECKS)
-  foreach(check format layering configure)
+  foreach(check format configure)
     add_test(NAME RepoCheck.${check} COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-${check}.sh)
     set_tests_properties(RepoCheck.${check} PROPERTIES LABELS repo)
   endforeach()
+  # The rooms' include order, and a deliberate wrong include shown to be caught.
+  add_test(NAME RepoCheck.layering
+           COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-layering.sh --self-test)
+  set_tests_properties(RepoCheck.layering PROPERTIES LABELS repo)
   if(A3P_CLANG_CHECK)
     # The clang build (ASan + UBSan, fuzzers), then the suite and the fuzzers run from it, and
     # ThreadSanitizer over the concurrency tests: each alone, so that they do not slow the timed

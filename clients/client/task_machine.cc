@@ -127,7 +127,7 @@ StatusOr<Trace> TaskMachine::Run(const RunOptions& o) {
     Outcome out;
     out.state = name;
     out.approach = rec.approach;
-    out.duration = std::max(rec.duration, 1e-6);  // the daemon's floor (server/validate.h)
+    out.duration = std::max(rec.duration, 1e-6);  // the daemon's floor (server/service/validate.h)
     out.episode = trace.episode;
     out.report_id = trace.episode + "-" + std::to_string(step);
     out.end = end;

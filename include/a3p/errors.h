@@ -1,5 +1,5 @@
 // The one error table: how a Status code travels over HTTP (status, title) and back. The server
-// answers by it (server/problem.h), the client library reads answers by it, and docs/api.md's
+// answers by it (server/wire/problem.h), the client library reads answers by it, and docs/api.md's
 // status table is this table.
 //
 // A code has one primary HTTP status; a few refusals of the transport are more specific than
@@ -37,7 +37,7 @@ inline constexpr HttpError kDataLoss{500, "Internal Server Error", StatusCode::k
 inline constexpr HttpError kNotImplemented{501, "Not Implemented", StatusCode::kUnimplemented};
 inline constexpr HttpError kUnavailable{503, "Service Unavailable", StatusCode::kUnavailable};
 // The store refused a write for lack of room (SQLITE_FULL): nothing was stored, retry later.
-// The transport's refusals (server/transport.h): a request too slow to arrive, a client over
+// The transport's refusals (server/net/transport.h): a request too slow to arrive, a client over
 // its connection cap, headers over their limits.
 inline constexpr HttpError kRequestTimeout{408, "Request Timeout", StatusCode::kDeadlineExceeded};
 inline constexpr HttpError kTooManyRequests{429, "Too Many Requests",

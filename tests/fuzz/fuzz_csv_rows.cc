@@ -4,7 +4,7 @@
 #include <string>
 #include <string_view>
 
-#include "server/csv.h"
+#include "server/wire/csv.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace a3p::server;

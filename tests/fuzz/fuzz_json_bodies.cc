@@ -5,9 +5,10 @@
 #include <cstdint>
 #include <string_view>
 
-#include "server/limits.h"
-#include "server/types.h"
-#include "server/wire.h"
+#include "server/service/definition_codec.h"
+#include "server/service/types.h"
+#include "server/wire/limits.h"
+#include "server/wire/wire.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
@@ -27,8 +28,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     case 2: {
       TaskDefinition def;
-      std::string canonical;
-      (void)wire::ParseDefinition(body, limits, &def, &canonical);
+      (void)wire::ParseDefinition(body, limits, &def);
       break;
     }
     case 3: {
@@ -37,7 +37,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       break;
     }
     default:
-      (void)wire::ParseStoredDefinition(body);
+      (void)DecodeStoredDefinition(body);
   }
   return 0;
 }

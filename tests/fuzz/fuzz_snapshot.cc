@@ -1,11 +1,11 @@
-// Stored task snapshots (server/snapshot.h, core/codec.h): a corrupt or hostile blob in the
+// Stored task snapshots (server/service/snapshot.h, core/codec.h): a corrupt or hostile blob in the
 // database is refused with a Status, never read past its end.
 #include <cstddef>
 #include <cstdint>
 #include <string_view>
 
-#include "server/snapshot.h"
-#include "server/task_state.h"
+#include "server/service/snapshot.h"
+#include "server/service/task_state.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace a3p::server;

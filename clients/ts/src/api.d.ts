@@ -702,7 +702,7 @@ export interface components {
         };
         /**
          * GET /v1/robots/{r}/tasks/{t}/history
-         * @description A task's learning, sampled every `stride` outcomes (server/history.h): points with every pair's counted modes and Q and the risk-optimal policy at r = 0, 0.5, 1; the events; each pair's newest durations.
+         * @description A task's learning, sampled every `stride` outcomes (server/service/history.h): points with every pair's counted modes and Q and the risk-optimal policy at r = 0, 0.5, 1; the events; each pair's newest durations.
          */
         History: {
             robot: components["schemas"]["Id"];

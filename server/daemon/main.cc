@@ -1,0 +1,163 @@
+// a3pd: the a3p daemon. `a3pd --help` lists the options with their defaults (server/daemon/config.h
+// defines them); docs/ops.md explains them.
+#include <signal.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "a3p/command_line.h"
+#include "server/daemon/config.h"
+#include "server/daemon/options.h"
+#include "server/http/http_server.h"
+#include "server/service/auth.h"
+#include "server/service/service.h"
+#include "storage/backup.h"
+#include "storage/database_file.h"
+#include "storage/store.h"
+#include "storage/token_store.h"
+
+namespace {
+
+using a3p::server::DaemonSettings;
+
+[[noreturn]] void Die(const std::string& why) {
+  std::fprintf(stderr, "a3pd: %s\n", why.c_str());
+  std::exit(a3p::kUsageExit);
+}
+
+// Adopts the first line of `file` as a token of `role`.
+void AdoptFile(a3p::server::Auth& auth, const std::string& role, const std::string& file) {
+  std::ifstream in(file);
+  std::string secret;
+  std::getline(in, secret);
+  while (!secret.empty() && (secret.back() == '\r' || secret.back() == ' ')) secret.pop_back();
+  if (a3p::Status st = auth.Adopt(secret, role, "from " + file); !st.ok())
+    Die(file + ": " + st.message());
+}
+
+// The token registry, with the adopted admin token when one is given.
+std::unique_ptr<a3p::server::Auth> Tokens(const DaemonSettings& s) {
+  std::unique_ptr<a3p::storage::TokenStore> store;
+  if (!s.insecure_no_auth) {
+    auto opened = a3p::storage::TokenStore::Open(s.db);
+    if (!opened.ok()) Die("cannot open the tokens of " + s.db + ": " + opened.status().ToString());
+    store = std::move(opened).value();
+  }
+  auto auth = a3p::server::Auth::Open(std::move(store));
+  if (!auth.ok()) Die("cannot load the tokens of " + s.db + ": " + auth.status().ToString());
+  if (s.admin_token_file) AdoptFile(**auth, "admin", *s.admin_token_file);
+  for (const std::string& spec : s.token_files) {
+    std::string role, file;
+    (void)a3p::server::SplitTokenFile(spec, &role, &file);  // checked by CheckSettings
+    AdoptFile(**auth, role, file);
+  }
+  return std::move(auth).value();
+}
+
+// Writes the URL a client on this host reaches the daemon at (0.0.0.0 and :: as loopback), by
+// rename so a probe never reads half of it.
+void WriteAddress(const std::string& file, const std::string& host, int port, bool tls) {
+  std::string h = host == "0.0.0.0" ? "127.0.0.1" : host == "::" ? "::1" : host;
+  if (h.find(':') != std::string::npos) h = "[" + h + "]";
+  const std::string tmp = file + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << (tls ? "https://" : "http://") << h << ":" << port << "\n";
+    if (!out) Die("cannot write --address-file " + file);
+  }
+  if (std::rename(tmp.c_str(), file.c_str()) != 0) Die("cannot write --address-file " + file);
+}
+
+// --restore: the backup checked and copied to --db, which must not exist.
+int Restore(const DaemonSettings& s) {
+  if (auto problem = a3p::storage::DatabaseProblem(s.db)) Die(*problem);
+  auto info = a3p::storage::RestoreDatabase(*s.restore, s.db);
+  if (!info.ok()) Die("cannot restore " + *s.restore + ": " + info.status().message());
+  std::printf("restored %s to %s: %lld outcomes of %lld tasks (up to log id %lld)\n",
+              s.restore->c_str(), s.db.c_str(), static_cast<long long>(info->outcomes),
+              static_cast<long long>(info->tasks), static_cast<long long>(info->last_log_id));
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  DaemonSettings settings = a3p::server::ParseSettings(argc, argv);
+  if (settings.restore) return Restore(settings);
+
+  // SIGINT and SIGTERM are taken by one thread with sigwait, so no handler runs in a worker.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+
+  if (auto problem = a3p::storage::DatabaseProblem(settings.db)) Die(*problem);
+  auto lock = a3p::storage::DatabaseLock::Take(settings.db);
+  if (!lock.ok()) Die(lock.status().message());
+  a3p::storage::RemoveStaleCopies(settings.db);
+  auto store = a3p::storage::OpenSqliteStore(settings.db, settings.store);
+  if (!store.ok()) Die(a3p::storage::ExplainOpenFailure(settings.db, store.status()));
+  auto service = a3p::server::Service::Open(std::move(store).value(), settings.service);
+  if (!service.ok()) Die(a3p::storage::ExplainOpenFailure(settings.db, service.status()));
+  if (settings.rebuild) {
+    if (a3p::Status s = (*service)->Rebuild(); !s.ok()) Die("rebuild failed: " + s.ToString());
+    std::fprintf(stderr, "a3pd: rebuilt every table from the outcome log\n");
+  }
+
+  std::unique_ptr<a3p::server::Auth> auth = Tokens(settings);
+  std::string new_token;
+  if (settings.new_admin_token) {
+    auto made = auth->Create("admin", "made by --new-admin-token");
+    if (!made.ok()) Die("cannot make an admin token: " + made.status().ToString());
+    new_token = made->second;
+  }
+  const a3p::server::HttpOptions& http = settings.http;
+  if (!a3p::server::IsLoopback(http.host) && !settings.insecure_no_auth && !auth->enforced()) {
+    Die("refusing to serve " + settings.listen +
+        " with no token: anyone who reaches it could write. Give --new-admin-token or "
+        "--admin-token-file FILE (docs/ops.md, \"Securing a3pd\"), or --insecure-no-auth");
+  }
+  a3p::server::HttpServer server(service->get(), http, auth.get());
+  const a3p::StatusOr<int> port = server.Bind();
+  if (!port.ok()) Die(port.status().ToString());
+  std::atomic<bool> stopped{false};
+  std::thread waiter([&] {
+    int sig = 0;
+    sigwait(&stop_signals, &sig);
+    // A signal can come before Run() has started listening, when Stop() has nothing to stop yet:
+    // ask again until Run() returns.
+    while (!stopped.load()) {
+      server.Stop();
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  });
+  const bool v6 = http.host.find(':') != std::string::npos;  // printed as [::1]:PORT
+  std::printf("listening on %s%s%s:%d%s\n", v6 ? "[" : "", http.host.c_str(), v6 ? "]" : "", *port,
+              server.tls() ? " (https)" : "");
+  // On stdout, not in the log (stderr): shown this once.
+  if (!new_token.empty()) std::printf("admin token (shown once, keep it): %s\n", new_token.c_str());
+  std::fflush(stdout);
+  if (settings.address_file) WriteAddress(*settings.address_file, http.host, *port, server.tls());
+  const a3p::Status run = server.Run();
+  stopped = true;
+  // Run returned: either a signal stopped it, or the listener failed (then wake the waiter).
+  if (run.ok()) {
+    waiter.join();
+  } else {
+    pthread_kill(waiter.native_handle(), SIGTERM);
+    waiter.join();
+  }
+  service->reset();  // drains the writer, writes snapshots, closes the database
+  if (settings.address_file) std::remove(settings.address_file->c_str());
+  if (!run.ok()) Die(run.ToString());
+  return 0;
+}

@@ -1,0 +1,208 @@
+#include "server/http/handlers.h"
+
+#include <algorithm>
+#include <tuple>
+
+#include "a3p/version.h"
+#include "schemas/openapi_embed.h"
+#include "server/http/process_metrics.h"
+#include "server/service/validate.h"
+#include "server/wire/query_params.h"
+#include "server/wire/wire.h"
+
+namespace a3p::server {
+
+void Reply::Problem(const server::Problem& p) {
+  status = p.http;
+  type = "application/problem+json";
+  body = EncodeProblem(p);
+}
+
+void Handlers::Healthz(Request&, Reply& r) { r.body = wire::EncodeHealth(true, "alive"); }
+
+void Handlers::Readyz(Request&, Reply& r) {
+  const bool ready = service_->ready();
+  r.status = ready ? 200 : 503;
+  r.body = wire::EncodeHealth(ready, ready ? "database open, tables loaded" : "loading");
+}
+
+void Handlers::OpenApi(Request&, Reply& r) {
+  r.type = "application/json";
+  r.body = std::string(schemas::OpenApiJson());
+}
+
+void Handlers::MetricsText(Request&, Reply& r) {
+  WriteStats s = service_->TakeStats();
+  for (std::size_t i = 0; i < s.commit_seconds.size(); ++i)
+    metrics_->Commit(s.commit_seconds[i], s.group_rows[i]);
+  const std::vector<TaskSummary> tasks = service_->Tasks();
+  std::int64_t entries = 0;
+  for (const TaskSummary& t : tasks) entries += t.entries;
+  r.type = "text/plain; version=0.0.4";
+  r.body = metrics_->Render({
+      {"a3p_outcomes_ingested_total", "Outcomes committed since start.",
+       static_cast<double>(s.outcomes_ingested)},
+      {"a3p_commits_total", "Group commits since start.", static_cast<double>(s.commits)},
+      {"a3p_snapshot_failures_total", "Snapshots that could not be written (retried later).",
+       static_cast<double>(s.snapshot_failures)},
+      {"a3p_drift_events_total",
+       "Changes of a pair's duration distribution found (docs/learning.md).",
+       static_cast<double>(s.drift_events)},
+      {"a3p_tasks", "Tasks held in memory.", static_cast<double>(tasks.size())},
+      {"a3p_table_entries", "Counted outcome modes over all tables.", static_cast<double>(entries)},
+      {"a3p_event_streams", "Open GET /v1/events streams.",
+       static_cast<double>(streams_.load(std::memory_order_relaxed))},
+  });
+  // Per-task series for the tasks with the most outcomes only: one per task of a large fleet
+  // would swamp the scraper (--metrics-tasks).
+  std::vector<Metrics::TaskSeries> top;
+  for (const TaskSummary& t : tasks) top.push_back({t.robot, t.task, t.outcomes, t.entries});
+  const std::size_t n = std::min(top.size(), limits_.metrics_tasks);
+  std::partial_sort(top.begin(), top.begin() + static_cast<std::ptrdiff_t>(n), top.end(),
+                    [](const Metrics::TaskSeries& a, const Metrics::TaskSeries& b) {
+                      return std::tie(b.outcomes, a.robot, a.task) <
+                             std::tie(a.outcomes, b.robot, b.task);
+                    });
+  top.resize(n);
+  Metrics::RenderTasks(top, &r.body);
+  r.body += Metrics::BuildInfo(kVersion, kCompiler);
+  AppendProcessMetrics(&r.body);
+}
+
+namespace {
+
+// A listing's page: `limit` (1..10000, default 1000) rows after `cursor` (the last key of the
+// page before, as the answer's next_cursor gave it: ids joined by '/'). nullopt after a problem.
+struct Page {
+  std::size_t limit = 1000;
+  std::vector<std::string> after;  // the key parts; empty: from the first
+};
+
+std::optional<Page> PageOf(const Request& q, std::size_t parts, Reply& r) {
+  QueryParams p(*q.query);
+  Page page;
+  page.limit = static_cast<std::size_t>(p.Int("limit", 1, 10000).value_or(1000));
+  if (const std::string* c = p.Raw("cursor")) {
+    std::size_t at = 0;
+    while (at <= c->size()) {
+      const std::size_t slash = std::min(c->find('/', at), c->size());
+      page.after.push_back(c->substr(at, slash - at));
+      at = slash + 1;
+    }
+    bool valid = page.after.size() == parts;
+    for (const std::string& id : page.after) valid = valid && ValidId(id);
+    if (!valid) p.Error("cursor", "is not a cursor this listing gave (next_cursor)");
+  }
+  if (auto problem = p.Problems()) {
+    r.Problem(*problem);
+    return std::nullopt;
+  }
+  return page;
+}
+
+}  // namespace
+
+void Handlers::Robots(Request& q, Reply& r) {
+  const std::optional<Page> page = PageOf(q, 1, r);
+  if (!page) return;
+  std::vector<wire::RobotRow> rows;
+  std::optional<std::string> next;
+  for (const TaskSummary& s : service_->Tasks()) {  // in (robot, task) order
+    if (!page->after.empty() && s.robot <= page->after[0]) continue;
+    if (rows.empty() || rows.back().robot != s.robot) {
+      if (rows.size() == page->limit) {
+        next = rows.back().robot;
+        break;
+      }
+      rows.push_back({s.robot, 0, 0});
+    }
+    ++rows.back().tasks;
+    rows.back().outcomes += s.outcomes;
+  }
+  r.body = wire::EncodeRobots(rows, next);
+}
+
+void Handlers::Summary(Request& q, Reply& r) {
+  const std::optional<Page> page = PageOf(q, 2, r);
+  if (!page) return;
+  const std::vector<TaskSummary> all = service_->Tasks();
+  std::vector<TaskSummary> rows;
+  std::optional<std::string> next;
+  for (const TaskSummary& s : all) {
+    if (!page->after.empty() &&
+        std::tie(s.robot, s.task) <= std::tie(page->after[0], page->after[1])) {
+      continue;
+    }
+    if (rows.size() == page->limit) {
+      next = rows.back().robot + "/" + rows.back().task;
+      break;
+    }
+    rows.push_back(s);
+  }
+  r.body = wire::EncodeSummary(all, rows, next);
+}
+
+void Handlers::TaskList(Request& q, Reply& r) {
+  const std::optional<Page> page = PageOf(q, 1, r);
+  if (!page) return;
+  const std::vector<TaskSummary> tasks = service_->Tasks(q.ids[0]);
+  if (tasks.empty()) return r.Error(NotFoundError("no robot '" + q.ids[0] + "'"));
+  std::vector<TaskSummary> rows;
+  std::optional<std::string> next;
+  for (const TaskSummary& s : tasks) {
+    if (!page->after.empty() && s.task <= page->after[0]) continue;
+    if (rows.size() == page->limit) {
+      next = rows.back().task;
+      break;
+    }
+    rows.push_back(s);
+  }
+  r.body = wire::EncodeTaskList(next, q.ids[0], rows);
+}
+
+void Handlers::PutTask(Request& q, Reply& r) {
+  TaskDefinition def;
+  if (auto p = wire::ParseDefinition(q.body, limits_, &def)) return r.Problem(*p);
+  const Status s =
+      service_->PutDefinition(q.ids[0], q.ids[1], std::move(def),
+                              [&](const TaskState& t) { r.body = wire::EncodeTaskInfo(t); });
+  if (!s.ok()) r.Error(s);
+}
+
+void Handlers::GetTask(Request& q, Reply& r) {
+  const Status s = service_->WithTask(
+      q.ids[0], q.ids[1], [&](const TaskState& t) { r.body = wire::EncodeTaskInfo(t); });
+  if (!s.ok()) r.Error(s);
+}
+
+void Handlers::DeleteTask(Request& q, Reply& r) {
+  if (Status s = service_->DeleteTask(q.ids[0], q.ids[1]); !s.ok()) return r.Error(s);
+  r.status = 204;  // no content, so no content type
+  r.type.clear();
+}
+
+void Handlers::PostOutcomes(Request& q, Reply& r) {
+  std::vector<StepIn> steps;
+  if (auto p = wire::ParseOutcomes(q.body, limits_, &steps)) return r.Problem(*p);
+  Ingest(q, std::move(steps), r);
+}
+
+void Handlers::PostEpisode(Request& q, Reply& r) {
+  std::vector<StepIn> steps;
+  if (auto p = wire::ParseEpisode(q.body, limits_, &steps)) return r.Problem(*p);
+  Ingest(q, std::move(steps), r);
+}
+
+void Handlers::Ingest(Request& q, std::vector<StepIn> steps, Reply& r) {
+  StatusOr<IngestResult> res = service_->Ingest(q.ids[0], q.ids[1], std::move(steps));
+  if (!res.ok()) return r.Error(res.status());
+  r.body = wire::EncodeIngest(*res);
+}
+
+void Handlers::GetTable(Request& q, Reply& r) {
+  const Status s = service_->WithTask(q.ids[0], q.ids[1],
+                                      [&](const TaskState& t) { r.body = wire::EncodeTable(t); });
+  if (!s.ok()) r.Error(s);
+}
+
+}  // namespace a3p::server

@@ -1,0 +1,151 @@
+#include "server/service/import_session.h"
+
+#include <chrono>
+
+namespace a3p::server {
+
+ImportSession::ImportSession(Ledger* ledger) : ledger_(ledger) {}
+
+Status ImportSession::Add(const ImportRow& row) { return spool_.Append(row); }
+
+StatusOr<ImportSession::Task*> ImportSession::TaskOf(const std::string& robot,
+                                                     const std::string& task) {
+  // Rows come in runs of one task: look the task up only when it changes.
+  if (last_ != nullptr && last_->staged->robot == robot && last_->staged->task == task) {
+    return last_;
+  }
+  auto key = std::make_pair(robot, task);
+  auto it = tasks_.find(key);
+  if (it == tasks_.end()) {
+    Ledger& l = *ledger_;
+    if (!l.Find(robot, task)) RETURN_IF_ERROR(l.RoomForTask(robot));
+    ASSIGN_OR_RETURN(const storage::TaskRecord rec,
+                     l.store().EnsureTask(robot, task, "robust", l.Now()));
+    Task t{rec.id, l.Find(robot, task), NewTaskState(rec), std::nullopt};
+    if (t.live) {
+      std::lock_guard<std::mutex> tl(t.live->mu);
+      static_cast<TaskMemory&>(*t.staged) = t.live->Clone();
+      t.staged->definition = t.live->definition;
+      t.staged->created_ms = t.live->created_ms;
+    }
+    it = tasks_.emplace(std::move(key), std::move(t)).first;
+  }
+  last_ = &it->second;
+  return last_;
+}
+
+// Whether the row's report id is known: in the live task, applied to the staged memory already,
+// or the row held back.
+bool ImportSession::Seen(const Task& task, const storage::LogRow& row) const {
+  if (!row.report_id) return false;
+  if (task.live) {
+    std::lock_guard<std::mutex> tl(task.live->mu);
+    if (task.live->ids.Contains(row.report_hash)) return true;
+  }
+  return task.staged->ids.Contains(row.report_hash) ||
+         (task.held && task.held->report_id && task.held->report_hash == row.report_hash);
+}
+
+Status ImportSession::Append(ImportRow in) {
+  ASSIGN_OR_RETURN(Task* const task, TaskOf(in.robot, in.task));
+  // One clock read per 1024 rows: a row's received_ms is the import's, not the row's own time.
+  if (result_.accepted % 1024 == 0) now_ms_ = ledger_->Now();
+  storage::LogRow r = ToLogRow(std::move(in.step), task->id, now_ms_);
+  if (Seen(*task, r)) {
+    ++result_.duplicates;
+    return OkStatus();
+  }
+  if (task->held) {
+    if (task->held->episode != r.episode) task->held->end = true;  // the next row left the episode
+    RETURN_IF_ERROR(Insert(*task, *task->held));
+    task->held.reset();
+  }
+  if (r.episode && !r.end) {
+    task->held = std::move(r);
+    return OkStatus();
+  }
+  return Insert(*task, r);
+}
+
+Status ImportSession::Insert(Task& task, storage::LogRow& row) {
+  RETURN_IF_ERROR(ledger_->store().InsertOutcome(&row));
+  ledger_->ApplyRow(*task.staged, row, &events_);
+  const ServiceOptions& o = ledger_->options();
+  if (task.staged->table->states().size() > o.max_states_per_task) {
+    return FailedPreconditionError("task " + task.staged->robot + "/" + task.staged->task +
+                                   " would have more than --max-states-per-task (" +
+                                   std::to_string(o.max_states_per_task) + ") states");
+  }
+  if (row.approach) {
+    const auto it = task.staged->table->states().find(row.state);
+    if (it != task.staged->table->states().end() &&
+        it->second.size() > o.max_approaches_per_state) {
+      return FailedPreconditionError("state " + row.state + " of " + task.staged->robot + "/" +
+                                     task.staged->task + " would have more than " +
+                                     std::to_string(o.max_approaches_per_state) + " approaches");
+    }
+  }
+  ++result_.accepted;
+  return OkStatus();
+}
+
+StatusOr<ImportResult> ImportSession::Finish() {
+  Ledger& l = *ledger_;
+  RETURN_IF_ERROR(spool_.Rewind());
+  std::lock_guard<std::mutex> lock(l.mu());
+  const auto t0 = std::chrono::steady_clock::now();
+  RETURN_IF_ERROR(l.store().Begin());
+  Status st = OkStatus();
+  for (ImportRow row; st.ok();) {
+    StatusOr<bool> more = spool_.Next(&row);
+    if (!more.ok() || !*more) {
+      st = more.status();
+      break;
+    }
+    st = Append(std::move(row));
+  }
+  for (auto it = tasks_.begin(); it != tasks_.end() && st.ok(); ++it) {
+    Task& task = it->second;
+    if (!task.held) continue;
+    task.held->end = true;  // the import ends every episode it holds open
+    st = Insert(task, *task.held);
+    task.held.reset();
+  }
+  if (st.ok()) st = l.store().Commit();
+  if (!st.ok()) {
+    l.store().Rollback();
+    return st;
+  }
+  l.CountCommit(static_cast<std::size_t>(result_.accepted),
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  SwapIn();
+  l.StoreEvents(events_);
+  result_.tasks = static_cast<std::int64_t>(tasks_.size());
+  return result_;
+}
+
+// Committed: the staged memories become the tasks' own. REQUIRES: the store lock.
+void ImportSession::SwapIn() {
+  Ledger& l = *ledger_;
+  for (auto& [key, task] : tasks_) {
+    std::shared_ptr<TaskState> t = task.live ? task.live : l.Find(key.first, key.second);
+    TaskState& staged = *task.staged;
+    if (!t) {
+      t = NewTaskState({task.id, key.first, key.second, "robust", std::nullopt, staged.created_ms});
+      l.Publish(t);
+    }
+    std::lock_guard<std::mutex> tl(t->mu);
+    static_cast<TaskMemory&>(*t) = std::move(static_cast<TaskMemory&>(staged));
+    if (t->ids.size() == 0) {
+      t->ids = std::move(staged.ids);  // the common case, a first import: no rehashing
+    } else {
+      for (std::uint64_t h : staged.new_ids) t->ids.Insert(h);
+    }
+    t->new_ids.insert(t->new_ids.end(), staged.new_ids.begin(), staged.new_ids.end());
+    t->version = l.NextVersion();
+    l.PublishOutcomes(*t, {}, 0);
+    l.SnapshotIfDue(*t);
+  }
+}
+
+}  // namespace a3p::server

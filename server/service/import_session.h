@@ -1,0 +1,65 @@
+// ImportSession: one streamed import (POST /v1/import) into a Ledger (server/service/ledger.h).
+// While the body streams in, Add() only stages the validated rows (server/service/import_spool.h):
+// nothing any other writer needs is held, however slowly the client sends. Finish() then takes the
+// store lock once: it appends the staged rows in one transaction, applying them to a copy of each
+// task's memory as they go (server/service/task_state.h: TaskMemory::Clone), so nothing is read
+// back from the log; commits; and swaps the copies in. Other writes wait for that one commit only.
+// The rows of an episode must be contiguous and in order: an episode ends where the next row of its
+// task names another episode, or at the end of the import (its last row is held back one row to
+// mark it so).
+//
+// Thread safety: one thread drives a session.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "a3p/status.h"
+#include "server/service/import_spool.h"
+#include "server/service/ledger.h"
+#include "server/service/task_state.h"
+#include "server/service/types.h"
+#include "storage/store.h"
+
+namespace a3p::server {
+
+class ImportSession {
+ public:
+  explicit ImportSession(Ledger* ledger);
+  ImportSession(const ImportSession&) = delete;
+  ImportSession& operator=(const ImportSession&) = delete;
+  ~ImportSession() = default;  // an unfinished session leaves nothing behind
+  Status Add(const ImportRow& row);
+  StatusOr<ImportResult> Finish();
+
+ private:
+  struct Task {
+    std::int64_t id = 0;
+    std::shared_ptr<TaskState> live;  // null for a task this import creates
+    // The task's memory with the imported rows applied as they are inserted: swapped in at
+    // Finish (after the commit), dropped on Abort.
+    std::unique_ptr<TaskState> staged;
+    std::optional<storage::LogRow> held;  // the last row of an episode still open
+  };
+  // The steps of Finish, under the store lock and inside its transaction.
+  Status Append(ImportRow in);
+  StatusOr<Task*> TaskOf(const std::string& robot, const std::string& task);
+  bool Seen(const Task& task, const storage::LogRow& row) const;
+  Status Insert(Task& task, storage::LogRow& row);
+  void SwapIn();
+
+  Ledger* ledger_;
+  ImportSpool spool_;
+  std::vector<storage::EventRecord> events_;  // caused by the staged rows
+  std::map<std::pair<std::string, std::string>, Task> tasks_;
+  ImportResult result_;
+  Task* last_ = nullptr;  // the task of the previous row
+  std::int64_t now_ms_ = 0;
+};
+
+}  // namespace a3p::server

@@ -1,0 +1,179 @@
+#include "server/service/ledger.h"
+
+#include <cstdio>
+
+#include "server/service/snapshot.h"
+
+namespace a3p::server {
+
+using storage::EventRecord;
+using storage::LogRow;
+
+Ledger::Ledger(std::unique_ptr<storage::Store> store, const ServiceOptions& options)
+    : store_(std::move(store)), options_(options) {}
+
+// ---------------------------------------------------------------------------------------------
+// Which state is current for a task
+
+std::shared_ptr<TaskState> Ledger::Find(const std::string& robot, const std::string& task) const {
+  std::shared_lock<std::shared_mutex> l(tasks_mu_);
+  const auto it = tasks_.find({robot, task});
+  return it == tasks_.end() ? nullptr : it->second;
+}
+
+StatusOr<std::shared_ptr<TaskState>> Ledger::FindOrCreate(const std::string& robot,
+                                                          const std::string& task) {
+  if (auto t = Find(robot, task)) return t;
+  RETURN_IF_ERROR(RoomForTask(robot));
+  ASSIGN_OR_RETURN(const storage::TaskRecord rec,
+                   store_->EnsureTask(robot, task, "robust", options_.clock()));
+  std::shared_ptr<TaskState> t = NewTaskState(rec);
+  t->version = NextVersion();
+  Publish(t);
+  return t;
+}
+
+Status Ledger::RoomForTask(const std::string& robot) const {
+  std::shared_lock<std::shared_mutex> rl(tasks_mu_);
+  std::size_t n = 0;
+  for (auto it = tasks_.lower_bound({robot, ""}); it != tasks_.end() && it->first.first == robot;
+       ++it) {
+    ++n;
+  }
+  if (n < options_.max_tasks_per_robot) return OkStatus();
+  return FailedPreconditionError("robot '" + robot + "' has " + std::to_string(n) +
+                                 " tasks, the most a robot may have (--max-tasks-per-robot)");
+}
+
+void Ledger::Publish(std::shared_ptr<TaskState> t) {
+  std::unique_lock<std::shared_mutex> wl(tasks_mu_);
+  auto key = std::make_pair(t->robot, t->task);
+  tasks_[std::move(key)] = std::move(t);
+}
+
+void Ledger::Remove(const std::string& robot, const std::string& task) {
+  std::unique_lock<std::shared_mutex> wl(tasks_mu_);
+  tasks_.erase({robot, task});
+}
+
+std::vector<std::shared_ptr<TaskState>> Ledger::All(const std::optional<std::string>& robot) const {
+  std::vector<std::shared_ptr<TaskState>> all;
+  std::shared_lock<std::shared_mutex> rl(tasks_mu_);
+  for (const auto& [k, t] : tasks_) {
+    if (!robot || k.first == *robot) all.push_back(t);
+  }
+  return all;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Applying the log
+
+void Ledger::ApplyRow(TaskState& t, const LogRow& row, std::vector<EventRecord>* events) {
+  std::vector<core::Event> evs;
+  if (row.report_id) {
+    t.ids.Insert(row.report_hash);
+    t.new_ids.push_back(row.report_hash);
+  }
+  if (row.episode) {
+    auto it = t.episodes.find(*row.episode);
+    if (it == t.episodes.end()) {
+      if (t.episodes.size() >= options_.max_open_episodes) t.episodes.erase(t.episodes.begin());
+      it = t.episodes.emplace(*row.episode, core::EpisodeAccumulator()).first;
+    }
+    const core::Step step{row.state, row.approach, row.duration, row.end};
+    for (const core::Outcome& o : it->second.Push(step)) {
+      t.table->Apply(o, &evs);
+      t.history.AddDuration(o.state, o.approach, o.duration);
+    }
+    if (row.end) t.episodes.erase(it);
+  } else if (row.approach) {
+    t.table->Apply({row.state, *row.approach, row.duration, row.next_state, row.end}, &evs);
+    t.history.AddDuration(row.state, *row.approach, row.duration);
+  }
+  t.applied_upto = row.id;
+  t.version = NextVersion();
+  ++t.log_rows;
+  ++t.since_snapshot;
+  t.history.Record(*t.table, StartOf(t), row.received_ms, row.id);
+  for (core::Event& e : evs) {
+    if (events != nullptr) {
+      std::string detail;
+      if (e.drift) {
+        core::ByteWriter w(&detail);
+        core::EncodeDriftInfo(*e.drift, w);
+      }
+      events->push_back({t.id, row.id, row.received_ms, std::string(core::EventKindName(e.kind)),
+                         e.state, e.approach, e.mean, e.entries, std::move(detail)});
+    }
+    if (e.kind == core::EventKind::kDrift) {
+      std::lock_guard<std::mutex> sl(stats_mu_);
+      ++stats_.drift_events;
+    }
+    t.history.AddEvent({row.received_ms, row.id, std::move(e)});
+  }
+}
+
+void Ledger::PublishOutcomes(const TaskState& t, const std::vector<EventRecord>& events,
+                             std::size_t from) {
+  const std::int64_t at = t.history.last_at_ms();
+  for (std::size_t e = from; e < events.size(); ++e) {
+    changes_.Publish({0, Change::Kind::kTableEvent, t.robot, t.task, events[e].at_ms,
+                      t.table->outcomes(), t.table->entries(), EventOf(events[e])});
+  }
+  changes_.Publish({0, Change::Kind::kOutcomes, t.robot, t.task, at, t.table->outcomes(),
+                    t.table->entries(), std::nullopt});
+}
+
+// ---------------------------------------------------------------------------------------------
+// Derived data
+
+Status Ledger::Snapshot(TaskState& t) {
+  if (t.since_snapshot == 0) return OkStatus();
+  const storage::SnapshotRecord snap{t.id, t.applied_upto, EncodeSnapshot(t)};
+  RETURN_IF_ERROR(store_->PutSnapshot(snap, t.new_ids));
+  t.new_ids.clear();
+  t.since_snapshot = 0;
+  return OkStatus();
+}
+
+void Ledger::SnapshotIfDue(TaskState& t) {
+  if (t.since_snapshot < options_.snapshot_every) return;
+  if (Status s = Snapshot(t); !s.ok()) {
+    std::fprintf(stderr, "a3pd: snapshot of task %s/%s failed (retried later): %s\n",
+                 t.robot.c_str(), t.task.c_str(), s.ToString().c_str());
+    std::lock_guard<std::mutex> sl(stats_mu_);
+    ++stats_.snapshot_failures;
+  }
+}
+
+void Ledger::StoreEvents(const std::vector<EventRecord>& events) {
+  if (events.empty() || !store_->Begin().ok()) return;
+  if (store_->InsertEvents(events).ok()) {
+    (void)store_->Commit();
+  } else {
+    store_->Rollback();
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Counters
+
+void Ledger::CountCommit(std::size_t rows, double seconds) {
+  std::lock_guard<std::mutex> sl(stats_mu_);
+  stats_.outcomes_ingested += static_cast<std::int64_t>(rows);
+  ++stats_.commits;
+  if (stats_.commit_seconds.size() < 100000) {  // drained by every scrape
+    stats_.commit_seconds.push_back(seconds);
+    stats_.group_rows.push_back(static_cast<double>(rows));
+  }
+}
+
+WriteStats Ledger::TakeStats() {
+  std::lock_guard<std::mutex> l(stats_mu_);
+  WriteStats out = stats_;
+  stats_.commit_seconds.clear();
+  stats_.group_rows.clear();
+  return out;
+}
+
+}  // namespace a3p::server

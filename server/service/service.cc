@@ -1,0 +1,311 @@
+#include "server/service/service.h"
+
+#include <algorithm>
+#include <chrono>
+#include <set>
+
+#include "server/service/definition_codec.h"
+#include "server/service/import_session.h"
+
+namespace a3p::server {
+
+using storage::EventRecord;
+using storage::LogRow;
+
+// ---------------------------------------------------------------------------------------------
+// Opening and closing (loading, rebuilding and snapshots: service_load.cc)
+
+Service::Service(std::unique_ptr<storage::Store> store, ServiceOptions options)
+    : ledger_(std::move(store), options), options_(ledger_.options()), backups_(options_.database) {
+  rng_.seed(options_.explore_seed != 0
+                ? options_.explore_seed
+                : static_cast<std::uint64_t>(options_.clock()) ^ 0x5eed5eed5eedULL);
+}
+
+StatusOr<std::unique_ptr<Service>> Service::Open(std::unique_ptr<storage::Store> store,
+                                                 ServiceOptions options) {
+  std::unique_ptr<Service> s(new Service(std::move(store), options));
+  if (Status st = s->Load(); !st.ok()) return st;
+  s->writer_ = std::thread([p = s.get()] { p->WriterLoop(); });
+  s->ready_ = true;
+  return s;
+}
+
+Service::~Service() {
+  {
+    std::lock_guard<std::mutex> l(queue_mu_);
+    stopping_ = true;
+  }
+  queue_cv_.notify_all();
+  if (writer_.joinable()) writer_.join();
+  (void)SnapshotAll();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Writes
+
+StatusOr<IngestResult> Service::Ingest(const std::string& robot, const std::string& task,
+                                       std::vector<StepIn> steps) {
+  Job job;
+  job.task = ledger_.Find(robot, task);
+  if (!job.task) {
+    std::lock_guard<std::mutex> l(ledger_.mu());
+    ASSIGN_OR_RETURN(job.task, ledger_.FindOrCreate(robot, task));
+  }
+  job.rows.reserve(steps.size());
+  const std::int64_t now = options_.clock();
+  for (StepIn& s : steps) job.rows.push_back(ToLogRow(std::move(s), job.task->id, now));
+  RETURN_IF_ERROR(CheckLimits(*job.task, job.rows));
+  std::future<StatusOr<IngestResult>> done = job.done.get_future();
+  {
+    std::lock_guard<std::mutex> l(queue_mu_);
+    if (stopping_) return UnavailableError("the daemon is stopping");
+    queue_.push_back(&job);
+  }
+  queue_cv_.notify_one();
+  return done.get();
+}
+
+Status Service::CheckLimits(const TaskState& t, const std::vector<LogRow>& rows) const {
+  std::lock_guard<std::mutex> l(t.mu);
+  const auto& states = t.table->states();
+  std::set<std::string> new_states;
+  std::map<std::string, std::set<std::string>> new_approaches;
+  auto state = [&](const std::string& s) {
+    if (!states.contains(s)) new_states.insert(s);
+  };
+  for (const LogRow& r : rows) {
+    state(r.state);
+    if (r.next_state) state(*r.next_state);
+    if (!r.approach) continue;
+    const auto it = states.find(r.state);
+    if (it == states.end() || !it->second.contains(*r.approach))
+      new_approaches[r.state].insert(*r.approach);
+  }
+  if (states.size() + new_states.size() > options_.max_states_per_task) {
+    return FailedPreconditionError("task " + t.robot + "/" + t.task + " would have " +
+                                   std::to_string(states.size() + new_states.size()) +
+                                   " states, more than --max-states-per-task (" +
+                                   std::to_string(options_.max_states_per_task) + ")");
+  }
+  for (const auto& [s, added] : new_approaches) {
+    const auto it = states.find(s);
+    const std::size_t had = it == states.end() ? 0 : it->second.size();
+    if (had + added.size() > options_.max_approaches_per_state) {
+      return FailedPreconditionError("state " + s + " would have " +
+                                     std::to_string(had + added.size()) +
+                                     " approaches, more than --max-approaches-per-state (" +
+                                     std::to_string(options_.max_approaches_per_state) + ")");
+    }
+  }
+  return OkStatus();
+}
+
+void Service::WriterLoop() {
+  std::vector<Job*> group;
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> l(queue_mu_);
+      queue_cv_.wait(l, [&] { return stopping_ || !queue_.empty(); });
+      if (queue_.empty() && stopping_) return;
+      std::size_t rows = 0;
+      while (!queue_.empty() &&
+             (group.empty() || rows + queue_.front()->rows.size() <= options_.max_group_rows)) {
+        rows += queue_.front()->rows.size();
+        group.push_back(queue_.front());
+        queue_.pop_front();
+      }
+    }
+    CommitGroup(group);
+    group.clear();
+  }
+}
+
+void Service::Reresolve(std::vector<Job*>& jobs) {
+  std::erase_if(jobs, [&](Job* job) {
+    if (!job->task->retired) return false;
+    StatusOr<std::shared_ptr<TaskState>> now =
+        ledger_.FindOrCreate(job->task->robot, job->task->task);
+    if (!now.ok()) {
+      job->done.set_value(now.status());
+      return true;
+    }
+    job->task = *now;
+    for (LogRow& row : job->rows) row.task_id = job->task->id;
+    return false;
+  });
+}
+
+void Service::CommitGroup(std::vector<Job*>& jobs) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::lock_guard<std::mutex> l(ledger_.mu());
+  storage::Store& store = ledger_.store();
+  // A DELETE may have come between a post's lookup and this commit: its rows go to the task as
+  // it is now (re-created), not to the deleted one's memory under a reused id.
+  Reresolve(jobs);
+  if (jobs.empty()) return;
+  std::vector<IngestResult> results(jobs.size());
+  std::vector<std::vector<char>> keep(jobs.size());
+  Status status = store.Begin();
+  std::map<std::int64_t, IdSet> seen;  // report ids within this group, per task
+  std::size_t total = 0;
+  for (std::size_t j = 0; j < jobs.size() && status.ok(); ++j) {
+    Job& job = *jobs[j];
+    keep[j].assign(job.rows.size(), 1);
+    for (std::size_t i = 0; i < job.rows.size() && status.ok(); ++i) {
+      LogRow& row = job.rows[i];
+      if (row.report_id) {
+        bool known;
+        {
+          std::lock_guard<std::mutex> tl(job.task->mu);
+          known = job.task->ids.Contains(row.report_hash);
+        }
+        if (known || !seen[job.task->id].Insert(row.report_hash)) {
+          keep[j][i] = 0;
+          ++results[j].duplicates;
+          continue;
+        }
+      }
+      status = store.InsertOutcome(&row);
+      ++results[j].accepted;
+      ++total;
+    }
+  }
+  if (status.ok()) status = store.Commit();
+  if (!status.ok()) {
+    store.Rollback();
+    for (Job* job : jobs) job->done.set_value(status);
+    return;
+  }
+  const double commit_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // Committed: apply in log order, then acknowledge.
+  std::vector<EventRecord> events;
+  for (std::size_t j = 0; j < jobs.size(); ++j) {
+    TaskState& t = *jobs[j]->task;
+    std::lock_guard<std::mutex> tl(t.mu);
+    const std::size_t before = events.size();
+    for (std::size_t i = 0; i < jobs[j]->rows.size(); ++i) {
+      if (keep[j][i]) ledger_.ApplyRow(t, jobs[j]->rows[i], &events);
+    }
+    for (std::size_t e = before; e < events.size(); ++e) {
+      results[j].events.push_back(EventOf(events[e]));
+    }
+    if (results[j].accepted > 0) ledger_.PublishOutcomes(t, events, before);
+    ledger_.SnapshotIfDue(t);
+  }
+  ledger_.StoreEvents(events);
+  ledger_.CountCommit(total, commit_s);
+  for (std::size_t j = 0; j < jobs.size(); ++j) jobs[j]->done.set_value(std::move(results[j]));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reads, definitions
+
+Status Service::WithTask(const std::string& robot, const std::string& task,
+                         const std::function<void(const TaskState&)>& fn) const {
+  std::shared_ptr<TaskState> t = ledger_.Find(robot, task);
+  if (!t) return NotFoundError("no task '" + task + "' of robot '" + robot + "'");
+  std::lock_guard<std::mutex> l(t->mu);
+  fn(*t);
+  return OkStatus();
+}
+
+StatusOr<std::uint64_t> Service::Version(const std::string& robot, const std::string& task) const {
+  std::shared_ptr<TaskState> t = ledger_.Find(robot, task);
+  if (!t) return NotFoundError("no task '" + task + "' of robot '" + robot + "'");
+  std::lock_guard<std::mutex> l(t->mu);
+  return t->version;
+}
+
+StatusOr<core::TaskModel> Service::Model(const std::string& robot, const std::string& task) const {
+  StatusOr<core::TaskModel> model = FailedPreconditionError("no outcomes yet");
+  RETURN_IF_ERROR(WithTask(robot, task, [&](const TaskState& t) {
+    model = core::ModelFromTable(*t.table, StartOf(t));
+  }));
+  if (!model.ok()) {
+    return FailedPreconditionError("task " + robot + "/" + task + ": " + model.status().message());
+  }
+  return model;
+}
+
+std::vector<TaskSummary> Service::Tasks(const std::optional<std::string>& robot) const {
+  const std::vector<std::shared_ptr<TaskState>> all = ledger_.All(robot);
+  std::vector<TaskSummary> out;
+  for (const auto& t : all) {
+    std::lock_guard<std::mutex> l(t->mu);
+    out.push_back({t->robot, t->task, std::string(core::ProfileName(t->table->profile())),
+                   t->table->outcomes(), t->table->entries(),
+                   static_cast<std::int64_t>(t->table->states().size()), t->created_ms,
+                   t->history.last_at_ms() == 0 ? t->created_ms : t->history.last_at_ms(),
+                   t->history.drift_events()});
+  }
+  return out;
+}
+
+Status Service::PutDefinition(const std::string& robot, const std::string& task, TaskDefinition def,
+                              const std::function<void(const TaskState&)>& then) {
+  std::lock_guard<std::mutex> l(ledger_.mu());
+  ASSIGN_OR_RETURN(const std::shared_ptr<TaskState> t, ledger_.FindOrCreate(robot, task));
+  const std::string profile(core::ProfileName(def.profile));
+  RETURN_IF_ERROR(ledger_.store().SetTaskDefinition(t->id, profile, EncodeStoredDefinition(def)));
+  bool rebuild;
+  {
+    std::lock_guard<std::mutex> tl(t->mu);
+    const core::TableOptions now = t->table->options();
+    const core::TableOptions asked = def.TableOptions();
+    rebuild = t->table->profile() != def.profile ||
+              now.learner.resolution != asked.learner.resolution ||
+              now.learner.drift.mode != asked.learner.drift.mode;
+    t->definition = std::move(def);
+    t->version = ledger_.NextVersion();
+  }
+  if (rebuild) {
+    ASSIGN_OR_RETURN(const std::vector<storage::TaskRecord> recs, ledger_.store().Tasks());
+    const auto rec = std::find_if(recs.begin(), recs.end(),
+                                  [&](const storage::TaskRecord& r) { return r.id == t->id; });
+    if (rec == recs.end()) return InternalError("task vanished during PUT");
+    RETURN_IF_ERROR(LoadTask(*rec, /*rebuild=*/true));
+  }
+  std::lock_guard<std::mutex> tl(t->mu);
+  // The change is an event of the task's history (after a rebuild, which starts it afresh).
+  const std::int64_t now = options_.clock();
+  const EventRecord defined{t->id, t->applied_upto,     now, std::string(kDefinitionEvent), "", "",
+                            0.0,   t->table->entries(), ""};
+  t->history.AddEvent({now, t->applied_upto, EventOf(defined), true});
+  ledger_.StoreEvents({defined});
+  ledger_.changes().Publish({0, Change::Kind::kDefinition, robot, task, now, t->table->outcomes(),
+                             t->table->entries(), std::nullopt});
+  if (then) then(*t);
+  return OkStatus();
+}
+
+Status Service::DeleteTask(const std::string& robot, const std::string& task) {
+  std::lock_guard<std::mutex> l(ledger_.mu());
+  // Looked up under the store lock: a DELETE racing another one or a re-creation removes the
+  // task that is current, once.
+  std::shared_ptr<TaskState> t = ledger_.Find(robot, task);
+  if (!t) return NotFoundError("no task '" + task + "' of robot '" + robot + "'");
+  if (Status s = ledger_.store().DeleteTask(t->id); !s.ok()) return s;
+  t->retired = true;
+  ledger_.Remove(robot, task);
+  ledger_.changes().Publish(
+      {0, Change::Kind::kDeleted, robot, task, options_.clock(), 0, 0, std::nullopt});
+  return OkStatus();
+}
+
+std::pair<double, double> Service::Uniforms() {
+  std::lock_guard<std::mutex> l(rng_mu_);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double a = u(rng_);
+  return {a, u(rng_)};
+}
+
+// ---------------------------------------------------------------------------------------------
+// Import
+
+std::unique_ptr<ImportSession> Service::BeginImport() {
+  return std::make_unique<ImportSession>(&ledger_);
+}
+
+}  // namespace a3p::server

@@ -1,0 +1,137 @@
+// Service: the daemon's state and its one writer. It owns the Ledger (server/service/ledger.h: the
+// Store and a TaskState per (robot, task)) and the queue of writes.
+//
+// Data flow of a write (Ingest): the request was validated at the edge; its rows join the queue of
+// the writer thread, which takes every queued request at once (group commit), drops report ids it
+// has already seen, appends the rest to the log in one transaction, commits, applies them to the
+// in-memory tables, tells the change feed, and only then wakes the requests up. Acknowledged means
+// committed. Reads (WithTask, Model) take the task's lock and never touch the disk. Imports:
+// server/service/import_session.h.
+//
+// Start-up: per task, the latest snapshot (table state up to a log id), the report-id hashes
+// stored with the snapshots, then the log tail replayed. A table is a deterministic function of its
+// log, so Rebuild() (replay of the whole log) gives the same tables bit for bit.
+//
+// Snapshots are derived data: one that cannot be written is retried at the next chance (the rows
+// since the last one stay counted) and counted in Stats::snapshot_failures; nothing is lost.
+//
+// Thread safety: all public methods are safe to call from any thread.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <future>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "a3p/status.h"
+#include "core/task_model.h"
+#include "server/service/backup_copy.h"
+#include "server/service/change_feed.h"
+#include "server/service/ledger.h"
+#include "server/service/task_state.h"
+#include "server/service/types.h"
+#include "storage/store.h"
+
+namespace a3p::server {
+
+class ImportSession;
+
+class Service {
+ public:
+  static StatusOr<std::unique_ptr<Service>> Open(std::unique_ptr<storage::Store> store,
+                                                 ServiceOptions options = {});
+  ~Service();  // finishes the queue, writes snapshots
+  Service(const Service&) = delete;
+  Service& operator=(const Service&) = delete;
+
+  // Appends the steps (atomically: all or none), applies them, returns once they are durable.
+  StatusOr<IngestResult> Ingest(const std::string& robot, const std::string& task,
+                                std::vector<StepIn> steps);
+
+  // Runs fn under the task's lock. NotFound for an unknown task.
+  Status WithTask(const std::string& robot, const std::string& task,
+                  const std::function<void(const TaskState&)>& fn) const;
+  // The task graph of the task's table (start state from its definition, when it names one),
+  // built under the task's lock; the policy maths then runs without it. NotFound for an unknown
+  // task, FailedPrecondition for one without outcomes.
+  StatusOr<core::TaskModel> Model(const std::string& robot, const std::string& task) const;
+  std::vector<TaskSummary> Tasks(const std::optional<std::string>& robot = std::nullopt) const;
+
+  // Stores a definition (creating the task); a change of profile rebuilds the task's table from
+  // its log with the new profile.
+  // `then` runs on the task as stored, before any other write can change it (the PUT's answer).
+  Status PutDefinition(const std::string& robot, const std::string& task, TaskDefinition def,
+                       const std::function<void(const TaskState&)>& then = {});
+  Status DeleteTask(const std::string& robot, const std::string& task);
+
+  std::unique_ptr<ImportSession> BeginImport();
+
+  // Replays every task's whole log into fresh tables and rewrites the derived data.
+  Status Rebuild();
+  // Writes a snapshot of every task with rows since its last one.
+  Status SnapshotAll();
+
+  // A consistent copy of the database (server/service/backup_copy.h).
+  StatusOr<std::unique_ptr<BackupCopy>> Backup() { return backups_.Take(); }
+
+  // What changed, in order (GET /v1/events).
+  const ChangeFeed& changes() const { return ledger_.changes(); }
+
+  // Two uniforms for the exploration rule, from the service's own generator.
+  std::pair<double, double> Uniforms();
+
+  bool ready() const { return ready_; }
+
+  // The task's current version (TaskState::version); NotFound for an unknown task.
+  StatusOr<std::uint64_t> Version(const std::string& robot, const std::string& task) const;
+
+  // Counters for /metrics; drains the per-commit samples.
+  WriteStats TakeStats() { return ledger_.TakeStats(); }
+
+ private:
+  struct Job {
+    std::shared_ptr<TaskState> task;
+    std::vector<storage::LogRow> rows;
+    std::promise<StatusOr<IngestResult>> done;
+  };
+
+  Service(std::unique_ptr<storage::Store> store, ServiceOptions options);
+  // Start-up and rebuilds (service_load.cc). Load takes the store lock; LoadTask (the task's
+  // memory from its snapshot and log, or from its whole log) and ReplayLog REQUIRE it.
+  Status Load();
+  Status LoadTask(const storage::TaskRecord& rec, bool rebuild);
+  Status ReplayLog(TaskState& t, std::int64_t after);
+  // Points jobs whose task was deleted since they were queued at the task's current state.
+  // REQUIRES: the store lock. Jobs that cannot be placed are answered and removed.
+  void Reresolve(std::vector<Job*>& jobs);
+  // Whether the steps fit the task's size limits; the reason when not. Takes the task's lock.
+  Status CheckLimits(const TaskState& t, const std::vector<storage::LogRow>& rows) const;
+  void WriterLoop();
+  void CommitGroup(std::vector<Job*>& jobs);
+
+  Ledger ledger_;
+  const ServiceOptions& options_;  // ledger_'s
+
+  std::mutex queue_mu_;
+  std::condition_variable queue_cv_;
+  std::deque<Job*> queue_;
+  bool stopping_ = false;
+  std::thread writer_;
+
+  std::mutex rng_mu_;
+  std::mt19937_64 rng_;
+
+  std::atomic<bool> ready_{false};
+  Backups backups_;
+};
+
+}  // namespace a3p::server

@@ -1,0 +1,112 @@
+// Service start-up, rebuild and snapshots (the contract is in server/service/service.h).
+#include <algorithm>
+
+#include "server/service/definition_codec.h"
+#include "server/service/service.h"
+#include "server/service/snapshot.h"
+
+namespace a3p::server {
+
+using storage::EventRecord;
+using storage::LogRow;
+
+Status Service::Load() {
+  std::lock_guard<std::mutex> l(ledger_.mu());
+  ASSIGN_OR_RETURN(const std::vector<storage::TaskRecord> recs, ledger_.store().Tasks());
+  for (const storage::TaskRecord& rec : recs) RETURN_IF_ERROR(LoadTask(rec, /*rebuild=*/false));
+  return OkStatus();
+}
+
+Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
+  std::shared_ptr<TaskState> t = ledger_.Find(rec.robot, rec.task);
+  if (!t) t = NewTaskState(rec);
+  std::lock_guard<std::mutex> tl(t->mu);
+  {
+    // Start from nothing: the memory is what the snapshot and the log say.
+    std::unique_ptr<TaskState> fresh = NewTaskState(rec);
+    static_cast<TaskMemory&>(*t) = std::move(static_cast<TaskMemory&>(*fresh));
+  }
+  t->created_ms = rec.created_ms;
+  t->definition.reset();
+  if (rec.definition) {
+    StatusOr<TaskDefinition> def = DecodeStoredDefinition(*rec.definition);
+    if (!def.ok())
+      return DataLossError("task " + rec.robot + "/" + rec.task + ": " + def.status().message());
+    t->definition = std::move(def).value();
+  }
+  t->ids = IdSet();
+  t->new_ids.clear();
+  if (rebuild) {
+    RETURN_IF_ERROR(ledger_.store().ClearDerived(t->id));
+  } else {
+    ASSIGN_OR_RETURN(const std::optional<storage::SnapshotRecord> snap,
+                     ledger_.store().GetSnapshot(t->id));
+    if (snap) {
+      const Status s = DecodeSnapshot(snap->data, t.get());
+      if (s.code() == StatusCode::kFailedPrecondition) {
+        // A snapshot written by another version of a3p: rebuild this task from its log.
+        std::fprintf(stderr, "a3pd: task %s/%s: %s; rebuilding it from its log\n",
+                     rec.robot.c_str(), rec.task.c_str(), s.message().c_str());
+        std::unique_ptr<TaskState> fresh = NewTaskState(rec);
+        static_cast<TaskMemory&>(*t) = std::move(static_cast<TaskMemory&>(*fresh));
+        rebuild = true;
+        RETURN_IF_ERROR(ledger_.store().ClearDerived(t->id));
+      } else {
+        RETURN_IF_ERROR(s);
+        if (snap->upto != t->applied_upto) return DataLossError("snapshot position mismatch");
+      }
+    }
+  }
+  if (!rebuild) {
+    RETURN_IF_ERROR(ledger_.store().ScanReportHashes(t->id, [&](std::span<const std::uint64_t> c) {
+      for (std::uint64_t h : c) t->ids.Insert(h);
+    }));
+    RETURN_IF_ERROR(ledger_.store().DeleteEventsAfter(t->id, t->applied_upto));
+    ASSIGN_OR_RETURN(const std::vector<EventRecord> events,
+                     ledger_.store().Events(t->id, History::kMaxEvents));
+    for (const EventRecord& e : events)
+      t->history.AddEvent({e.at_ms, e.log_id, EventOf(e), e.kind == kDefinitionEvent});
+  }
+  RETURN_IF_ERROR(ReplayLog(*t, t->applied_upto));
+  t->version = ledger_.NextVersion();
+  if (rebuild) {
+    t->since_snapshot = std::max<std::int64_t>(t->since_snapshot, 1);
+    RETURN_IF_ERROR(ledger_.Snapshot(*t));
+  }
+  ledger_.Publish(t);
+  return OkStatus();
+}
+
+Status Service::ReplayLog(TaskState& t, std::int64_t after) {
+  std::vector<EventRecord> events;
+  Status s = ledger_.store().ScanOutcomes(t.id, after, [&](const LogRow& row) {
+    ledger_.ApplyRow(t, row, &events);
+    return true;
+  });
+  RETURN_IF_ERROR(s);
+  if (events.empty()) return OkStatus();
+  RETURN_IF_ERROR(ledger_.store().Begin());
+  if (Status e = ledger_.store().InsertEvents(events); !e.ok()) {
+    ledger_.store().Rollback();
+    return e;
+  }
+  return ledger_.store().Commit();
+}
+
+Status Service::Rebuild() {
+  std::lock_guard<std::mutex> l(ledger_.mu());
+  ASSIGN_OR_RETURN(const std::vector<storage::TaskRecord> recs, ledger_.store().Tasks());
+  for (const storage::TaskRecord& rec : recs) RETURN_IF_ERROR(LoadTask(rec, /*rebuild=*/true));
+  return OkStatus();
+}
+
+Status Service::SnapshotAll() {
+  std::lock_guard<std::mutex> l(ledger_.mu());
+  for (const auto& t : ledger_.All()) {
+    std::lock_guard<std::mutex> tl(t->mu);
+    if (Status s = ledger_.Snapshot(*t); !s.ok()) return s;
+  }
+  return OkStatus();
+}
+
+}  // namespace a3p::server

@@ -1,0 +1,79 @@
+// The values a request carries once it has been validated at the edge (server/wire/wire.h,
+// server/wire/csv.h): what the Service takes. No JSON, no HTTP.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/table.h"
+
+namespace a3p::server {
+
+// One reported step (docs/api.md, "Outcomes").
+struct StepIn {
+  std::string state;
+  std::optional<std::string> approach;
+  double duration = 0.0;
+  std::optional<std::string> report_id;
+  std::optional<std::string> episode;
+  std::optional<std::string> next_state;
+  std::optional<std::string> at;
+  bool end = false;
+};
+
+struct StateDefinition {
+  std::string state;
+  std::vector<std::string> approaches;  // empty: a plain state
+  bool terminal = false;
+};
+
+// The optional declared shape of a task (PUT /v1/robots/{r}/tasks/{t}).
+struct TaskDefinition {
+  std::optional<std::string> start;
+  std::vector<StateDefinition> states;
+  core::Profile profile = core::Profile::kRobust;
+  std::optional<double> resolution;                 // the logging step; unset: found from the data
+  core::DriftMode drift = core::DriftMode::kAdapt;  // the change-point test (docs/learning.md)
+  // The table options this definition asks for (a change of them rebuilds the table).
+  core::TableOptions TableOptions() const {
+    core::TableOptions o;
+    o.learner.resolution = resolution.value_or(0.0);
+    o.learner.drift.mode = drift;
+    return o;
+  }
+};
+
+// One row of POST /v1/import: a step and the task it belongs to.
+struct ImportRow {
+  std::string robot;
+  std::string task;
+  StepIn step;
+};
+
+struct IngestResult {
+  std::int64_t accepted = 0;
+  std::int64_t duplicates = 0;
+  std::vector<core::Event> events;
+};
+
+struct ImportResult {
+  std::int64_t accepted = 0;
+  std::int64_t duplicates = 0;
+  std::int64_t tasks = 0;
+};
+
+struct TaskSummary {
+  std::string robot;
+  std::string task;
+  std::string profile;
+  std::int64_t outcomes = 0;
+  std::int64_t entries = 0;
+  std::int64_t states = 0;
+  std::int64_t created_ms = 0;
+  std::int64_t last_ms = 0;
+  std::int64_t drift_events = 0;  // among the history's kept events (server/service/history.h)
+};
+
+}  // namespace a3p::server

@@ -78,7 +78,7 @@ struct Page {
   std::vector<std::string> after;  // the key parts; empty: from the first
 };
 
-std::optional<Page> PageOf(const Request& q, std::size_t parts, Reply& r) {
+std::optional<Page> PageOrReply(const Request& q, std::size_t parts, Reply& r) {
   QueryParams p(*q.query);
   Page page;
   page.limit = static_cast<std::size_t>(p.Int("limit", 1, 10000).value_or(1000));
@@ -103,7 +103,7 @@ std::optional<Page> PageOf(const Request& q, std::size_t parts, Reply& r) {
 }  // namespace
 
 void Handlers::Robots(Request& q, Reply& r) {
-  const std::optional<Page> page = PageOf(q, 1, r);
+  const std::optional<Page> page = PageOrReply(q, 1, r);
   if (!page) return;
   std::vector<wire::RobotRow> rows;
   std::optional<std::string> next;
@@ -123,7 +123,7 @@ void Handlers::Robots(Request& q, Reply& r) {
 }
 
 void Handlers::Summary(Request& q, Reply& r) {
-  const std::optional<Page> page = PageOf(q, 2, r);
+  const std::optional<Page> page = PageOrReply(q, 2, r);
   if (!page) return;
   const std::vector<TaskSummary> all = service_->Tasks();
   std::vector<TaskSummary> rows;
@@ -143,7 +143,7 @@ void Handlers::Summary(Request& q, Reply& r) {
 }
 
 void Handlers::TaskList(Request& q, Reply& r) {
-  const std::optional<Page> page = PageOf(q, 1, r);
+  const std::optional<Page> page = PageOrReply(q, 1, r);
   if (!page) return;
   const std::vector<TaskSummary> tasks = service_->Tasks(q.ids[0]);
   if (tasks.empty()) return r.Error(NotFoundError("no robot '" + q.ids[0] + "'"));

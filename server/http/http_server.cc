@@ -173,7 +173,11 @@ struct HttpServer::Impl {
       }
     }
     if (!errors.empty()) return BadRequest(errors[0].pointer + " " + errors[0].message, errors);
-    if (std::optional<Problem> p = Authorize(req, route, m.ids, q, reply)) return p;
+    std::string_view robot;  // the robot the path names, when it names one
+    for (std::size_t i = 0; i < m.id_names.size(); ++i) {
+      if (m.id_names[i] == "robot") robot = m.ids[i];
+    }
+    if (std::optional<Problem> p = Authorize(req, route, robot, q, reply)) return p;
     q->cancelled = Canceller();
     q->lift_deadline = [] { Transport::Streaming(); };
     q->path = req.path;
@@ -214,7 +218,7 @@ struct HttpServer::Impl {
   // Whether the request's bearer token may call the route (server/service/auth.h); 401 without a
   // valid token, 403 when its role does not reach. The token itself is never logged nor echoed.
   std::optional<Problem> Authorize(const httplib::Request& req, const Route& route,
-                                   const std::vector<std::string>& ids, Request* q, Reply* reply) {
+                                   std::string_view robot, Request* q, Reply* reply) {
     if (route.access == Access::kPublic || auth == nullptr || !auth->enforced())
       return std::nullopt;
     const std::string& header = req.get_header_value("Authorization");
@@ -235,16 +239,8 @@ struct HttpServer::Impl {
                          {{"/headers/authorization", "is not a valid token"}});
     }
     using R = Principal::Role;
-    bool allowed = who->role == R::kAdmin;
-    if (who->role == R::kReader)
-      allowed = route.access == Access::kFleetRead || route.access == Access::kRobotRead;
-    if (who->role == R::kRobot) {
-      allowed = route.access == Access::kImport ||
-                ((route.access == Access::kRobotRead || route.access == Access::kRobotWrite) &&
-                 !ids.empty() && ids[0] == who->robot);
-      q->robot_scope = who->robot;
-    }
-    if (allowed) return std::nullopt;
+    if (who->role == R::kRobot) q->robot_scope = who->robot;
+    if (MayCall(*who, route.access, robot)) return std::nullopt;
     const std::string role = who->role == R::kRobot    ? "robot:" + who->robot
                              : who->role == R::kReader ? "reader"
                                                        : "admin";
@@ -437,7 +433,8 @@ std::vector<HttpServer::RouteInfo> HttpServer::Routes() const {
   std::vector<RouteInfo> out;
   for (const Route& r : impl_->routes.routes()) {
     out.push_back({std::string(r.method), std::string(r.pattern), std::string(r.request_schema),
-                   std::string(r.response_schema)});
+                   std::string(r.response_schema),
+                   std::vector<std::string>(r.params.begin(), r.params.end())});
   }
   return out;
 }

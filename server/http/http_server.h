@@ -53,6 +53,7 @@ class HttpServer {
   struct RouteInfo {
     std::string method, pattern;
     std::string request_schema, response_schema;  // schemas/NAME.json; empty: none
+    std::vector<std::string> params;              // the query parameters it takes
   };
   // The route table, for the test that ties it to schemas/openapi.yaml.
   std::vector<RouteInfo> Routes() const;

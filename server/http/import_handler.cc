@@ -96,8 +96,8 @@ class Importer {
     fatal_ = BadRequest("line " + std::to_string(line_no_ + 1) + " is longer than " +
                         std::to_string(limits_.max_import_line / 1024) + " KiB");
   }
-  // After the body: the answer, or the problem.
-  void Finish(bool read_to_end, const std::string& rest, Reply& r) {
+  // After the body: fills the reply with the answer, or the problem.
+  void ReplyAfterBody(bool read_to_end, const std::string& rest, Reply& r) {
     if (read_to_end && !rest.empty()) (void)Line(rest);
     if (!fatal_ && store_error_.ok() && csv_ && !layout_)
       fatal_ = BadRequest("the file is empty: it needs a header line");
@@ -169,7 +169,7 @@ void Handlers::Import(Request& q, Reply& r) {
   });
   if (too_long) importer.LineTooLong();
   r.close = !read_to_end;
-  importer.Finish(read_to_end, lines.rest(), r);
+  importer.ReplyAfterBody(read_to_end, lines.rest(), r);
 }
 
 }  // namespace a3p::server

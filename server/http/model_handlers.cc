@@ -23,15 +23,21 @@ core::PolicyOptions Budgeted(const Request& q) {
   return o;
 }
 
-// Whether the search was given up; then the answer is 503 and nothing is kept.
-bool GaveUp(const Request& q, Reply& r) {
-  if (!q.Cancelled()) return false;
-  r.Problem(MakeProblem(http_errors::kUnavailable,
-                        "the query ran out of its time budget (a3pd --query-budget), its client "
-                        "left, or the daemon is stopping; a smaller question (fewer risk-curve "
-                        "steps) or a larger budget answers"));
-  r.no_store = true;
-  return true;
+// The tail every model query shares: a search given up (its budget ran out, its client left, the
+// daemon is stopping) answers 503 and nothing is kept; a failure answers its problem; otherwise
+// the answer is encoded.
+template <typename T, typename Encode>
+void AnswerOrReplyProblem(const Request& q, const StatusOr<T>& answer, Encode encode, Reply& r) {
+  if (q.Cancelled()) {
+    r.Problem(MakeProblem(http_errors::kUnavailable,
+                          "the query ran out of its time budget (a3pd --query-budget), its client "
+                          "left, or the daemon is stopping; a smaller question (fewer risk-curve "
+                          "steps) or a larger budget answers"));
+    r.no_store = true;
+    return;
+  }
+  if (!answer.ok()) return r.Error(answer.status());
+  r.body = encode(*answer);
 }
 
 }  // namespace
@@ -48,10 +54,7 @@ void Handlers::GetDecision(Request& q, Reply& r) {
   query.risk = *risk;
   r.no_store = query.explore;  // a random draw: never served again
   query.policy = Budgeted(q);
-  StatusOr<DecisionAnswer> d = Decide(*service_, q.ids[0], q.ids[1], query);
-  if (GaveUp(q, r)) return;
-  if (!d.ok()) return r.Error(d.status());
-  r.body = wire::EncodeDecision(*d);
+  AnswerOrReplyProblem(q, Decide(*service_, q.ids[0], q.ids[1], query), wire::EncodeDecision, r);
 }
 
 void Handlers::GetExplore(Request& q, Reply& r) {
@@ -73,10 +76,7 @@ void Handlers::GetExplore(Request& q, Reply& r) {
   query.greedy = *greedy == "risk" ? GreedyRule::kRisk : GreedyRule::kQ;
   if (u1) query.uniforms = std::make_pair(*u1, *u2);
   query.policy = Budgeted(q);
-  StatusOr<ExploreAnswer> a = Explore(*service_, q.ids[0], q.ids[1], query);
-  if (GaveUp(q, r)) return;
-  if (!a.ok()) return r.Error(a.status());
-  r.body = wire::EncodeExplore(*a);
+  AnswerOrReplyProblem(q, Explore(*service_, q.ids[0], q.ids[1], query), wire::EncodeExplore, r);
 }
 
 void Handlers::GetPolicy(Request& q, Reply& r) {
@@ -86,10 +86,11 @@ void Handlers::GetPolicy(Request& q, Reply& r) {
   if (auto problem = p.Problems()) return r.Problem(*problem);
   StatusOr<core::TaskModel> model = service_->Model(q.ids[0], q.ids[1]);
   if (!model.ok()) return r.Error(model.status());
-  const core::PolicyResult best =
+  const StatusOr<core::PolicyResult> best =
       core::BestPolicy(*model, model->start, *risk, deadline, -1, Budgeted(q));
-  if (GaveUp(q, r)) return;
-  r.body = wire::EncodePolicy(*model, *risk, best);
+  AnswerOrReplyProblem(
+      q, best,
+      [&](const core::PolicyResult& found) { return wire::EncodePolicy(*model, *risk, found); }, r);
 }
 
 void Handlers::GetRiskCurve(Request& q, Reply& r) {
@@ -99,10 +100,10 @@ void Handlers::GetRiskCurve(Request& q, Reply& r) {
   if (auto problem = p.Problems()) return r.Problem(*problem);
   StatusOr<core::TaskModel> model = service_->Model(q.ids[0], q.ids[1]);
   if (!model.ok()) return r.Error(model.status());
-  const core::RiskCurve curve =
+  const StatusOr<core::RiskCurve> curve =
       core::ComputeRiskCurve(*model, steps.value_or(21), deadline, Budgeted(q));
-  if (GaveUp(q, r)) return;
-  r.body = wire::EncodeRiskCurve(*model, curve);
+  AnswerOrReplyProblem(
+      q, curve, [&](const core::RiskCurve& c) { return wire::EncodeRiskCurve(*model, c); }, r);
 }
 
 }  // namespace a3p::server

@@ -1,13 +1,15 @@
 // The route table: the whole v1 API as data. Each route names its method and path pattern
-// ({name} segments are path ids), its handler, the query parameters it takes, how it takes its
-// body, whether its answer may be served from the answer cache, and its request and response
-// schemas (schemas/NAME.json; server/http/routes_test.cc ties them to schemas/openapi.yaml).
+// ({name} segments are path ids), its handler, who may call it (server/http/access.h), the query
+// parameters it takes, how it takes its body, whether its answer may be served from the answer
+// cache, and its request and response schemas (schemas/NAME.json). server/http/routes_test.cc
+// ties all of it to schemas/openapi.yaml.
 #pragma once
 
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "server/http/access.h"
 #include "server/http/handlers.h"
 
 namespace a3p::server {
@@ -18,30 +20,21 @@ enum class BodyKind {
   kStream,  // handed to the handler as a BodyReader (imports)
 };
 
-// Who may call a route (server/service/auth.h): set by the table from the route's method and path.
-enum class Access {
-  kPublic,      // probes (/healthz, /readyz) and /v1/openapi.json
-  kFleetRead,   // GETs across robots (/metrics, /v1/robots, /v1/summary): admin, reader
-  kRobotRead,   // GETs of one robot's tasks: admin, reader, robot:{robot}
-  kRobotWrite,  // writes of one robot's tasks: admin, robot:{robot}
-  kImport,      // POST /v1/import: admin; robot:ID for rows of robot ID only
-  kAdmin,       // tokens
-};
-
+// Written with designated initialisers, in this order; what a route leaves out is the default.
 struct Route {
   std::string_view method;
-  std::string_view pattern;
+  std::string_view pattern;  // a NUL-terminated literal (the access log prints it)
   void (Handlers::*handler)(Request&, Reply&);
-  std::vector<std::string_view> params;  // the query parameters it takes
+  Access access = Access::kUnset;             // must be declared: RouteTable() aborts on kUnset
+  std::vector<std::string_view> params = {};  // the query parameters it takes
   BodyKind body = BodyKind::kNone;
   // A pure query of one task: its answer depends only on the task's version (unless the
   // handler marks it no_store), so it may be served from the answer cache.
   bool cacheable = false;
   // Probes and scrapers: unknown query parameters are ignored rather than refused.
   bool lenient_query = false;
-  std::string_view request_schema;   // empty: none
-  std::string_view response_schema;  // empty: none
-  Access access = Access::kAdmin;    // set by the table
+  std::string_view request_schema = {};   // empty: none
+  std::string_view response_schema = {};  // empty: none
 };
 
 class RouteTable {
@@ -61,9 +54,6 @@ class RouteTable {
   std::vector<Route> routes_;
   std::vector<std::vector<std::string>> segments_;  // per route
 };
-
-// Who may call `r`: from its method and path (see Access).
-Access AccessOf(const Route& r);
 
 // The non-empty segments of a path.
 std::vector<std::string> SplitPath(std::string_view path);

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "schemas/openapi_embed.h"
 #include "server/http/http_server.h"
@@ -65,6 +66,39 @@ TEST(RoutesTest, EveryRouteIsAnOpenApiOperationWithItsSchemas) {
       for (const auto& [key, value] : item.items()) documented += key != "parameters";
     }
     EXPECT_EQ(checked, documented) << "openapi.yaml documents operations the daemon does not serve";
+  }
+  std::filesystem::remove_all(dir);
+}
+
+// A route refuses every query parameter it does not name, so the description must name exactly
+// the same ones (a parameter documented but refused, or taken but undocumented, is a bug).
+TEST(RoutesTest, EachRouteTakesTheQueryParametersItsOperationDescribes) {
+  const nlohmann::json api = nlohmann::json::parse(schemas::OpenApiJson());
+  auto resolve = [&](const nlohmann::json& p) -> const nlohmann::json& {
+    if (!p.contains("$ref")) return p;
+    return api.at(nlohmann::json::json_pointer(p["$ref"].get<std::string>().substr(1)));
+  };
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("a3p_params_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  {
+    auto service =
+        std::move(*Service::Open(std::move(*storage::OpenSqliteStore((dir / "a3p.db").string()))));
+    HttpServer server(service.get(), {});
+    for (const HttpServer::RouteInfo& r : server.Routes()) {
+      std::string method = r.method;
+      for (char& c : method) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+      SCOPED_TRACE(r.method + " " + r.pattern);
+      const nlohmann::json& item = api["paths"][r.pattern];
+      std::set<std::string> documented;
+      for (const nlohmann::json* list : {&item, &item[method]}) {
+        for (const nlohmann::json& p : list->value("parameters", nlohmann::json::array())) {
+          const nlohmann::json& param = resolve(p);
+          if (param.value("in", "") == "query") documented.insert(param["name"].get<std::string>());
+        }
+      }
+      EXPECT_EQ(std::set<std::string>(r.params.begin(), r.params.end()), documented);
+    }
   }
   std::filesystem::remove_all(dir);
 }

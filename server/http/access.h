@@ -1,0 +1,35 @@
+// Who may call what (docs/ops.md, "Securing a3pd"): each route declares its Access
+// (server/http/routes.cc), and one pure function decides whether a token's role reaches it.
+//
+//                 public  fleet read  robot read    robot write   import        admin
+//   admin           yes      yes        yes           yes           yes           yes
+//   reader          yes      yes        yes           -             -             -
+//   robot:ID        yes      -          robot ID's    robot ID's    its rows only -
+//
+// (An import's rows are checked against the robot:ID as they stream:
+// server/http/import_handler.cc.)
+#pragma once
+
+#include <string_view>
+
+#include "server/service/auth.h"
+
+namespace a3p::server {
+
+enum class Access {
+  kUnset,       // not declared: the route table refuses to start with one
+  kPublic,      // probes (/healthz, /readyz) and /v1/openapi.json (nothing in it is secret)
+  kFleetRead,   // GETs across robots (/metrics, /v1/robots, /v1/summary, the fleet view, events)
+  kRobotRead,   // GETs of one robot's tasks
+  kRobotWrite,  // writes of one robot's tasks
+  kImport,      // POST /v1/import
+  kAdmin,       // tokens, backups
+};
+
+std::string_view AccessName(Access a);
+
+// Whether `who` may call a route of `access`; `path_robot`: the robot its path names (empty for
+// a route that names none).
+bool MayCall(const Principal& who, Access access, std::string_view path_robot);
+
+}  // namespace a3p::server

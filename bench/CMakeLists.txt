@@ -4,6 +4,12 @@ add_library(a3p_experiment experiment.cc)
 add_library(a3p::experiment ALIAS a3p_experiment)
 target_link_libraries(a3p_experiment PUBLIC a3p::core a3p::sim PRIVATE a3p::warnings)
 
+# Child processes started and stopped by their PID, for the tests' daemons and the benches'.
+add_library(a3p_child_process child_process.cc)
+add_library(a3p::child_process ALIAS a3p_child_process)
+target_include_directories(a3p_child_process PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(a3p_child_process PRIVATE a3p::warnings)
+
 if(NOT A3P_BUILD_BENCH)
   return()
 endif()
@@ -34,6 +40,6 @@ find_package(SQLite3 REQUIRED)
 add_executable(minimal_server minimal_server.cc)
 target_link_libraries(minimal_server PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 add_executable(http_bench http_bench.cc load.cc)
-target_link_libraries(http_bench PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
+target_link_libraries(http_bench PRIVATE a3p::child_process PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
                       SQLite::SQLite3 a3p::sim Threads::Threads CLI11::CLI11)
 add_dependencies(http_bench a3pd minimal_server)

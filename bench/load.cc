@@ -1,5 +1,7 @@
 #include "bench/load.h"
 
+#include "bench/child_process.h"
+
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -17,40 +19,17 @@ namespace a3p::bench {
 using Clock = std::chrono::steady_clock;
 
 Proc Spawn(std::vector<std::string> args) {
-  int out[2];
-  if (::pipe(out) != 0) std::abort();
-  Proc p;
-  p.pid = ::fork();
-  if (p.pid == 0) {
-    ::dup2(out[1], STDOUT_FILENO);
-    FILE* null = std::fopen("/dev/null", "w");
-    ::dup2(fileno(null), STDERR_FILENO);
-    ::close(out[0]);
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    std::_Exit(127);
-  }
-  ::close(out[1]);
-  std::string line;
-  char c;
-  while (::read(out[0], &c, 1) == 1 && c != '\n') line += c;
-  ::close(out[0]);
-  const auto colon = line.rfind(':');
-  if (colon == std::string::npos) {
-    std::fprintf(stderr, "http_bench: %s did not start: %s\n", args[0].c_str(), line.c_str());
+  const proc::Child child = proc::Start(args);
+  if (child.pid <= 0 || child.port <= 0) {
+    std::fprintf(stderr, "http_bench: %s did not start: %s\n", args[0].c_str(),
+                 child.first_line.c_str());
     std::exit(1);
   }
-  p.port = std::stoi(line.substr(colon + 1));
-  return p;
+  return {child.pid, child.port};
 }
 
 void Stop(Proc& p) {
-  if (p.pid <= 0) return;
-  ::kill(p.pid, SIGTERM);
-  int st;
-  ::waitpid(p.pid, &st, 0);
+  proc::Stop(p.pid, SIGTERM);
   p.pid = -1;
 }
 

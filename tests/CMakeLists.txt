@@ -5,7 +5,7 @@ a3p_add_test(corridor_test SOURCES corridor_test.cc domains_test.cc LIBS a3p::ex
 # response they receive is validated against schemas/ by tests/schema/validate.mjs (Ajv).
 add_library(a3p_daemon_harness STATIC daemon.cc)
 target_link_libraries(a3p_daemon_harness PUBLIC PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
-                      GTest::gtest a3p::base a3p::sim PRIVATE a3p::warnings)
+                      GTest::gtest a3p::base a3p::sim PRIVATE a3p::child_process a3p::warnings)
 target_compile_definitions(a3p_daemon_harness PUBLIC A3P_DAEMON_PATH="$<TARGET_FILE:a3pd>"
                            A3P_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(a3p_daemon_harness a3pd)

@@ -1,5 +1,7 @@
 #include "tests/daemon.h"
 
+#include "bench/child_process.h"
+
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -73,38 +75,18 @@ Daemon::~Daemon() {
 }
 
 void Daemon::Start() {
-  int out[2];
-  ASSERT_EQ(::pipe(out), 0);
   const std::string log = db_ + ".log";
-  pid_ = ::fork();
-  ASSERT_GE(pid_, 0);
-  if (pid_ == 0) {
-    ::dup2(out[1], STDOUT_FILENO);
-    FILE* err = std::fopen(log.c_str(), "a");
-    if (err != nullptr) ::dup2(fileno(err), STDERR_FILENO);
-    ::close(out[0]);
-    ::close(out[1]);
-    // A3P_DAEMON: another build's a3pd (scripts/check-tsan.sh runs these tests against a
-    // ThreadSanitizer build of the daemon alone).
-    const char* daemon = std::getenv("A3P_DAEMON");
-    std::vector<std::string> args{daemon != nullptr && *daemon != '\0' ? daemon : A3P_DAEMON_PATH,
-                                  "--listen", listen_, "--db", db_};
-    args.insert(args.end(), extra_.begin(), extra_.end());
-    std::vector<char*> argv;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    std::_Exit(127);
-  }
-  ::close(out[1]);
-  std::string line;
-  char c;
-  while (::read(out[0], &c, 1) == 1 && c != '\n') line += c;
-  ::close(out[0]);
-  const auto colon = line.rfind(':');
-  ASSERT_TRUE(line.rfind("listening on ", 0) == 0 && colon != std::string::npos)
-      << "a3pd did not start: '" << line << "' (log: " << log << ")";
-  port_ = std::stoi(line.substr(colon + 1));
+  // A3P_DAEMON: another build's a3pd (scripts/check-tsan.sh runs these tests against a
+  // ThreadSanitizer build of the daemon alone).
+  const char* daemon = std::getenv("A3P_DAEMON");
+  std::vector<std::string> args{daemon != nullptr && *daemon != '\0' ? daemon : A3P_DAEMON_PATH,
+                                "--listen", listen_, "--db", db_};
+  args.insert(args.end(), extra_.begin(), extra_.end());
+  const proc::Child child = proc::Start(args, log);
+  ASSERT_TRUE(child.pid > 0 && child.first_line.rfind("listening on ", 0) == 0 && child.port > 0)
+      << "a3pd did not start: '" << child.first_line << "' (log: " << log << ")";
+  pid_ = child.pid;
+  port_ = child.port;
 }
 
 void Daemon::Restart() {
@@ -113,20 +95,14 @@ void Daemon::Restart() {
 }
 
 void Daemon::Kill9() {
-  if (pid_ <= 0) return;
-  ::kill(pid_, SIGKILL);
-  int status;
-  ::waitpid(pid_, &status, 0);
+  proc::Stop(pid_, SIGKILL);
   pid_ = -1;
 }
 
 int Daemon::Stop() {
-  if (pid_ <= 0) return -1;
-  ::kill(pid_, SIGTERM);
-  int status = 0;
-  ::waitpid(pid_, &status, 0);
+  const int code = proc::Stop(pid_, SIGTERM);
   pid_ = -1;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return code;
 }
 
 Ran Sh(const std::string& command, const TempDir& dir) {

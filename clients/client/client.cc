@@ -89,6 +89,16 @@ IngestAck AckOf(const json& j) {
 
 }  // namespace
 
+std::string TaskPath(const std::string& robot, const std::string& task, const std::string& tail) {
+  return "/v1/robots/" + UrlEncode(robot) + "/tasks/" + UrlEncode(task) + tail;
+}
+
+std::string QueryNumber(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
 std::string UrlEncode(const std::string& s) {
   static const char* kHex = "0123456789ABCDEF";
   std::string out;
@@ -193,12 +203,14 @@ StatusOr<IngestAck> Client::Report(const std::string& robot, const std::string& 
     idempotent &= o.report_id.has_value();
   }
   const std::string body = json{{"outcomes", std::move(list)}}.dump();
-  const std::string path = "/v1/robots/" + robot + "/tasks/" + task + "/outcomes";
+  const std::string path = TaskPath(robot, task, "/outcomes");
   httplib::Result r = impl_->Call(options_, idempotent, [&](httplib::Client& c) {
     return c.Post(path.c_str(), body, "application/json");
   });
   if (Status s = impl_->Answer(options_, r); !s.ok()) return s;
-  return AckOf(json::parse(r->body, nullptr, false));
+  IngestAck ack = AckOf(json::parse(r->body, nullptr, false));
+  ack.json = r->body;
+  return ack;
 }
 
 StatusOr<IngestAck> Client::ReportEpisode(const std::string& robot, const std::string& task,
@@ -215,24 +227,26 @@ StatusOr<IngestAck> Client::ReportEpisode(const std::string& robot, const std::s
     list.push_back(std::move(j));
   }
   const std::string body = json{{"episode", episode}, {"steps", std::move(list)}}.dump();
-  const std::string path = "/v1/robots/" + robot + "/tasks/" + task + "/episodes";
+  const std::string path = TaskPath(robot, task, "/episodes");
   httplib::Result r = impl_->Call(options_, idempotent, [&](httplib::Client& c) {
     return c.Post(path.c_str(), body, "application/json");
   });
   if (Status s = impl_->Answer(options_, r); !s.ok()) return s;
-  return AckOf(json::parse(r->body, nullptr, false));
+  IngestAck ack = AckOf(json::parse(r->body, nullptr, false));
+  ack.json = r->body;
+  return ack;
 }
 
 Status Client::PutDefinition(const std::string& robot, const std::string& task,
                              const std::string& definition_json) {
-  const std::string path = "/v1/robots/" + robot + "/tasks/" + task;
+  const std::string path = TaskPath(robot, task);
   return impl_->Answer(options_, impl_->Call(options_, true, [&](httplib::Client& c) {
     return c.Put(path.c_str(), definition_json, "application/json");
   }));
 }
 
 Status Client::DeleteTask(const std::string& robot, const std::string& task) {
-  const std::string path = "/v1/robots/" + robot + "/tasks/" + task;
+  const std::string path = TaskPath(robot, task);
   return impl_->Answer(options_, impl_->Call(options_, true, [&](httplib::Client& c) {
     return c.Delete(path.c_str());
   }));

@@ -35,7 +35,7 @@ std::map<std::string, std::string> PolicyOf(const json& j) {
 }  // namespace
 
 StatusOr<TableView> Client::Table(const std::string& robot, const std::string& task) {
-  StatusOr<std::string> body = GetJson("/v1/robots/" + robot + "/tasks/" + task + "/table");
+  StatusOr<std::string> body = GetJson(TaskPath(robot, task, "/table"));
   if (!body.ok()) return body.status();
   const json j = json::parse(*body, nullptr, false);
   if (!j.is_object()) return InternalError("the daemon's table is not JSON");
@@ -70,9 +70,9 @@ StatusOr<TableView> Client::Table(const std::string& robot, const std::string& t
 StatusOr<Decision> Client::Decide(const std::string& robot, const std::string& task,
                                   const std::string& state, double risk,
                                   std::optional<double> deadline) {
-  std::string path = "/v1/robots/" + robot + "/tasks/" + task +
-                     "/decision?state=" + UrlEncode(state) + "&risk=" + std::to_string(risk);
-  if (deadline) path += "&deadline=" + std::to_string(*deadline);
+  std::string path = TaskPath(robot, task, "/decision") + "?state=" + UrlEncode(state) +
+                     "&risk=" + QueryNumber(risk);
+  if (deadline) path += "&deadline=" + QueryNumber(*deadline);
   StatusOr<std::string> body = GetJson(path);
   if (!body.ok()) return body.status();
   const json j = json::parse(*body, nullptr, false);
@@ -89,9 +89,8 @@ StatusOr<Decision> Client::Decide(const std::string& robot, const std::string& t
 
 StatusOr<PolicyAnswer> Client::Policy(const std::string& robot, const std::string& task,
                                       double risk, std::optional<double> deadline) {
-  std::string path =
-      "/v1/robots/" + robot + "/tasks/" + task + "/policy?risk=" + std::to_string(risk);
-  if (deadline) path += "&deadline=" + std::to_string(*deadline);
+  std::string path = TaskPath(robot, task, "/policy") + "?risk=" + QueryNumber(risk);
+  if (deadline) path += "&deadline=" + QueryNumber(*deadline);
   StatusOr<std::string> body = GetJson(path);
   if (!body.ok()) return body.status();
   const json j = json::parse(*body, nullptr, false);
@@ -107,8 +106,8 @@ StatusOr<PolicyAnswer> Client::Policy(const std::string& robot, const std::strin
 
 StatusOr<RiskCurveAnswer> Client::RiskCurve(const std::string& robot, const std::string& task,
                                             int steps) {
-  StatusOr<std::string> body = GetJson("/v1/robots/" + robot + "/tasks/" + task +
-                                       "/risk-curve?steps=" + std::to_string(steps));
+  StatusOr<std::string> body =
+      GetJson(TaskPath(robot, task, "/risk-curve") + "?steps=" + std::to_string(steps));
   if (!body.ok()) return body.status();
   const json j = json::parse(*body, nullptr, false);
   RiskCurveAnswer c;
@@ -129,14 +128,13 @@ StatusOr<ExploreAnswer> Client::Explore(const std::string& robot, const std::str
                                         const std::vector<std::string>& approaches,
                                         std::optional<std::pair<double, double>> uniforms,
                                         std::optional<double> risk) {
-  std::string path =
-      "/v1/robots/" + robot + "/tasks/" + task + "/explore?state=" + UrlEncode(state);
+  std::string path = TaskPath(robot, task, "/explore") + "?state=" + UrlEncode(state);
   if (!approaches.empty()) {
     std::string list;
     for (const std::string& a : approaches) list += (list.empty() ? "" : ",") + a;
     path += "&approaches=" + UrlEncode(list);
   }
-  if (risk) path += "&greedy=risk&risk=" + std::to_string(*risk);
+  if (risk) path += "&greedy=risk&risk=" + QueryNumber(*risk);
   if (uniforms) {
     char buf[96];
     std::snprintf(buf, sizeof buf, "&u1=%.17g&u2=%.17g", uniforms->first, uniforms->second);

@@ -37,6 +37,7 @@
 #include "clients/sim/domain.h"
 #include "clients/sim/report.h"
 #include "clients/sim/sampler.h"
+#include "clients/tools/client_flags.h"
 #include "clients/tools/print_table.h"
 
 namespace {
@@ -253,7 +254,6 @@ int Reproduce(client::Client& c, const sim::Domain& d, const Reproduction& rep) 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string server = "http://127.0.0.1:7433";
   std::string robot = "pr2", task = "corridor", domain_path = sim::BundledDomainPath("corridor");
   long episodes = 2000, robots = 1;
   std::uint64_t seed = 1;
@@ -262,12 +262,8 @@ int main(int argc, char** argv) {
   Reproduction rep;
   std::string profile = "both";
   CLI::App app{"a3p-corridor: the corridor simulator, a client of a3pd over HTTP", "a3p-corridor"};
-  app.add_option("--server", server, "the daemon")->envname("A3P_SERVER")->capture_default_str();
-  client::ClientOptions options;
-  app.add_option("--token", options.token, "bearer token (admin, or robot:ID for one robot)")
-      ->envname("A3P_TOKEN");
-  app.add_option("--ca-file", options.ca_file, "https: PEM CA bundle to verify the daemon with")
-      ->envname("A3P_CA_FILE");
+  tools::ClientFlags flags;
+  tools::AddClientFlags(app, &flags);
   app.add_option("--robot", robot, "robot id (with --robots N: ID-1 ... ID-N)")
       ->capture_default_str();
   app.add_option("--task", task, "task id")->capture_default_str();
@@ -305,10 +301,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "a3p-corridor: %s\n", domain.status().ToString().c_str());
     return 1;
   }
-  options.server = server;
+  const client::ClientOptions options = flags.Resolved();
   client::Client c(options);
   if (Status s = c.Health(); !s.ok()) {
-    std::fprintf(stderr, "a3p-corridor: no daemon at %s: %s\n", server.c_str(),
+    std::fprintf(stderr, "a3p-corridor: no daemon at %s: %s\n", options.server.c_str(),
                  s.ToString().c_str());
     return 1;
   }

@@ -70,6 +70,7 @@ struct IngestAck {
   std::int64_t accepted = 0;
   std::int64_t duplicates = 0;
   std::vector<Event> events;
+  std::string json;  // the answer as received
 };
 
 struct Mode {
@@ -222,7 +223,13 @@ class Client {
   std::unique_ptr<Impl> impl_;
 };
 
-// Percent-encodes a query value.
+// Percent-encodes a query value or a path segment.
 std::string UrlEncode(const std::string& s);
+// "/v1/robots/ROBOT/tasks/TASK" and `tail`, the ids percent-encoded.
+std::string TaskPath(const std::string& robot, const std::string& task,
+                     const std::string& tail = "");
+// A number as a query value, with every digit a double holds (std::to_string keeps six decimals:
+// a risk of 1e-7 would be sent as 0).
+std::string QueryNumber(double v);
 
 }  // namespace a3p::client

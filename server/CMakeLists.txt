@@ -45,7 +45,7 @@ add_library(a3p_server
   wire/csv.cc wire/wire_parse.cc wire/wire_encode.cc wire/wire_dashboard.cc wire/wire_tokens.cc
   wire/problem.cc wire/query_params.cc
   # net: the connections (knows no route): deadlines, caps, TLS, the worker pool.
-  net/worker_pool.cc net/transport.cc
+  net/socket_stream.cc net/worker_pool.cc net/transport.cc
   # http: the route table, handlers, browsers, metrics, and the dispatch on the transport.
   http/access.cc http/routes.cc http/handlers.cc http/token_handlers.cc http/backup_handler.cc
   http/model_handlers.cc http/dashboard_handlers.cc http/import_handler.cc http/answer_cache.cc
@@ -68,7 +68,8 @@ target_link_libraries(a3pd PRIVATE a3p::server CLI11::CLI11 nlohmann_json::nlohm
 if(A3P_BUILD_TESTS)
   a3p_add_test(server_test SOURCES service/validate_test.cc service/service_test.cc
                service/definition_codec_test.cc wire/wire_test.cc http/routes_test.cc
-               http/access_test.cc
-               LIBS a3p::server nlohmann_json::nlohmann_json LABELS unit)
+               http/access_test.cc net/socket_stream_test.cc
+               LIBS a3p::server nlohmann_json::nlohmann_json PkgConfig::HTTPLIB OpenSSL::SSL
+                    LABELS unit)
   target_compile_definitions(server_test PRIVATE A3P_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

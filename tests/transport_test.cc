@@ -183,10 +183,16 @@ TEST(TransportTest, AClientThatSendsItsWholeOversizedBodyReads413) {
   TempDir dir;
   Daemon d((dir.path() / "a3p.db").string(), {"--max-body", "1000000", "--no-request-log"});
   const std::string body(3 << 20, ' ');
-  {  // as urllib and requests do: send everything, then read
+  // As urllib and requests do: send everything, then read. 80 MiB too: the lingering close
+  // drains for as long as the client keeps sending (up to 30 s), not up to a byte count.
+  for (const std::size_t size : {body.size(), std::size_t{80} << 20}) {
+    SCOPED_TRACE(size);
     RawConn c(d.port());
-    ASSERT_TRUE(c.Send(kPost + "Content-Length: " + std::to_string(body.size()) + "\r\n\r\n"));
-    EXPECT_TRUE(c.Send(body)) << "the daemon reset the connection before the body was sent";
+    ASSERT_TRUE(c.Send(kPost + "Content-Length: " + std::to_string(size) + "\r\n\r\n"));
+    for (std::size_t sent = 0; sent < size; sent += body.size()) {
+      ASSERT_TRUE(c.Send(body.substr(0, std::min(body.size(), size - sent))))
+          << "the daemon reset the connection before the body was sent, at " << sent;
+    }
     const std::string answer = c.ReadAll(milliseconds(5000));
     EXPECT_EQ(RawConn::Status(answer), 413) << answer.substr(0, 200);
   }

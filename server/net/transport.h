@@ -11,7 +11,8 @@
 //  - headers are at most `max_header_bytes` and `max_headers` lines (431, then closed);
 //  - at most `max_per_client` connections per client address: more are answered 429 at once;
 //  - a connection the daemon closes first is closed lingering: its write side shut, unread
-//    input drained for at most `linger` (a client still sending a refused body reads the
+//    input read and dropped while the client keeps sending (a pause of `linger` ends it), for at
+//    most `linger_total` (a client still sending a refused body, of any size, reads the
 //    answer), then closed;
 //  - the pool has `threads` workers and grows to `max_connections` when every worker is busy,
 //    so a slow client delays no other; past that, new connections get 503 at once;
@@ -41,7 +42,8 @@ struct TransportOptions {
   double body_timeout = 120.0;   // seconds from the headers to the end of the body and answer
   double io_timeout = 30.0;      // seconds one read or write may wait without progress
   double keep_alive = 2.0;       // seconds an idle connection is kept
-  double linger = 2.0;           // seconds a closing connection drains unread input
+  double linger = 2.0;           // seconds of silence that end a lingering close
+  double linger_total = 30.0;    // seconds a closing connection drains unread input at most
   std::size_t max_header_bytes = 64 << 10;
   std::size_t max_headers = 100;
   std::string tls_cert, tls_key;  // PEM files; both or neither

@@ -1,0 +1,194 @@
+#include "server/net/socket_stream.h"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <openssl/ssl.h>
+#include <poll.h>
+#include <sys/socket.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+
+namespace a3p::server {
+namespace {
+
+void Address(int fd, bool peer, std::string& ip, int& port) {
+  sockaddr_storage a{};
+  socklen_t n = sizeof a;
+  const int r = peer ? ::getpeername(fd, reinterpret_cast<sockaddr*>(&a), &n)
+                     : ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &n);
+  if (r != 0) return;
+  char text[INET6_ADDRSTRLEN] = "";
+  if (a.ss_family == AF_INET) {
+    const auto* v4 = reinterpret_cast<sockaddr_in*>(&a);
+    ::inet_ntop(AF_INET, &v4->sin_addr, text, sizeof text);
+    port = ntohs(v4->sin_port);
+  } else if (a.ss_family == AF_INET6) {
+    const auto* v6 = reinterpret_cast<sockaddr_in6*>(&a);
+    ::inet_ntop(AF_INET6, &v6->sin6_addr, text, sizeof text);
+    port = ntohs(v6->sin6_port);
+  }
+  ip = text;
+}
+
+}  // namespace
+
+SteadyClock::time_point After(double seconds) {
+  return SteadyClock::now() +
+         std::chrono::duration_cast<SteadyClock::duration>(std::chrono::duration<double>(seconds));
+}
+
+int MsUntil(SteadyClock::time_point t) {
+  const auto ms =
+      std::chrono::duration_cast<std::chrono::milliseconds>(t - SteadyClock::now()).count();
+  return static_cast<int>(std::clamp<long long>(ms, 0, 1 << 30));
+}
+
+std::string PeerAddress(int fd) {
+  std::string ip = "?";
+  int port = 0;
+  Address(fd, true, ip, port);
+  return ip.empty() ? "?" : ip;
+}
+
+SocketStream::SocketStream(int fd, SSL* ssl, StreamLimits limits, ConnState* state,
+                           std::function<bool()> stopping)
+    : fd_(fd), ssl_(ssl), limits_(limits), state_(state), stopping_(std::move(stopping)) {}
+
+bool SocketStream::is_readable() const { return pos_ < len_ || Pending() || Wait(POLLIN); }
+bool SocketStream::is_writable() const { return Wait(POLLOUT); }
+
+ssize_t SocketStream::read(char* ptr, size_t size) {
+  if (pos_ == len_) {
+    const ssize_t n = Fill();
+    if (n <= 0) return n;
+  }
+  const std::size_t n = std::min(size, len_ - pos_);
+  if (state_->phase == ConnState::Phase::kHeaders) {
+    state_->header_bytes += n;
+    state_->header_lines +=
+        static_cast<std::size_t>(std::count(buf_ + pos_, buf_ + pos_ + n, '\n'));
+    if (state_->header_bytes > limits_.max_header_bytes ||
+        state_->header_lines > limits_.max_headers + 1) {
+      state_->refusal = &http_errors::kHeadersTooLarge;
+      return -1;
+    }
+  } else {
+    state_->body_bytes += n;
+  }
+  std::memcpy(ptr, buf_ + pos_, n);
+  pos_ += n;
+  return static_cast<ssize_t>(n);
+}
+
+ssize_t SocketStream::write(const char* ptr, size_t size) {
+  std::size_t done = 0;
+  while (done < size) {
+    ssize_t n;
+    int want = POLLOUT;
+    if (ssl_ != nullptr) {
+      n = SSL_write(ssl_, ptr + done,
+                    static_cast<int>(std::min<std::size_t>(size - done, 1 << 20)));
+      if (n <= 0) want = SslWant(static_cast<int>(n));
+    } else {
+      n = ::send(fd_, ptr + done, size - done, MSG_NOSIGNAL | MSG_DONTWAIT);
+      if (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) want = 0;
+    }
+    if (n > 0) {
+      done += static_cast<std::size_t>(n);
+      continue;
+    }
+    if (want == 0 || !Wait(want)) return done > 0 ? static_cast<ssize_t>(done) : -1;
+  }
+  return static_cast<ssize_t>(done);
+}
+
+void SocketStream::get_remote_ip_and_port(std::string& ip, int& port) const {
+  Address(fd_, true, ip, port);
+}
+void SocketStream::get_local_ip_and_port(std::string& ip, int& port) const {
+  Address(fd_, false, ip, port);
+}
+
+bool SocketStream::WaitForRequest(double seconds) {
+  if (pos_ < len_ || Pending()) return true;
+  const SteadyClock::time_point end = After(seconds);
+  while (!stopping_()) {
+    pollfd p{fd_, POLLIN, 0};
+    const int r = ::poll(&p, 1, std::min(100, MsUntil(end)));
+    if (r > 0) return (p.revents & POLLIN) != 0;
+    if (r < 0 && errno != EINTR) return false;
+    if (SteadyClock::now() >= end) return false;
+  }
+  return false;
+}
+
+bool SocketStream::Handshake() {
+  for (;;) {
+    const int r = SSL_accept(ssl_);
+    if (r == 1) return true;
+    const int want = SslWant(r);
+    if (want == 0 || !Wait(want)) return false;
+  }
+}
+
+bool SocketStream::Pending() const { return ssl_ != nullptr && SSL_pending(ssl_) > 0; }
+
+int SocketStream::SslWant(int r) const {
+  switch (SSL_get_error(ssl_, r)) {
+    case SSL_ERROR_WANT_READ:
+      return POLLIN;
+    case SSL_ERROR_WANT_WRITE:
+      return POLLOUT;
+    default:
+      return 0;
+  }
+}
+
+bool SocketStream::Wait(int events) const {
+  const SteadyClock::time_point end = std::min(state_->deadline, After(limits_.io_timeout));
+  for (;;) {
+    if (stopping_()) {
+      if (stop_seen_ == SteadyClock::time_point{}) stop_seen_ = SteadyClock::now();
+      if (events == POLLIN || SteadyClock::now() - stop_seen_ > std::chrono::seconds(1))
+        return false;
+    }
+    pollfd p{fd_, static_cast<short>(events), 0};
+    const int r = ::poll(&p, 1, std::min(100, MsUntil(end)));
+    if (r > 0) return true;
+    if (r < 0 && errno == EINTR) continue;
+    if (r < 0) return false;
+    if (SteadyClock::now() < end) continue;
+    if (SteadyClock::now() >= state_->deadline && state_->refusal == nullptr)
+      state_->refusal = &http_errors::kRequestTimeout;
+    return false;
+  }
+}
+
+ssize_t SocketStream::Fill() {
+  pos_ = len_ = 0;
+  for (;;) {
+    ssize_t n;
+    int want = POLLIN;
+    if (ssl_ != nullptr) {
+      n = SSL_read(ssl_, buf_, sizeof buf_);
+      if (n <= 0) {
+        want = SslWant(static_cast<int>(n));
+        if (SSL_get_error(ssl_, static_cast<int>(n)) == SSL_ERROR_ZERO_RETURN) return 0;
+      }
+    } else {
+      n = ::recv(fd_, buf_, sizeof buf_, MSG_DONTWAIT);
+      if (n == 0) return 0;
+      if (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) return -1;
+    }
+    if (n > 0) {
+      state_->received = true;
+      len_ = static_cast<std::size_t>(n);
+      return n;
+    }
+    if (want == 0 || !Wait(want)) return -1;
+  }
+}
+
+}  // namespace a3p::server

@@ -26,6 +26,7 @@
 #include "a3p/command_line.h"
 #include "bench/experiment.h"
 #include "clients/sim/report.h"
+#include "clients/sim/report_output.h"
 
 namespace {
 

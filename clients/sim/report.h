@@ -1,5 +1,5 @@
-// Report: the paper's experiment measured against the truth of a domain, and written out -
-// Table II beside the paper's, Fig. 5 and Fig. 6 as data, images (gnuplot) and results.json.
+// Report: the paper's experiment measured against the truth of a domain (the output is
+// clients/sim/report_output.h: Table II beside the paper's, Fig. 5 and 6, results.json).
 //
 // Shared by the in-process reproduction (bench/reproduce) and the one over HTTP
 // (a3p-corridor --reproduce), so both write the same file from the same measurements. It knows
@@ -76,12 +76,5 @@ struct ProfileReport {
   PolicyRun q_learning, risk_averse;                     // pooled over the seeds
   std::map<std::string, int> q_policies, risk_policies;  // policy text -> seeds
 };
-
-// Prints Table II and the policies, writes DIR/results.json, the figures' data and (when gnuplot
-// is installed) DIR/fig5_entries.png and DIR/fig6_policies_<profile>.png. `how` says how the run
-// was made ("in-process", "over HTTP"). Returns false when DIR cannot be written.
-bool WriteReport(const std::string& dir, const Domain& d,
-                 const std::vector<ProfileReport>& profiles, double seconds,
-                 const std::string& how);
 
 }  // namespace a3p::sim

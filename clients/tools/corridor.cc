@@ -36,6 +36,7 @@
 #include "a3p/task_machine.h"
 #include "clients/sim/domain.h"
 #include "clients/sim/report.h"
+#include "clients/sim/report_output.h"
 #include "clients/sim/sampler.h"
 #include "clients/tools/client_flags.h"
 #include "clients/tools/print_table.h"

@@ -3,6 +3,7 @@ retries that count nothing twice, tokens."""
 import io
 import json
 import subprocess
+import time
 
 import pytest
 
@@ -132,3 +133,22 @@ def test_https_with_the_daemons_certificate(make_daemon, tmp_path):
     with pytest.raises(Unreachable) as e:
         Client(d.url, retries=0).table("pr2", "t")
     assert "CERTIFICATE_VERIFY_FAILED" in str(e.value) or "certificate" in str(e.value).lower()
+
+
+def test_the_daemon_is_found_by_its_address_file_as_the_cli_finds_it(make_daemon, tmp_path, monkeypatch):
+    address = tmp_path / "a3pd.url"
+    d = make_daemon("--address-file", str(address))
+    deadline = time.monotonic() + 10  # a3pd writes the file just after its "listening on" line
+    while not address.exists() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    monkeypatch.delenv("A3P_SERVER", raising=False)
+    monkeypatch.setenv("A3P_LISTEN", "0.0.0.0:1")  # the address file comes first
+    monkeypatch.setenv("A3P_ADDRESS_FILE", str(address))
+    c = Client()
+    assert c.server == d.url
+    assert c.ready()
+    monkeypatch.delenv("A3P_ADDRESS_FILE")
+    monkeypatch.setenv("A3P_LISTEN", f"0.0.0.0:{d.port}")
+    assert Client().server == f"http://127.0.0.1:{d.port}"
+    monkeypatch.setenv("A3P_SERVER", "http://127.0.0.2:9")
+    assert Client().server == "http://127.0.0.2:9"

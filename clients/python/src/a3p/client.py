@@ -1,7 +1,7 @@
 """The v1 HTTP API of a3pd as typed calls (docs/api.md), on the standard library only.
 
-Answers are the daemon's JSON as dicts (their shapes are the TypedDicts of a3p.types, generated
-from nothing: written from schemas/*.json). Errors are exceptions: ``Unreachable`` when no answer
+Answers are the daemon's JSON as dicts (their shapes are the TypedDicts of a3p.types, written
+from schemas/*.json and checked against them by tests/test_types.py). Errors are exceptions: ``Unreachable`` when no answer
 came (its message names the URL), ``ProblemError`` carrying the daemon's problem+json otherwise.
 
 Retries: a transport failure or a 503 (shedding, stopping) is retried with backoff only where a
@@ -81,6 +81,29 @@ def _problem(e: urllib.error.HTTPError) -> "ProblemError":
     return ProblemError(e.code, problem)
 
 
+def default_server() -> str:
+    """Where the daemon is when no ``server`` is given, as the a3p CLI finds it: $A3P_SERVER;
+    else the URL a3pd wrote to its --address-file ($A3P_ADDRESS_FILE, set in the container
+    image); else http://$A3P_LISTEN (0.0.0.0 and :: asked on loopback); else loopback:7433."""
+    if os.environ.get("A3P_SERVER"):
+        return os.environ["A3P_SERVER"]
+    address_file = os.environ.get("A3P_ADDRESS_FILE")
+    if address_file:
+        try:
+            with open(address_file, encoding="utf-8") as f:
+                url = f.readline().strip()
+            if url:
+                return url
+        except OSError:
+            pass
+    listen = os.environ.get("A3P_LISTEN")
+    if listen and ":" in listen:
+        host, port = listen.rsplit(":", 1)
+        host = {"0.0.0.0": "127.0.0.1", "::": "[::1]", "[::]": "[::1]"}.get(host, host)
+        return f"http://{host}:{port}"
+    return "http://127.0.0.1:7433"
+
+
 def _remove(path: str) -> None:
     try:
         os.remove(path)
@@ -100,8 +123,9 @@ class Client:
         retries: int = 3,
         backoff: float = 0.05,
     ) -> None:
-        """``server`` and ``token`` default to $A3P_SERVER and $A3P_TOKEN (then loopback:7433)."""
-        self.server = (server or os.environ.get("A3P_SERVER") or "http://127.0.0.1:7433").rstrip("/")
+        """``server`` defaults to ``default_server()`` ($A3P_SERVER, $A3P_ADDRESS_FILE,
+        $A3P_LISTEN, loopback:7433); ``token`` to $A3P_TOKEN."""
+        self.server = (server or default_server()).rstrip("/")
         self.token = token if token is not None else os.environ.get("A3P_TOKEN")
         self.timeout = timeout
         self.retries = retries

@@ -1,8 +1,9 @@
 """The shapes of a3pd's bodies as TypedDicts (from schemas/*.json; docs/api.md explains each
-field). For type checkers and editors: at run time they are plain dicts."""
+field). For type checkers and editors: at run time they are plain dicts. tests/test_types.py
+checks each against the daemon's own schemas, field by field."""
 from __future__ import annotations
 
-from typing import Dict, List, TypedDict
+from typing import Dict, List, Optional, TypedDict
 
 
 class Outcome(TypedDict, total=False):
@@ -18,12 +19,31 @@ class Outcome(TypedDict, total=False):
     at: str
 
 
+class Regime(TypedDict, total=False):
+    n: int
+    mean: float
+    sd: float
+
+
+class Drift(TypedDict, total=False):
+    """A change of a pair's durations (docs/learning.md)."""
+
+    at: int  # the pair's duration count when found
+    direction: str  # slower or faster
+    adapted: bool
+    before: Regime
+    after: Regime
+
+
 class Event(TypedDict, total=False):
     kind: str
     state: str
     approach: str
     mean: float
     entries: int
+    drift: Drift
+    at: str
+    log_id: int
 
 
 class IngestResult(TypedDict, total=False):
@@ -40,7 +60,7 @@ class Component(TypedDict, total=False):
 
 class Intervals(TypedDict, total=False):
     level: float
-    effective_n: float
+    effective_n: Optional[float]
     expected_time: List[float]
     cvar: List[float]
     outlier_probability: List[float]
@@ -62,6 +82,12 @@ class Alternative(Figures, total=False):
     policy: Dict[str, str]
 
 
+class OutlierMode(TypedDict, total=False):
+    mean: float
+    sd: float
+    probability: float
+
+
 class Decision(Figures, total=False):
     state: str
     risk: float
@@ -71,7 +97,7 @@ class Decision(Figures, total=False):
     untried: bool  # then no figures: nobody has an outcome of this approach
     method: str
     policy: Dict[str, str]
-    outliers: List[Dict[str, float]]
+    outliers: List[OutlierMode]
     alternatives: List[Alternative]
 
 
@@ -96,9 +122,15 @@ class RiskPoint(Figures, total=False):
     policy: Dict[str, str]
 
 
+# "from" is a keyword: the functional form.
+SwitchPoint = TypedDict("SwitchPoint", {"risk": float, "from": Dict[str, str], "to": Dict[str, str]},
+                        total=False)
+
+
 class RiskCurve(TypedDict, total=False):
+    start: str
     points: List[RiskPoint]
-    switch_points: List[Dict[str, object]]  # risk, from, to ("from" is a keyword: a dict here)
+    switch_points: List[SwitchPoint]
 
 
 class Mode(TypedDict, total=False):
@@ -115,7 +147,9 @@ class Pair(TypedDict, total=False):
     n: int
     q: float
     modes: List[Mode]
-    next_states: Dict[str, float]
+    next_states: Dict[str, float]  # "$end" for the end of the task
+    resolution: float  # the logging step in use
+    last_change: Drift
 
 
 class TableState(TypedDict, total=False):
@@ -132,18 +166,58 @@ class Table(TypedDict, total=False):
     states: List[TableState]
 
 
+class HistoryMode(TypedDict, total=False):
+    mean: float
+    sd: float
+    probability: float
+    outlier: bool
+
+
+class HistoryPair(TypedDict, total=False):
+    state: str
+    approach: str
+    n: int
+    q: float
+    modes: List[HistoryMode]
+
+
+class HistoryPolicy(TypedDict, total=False):
+    risk: float
+    expected_time: float
+    cvar: float
+    policy: Dict[str, str]
+
+
 class HistoryPoint(TypedDict, total=False):
     at: str
+    log_id: int
     outcomes: int
     entries: int
+    pairs: List[HistoryPair]
+    policies: List[HistoryPolicy]  # empty when the search did not fit its budget
+
+
+class HistoryEvent(Event, total=False):
+    """A table event, or a new definition (kind "definition": at, log_id, entries only)."""
+
+
+class RecentDurations(TypedDict, total=False):
+    state: str
+    approach: str
+    durations: List[float]
 
 
 class History(TypedDict, total=False):
     robot: str
     task: str
+    profile: str
     outcomes: int
     entries: int
+    stride: int  # outcomes between two points
     points: List[HistoryPoint]
+    events: List[HistoryEvent]
+    recent: List[RecentDurations]
+    next_cursor: str
 
 
 class StateDefinition(TypedDict, total=False):
@@ -167,17 +241,35 @@ class Task(TypedDict, total=False):
     outcomes: int
     entries: int
     created_at: str
-    definition: TaskDefinition
+    definition: Optional[TaskDefinition]  # None: none stored
+
+
+class TaskSummary(TypedDict, total=False):
+    robot: str
+    task: str
+    profile: str
+    outcomes: int
+    entries: int
+    states: int
+    created_at: str
+    last_at: str
+    drift_events: int
 
 
 class TaskList(TypedDict, total=False):
     robot: str
-    tasks: List[Dict[str, object]]
+    tasks: List[TaskSummary]
     next_cursor: str
 
 
+class RobotRow(TypedDict, total=False):
+    robot: str
+    tasks: int
+    outcomes: int
+
+
 class Robots(TypedDict, total=False):
-    robots: List[Dict[str, object]]
+    robots: List[RobotRow]
     next_cursor: str
 
 
@@ -186,8 +278,38 @@ class Summary(TypedDict, total=False):
     tasks: int
     outcomes: int
     entries: int
-    task_list: List[Dict[str, object]]
+    task_list: List[TaskSummary]
     next_cursor: str
+
+
+class FleetRow(TypedDict, total=False):
+    """One robot with the task; start, approach, policy, figures and method when it has a policy."""
+
+    robot: str
+    outcomes: int
+    entries: int
+    states: int
+    last_at: str
+    drift_events: int
+    start: str
+    approach: str
+    policy: Dict[str, str]
+    figures: Figures
+    method: str
+
+
+class Fleet(TypedDict, total=False):
+    task: str
+    risk: float
+    complete: bool  # False: the query budget ran out; later rows have no policy
+    robots: List[FleetRow]
+    next_cursor: str
+
+
+class Rejected(TypedDict, total=False):
+    line: int
+    field: str
+    reason: str
 
 
 class ImportResult(TypedDict, total=False):
@@ -197,7 +319,7 @@ class ImportResult(TypedDict, total=False):
     duplicates: int
     rejected_count: int
     tasks: int
-    rejected: List[Dict[str, object]]
+    rejected: List[Rejected]
 
 
 class Token(TypedDict, total=False):

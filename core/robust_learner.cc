@@ -147,6 +147,7 @@ void RobustLearner::Regroup() {
   std::vector<std::size_t> starts;
   for (std::size_t j = k; j > 0; j = cut[j]) starts.push_back(cut[j]);
   std::reverse(starts.begin(), starts.end());
+  SplitAtFailureGaps(starts);
   JoinUnimodalNeighbours(starts);
   groups_.assign(starts.size(), Moments());
   gaussian_.assign(starts.size(), 1);

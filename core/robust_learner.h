@@ -53,7 +53,9 @@
 //     gap in log time at least 4 times the span of the 10 durations below the gap: far tails of
 //     continuous shapes (lognormal, Pareto) grow gradually and do not pass; neighbouring groups
 //     with no valley of density between them are one mode (skewed shapes are cut into Gaussian
-//     pieces by the segmentation; people see one mode);
+//     pieces by the segmentation; people see one mode); a group the segmentation drew across a
+//     failure gap (a mode's far tail sample and a failure beyond it, from few durations) is cut
+//     at the gap first, so the failure is its own group whatever its neighbour;
 //   * each duration is scored against the pair's cells and fed to a CUSUM (core/drift.h); on an
 //     alarm the learner, in `adapt` mode, restarts from the durations since the change.
 //
@@ -115,6 +117,7 @@ class RobustLearner final : public ModeLearner {
   double LogLik(const Moments& s, double bin_variance) const;
   void Regroup();
   bool GaussianReproducesCells(const Moments& group, std::size_t first, std::size_t end) const;
+  void SplitAtFailureGaps(std::vector<std::size_t>& starts) const;
   void JoinUnimodalNeighbours(std::vector<std::size_t>& starts) const;
   bool FailureGapBefore(std::size_t first_cell) const;
   std::size_t FirstFailure() const;

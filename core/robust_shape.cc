@@ -15,6 +15,54 @@ constexpr double kMaxFailureShare = 0.25;
 
 }  // namespace
 
+// With few durations the segmentation may draw one group across a failure gap: the main mode's
+// far tail sample (+2.8 sd in 29) and a failure beyond it (+30 sd) are cheaper as one wide pair
+// than as two singletons, and the gap test, made where a group starts, never sees the gap inside
+// it. So a group is cut at its widest inner gap (in log time) when that gap is a failure gap, the
+// durations below it are within 4 sd of the most probable group taken with them (its own tail)
+// and those above are beyond (FirstFailure's test); the piece below then joins its mode if no
+// valley separates them. The far groups of a heavy tail widen that group past their own gaps:
+// never cut.
+void RobustLearner::SplitAtFailureGaps(std::vector<std::size_t>& starts) const {
+  if (starts.size() < 2) return;
+  auto end_of = [&](std::size_t g) {
+    return g + 1 < starts.size() ? starts[g + 1] : cells_.size();
+  };
+  Moments main;
+  std::size_t main_group = 0;
+  for (std::size_t g = 0; g < starts.size(); ++g) {
+    Moments run;
+    for (std::size_t c = starts[g]; c < end_of(g); ++c) run.Merge(cells_[c].m);
+    if (run.n() > main.n()) {
+      main = run;
+      main_group = g;
+    }
+  }
+  for (std::size_t g = main_group + 1; g < starts.size(); ++g) {  // failures lie above it
+    std::size_t widest = 0;
+    double widest_gap = 0.0;
+    for (std::size_t c = starts[g] + 1; c < end_of(g); ++c) {
+      const double below = cells_[c - 1].hi, above = cells_[c].lo;
+      if (below <= 0.0 || above <= below) continue;
+      if (const double gap = std::log(above / below); gap > widest_gap) {
+        widest_gap = gap;
+        widest = c;
+      }
+    }
+    if (widest == 0) continue;
+    // The main mode as it would be with the durations below the gap: are they its tail?
+    Moments with_tail = main;
+    for (std::size_t c = starts[g]; c < widest; ++c) with_tail.Merge(cells_[c].m);
+    const double sd =
+        std::max(ReportedSd(with_tail), o_.robust_prior_cv * std::fabs(with_tail.mean()));
+    const double tail_end = with_tail.mean() + 4.0 * sd;
+    if (cells_[widest - 1].hi <= tail_end && cells_[widest].lo > tail_end &&
+        FailureGapBefore(widest)) {
+      starts.insert(starts.begin() + static_cast<std::ptrdiff_t>(g + 1), widest);
+    }
+  }
+}
+
 // The segmentation fits Gaussians, so a skewed or heavy-tailed mode comes out as several pieces.
 // Two neighbouring groups are one mode, for people, when no valley separates them: the density
 // of the cells (a 5-cell window: its samples over its width) never falls below half of the

@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <random>
+
+#include "a3p/random.h"
+#include "a3p/testing/statistics.h"
 
 namespace a3p::core {
 namespace {
@@ -34,16 +36,18 @@ TEST(ExploreTest, WellSampledStateIsEpsilonGreedy) {
 }
 
 TEST(ExploreTest, ExplorationFrequenciesFollowTheRule) {
-  // 200,000 draws with a fixed seed; each frequency must lie within 5 standard errors of the
-  // rule's probability: P(explore) = 0.1 + 0.9 * 0.75, then tele with weight 0.05 + 0.9 * 0.75.
+  // 200,000 draws; each of the two frequencies is checked against the rule's probability,
+  // P(explore) = 0.1 + 0.9 * 0.75, then tele with weight 0.05 + 0.9 * 0.75. Failure budget: a
+  // right rule fails this by chance with probability 1e-6 (z = 5.03 for each check): a rule
+  // off by 0.3 % of a frequency fails it.
   const Table t = WithSamples(2000, 250);
   const std::vector<std::string> as{"auto", "tele"};
-  std::mt19937_64 rng(42);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Rng rng(42);
   const int n = 200000;
   int explored = 0, tele = 0;
   for (int i = 0; i < n; ++i) {
-    const ExploreChoice c = Explore(t, "S", as, "auto", u(rng), u(rng));
+    const double u1 = rng.Uniform();
+    const ExploreChoice c = Explore(t, "S", as, "auto", u1, rng.Uniform());
     explored += c.explored;
     tele += c.approach == "tele";
   }
@@ -51,8 +55,9 @@ TEST(ExploreTest, ExplorationFrequenciesFollowTheRule) {
   const double w_tele = 0.05 + 0.9 * 0.75, w_auto = 0.05;
   const double p_tele = p_explore * w_tele / (w_tele + w_auto);
   auto se = [&](double p) { return std::sqrt(p * (1 - p) / n); };
-  EXPECT_NEAR(explored / double(n), p_explore, 5 * se(p_explore));
-  EXPECT_NEAR(tele / double(n), p_tele, 5 * se(p_tele));
+  const double z = testing::ZBound(1e-6, 2);
+  EXPECT_NEAR(explored / double(n), p_explore, z * se(p_explore));
+  EXPECT_NEAR(tele / double(n), p_tele, z * se(p_tele));
 }
 
 }  // namespace

@@ -2,8 +2,12 @@
 
 #include <gtest/gtest.h>
 
-#include <random>
+#include <cmath>
+#include <cstdint>
 #include <vector>
+
+#include "a3p/random.h"
+#include "a3p/testing/statistics.h"
 
 namespace a3p::core {
 namespace {
@@ -20,11 +24,10 @@ TwoPass Exact(const std::vector<double>& xs, std::size_t lo, std::size_t hi) {
   return t;
 }
 
-std::vector<double> Sample(std::size_t n, double mean, double sd, unsigned seed) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> d(mean, sd);
+std::vector<double> Sample(std::size_t n, double mean, double sd, std::uint64_t seed) {
+  Rng rng(seed);
   std::vector<double> xs(n);
-  for (double& x : xs) x = d(rng);
+  for (double& x : xs) x = rng.Normal(mean, sd);
   return xs;
 }
 
@@ -37,7 +40,9 @@ TEST(MomentsTest, WelfordMatchesTwoPassComputation) {
   EXPECT_EQ(m.n(), 100000);
   EXPECT_NEAR(m.mean(), t.mean, 1e-9 * 1e6);
   EXPECT_NEAR(m.m2(), t.m2, 1e-8 * t.m2);
-  EXPECT_NEAR(m.sd(), 0.5, 0.01);
+  // The sample sd of 100,000 normals has a standard error of 0.5 / sqrt(2 n) = 0.0011; failure
+  // budget 1e-6 (z = 4.9).
+  EXPECT_NEAR(m.sd(), 0.5, testing::ZBound(1e-6, 1) * 0.5 / std::sqrt(2.0 * 100000));
 }
 
 TEST(MomentsTest, MergeOfTwoSamplesEqualsMomentsOfTheirUnion) {

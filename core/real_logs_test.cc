@@ -1,11 +1,13 @@
-// The robust profile on shapes real logs have (issue #7): rare failures from their first sample,
-// skewed tails, rounded durations, heavy tails, drift. Seeded; each claim holds for every seed.
-// bench/fidelity measures the same over the whole suite and larger N.
+// The robust profile on shapes real logs have (docs/learning.md, "On real logs"): rare failures
+// from their first sample, skewed tails, rounded durations, heavy tails, drift. Seeded; each claim
+// holds for every seed, within the fidelity targets docs/learning.md states (bounds of accuracy,
+// not of sampling). bench/fidelity measures the same over the whole suite and larger N.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
-#include <random>
+
+#include "a3p/random.h"
 
 #include "core/drift.h"
 #include "core/policy.h"
@@ -15,10 +17,9 @@
 namespace a3p::core {
 namespace {
 
-double U01(std::mt19937_64& rng) { return (static_cast<double>(rng() >> 11) + 0.5) * 0x1.0p-53; }
-double Normal(std::mt19937_64& rng) {
-  return std::sqrt(-2 * std::log(U01(rng))) * std::cos(2 * M_PI * U01(rng));
-}
+// Uniform in (0, 1): the half step keeps 0 out (a log of it is taken).
+double U01(Rng& rng) { return rng.Uniform() + 0x1.0p-54; }
+double Normal(Rng& rng) { return rng.Normal(); }
 
 Table Learn(const std::vector<double>& xs, std::vector<Event>* events = nullptr,
             TableOptions options = {}) {
@@ -50,7 +51,7 @@ int Confirmed(const Table& t) {
 
 TEST(RealLogsTest, AFailureSeenOnceIsInTheFiguresWithAWideInterval) {
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
-    std::mt19937_64 rng(seed);
+    Rng rng(seed);
     std::vector<double> xs;
     for (int i = 0; i < 29; ++i) xs.push_back(30 + 2 * Normal(rng));
     xs.push_back(90.0);  // one failure in 30 runs
@@ -70,7 +71,7 @@ TEST(RealLogsTest, AFailureSeenOnceIsInTheFiguresWithAWideInterval) {
 
 TEST(RealLogsTest, ARareFailureModeIsFlaggedAtItsFraction) {
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
-    std::mt19937_64 rng(seed);
+    Rng rng(seed);
     std::vector<double> xs;
     for (int i = 0; i < 2000; ++i) {
       xs.push_back(U01(rng) < 0.03 ? 90 + 10 * Normal(rng) : 30 + 2 * Normal(rng));
@@ -85,7 +86,7 @@ TEST(RealLogsTest, ARareFailureModeIsFlaggedAtItsFraction) {
 
 TEST(RealLogsTest, SkewedAndHeavyTailsFollowTheDataWithNoFalseOutliers) {
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {
-    std::mt19937_64 rng(seed);
+    Rng rng(seed);
     std::vector<double> lognormal, pareto;
     for (int i = 0; i < 2000; ++i) {
       lognormal.push_back(30 * std::exp(0.6 * Normal(rng)));
@@ -105,7 +106,7 @@ TEST(RealLogsTest, SkewedAndHeavyTailsFollowTheDataWithNoFalseOutliers) {
 
 TEST(RealLogsTest, RoundedDurationsMakeOneModeWithAnHonestSd) {
   for (double step : {1.0, 0.1}) {
-    std::mt19937_64 rng(11);
+    Rng rng(11);
     std::vector<double> xs;
     for (int i = 0; i < 2000; ++i) xs.push_back(std::round((30 + 0.3 * Normal(rng)) / step) * step);
     const Table t = Learn(xs);
@@ -129,13 +130,13 @@ TEST(RealLogsTest, ResolutionIsFoundFromDifferencesAndContinuousClocksHaveNone) 
   d.Add(30.6);
   EXPECT_DOUBLE_EQ(d.resolution(), 0.1);
   ResolutionDetector c;
-  std::mt19937_64 rng(3);
+  Rng rng(3);
   for (int i = 0; i < 50; ++i) c.Add(30 + Normal(rng));
   EXPECT_EQ(c.resolution(), 0.0);
 }
 
 TEST(RealLogsTest, DriftIsFoundAndFollowedAndReplayIsBitIdentical) {
-  std::mt19937_64 rng(7);
+  Rng rng(7);
   std::vector<double> xs;
   for (int i = 0; i < 2000; ++i) xs.push_back(30 + 2 * Normal(rng));
   for (int i = 0; i < 200; ++i) xs.push_back(40 + 2 * Normal(rng));
@@ -174,7 +175,7 @@ TEST(RealLogsTest, DriftIsFoundAndFollowedAndReplayIsBitIdentical) {
 // in 10^7 scores per seed (the in-control run length of k = 0.1, h = 10 is 3.6e11).
 TEST(RealLogsTest, TheChangeTestIsQuietOnStationaryScores) {
   for (std::uint64_t seed = 1; seed <= 2; ++seed) {
-    std::mt19937_64 rng(seed);
+    Rng rng(seed);
     ChangeDetector d;
     const DriftOptions o;
     int alarms = 0;

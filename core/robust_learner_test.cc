@@ -1,6 +1,7 @@
 // The `robust` profile on streams drawn from known mixtures. Statistics abseil's way: fixed seeds,
-// several of them, and the claim must hold for every one (the failure budget is zero because the
-// claims are about exact mode counts); plus one pinned stability test for silent numeric drift.
+// several of them, and each claim must hold for every one; estimates are checked within bounds
+// derived from a stated failure budget (include/a3p/testing/statistics.h), mode counts exactly;
+// plus one pinned stability test for silent numeric drift.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,6 +9,7 @@
 #include <random>
 #include <string>
 
+#include "a3p/testing/statistics.h"
 #include "core/learner.h"
 
 namespace a3p::core {
@@ -56,9 +58,13 @@ std::vector<ModeInfo> Counted(const ModeLearner& l) {
   return out;
 }
 
-// Feeds n draws and checks the counted modes against the truth (count exact; mean within 5
-// standard errors of the true mode, sd within 10 %, probability within 5 standard errors).
+// Feeds n draws and checks the counted modes against the truth: the count exactly; each mode's
+// mean and probability within z standard errors of the truth, z from a failure budget of 1e-7
+// per call shared by its checks (so each test of up to 15 calls fails by chance with probability
+// below 2e-6 when the learner is right); sd within 10 %, the learner's fidelity target
+// (docs/learning.md), not a sampling bound.
 void ExpectRecovers(const std::vector<TrueMode>& truth, int n, std::uint64_t seed) {
+  const double z = testing::ZBound(1e-7, 2 * static_cast<int>(truth.size()));
   auto l = MakeLearner(Profile::kRobust, {});
   Stream s(truth, seed);
   for (int i = 0; i < n; ++i) l->Add(s.Next());
@@ -66,9 +72,9 @@ void ExpectRecovers(const std::vector<TrueMode>& truth, int n, std::uint64_t see
   ASSERT_EQ(m.size(), truth.size()) << "seed " << seed;
   for (std::size_t k = 0; k < truth.size(); ++k) {
     const double nk = truth[k].p * n;
-    EXPECT_NEAR(m[k].mean, truth[k].mean, 5 * truth[k].sd / std::sqrt(nk)) << "seed " << seed;
+    EXPECT_NEAR(m[k].mean, truth[k].mean, z * truth[k].sd / std::sqrt(nk)) << "seed " << seed;
     EXPECT_NEAR(m[k].sd, truth[k].sd, 0.1 * truth[k].sd) << "seed " << seed;
-    EXPECT_NEAR(m[k].probability, truth[k].p, 5 * std::sqrt(truth[k].p * (1 - truth[k].p) / n))
+    EXPECT_NEAR(m[k].probability, truth[k].p, z * std::sqrt(truth[k].p * (1 - truth[k].p) / n))
         << "seed " << seed;
   }
 }

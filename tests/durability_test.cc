@@ -4,10 +4,10 @@
 
 #include <atomic>
 #include <mutex>
-#include <random>
 #include <set>
 #include <thread>
 
+#include "a3p/random.h"
 #include "tests/corridor_feed.h"
 #include "tests/daemon.h"
 
@@ -34,21 +34,20 @@ TEST(DurabilityTest, KillNineUnderConcurrentLoadLosesNoAcknowledgedOutcome) {
   std::atomic<long> posts{0};
 
   auto client = [&](int id) {
-    std::mt19937_64 rng(static_cast<std::uint64_t>(id));
-    std::uniform_real_distribution<double> dur(55.0, 65.0);
+    Rng rng(static_cast<std::uint64_t>(id));
     int seq = 0;
     int cur_port = port.load();
     auto api = std::make_unique<Api>(cur_port);
     while (!stop.load()) {
       // A batch of 1-5 outcomes, resent with the same ids until acknowledged.
-      const int k = 1 + static_cast<int>(rng() % 5);
+      const int k = 1 + static_cast<int>(rng.Below(5));
       json batch = json::array();
       std::vector<std::string> ids;
       for (int i = 0; i < k; ++i) {
         ids.push_back("c" + std::to_string(id) + "-" + std::to_string(seq++));
         batch.push_back({{"state", "NAV"},
                          {"approach", "auto"},
-                         {"duration", dur(rng)},
+                         {"duration", rng.Uniform(55.0, 65.0)},
                          {"report_id", ids.back()},
                          {"end", true}});
       }
@@ -69,6 +68,7 @@ TEST(DurabilityTest, KillNineUnderConcurrentLoadLosesNoAcknowledgedOutcome) {
           std::lock_guard<std::mutex> l(mu);
           acked.insert(ids.begin(), ids.end());
           ++posts;
+          posts.notify_all();
           break;
         }
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -77,14 +77,24 @@ TEST(DurabilityTest, KillNineUnderConcurrentLoadLosesNoAcknowledgedOutcome) {
   };
   std::vector<std::thread> clients;
   for (int i = 0; i < 8; ++i) clients.emplace_back(client, i);
-  std::mt19937 rng(99);
+  // Each kill comes after a random number of acknowledged posts (so every round is under load),
+  // and the last restart is followed by some more.
+  Rng rng(99);
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  auto after_posts = [&](long n) {
+    const long target = posts.load() + n;
+    for (long seen = posts.load(); seen < target && std::chrono::steady_clock::now() < give_up;
+         seen = posts.load()) {
+      posts.wait(seen);  // woken by each acknowledged post
+    }
+  };
   for (int round = 0; round < 5; ++round) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(200 + rng() % 300));
+    after_posts(20 + static_cast<long>(rng.Below(100)));
     d.Kill9();
     d.Start();
     port = d.port();
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  after_posts(50);
   stop = true;
   for (auto& t : clients) t.join();
   ASSERT_GT(posts.load(), 100) << "the load was too light to test anything";

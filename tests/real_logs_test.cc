@@ -1,10 +1,11 @@
-// Issue #7 over HTTP: the robust profile's answers on realistic logs, their intervals, the
-// definition's `resolution` and `drift`, drift events in the ingest answer, the history, the
-// table and /metrics, and that they survive a restart. Every answer is schema-checked.
+// docs/learning.md's "On real logs" over HTTP: the robust profile's answers on realistic logs,
+// their intervals, the definition's `resolution` and `drift`, drift events in the ingest answer,
+// the history, the table and /metrics, and that they survive a restart. Every answer is
+// schema-checked.
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <random>
+#include "a3p/random.h"
 
 #include "tests/daemon.h"
 
@@ -35,11 +36,10 @@ void PostDurations(Api& api, const std::string& task, const std::string& approac
   }
 }
 
-std::vector<double> Gaussian(std::mt19937_64& rng, int n, double m, double s) {
-  std::normal_distribution<double> d(m, s);
+std::vector<double> Gaussian(Rng& rng, int n, double m, double s) {
   std::vector<double> xs;
   while (static_cast<int>(xs.size()) < n) {
-    const double x = d(rng);
+    const double x = rng.Normal(m, s);
     if (x > 0) xs.push_back(x);
   }
   return xs;
@@ -48,7 +48,7 @@ std::vector<double> Gaussian(std::mt19937_64& rng, int n, double m, double s) {
 TEST_F(RealLogsApiTest, AFailureSeenOnceCountsAndSaysHowSureItIs) {
   Daemon d((dir.path() / "a3p.db").string());
   Api api(d.port());
-  std::mt19937_64 rng(5);
+  Rng rng(5);
   std::vector<double> xs = Gaussian(rng, 29, 30, 2);
   xs.push_back(90);
   PostDurations(api, "t", "a", xs);
@@ -96,7 +96,7 @@ TEST_F(RealLogsApiTest, TheDefinitionSetsResolutionAndDriftAndRefusesBadValues) 
 
 TEST_F(RealLogsApiTest, DriftIsReportedFollowedCountedAndKeptOverARestart) {
   const std::string db = (dir.path() / "a3p.db").string();
-  std::mt19937_64 rng(9);
+  Rng rng(9);
   {
     Daemon d(db);
     Api api(d.port());

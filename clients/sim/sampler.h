@@ -1,8 +1,8 @@
 // Sampler: seeded draws from a Domain, and whole episodes under a caller's choice of approaches.
 //
-// The random stream is this file's own (SplitMix64-seeded xoshiro256**, Box-Muller normals), so a
-// seed gives the same durations on every platform and standard library, and the in-process and
-// over-HTTP reproductions see the same episodes.
+// The random stream is the project's own (include/a3p/random.h), so a seed gives the same
+// durations on every platform and standard library, and the in-process and over-HTTP
+// reproductions see the same episodes.
 //
 // Thread safety: not safe for concurrent use; give each thread its own Sampler.
 #pragma once
@@ -11,20 +11,12 @@
 #include <functional>
 #include <vector>
 
+#include "a3p/random.h"
 #include "clients/sim/domain.h"
 
 namespace a3p::sim {
 
-class Rng {
- public:
-  explicit Rng(std::uint64_t seed);
-  std::uint64_t Next();
-  double Uniform();  // [0, 1), 53 bits
-  double Normal();   // N(0, 1)
-
- private:
-  std::uint64_t s_[4];
-};
+using Rng = a3p::Rng;  // include/a3p/random.h
 
 struct Draw {
   double duration = 0.0;

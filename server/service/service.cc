@@ -16,11 +16,12 @@ using storage::LogRow;
 // Opening and closing (loading, rebuilding and snapshots: service_load.cc)
 
 Service::Service(std::unique_ptr<storage::Store> store, ServiceOptions options)
-    : ledger_(std::move(store), options), options_(ledger_.options()), backups_(options_.database) {
-  rng_.seed(options_.explore_seed != 0
-                ? options_.explore_seed
-                : static_cast<std::uint64_t>(options_.clock()) ^ 0x5eed5eed5eedULL);
-}
+    : ledger_(std::move(store), options),
+      options_(ledger_.options()),
+      rng_(options_.explore_seed != 0
+               ? options_.explore_seed
+               : static_cast<std::uint64_t>(options_.clock()) ^ 0x5eed5eed5eedULL),
+      backups_(options_.database) {}
 
 StatusOr<std::unique_ptr<Service>> Service::Open(std::unique_ptr<storage::Store> store,
                                                  ServiceOptions options) {
@@ -296,9 +297,8 @@ Status Service::DeleteTask(const std::string& robot, const std::string& task) {
 
 std::pair<double, double> Service::Uniforms() {
   std::lock_guard<std::mutex> l(rng_mu_);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  const double a = u(rng_);
-  return {a, u(rng_)};
+  const double a = rng_.Uniform();
+  return {a, rng_.Uniform()};
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -27,11 +27,11 @@
 #include <memory>
 #include <mutex>
 #include <optional>
-#include <random>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "a3p/random.h"
 #include "a3p/status.h"
 #include "core/task_model.h"
 #include "server/service/backup_copy.h"
@@ -128,7 +128,7 @@ class Service {
   std::thread writer_;
 
   std::mutex rng_mu_;
-  std::mt19937_64 rng_;
+  Rng rng_;
 
   std::atomic<bool> ready_{false};
   Backups backups_;

@@ -4,8 +4,8 @@
 // learns N durations through core::Table (as the daemon does), then the risk engine answers at
 // r = 1, 0.2, 0.05, 0.01. The answers are compared with the empirical figures of the same samples
 // (so sampling noise cancels and only the model's error is left) and with the closed-form truth
-// (for the 95 % intervals' coverage). Also: the drift scenario of issue #7, stationary runs for
-// false drift alarms, and a figure of truth vs answered CVaR per shape.
+// (for the 95 % intervals' coverage). Also: the drift scenario of docs/learning.md ("On real
+// logs"), stationary runs for false drift alarms, and a figure of truth vs answered CVaR per shape.
 //
 // Writes results.json and fidelity.svg to --out; prints a table and the acceptance checks.
 #include <CLI/CLI.hpp>
@@ -77,8 +77,8 @@ int main(int argc, char** argv) {
         const double op = a.at[0].figures.outlier_probability;
         worst_outlier = std::max(worst_outlier, op);
         if (s.failure_fraction > 0) {
-          // Issue #7: within a factor 2 of the failure fraction once it occurred 3 times (the
-          // fraction of these samples: the designed one is what they were drawn from).
+          // docs/learning.md's target: within a factor 2 of the failure fraction once it occurred 3
+          // times (the fraction of these samples: the designed one is what they were drawn from).
           const auto failed =
               std::count_if(xs.begin(), xs.end(), [&](double x) { return x > s.failure_above; });
           const double f = static_cast<double>(failed) / static_cast<double>(n);
@@ -114,7 +114,8 @@ int main(int argc, char** argv) {
                           {"cvar_0.01", s.truth.cvar(0.01)}}}});
         if (n == 2000 && seed == 1) panels.push_back(PanelOf(s, Learn(xs, nullptr)));
       }
-      // Acceptance (issue #7): errors for N >= 200 (CVaR_0.01 from N >= 2000); outliers and modes.
+      // The targets of docs/learning.md ("On real logs"): errors for N >= 200 (CVaR_0.01 from N >=
+      // 2000); outliers and modes.
       std::string verdict;
       if (n >= 200) {
         const double lim[5] = {limits.mean, limits.var005, limits.cvar02, limits.cvar005,

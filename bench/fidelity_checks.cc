@@ -117,8 +117,9 @@ json CoverageChecks(const std::vector<Shape>& suite, int runs, int* failures) {
 
 json DriftChecks(const std::vector<Shape>& suite, std::int64_t stationary, int* failures) {
   json out = json::object();
-  // Issue #7: a has 2000 samples of N(30, 2), b of N(35, 1); then a becomes N(40, 2). The r = 1
-  // decision is asked every 10 new samples of a; it must move to b within 200 and stay.
+  // The drift case of docs/learning.md: a has 2000 samples of N(30, 2), b of N(35, 1); then a
+  // becomes N(40, 2). The r = 1 decision is asked every 10 new samples of a; it must move to b
+  // within 200 and stay.
   std::mt19937_64 rng(7);
   core::Table table(core::Profile::kRobust);
   std::vector<core::Event> events;

@@ -14,7 +14,7 @@ namespace a3p::bench {
 
 inline constexpr double kRisks[] = {1.0, 0.2, 0.05, 0.01};
 
-// The acceptance limits of issue #7 on |model - empirical| / empirical.
+// The targets of docs/learning.md ("On real logs") on |model - empirical| / empirical.
 struct FidelityLimits {
   double mean = 0.01, cvar02 = 0.03, cvar005 = 0.03, var005 = 0.04, cvar001 = 0.05;
 };
@@ -41,8 +41,8 @@ double Rel(double model, double reference);
 
 // The 95 % intervals against the truth over `runs` seeded runs; adds failed checks to *failures.
 nlohmann::ordered_json CoverageChecks(const std::vector<Shape>& suite, int runs, int* failures);
-// Issue #7's drift case (the r = 1 decision must move within 200 new samples) and `stationary`
-// samples of every shape with no drift event.
+// docs/learning.md's drift case (the r = 1 decision must move within 200 new samples) and
+// `stationary` samples of every shape with no drift event.
 nlohmann::ordered_json DriftChecks(const std::vector<Shape>& suite, std::int64_t stationary,
                                    int* failures);
 

@@ -29,7 +29,7 @@ struct Shape {
   TruthFigures truth;
 };
 
-// The suite: every shape of issue #7's table, and more of the same kinds.
+// The suite: the shapes real logs have (docs/learning.md, "On real logs"), several of each kind.
 std::vector<Shape> Suite();
 
 // Uniform in (0, 1) and standard normal from a mt19937_64, portable across standard libraries.

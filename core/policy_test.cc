@@ -119,9 +119,10 @@ TEST(PolicyTest, LargeGraphsFallBackToCoordinateDescent) {
 namespace a3p::core {
 namespace {
 
-// Issue #9's graph: 200 states in a line, `a` forward (10 s), `b` back (5 s), the end after the
-// last. Every policy that uses `b` somewhere loops; propagating each candidate's distribution was
-// 5.5 s for one policy and over 120 s for the risk curve.
+// A long cyclic graph (docs/architecture.md, "What a policy search costs"): 200 states in a line,
+// `a` forward (10 s), `b` back (5 s), the end after the last. Every policy that uses `b` somewhere
+// loops; propagating each candidate's distribution was 5.5 s for one policy and over 120 s for the
+// risk curve.
 TaskModel Cycle(int n) {
   TaskModel m;
   for (int i = 0; i < n; ++i) {

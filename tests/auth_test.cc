@@ -1,6 +1,7 @@
-// Tokens and roles (issue #9): a robot token reaches its own robot's tasks only, a reader only
-// reads, a revoked token is refused at once, no secret is ever logged or listed; a3pd refuses to
-// serve beyond loopback with no token; TLS with a certificate made here by openssl.
+// Tokens and roles (docs/ops.md, "Securing a3pd"): a robot token reaches its own robot's tasks
+// only, a reader only reads, a revoked token is refused at once, no secret is ever logged or
+// listed; a3pd refuses to serve beyond loopback with no token; TLS with a certificate made here by
+// openssl.
 #include <gtest/gtest.h>
 
 #include <fstream>

@@ -165,7 +165,8 @@ std::vector<Bad> Cases() {
       {"outcomes with an unknown parameter", "POST", kOut + "?dry_run=1", Ok(), j, 400,
        "/query/dry_run"},
       {"unknown route", "GET", "/v2/everything", "", "", 404, ""},
-      // Edge values (issue #9): below the 1 microsecond floor, repeated keys, seq out of range.
+      // Edge values (docs/api.md, "Limits"): below the 1 microsecond floor, repeated keys, seq out
+      // of range.
       {"denormal duration", "POST", kOut,
        R"({"state":"START","approach":"tuck","duration":1e-320})", j, 400, "/duration"},
       {"nanosecond duration", "POST", kOut,

@@ -1,6 +1,6 @@
-// Bounded work per query (issue #9): a cyclic task of 200 states is answered by the moment
-// search, a query past its budget is 503 problem+json and costs nothing after, and SIGTERM stops
-// the daemon within seconds while queries run.
+// Bounded work per query (docs/architecture.md, "What a policy search costs"): a cyclic task of 200
+// states is answered by the moment search, a query past its budget is 503 problem+json and costs
+// nothing after, and SIGTERM stops the daemon within seconds while queries run.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -108,7 +108,14 @@ TEST(BoundedWorkTest, SigtermStopsTheDaemonWhileQueriesRun) {
       (void)api.Get("/v1/robots/r1/tasks/cycle/risk-curve?steps=1001");
     });
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  // Both queries are in their handlers (the scrape counts itself) before the signal.
+  {
+    Api api(d.port());
+    const auto give_up = Clock::now() + std::chrono::seconds(30);
+    while (MetricValue(api.Get("/metrics").body, "a3p_http_requests_in_flight") < 3) {
+      ASSERT_LT(Clock::now(), give_up) << "the queries never started";
+    }
+  }
   const auto t0 = Clock::now();
   EXPECT_EQ(d.Stop(), 0);
   EXPECT_LT(Seconds(t0), 5.0) << "SIGTERM waited for running queries";

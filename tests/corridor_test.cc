@@ -86,8 +86,9 @@ TEST(CorridorTest, LearnedTableGivesTheSamePoliciesAsTheTruth) {
   EXPECT_NEAR(curve.switch_points[0].risk, 0.215, 0.02);
 }
 
-// Issue #2: 10 of 10 seeds reach exactly 17 entries by 100,000 episodes and stay at 17 through
-// 1,000,000; every Table II row below the paper's; within 1.5x of the oracle, averaged over seeds.
+// The paper's corridor (docs/reproduction.md): 10 of 10 seeds reach exactly 17 entries by 100,000
+// episodes and stay at 17 through 1,000,000; every Table II row below the paper's; within 1.5x of
+// the oracle, averaged over seeds.
 TEST(CorridorTest, RobustReachesSeventeenEntriesAndStaysThereForAMillionEpisodes) {
   const struct {
     const char* state;

@@ -8,6 +8,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <mutex>
 #include <random>
@@ -147,6 +148,13 @@ Response Api::Put(const std::string& path, const std::string& body, const std::s
 }
 Response Api::Delete(const std::string& path) {
   return Finish("DELETE", path, client_.Delete(path.c_str()));
+}
+
+double MetricValue(const std::string& metrics, const std::string& name) {
+  const std::string head = "\n" + name + " ";
+  const std::size_t at = ("\n" + metrics).find(head);
+  if (at == std::string::npos) return -1;
+  return std::strtod(metrics.c_str() + at + head.size() - 1, nullptr);
 }
 
 void Capture(const std::string& method, const std::string& path, const Response& r) {

@@ -83,6 +83,9 @@ struct Ran {
 // Runs `command` with sh; stdout and stderr apart (stderr through a file in `dir`).
 Ran Sh(const std::string& command, const TempDir& dir);
 
+// The value of the unlabelled series `name` in a /metrics answer; -1 when it is not there.
+double MetricValue(const std::string& metrics, const std::string& name);
+
 // Records one answer for the schema check (thread-safe).
 void Capture(const std::string& method, const std::string& path, const Response& r);
 

@@ -1,11 +1,13 @@
 // Writes racing each other never leave the memory different from the log: DELETE, PUT (with a
 // profile change, which rebuilds) and imports hammered while clients post, then the live tables
-// are compared with a restart and a rebuild from the log. And an import whose client is slow
-// delays no other write (issue #9: the import used to hold the store lock while it waited).
+// are compared with a restart and a rebuild from the log; each test counts the races it made, and
+// fails when there were too few to test anything. And an import whose client is slow delays no
+// other write (an import stages its rows without the store lock: docs/architecture.md).
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <thread>
 
 #include "tests/daemon.h"
@@ -34,13 +36,18 @@ TEST(RaceTest, DeletePutAndImportRacingPostsLeaveTablesEqualToARebuild) {
   Daemon d(db);
   const std::string task = "/v1/robots/r1/tasks/t";
   std::atomic<int> posters_left{8};
+  // The evidence that the writes raced: DELETEs that removed the task while posts went on, posts
+  // during which such a DELETE was answered, and PUTs and imports among the posts.
+  std::atomic<int> deleted{0}, posts_across_a_delete{0}, puts{0}, imports{0};
   std::vector<std::thread> threads;
   for (int c = 0; c < 8; ++c) {
     threads.emplace_back([&, c] {
       Api api(d.port());
       for (int i = 0; i < 150; ++i) {
+        const int before = deleted.load();
         const Response r = api.Post(task + "/outcomes", Outcome(c, i));
         EXPECT_EQ(r.status, 200) << r.body;
+        if (deleted.load() != before) ++posts_across_a_delete;
       }
       --posters_left;
     });
@@ -52,6 +59,7 @@ TEST(RaceTest, DeletePutAndImportRacingPostsLeaveTablesEqualToARebuild) {
     while (racing()) {
       const Response r = api.Delete(task);
       EXPECT_TRUE(r.status == 204 || r.status == 404) << r.body;
+      if (r.status == 204 && posters_left > 0) ++deleted;
       std::this_thread::sleep_for(std::chrono::milliseconds(15));
     }
   });
@@ -61,6 +69,7 @@ TEST(RaceTest, DeletePutAndImportRacingPostsLeaveTablesEqualToARebuild) {
       const Response r =
           api.Put(task, k % 2 ? R"({"profile":"paper"})" : R"({"profile":"robust"})");
       EXPECT_EQ(r.status, 200) << r.body;
+      if (posters_left > 0) ++puts;
       std::this_thread::sleep_for(std::chrono::milliseconds(25));
     }
   });
@@ -73,9 +82,18 @@ TEST(RaceTest, DeletePutAndImportRacingPostsLeaveTablesEqualToARebuild) {
                std::to_string(i) + "\n";
       const Response r = api.Post("/v1/import", csv, "text/csv");
       EXPECT_EQ(r.status, 200) << r.body;
+      if (posters_left > 0) ++imports;
     }
   });
   for (std::thread& t : threads) t.join();
+  std::printf("raced: %d deletes, %d posts across one, %d puts, %d imports\n", deleted.load(),
+              posts_across_a_delete.load(), puts.load(), imports.load());
+  // A few of each is what makes this a test of the races, not of a quiet daemon; on this load
+  // (1,200 posts) there are tens of each.
+  ASSERT_GE(deleted.load(), 3) << "too few DELETEs hit the task while posts went on";
+  ASSERT_GE(posts_across_a_delete.load(), 3) << "too few posts raced a DELETE";
+  ASSERT_GE(puts.load(), 3) << "too few PUTs raced the posts";
+  ASSERT_GE(imports.load(), 3) << "too few imports raced the posts";
   // One last post so that the task exists whatever the last DELETE did.
   Api(d.port()).Post(task + "/outcomes", Outcome(99, 0));
   const std::string live = Body(d.port(), task + "/table");

@@ -8,6 +8,8 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <string>
 
@@ -56,14 +58,24 @@ class RawConn {
     }
     return out;
   }
-  // Whether the peer closed the connection within `timeout` (a read returns 0 or an error).
+  // Whether the peer closed the connection within `timeout` (a read returns 0 or an error);
+  // what it sends before closing (an answer) is read and dropped.
   bool ClosedWithin(std::chrono::milliseconds timeout) {
-    pollfd p{fd_, POLLIN, 0};
-    if (::poll(&p, 1, static_cast<int>(timeout.count())) <= 0) return false;
+    const auto end = std::chrono::steady_clock::now() + timeout;
     char buf[4096];
-    while (true) {
-      const ssize_t n = ::recv(fd_, buf, sizeof buf, MSG_DONTWAIT);
-      if (n <= 0) return n == 0 || (errno != EAGAIN && errno != EWOULDBLOCK);
+    for (;;) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          end - std::chrono::steady_clock::now());
+      pollfd p{fd_, POLLIN, 0};
+      if (::poll(&p, 1, static_cast<int>(std::max<long long>(left.count(), 0))) <= 0) return false;
+      for (;;) {
+        const ssize_t n = ::recv(fd_, buf, sizeof buf, MSG_DONTWAIT);
+        if (n == 0) return true;
+        if (n < 0) {
+          if (errno != EAGAIN && errno != EWOULDBLOCK) return true;
+          break;  // only an answer so far: wait for the close
+        }
+      }
     }
   }
   // The HTTP status of an answer text, 0 when there is none.

@@ -1,7 +1,7 @@
-// The transport against misbehaving clients (issue #9): slow headers, endless headers, framing a
-// proxy could read differently, bodies shorter than they claim or over the limit, connection
-// floods, and a stop while all of that is going on. Each test states the bound it checks; the
-// daemons run with short deadlines so that the suite stays quick.
+// The transport against misbehaving clients (docs/ops.md, "Connections"): slow headers, endless
+// headers, framing a proxy could read differently, bodies shorter than they claim or over the
+// limit, connection floods, and a stop while all of that is going on. Each test states the bound it
+// checks; the daemons run with short deadlines so that the suite stays quick.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -86,9 +86,9 @@ TEST(TransportTest, SlowHeadersFromOneAddressStarveNoOther) {
     EXPECT_EQ(p.first, 200);
     post.push_back(p.second);
   }
-  // The issue's bound, 100 ms; under the sanitizers (scripts/check-sanitized.sh sets
-  // A3P_SANITIZED), where every request costs several times more, the run checks the behaviour
-  // with a bound of 1 s.
+  // 100 ms: far above a request's own cost on loopback (about 1 ms), far below a 3 s stall; under
+  // the sanitizers (scripts/check-sanitized.sh sets A3P_SANITIZED), where every request costs
+  // several times more, the run checks the behaviour with a bound of 1 s.
   const double bound = std::getenv("A3P_SANITIZED") != nullptr ? 1.0 : 0.100;
   std::printf("p99 under 200 trickling connections: healthz %.1f ms, post %.1f ms\n",
               P99(health) * 1e3, P99(post) * 1e3);
@@ -99,9 +99,13 @@ TEST(TransportTest, SlowHeadersFromOneAddressStarveNoOther) {
   int refused = 0;
   for (auto& c : slow) refused += c->ClosedWithin(milliseconds(0)) ? 1 : 0;
   EXPECT_GE(refused, 200 - 64);
-  std::this_thread::sleep_for(milliseconds(3500));
+  // Each is closed by the header deadline (3 s) plus a generous second; waited for one by one.
+  const auto cut_by = Clock::now() + milliseconds(4500);
   int cut = 0;
-  for (auto& c : slow) cut += c->ClosedWithin(milliseconds(500)) ? 1 : 0;
+  for (auto& c : slow) {
+    const auto left = std::chrono::duration_cast<milliseconds>(cut_by - Clock::now());
+    cut += c->ClosedWithin(std::max(left, milliseconds(0))) ? 1 : 0;
+  }
   EXPECT_EQ(cut, 200) << "a trickling connection outlived the header deadline";
   done = true;
   trickle.join();
@@ -220,7 +224,14 @@ TEST(TransportTest, AFullPoolStillAnswersAndStopsInSeconds) {
     idle.push_back(std::make_unique<RawConn>(d.port(), i % 2 ? "127.0.0.3" : "127.0.0.4"));
     idle.back()->Send("GET /healthz HTTP/1.1\r\n");
   }
-  std::this_thread::sleep_for(milliseconds(200));
+  // Until a worker holds each of them (the metrics' own connection is the ninth).
+  {
+    Api api(d.port());
+    const auto give_up = Clock::now() + std::chrono::seconds(10);
+    while (MetricValue(api.Get("/metrics").body, "a3p_connections_open") < 9) {
+      ASSERT_LT(Clock::now(), give_up) << "the idle connections were never taken";
+    }
+  }
   const auto h = Timed(d.port(), "127.0.0.2", "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
   EXPECT_EQ(h.first, 200);
   EXPECT_LT(h.second, 0.5);

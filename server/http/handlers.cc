@@ -52,6 +52,10 @@ void Handlers::MetricsText(Request&, Reply& r) {
       {"a3p_table_entries", "Counted outcome modes over all tables.", static_cast<double>(entries)},
       {"a3p_event_streams", "Open GET /v1/events streams.",
        static_cast<double>(streams_.load(std::memory_order_relaxed))},
+      {"a3p_http_requests_in_flight", "Requests being handled now (this scrape included).",
+       static_cast<double>(metrics_->in_flight())},
+      {"a3p_connections_open", "Connections open now (idle keep-alive ones included).",
+       static_cast<double>(metrics_->connections())},
   });
   // Per-task series for the tasks with the most outcomes only: one per task of a large fleet
   // would swamp the scraper (--metrics-tasks).

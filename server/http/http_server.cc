@@ -262,7 +262,14 @@ struct HttpServer::Impl {
         }
       }
     }
-    (handlers.*route.handler)(q, reply);
+    {
+      struct InFlight {  // ended however the handler leaves (it may throw)
+        Metrics& m;
+        ~InFlight() { m.Ended(); }
+      } in_flight{metrics};
+      metrics.Began();
+      (handlers.*route.handler)(q, reply);
+    }
     if (version && reply.status == 200 && !reply.no_store) cache.Put(key, *version, reply.body);
   }
 
@@ -321,6 +328,7 @@ struct HttpServer::Impl {
 HttpServer::HttpServer(Service* service, HttpOptions options, Auth* auth)
     : impl_(std::make_unique<Impl>(service, std::move(options), auth)) {
   Impl& m = *impl_;
+  m.metrics.connections = [&m] { return m.http.open_connections(); };
   httplib::Server& s = m.http;
   s.set_keep_alive_max_count(100000);  // only what the Keep-Alive header says: Transport decides
   // The body limit is enforced per route by the dispatcher (imports are streamed, unbounded).

@@ -8,6 +8,7 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -41,6 +42,13 @@ class Metrics {
   Metrics();
   void Request(const std::string& route, const std::string& method, int status, double seconds);
   void Commit(double seconds, double rows);
+  // Requests being handled now (a scrape counts itself): a3p_http_requests_in_flight.
+  void Began() { in_flight_.fetch_add(1, std::memory_order_relaxed); }
+  void Ended() { in_flight_.fetch_sub(1, std::memory_order_relaxed); }
+  int in_flight() const { return in_flight_.load(std::memory_order_relaxed); }
+  // Open connections (a3p_connections_open), as the transport counts them; set once, before
+  // serving.
+  std::function<int()> connections = [] { return 0; };
   // Renders every series; `gauges` are name -> value pairs appended as they are.
   std::string Render(const std::vector<std::tuple<std::string, std::string, double>>& gauges) const;
 
@@ -62,6 +70,7 @@ class Metrics {
   std::map<std::string, std::unique_ptr<Histogram>> latency_;  // per route
   Histogram commit_seconds_;
   Histogram commit_rows_;
+  std::atomic<int> in_flight_{0};
 };
 
 }  // namespace a3p::server

@@ -154,7 +154,9 @@ bool Transport::process_and_close_socket(socket_t sock) {
     }
     ++n;
   }
+  open_.fetch_add(1, std::memory_order_relaxed);
   Serve(sock);
+  open_.fetch_sub(1, std::memory_order_relaxed);
   {
     std::lock_guard<std::mutex> l(clients_->mu);
     if (--clients_->open[peer] == 0) clients_->open.erase(peer);

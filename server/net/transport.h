@@ -25,6 +25,7 @@
 
 #include <httplib.h>
 
+#include <atomic>
 #include <cstddef>
 #include <memory>
 #include <string>
@@ -77,6 +78,9 @@ class Transport : public httplib::Server {
   // handler's answer; null when it did not.
   static const HttpError* TransportRefusal();
 
+  // Connections a worker serves now (idle keep-alive ones included; refused ones not).
+  int open_connections() const { return open_.load(std::memory_order_relaxed); }
+
  private:
   struct Clients;
   bool process_and_close_socket(socket_t sock) override;
@@ -85,6 +89,7 @@ class Transport : public httplib::Server {
   TransportOptions options_;
   void* ssl_ctx_ = nullptr;  // SSL_CTX*, kept opaque so this header needs no OpenSSL
   std::unique_ptr<Clients> clients_;
+  std::atomic<int> open_{0};
 };
 
 }  // namespace a3p::server

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <memory>
 
+#include "storage/database_file.h"
 #include "storage/migrations.h"
 #include "storage/sqlite_stmt.h"
 
@@ -65,11 +66,6 @@ std::string Uri(const std::string& path) {
   return u + "?immutable=1";
 }
 
-std::string Folder(const std::string& path) {
-  const std::filesystem::path p = std::filesystem::path(path).parent_path();
-  return p.empty() ? "." : p.string();
-}
-
 // VACUUM INTO from `db` (open) to `out`, then the copy and its folder fsynced.
 Status VacuumInto(sqlite3* db, const std::string& out) {
   Stmt v;
@@ -79,7 +75,7 @@ Status VacuumInto(sqlite3* db, const std::string& out) {
   v.Reset();
   if (rc != SQLITE_DONE) return FromSqlite(rc, db, "vacuum into " + out);
   if (Status s = Fsync(out, O_RDONLY); !s.ok()) return s;
-  return Fsync(Folder(out), O_RDONLY | O_DIRECTORY);
+  return Fsync(FolderOf(out), O_RDONLY | O_DIRECTORY);
 }
 
 // The figures of an a3p database (open), checked to be one this a3pd serves.
@@ -172,7 +168,7 @@ StatusOr<BackupInfo> RestoreDatabase(const std::string& from, const std::string&
   std::error_code ec;
   std::filesystem::rename(part, db, ec);
   if (ec) return InternalError("rename " + part + " to " + db + ": " + ec.message());
-  if (Status s = Fsync(Folder(db), O_RDONLY | O_DIRECTORY); !s.ok()) return s;
+  if (Status s = Fsync(FolderOf(db), O_RDONLY | O_DIRECTORY); !s.ok()) return s;
   return info;
 }
 

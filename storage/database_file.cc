@@ -14,11 +14,6 @@
 namespace a3p::storage {
 namespace {
 
-std::string Folder(const std::string& db) {
-  const std::filesystem::path parent = std::filesystem::path(db).parent_path();
-  return parent.empty() ? "." : parent.string();
-}
-
 std::string Octal(mode_t m) {
   char buf[8];
   std::snprintf(buf, sizeof buf, "%04o", static_cast<unsigned>(m & 07777));
@@ -55,7 +50,7 @@ std::optional<std::string> FileProblem(const std::string& file) {
 }  // namespace
 
 std::optional<std::string> DatabaseProblem(const std::string& db) {
-  const std::string dir = Folder(db);
+  const std::string dir = FolderOf(db);
   struct stat st {};
   if (::stat(dir.c_str(), &st) != 0) {
     if (errno == EACCES) {
@@ -90,7 +85,7 @@ std::string ExplainOpenFailure(const std::string& db, const Status& failure) {
   if (auto p = DatabaseProblem(db)) return *p;
   const std::string& m = failure.message();
   struct statvfs vfs {};
-  const std::string dir = Folder(db);
+  const std::string dir = FolderOf(db);
   const bool full = failure.code() == StatusCode::kResourceExhausted ||
                     (::statvfs(dir.c_str(), &vfs) == 0 &&
                      static_cast<unsigned long long>(vfs.f_bavail) * vfs.f_frsize < (1ULL << 20));
@@ -115,11 +110,16 @@ std::string ExplainOpenFailure(const std::string& db, const Status& failure) {
   return "cannot open " + db + ": " + failure.ToString();
 }
 
+std::string FolderOf(const std::string& path) {
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  return parent.empty() ? "." : parent.string();
+}
+
 void RemoveStaleCopies(const std::string& db) {
   const std::filesystem::path path(db);
   const std::string prefix = path.filename().string() + ".backup-";
   std::error_code ec;
-  for (const auto& entry : std::filesystem::directory_iterator(Folder(db), ec)) {
+  for (const auto& entry : std::filesystem::directory_iterator(FolderOf(db), ec)) {
     const std::string name = entry.path().filename().string();
     if (name.rfind(prefix, 0) == 0 || name == path.filename().string() + ".restoring") {
       std::filesystem::remove(entry.path(), ec);

@@ -20,6 +20,9 @@ std::optional<std::string> DatabaseProblem(const std::string& db);
 // one, else the failure read (full disk, not a database, newer schema, locked).
 std::string ExplainOpenFailure(const std::string& db, const Status& failure);
 
+// The folder a database file (or any path) is in: "." for a bare name.
+std::string FolderOf(const std::string& path);
+
 // Removes the partial copies a daemon killed while taking a backup (DB.backup-*) or a restore
 // (DB.restoring) left beside `db`. REQUIRES: the DatabaseLock of `db` is held.
 void RemoveStaleCopies(const std::string& db);

@@ -78,7 +78,8 @@ class FaultyStore final : public Store {
     return inner_->DeleteRows(rows, t);
   }
   Status InsertEvents(std::span<const EventRecord> e) override { return inner_->InsertEvents(e); }
-  Status DeleteEventsAfter(std::int64_t t, std::int64_t after) override {
+  Status DeleteEventsAfter(std::int64_t t, std::int64_t after) override {  // a delete too
+    if (Injected(Op::kDeleteRows)) return UnavailableError("injected delete failure");
     return inner_->DeleteEventsAfter(t, after);
   }
   StatusOr<std::vector<EventRecord>> Events(std::int64_t t, std::int64_t limit) override {

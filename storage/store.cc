@@ -32,10 +32,8 @@ Status Store::PutSnapshot(const SnapshotRecord& snapshot,
 
 Status Store::ClearDerived(std::int64_t task_id) {
   return Atomically([&]() -> Status {
-    for (Rows r : {Rows::kSnapshot, Rows::kReportHashes, Rows::kEvents}) {
-      RETURN_IF_ERROR(DeleteRows(r, task_id));
-    }
-    return OkStatus();
+    for (Rows r : {Rows::kSnapshot, Rows::kReportHashes}) RETURN_IF_ERROR(DeleteRows(r, task_id));
+    return DeleteEventsAfter(task_id, -1);  // definitions are not derived: no replay makes them
   });
 }
 

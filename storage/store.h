@@ -105,8 +105,8 @@ class Store {
   // The report-id hashes of the task's snapshots, oldest first.
   virtual Status ScanReportHashes(
       std::int64_t task_id, const std::function<void(std::span<const std::uint64_t>)>& fn) = 0;
-  // Forgets everything derived from the log (snapshots, hashes, events): a rebuild starts here.
-  // Atomic.
+  // Forgets everything derived from the log (snapshots, hashes, table events; a definition's
+  // event is kept: no replay makes it): a rebuild starts here. Atomic.
   Status ClearDerived(std::int64_t task_id);
 
   // Primitives of the composite operations above: one statement each. Savepoints nest inside

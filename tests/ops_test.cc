@@ -304,6 +304,22 @@ TEST_F(OpsTest, ABackupUnderWriteLoadRestoresEveryAcknowledgedOutcome) {
   EXPECT_NE(twice.err.find("exists"), std::string::npos) << twice.err;
 }
 
+// A token file whose secret is stored already keeps the stored role: a3pd says so at start
+// instead of leaving the operator to find a reader token that is in fact an admin's.
+TEST_F(OpsTest, ASecretAdoptedAgainWithAnotherRoleIsWarnedOf) {
+  const std::string secret = File("one.token", "a3p_" + std::string(40, 's') + "\n");
+  {
+    Daemon d(Path("a3p.db"), {"--admin-token-file", secret, "--no-request-log"});
+    EXPECT_EQ(d.Stop(), 0);
+  }
+  Daemon d(Path("a3p.db"), {"--token-file", "reader=" + secret, "--no-request-log"});
+  EXPECT_EQ(d.Stop(), 0);
+  std::ifstream log(Path("a3p.db") + ".log");
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("is stored already as admin"), std::string::npos) << text;
+  EXPECT_NE(text.find("not reader"), std::string::npos) << text;
+}
+
 TEST_F(OpsTest, BackupsAreForAdminsAndHealthFollowsTheWrittenAddress) {
   const std::string admin = File("admin.token", "a3p_" + std::string(40, 'a') + "\n");
   const std::string reader = File("reader.token", "a3p_" + std::string(40, 'r') + "\n");

@@ -32,14 +32,29 @@ using a3p::server::DaemonSettings;
   std::exit(a3p::kUsageExit);
 }
 
-// Adopts the first line of `file` as a token of `role`.
+// Adopts the first line of `file` as a token of `role`. A secret stored already keeps what it
+// has: say so when that is not what the file asks for (another role, or revoked).
 void AdoptFile(a3p::server::Auth& auth, const std::string& role, const std::string& file) {
   std::ifstream in(file);
   std::string secret;
   std::getline(in, secret);
   while (!secret.empty() && (secret.back() == '\r' || secret.back() == ' ')) secret.pop_back();
-  if (a3p::Status st = auth.Adopt(secret, role, "from " + file); !st.ok())
+  std::optional<a3p::server::TokenInfo> stored;
+  if (a3p::Status st = auth.Adopt(secret, role, "from " + file, &stored); !st.ok())
     Die(file + ": " + st.message());
+  if (stored && stored->role != role) {
+    std::fprintf(stderr,
+                 "a3pd: warning: the token in %s is stored already as %s (token %s), not %s: it "
+                 "keeps that role. To have a %s token, give this file a new secret\n",
+                 file.c_str(), stored->role.c_str(), stored->id.c_str(), role.c_str(),
+                 role.c_str());
+  }
+  if (stored && stored->revoked_ms) {
+    std::fprintf(stderr,
+                 "a3pd: warning: the token in %s was revoked (token %s): requests with it are "
+                 "refused; give this file a new secret\n",
+                 file.c_str(), stored->id.c_str());
+  }
 }
 
 // The token registry, with the adopted admin token when one is given.

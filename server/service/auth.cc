@@ -97,7 +97,8 @@ StatusOr<std::pair<TokenInfo, std::string>> Auth::Create(std::string_view role, 
   return std::make_pair(InfoOf(t), std::string(kPrefix) + secret);
 }
 
-Status Auth::Adopt(std::string_view secret, std::string_view role, std::string name) {
+Status Auth::Adopt(std::string_view secret, std::string_view role, std::string name,
+                   std::optional<TokenInfo>* stored) {
   if (!store_) return FailedPreconditionError("tokens are off (--insecure-no-auth)");
   if (secret.size() < kMinSecret)
     return InvalidArgumentError("a token must be at least 32 characters");
@@ -107,7 +108,9 @@ Status Auth::Adopt(std::string_view secret, std::string_view role, std::string n
   std::unique_lock<std::shared_mutex> l(mu_);
   const std::string hash = Sha256Hex(secret);
   for (const storage::TokenRecord& t : tokens_) {
-    if (t.hash == hash) return OkStatus();
+    if (t.hash != hash) continue;
+    if (stored != nullptr) *stored = InfoOf(t);
+    return OkStatus();
   }
   storage::TokenRecord t{hash.substr(0, 12), hash,     std::string(role),
                          std::move(name),    clock_(), std::nullopt};

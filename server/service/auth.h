@@ -49,8 +49,10 @@ class Auth {
   // Makes a token; its info and its secret, which is shown this once and never again.
   StatusOr<std::pair<TokenInfo, std::string>> Create(std::string_view role, std::string name);
   // Stores a given secret (a3pd --admin-token-file): InvalidArgument when it is too short;
-  // nothing changes when that secret is stored already.
-  Status Adopt(std::string_view secret, std::string_view role, std::string name);
+  // nothing changes when that secret is stored already: then `stored` (when given) is the token
+  // as stored, whose role or revocation may differ from what was asked.
+  Status Adopt(std::string_view secret, std::string_view role, std::string name,
+               std::optional<TokenInfo>* stored = nullptr);
   std::vector<TokenInfo> List() const;
   Status Revoke(const std::string& id);
 

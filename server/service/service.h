@@ -109,7 +109,10 @@ class Service {
   // memory from its snapshot and log, or from its whole log) and ReplayLog REQUIRE it.
   Status Load();
   Status LoadTask(const storage::TaskRecord& rec, bool rebuild);
-  Status ReplayLog(TaskState& t, std::int64_t after);
+  // Applies the log after `after`; `stored`: events past `after` already stored (definitions),
+  // oldest first, placed into the history in log order.
+  Status ReplayLog(TaskState& t, std::int64_t after,
+                   const std::vector<storage::EventRecord>& stored = {});
   // Points jobs whose task was deleted since they were queued at the task's current state.
   // REQUIRES: the store lock. Jobs that cannot be placed are answered and removed.
   void Reresolve(std::vector<Job*>& jobs);

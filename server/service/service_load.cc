@@ -62,12 +62,26 @@ Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
       for (std::uint64_t h : c) t->ids.Insert(h);
     }));
     RETURN_IF_ERROR(ledger_.store().DeleteEventsAfter(t->id, t->applied_upto));
-    ASSIGN_OR_RETURN(const std::vector<EventRecord> events,
-                     ledger_.store().Events(t->id, History::kMaxEvents));
-    for (const EventRecord& e : events)
-      t->history.AddEvent({e.at_ms, e.log_id, EventOf(e), e.kind == kDefinitionEvent});
   }
-  RETURN_IF_ERROR(ReplayLog(*t, t->applied_upto));
+  // The stored events up to the memory's position go into its history now; the later ones (only
+  // definitions are left past it) as the replay passes them, so the history stays in log order.
+  ASSIGN_OR_RETURN(std::vector<EventRecord> events,
+                   ledger_.store().Events(t->id, History::kMaxEvents));
+  // Stored in the order they were written: a rebuild writes the table events again after the
+  // definitions it kept. In log order; a definition made after row L comes after row L's events.
+  std::stable_sort(events.begin(), events.end(), [](const EventRecord& a, const EventRecord& b) {
+    return std::make_pair(a.log_id, a.kind == kDefinitionEvent) <
+           std::make_pair(b.log_id, b.kind == kDefinitionEvent);
+  });
+  std::vector<EventRecord> later;
+  for (const EventRecord& e : events) {
+    if (e.log_id > t->applied_upto) {
+      later.push_back(e);
+    } else {
+      t->history.AddEvent({e.at_ms, e.log_id, EventOf(e), e.kind == kDefinitionEvent});
+    }
+  }
+  RETURN_IF_ERROR(ReplayLog(*t, t->applied_upto, later));
   t->version = ledger_.NextVersion();
   if (rebuild) {
     t->since_snapshot = std::max<std::int64_t>(t->since_snapshot, 1);
@@ -77,13 +91,23 @@ Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
   return OkStatus();
 }
 
-Status Service::ReplayLog(TaskState& t, std::int64_t after) {
+Status Service::ReplayLog(TaskState& t, std::int64_t after,
+                          const std::vector<EventRecord>& stored) {
   std::vector<EventRecord> events;
+  std::size_t next = 0;  // of `stored`: an event recorded after log id L goes before row L + 1
+  auto place = [&](std::int64_t before_id) {
+    for (; next < stored.size() && stored[next].log_id < before_id; ++next) {
+      const EventRecord& e = stored[next];
+      t.history.AddEvent({e.at_ms, e.log_id, EventOf(e), e.kind == kDefinitionEvent});
+    }
+  };
   Status s = ledger_.store().ScanOutcomes(t.id, after, [&](const LogRow& row) {
+    place(row.id);
     ledger_.ApplyRow(t, row, &events);
     return true;
   });
   RETURN_IF_ERROR(s);
+  place(std::numeric_limits<std::int64_t>::max());
   if (events.empty()) return OkStatus();
   RETURN_IF_ERROR(ledger_.store().Begin());
   if (Status e = ledger_.store().InsertEvents(events); !e.ok()) {

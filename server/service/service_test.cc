@@ -6,6 +6,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 
 #include "storage/faulty_store.h"
@@ -144,6 +145,39 @@ TEST_F(ServiceTest, TimesComeFromTheInjectedClock) {
   const std::vector<TaskSummary> tasks = service->Tasks();
   ASSERT_EQ(tasks.size(), 1u);
   EXPECT_EQ(tasks[0].last_ms, 1'700'000'120'000);
+}
+
+// A definition's event is not derived from the log: a rebuild (or a restart past it) keeps it,
+// in log order among the table events the replay makes again.
+TEST_F(ServiceTest, DefinitionEventsSurviveARebuildInLogOrder) {
+  auto history = [](Service& s) {
+    std::vector<std::pair<std::int64_t, bool>> out;  // (log id, definition)
+    EXPECT_TRUE(s.WithTask("r", "t", [&](const TaskState& t) {
+                   for (const HistoryEvent& e : t.history.events())
+                     out.emplace_back(e.log_id, e.definition);
+                 }).ok());
+    return out;
+  };
+  std::vector<std::pair<std::int64_t, bool>> live;
+  {
+    auto service = std::move(*Service::Open(std::move(*storage::OpenSqliteStore(Db()))));
+    TaskDefinition def;
+    ASSERT_TRUE(service->PutDefinition("r", "t", def).ok());
+    ASSERT_TRUE(service->Ingest("r", "t", Steps(20, 0)).ok());
+    def.drift = core::DriftMode::kDetect;
+    ASSERT_TRUE(service->PutDefinition("r", "t", def).ok());
+    ASSERT_TRUE(service->Ingest("r", "t", Steps(20, 100)).ok());
+    live = history(*service);
+    ASSERT_TRUE(service->Rebuild().ok());
+    EXPECT_EQ(history(*service), live) << "the rebuild lost or moved an event";
+  }
+  const long definitions =
+      std::count_if(live.begin(), live.end(), [](auto& e) { return e.second; });
+  EXPECT_EQ(definitions, 2);
+  EXPECT_TRUE(
+      std::is_sorted(live.begin(), live.end(), [](auto& a, auto& b) { return a.first < b.first; }));
+  auto restarted = std::move(*Service::Open(std::move(*storage::OpenSqliteStore(Db()))));
+  EXPECT_EQ(history(*restarted), live) << "a restart lost or moved an event";
 }
 
 }  // namespace

@@ -10,9 +10,12 @@
 // server/http/import_handler.cc.)
 #pragma once
 
+#include <optional>
 #include <string_view>
 
+#include "server/http/exchange.h"
 #include "server/service/auth.h"
+#include "server/wire/problem.h"
 
 namespace a3p::server {
 
@@ -31,5 +34,14 @@ std::string_view AccessName(Access a);
 // Whether `who` may call a route of `access`; `path_robot`: the robot its path names (empty for
 // a route that names none).
 bool MayCall(const Principal& who, Access access, std::string_view path_robot);
+
+// Whether the request's Authorization header (`authorization`, empty when absent) may call `what`
+// (METHOD PATH, for the message) of `access`: nullopt when it may (a robot token's robot is then
+// q->robot_scope), else the problem: 401 without a valid bearer token (reply gets its
+// WWW-Authenticate), 403 when the token's role does not reach. `auth` null or not enforced: every
+// request may. The token itself is never logged nor echoed.
+std::optional<Problem> AuthorizeOrProblem(const Auth* auth, std::string_view authorization,
+                                          Access access, std::string_view path_robot,
+                                          std::string_view what, Request* q, Reply* reply);
 
 }  // namespace a3p::server

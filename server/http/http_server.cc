@@ -1,13 +1,14 @@
 #include "server/http/http_server.h"
 
 #include <httplib.h>
-#include <strings.h>
 #include <sys/socket.h>
 
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 
+#include "server/http/access.h"
+#include "server/http/access_log.h"
 #include "server/http/answer_cache.h"
 #include "server/http/browser.h"
 #include "server/http/handlers.h"
@@ -177,7 +178,11 @@ struct HttpServer::Impl {
     for (std::size_t i = 0; i < m.id_names.size(); ++i) {
       if (m.id_names[i] == "robot") robot = m.ids[i];
     }
-    if (std::optional<Problem> p = Authorize(req, route, robot, q, reply)) return p;
+    if (std::optional<Problem> p =
+            AuthorizeOrProblem(auth, req.get_header_value("Authorization"), route.access, robot,
+                               req.method + " " + req.path, q, reply)) {
+      return p;
+    }
     q->cancelled = Canceller();
     q->lift_deadline = [] { Transport::Streaming(); };
     q->path = req.path;
@@ -213,39 +218,6 @@ struct HttpServer::Impl {
       if (++calls % 64 == 0) gone = Transport::ClientGone();
       return gone;
     };
-  }
-
-  // Whether the request's bearer token may call the route (server/service/auth.h); 401 without a
-  // valid token, 403 when its role does not reach. The token itself is never logged nor echoed.
-  std::optional<Problem> Authorize(const httplib::Request& req, const Route& route,
-                                   std::string_view robot, Request* q, Reply* reply) {
-    if (route.access == Access::kPublic || auth == nullptr || !auth->enforced())
-      return std::nullopt;
-    const std::string& header = req.get_header_value("Authorization");
-    constexpr std::string_view kBearer = "Bearer ";
-    if (header.size() <= kBearer.size() ||
-        strncasecmp(header.c_str(), kBearer.data(), kBearer.size()) != 0) {
-      reply->headers.emplace_back("WWW-Authenticate", "Bearer realm=\"a3p\"");
-      return MakeProblem(http_errors::kUnauthorized,
-                         "this route needs a token: Authorization: Bearer TOKEN",
-                         {{"/headers/authorization", "is required"}});
-    }
-    const std::optional<Principal> who =
-        auth->Check(std::string_view(header).substr(kBearer.size()));
-    if (!who) {
-      reply->headers.emplace_back("WWW-Authenticate",
-                                  "Bearer realm=\"a3p\", error=\"invalid_token\"");
-      return MakeProblem(http_errors::kUnauthorized, "the token is not valid (unknown or revoked)",
-                         {{"/headers/authorization", "is not a valid token"}});
-    }
-    using R = Principal::Role;
-    if (who->role == R::kRobot) q->robot_scope = who->robot;
-    if (MayCall(*who, route.access, robot)) return std::nullopt;
-    const std::string role = who->role == R::kRobot    ? "robot:" + who->robot
-                             : who->role == R::kReader ? "reader"
-                                                       : "admin";
-    return MakeProblem(http_errors::kForbidden,
-                       "a " + role + " token may not " + req.method + " " + req.path);
   }
 
   // The handler, or the cached answer of a pure query while its task is unchanged.
@@ -310,18 +282,11 @@ struct HttpServer::Impl {
     const double secs = std::chrono::duration<double>(SteadyClock::now() - t_start).count();
     metrics.Request(t_route, req.method, res.status, secs);
     if (!options.log_requests) return;
-    char line[768];
-    const int n = std::snprintf(
-        line, sizeof line,
-        "{\"ts\":\"%s\",\"method\":\"%s\",\"route\":\"%s\",\"status\":%d,"
-        "\"ms\":%.3f,\"bytes_in\":%zu,\"bytes_out\":%zu,\"remote\":\"%s\"}\n",
-        wire::Rfc3339(SystemNowMs()).c_str(), req.method.c_str(), t_route, res.status, secs * 1e3,
-        // The body as the handler read it (chunked framing removed); for a body refused before
-        // it was read, what came off the wire (the lingering close drains it).
-        t_bytes_in > 0 ? t_bytes_in : Transport::BodyBytes(), res.body.size(),
-        req.remote_addr.c_str());
-    if (n > 0)
-      std::fwrite(line, 1, static_cast<std::size_t>(std::min<int>(n, sizeof line - 1)), stderr);
+    // bytes_in: the body as the handler read it (chunked framing removed); for a body refused
+    // before it was read, what came off the wire (the lingering close drains it).
+    WriteAccessLine({SystemNowMs(), req.method, t_route, res.status, secs,
+                     t_bytes_in > 0 ? t_bytes_in : Transport::BodyBytes(), res.body.size(),
+                     req.remote_addr});
   }
 };
 

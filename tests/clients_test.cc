@@ -184,6 +184,40 @@ std::string Capture(const std::string& cmd) {
 
 // The CLI makes a robot token with the admin's; the simulator, the C++ client and the task
 // machine it drives then learn with it, over TLS verified against the test's own certificate.
+// A token mistake costs no report: the machine runs on its defaults, keeps every report queued
+// (a 401 is about the token, not the outcome), says so, and delivers them once the token works.
+TEST(ClientsTest, ReportsRefusedForTheirTokenWaitForAWorkingOne) {
+  TempDir dir;
+  const std::string admin = "clients-test-admin-token-0123456789abcdef";
+  std::ofstream(dir.path() / "admin.token") << admin << "\n";
+  Daemon d((dir.path() / "a3p.db").string(),
+           {"--admin-token-file", (dir.path() / "admin.token").string()});
+  client::ClientOptions co;
+  co.server = d.url();
+  co.retries = 0;
+  client::Client c(co);  // no token
+  client::TaskMachine m(&c, "r1", "door");
+  m.AddLearningState("OPEN", {{"auto", [] { return client::StepResult{"done", 4.0}; }}},
+                     {{"done", ""}});
+  for (int e = 0; e < 3; ++e) {
+    StatusOr<client::Trace> t = m.Run({});
+    ASSERT_TRUE(t.ok()) << t.status().ToString();
+    EXPECT_TRUE(t->steps[0].fallback);
+    EXPECT_TRUE(t->steps[0].queued);
+  }
+  EXPECT_EQ(m.queued(), 3u);
+  ASSERT_TRUE(m.credentials_problem().has_value());
+  EXPECT_EQ(m.credentials_problem()->code(), StatusCode::kUnauthenticated);
+  EXPECT_TRUE(m.refused().empty()) << "a report refused for its token was set aside";
+  c.set_token(admin);
+  ASSERT_TRUE(m.Flush().ok());
+  EXPECT_EQ(m.queued(), 0u);
+  EXPECT_FALSE(m.credentials_problem().has_value());
+  StatusOr<client::TableView> table = c.Table("r1", "door");
+  ASSERT_TRUE(table.ok()) << table.status().ToString();
+  EXPECT_EQ(table->outcomes, 3);
+}
+
 TEST(ClientsTest, TokensAndTlsFromTheCliAndTheSimulator) {
   TempDir dir;
   const std::string admin = "clients-test-admin-token-0123456789abcdef";

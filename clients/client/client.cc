@@ -141,7 +141,6 @@ struct Client::Impl {
         c->enable_server_certificate_verification(!(o.loopback_unverified && loopback));
         if (!o.ca_file.empty()) c->set_ca_cert_path(o.ca_file.c_str());
       }
-      if (!o.token.empty()) c->set_bearer_token_auth(o.token.c_str());
       c->set_keep_alive(true);
       c->set_tcp_nodelay(true);
       const auto secs = static_cast<time_t>(o.timeout_seconds);
@@ -150,6 +149,8 @@ struct Client::Impl {
       c->set_read_timeout(secs, usecs);
       c->set_write_timeout(secs, usecs);
     }
+    // Every call: set_token may have changed it (an empty token sends none).
+    c->set_bearer_token_auth(o.token.c_str());
     return *c;
   }
 

@@ -179,6 +179,7 @@ int Reproduce(client::Client& c, const sim::Domain& d, const Reproduction& rep) 
             pending = {s, a, draw.mode, draw.duration};
           });
       client::RunOptions o;
+      o.explore = true;  // learning: the paper's exploration
       o.greedy_q = true;
       o.uniforms = [&choice] {
         const double u1 = choice.Uniform();
@@ -326,6 +327,7 @@ int main(int argc, char** argv) {
       sim::Rng choice(s ^ 0xa3a3a3a3a3a3a3a3ULL);  // the same streams as bench/reproduce
       client::TaskMachine m = BuildMachine(&c, id, task, *domain, &sampler);
       client::RunOptions o;
+      o.explore = true;  // learning: the paper's exploration
       o.greedy_q = true;
       o.uniforms = [&choice] {
         const double u1 = choice.Uniform();

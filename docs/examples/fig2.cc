@@ -44,7 +44,8 @@ int main(int argc, char** argv) {
 
   for (int episode = 0; episode < 20; ++episode) {
     a3p::client::RunOptions run;
-    run.risk = 0.1;  // mostly risk-averse
+    run.risk = 0.1;      // mostly risk-averse
+    run.explore = true;  // learning: the exploration rule may try the other approaches
     const auto trace = sm_top.Run(run);
     if (!trace.ok()) {
       std::fprintf(stderr, "%s\n", trace.status().ToString().c_str());

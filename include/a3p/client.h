@@ -166,6 +166,9 @@ class Client {
   Client& operator=(const Client&) = delete;
 
   const ClientOptions& options() const { return options_; }
+  // A new bearer token for the calls that follow (a robot whose token was fixed; the reports its
+  // TaskMachine kept queued go with it). REQUIRES: no call in flight.
+  void set_token(std::string token) { options_.token = std::move(token); }
 
   Status Health();
   // A consistent copy of the daemon's database (admin), written to `out` (which must not exist:

@@ -42,8 +42,11 @@ struct StepResult {
 using Action = std::function<StepResult()>;
 
 struct RunOptions {
-  double risk = 0.0;      // the policy's risk level (0 risk-averse, 1 risk-neutral)
-  bool explore = true;    // apply the exploration rule (learning); false: follow the policy
+  double risk = 0.0;  // the policy's risk level (0 risk-averse, 1 risk-neutral)
+  // Learn: the exploration rule picks (GET .../explore). false (the default): act, the policy's
+  // choice at `risk` (GET .../decision); a robot that should act at r pays for no exploration
+  // it did not ask for (docs/learning.md, "Exploring").
+  bool explore = false;
   bool greedy_q = false;  // greedy on Q-learning's values instead of the policy at `risk`
   // Two uniforms per exploration decision; absent: the daemon draws them.
   std::function<std::pair<double, double>()> uniforms;
@@ -55,7 +58,7 @@ struct StepRecord {
   std::optional<std::string> approach;
   std::string outcome;
   double duration = 0.0;
-  bool fallback = false;  // the daemon was not reachable: the default approach was taken
+  bool fallback = false;  // no answer to use (daemon away, token refused): the default was taken
   bool queued = false;    // its report waits in the local queue
 };
 
@@ -83,9 +86,22 @@ class TaskMachine {
   // transition target, an outcome label with no transition); transport failures are not errors.
   StatusOr<Trace> Run(const RunOptions& options = {});
 
-  // Reports still waiting for the daemon; Flush() tries to deliver them now.
+  // Reports still waiting for the daemon; Flush() tries to deliver them now. What the daemon
+  // refuses is told apart by why: for the credentials (Unauthenticated, PermissionDenied) or
+  // its state (Unavailable, ResourceExhausted, DeadlineExceeded) everything stays queued, in
+  // order, for the next flush; for an outcome's content, that outcome alone is set aside
+  // (refused()) and the rest goes on.
   std::size_t queued() const { return queue_.size(); }
   Status Flush();
+
+  // The daemon's last refusal of the machine's token, while it lasts (it is also told once on
+  // stderr, with the fix).
+  std::optional<Status> credentials_problem() const { return credentials_; }
+  struct Refused {
+    Outcome outcome;
+    Status reason;
+  };
+  const std::vector<Refused>& refused() const { return refused_; }
 
  private:
   struct State {
@@ -98,12 +114,17 @@ class TaskMachine {
   std::string ChooseApproach(const std::string& name, const State& s, const RunOptions& o,
                              bool* fallback);
   void Deliver(Outcome o);
+  // Sends the first `n` queued outcomes; what it leaves queued, set aside or acknowledged.
+  Status SendFront(std::size_t n);
+  void CredentialsRefused(const Status& s);
 
   Client* client_;
   std::string robot_, task_;
   std::map<std::string, State> states_;
   std::string start_;
   std::deque<Outcome> queue_;
+  std::vector<Refused> refused_;
+  std::optional<Status> credentials_;
   std::uint64_t episodes_ = 0;
   std::string run_id_;
 };

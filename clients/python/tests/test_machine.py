@@ -133,3 +133,54 @@ def test_as_smach_states(daemon, monkeypatch):
         assert nav.execute(None) == "NAV_COMPLETE"
         assert report.execute(None) == "done"
     assert Client(daemon.url).table("pr2", "fig2")["outcomes"] == 10  # one learning step an episode
+
+
+def test_reports_refused_for_their_token_wait_for_a_working_one_and_are_learned(make_daemon, tmp_path, caplog):
+    d = make_daemon("--new-admin-token")
+    admin = Client(d.url, token=d.token)
+    robot_token = admin.create_token("robot:pr2")["token"]
+    for token in (None, "a3p_" + "x" * 43, admin.create_token("robot:other")["token"]):
+        c = Client(d.url, token=token, retries=0)
+        m = TaskMachine(c, "pr2", "door", str(tmp_path / "q.db"))
+        m.add(LearningState("OPEN", {"auto": lambda: StepResult("done", 4.0)}, {"done": None}))
+        with caplog.at_level("ERROR", logger="a3p"):
+            for _ in range(3):
+                step = m.run(risk=0.5).steps[0]
+                assert step.fallback and step.queued  # the robot goes on; the report waits
+        assert m.credentials_problem is not None and m.credentials_problem.status in (401, 403)
+        assert m.queue.refused() == [], "a report refused for its token was set aside"
+        assert "credentials" in caplog.text and ("token" in caplog.text)
+        m.queue.close()
+    assert len(ReportQueue(str(tmp_path / "q.db"))) == 9
+    # The token fixed: the next run sends every waiting report first, with no other action.
+    fixed = TaskMachine(Client(d.url, token=robot_token), "pr2", "door", str(tmp_path / "q.db"))
+    fixed.add(LearningState("OPEN", {"auto": lambda: StepResult("done", 4.0)}, {"done": None}))
+    assert not fixed.run(risk=0.5).steps[0].queued
+    assert len(fixed.queue) == 0 and fixed.credentials_problem is None
+    assert admin.table("pr2", "door")["outcomes"] == 10
+    assert fixed.queue.credential_refusals_total() >= 9
+
+
+def test_a_report_refused_for_its_content_is_set_aside_and_the_rest_goes_on(daemon, tmp_path):
+    q = ReportQueue(str(tmp_path / "q.db"))
+    q.put("pr2", "t", {"state": "S", "approach": "a", "duration": 3.0, "report_id": "r1"})
+    q.put("pr2", "t", {"state": "S", "approach": "a", "duration": -1.0, "report_id": "r2"})
+    q.put("pr2", "t", {"state": "S", "approach": "a", "duration": 4.0, "report_id": "r3"})
+    assert q.flush(Client(daemon.url))
+    refused = q.refused()
+    assert [o["report_id"] for _, _, o, _ in refused] == ["r2"] and "duration" in refused[0][3]
+    assert Client(daemon.url).table("pr2", "t")["outcomes"] == 2
+
+
+def test_steps_carry_when_they_happened(daemon, tmp_path):
+    m = TaskMachine(Client(daemon.url), "pr2", "door")
+    m.add(LearningState("OPEN", {"auto": lambda: StepResult("done", 4.0)}, {"done": None}))
+    before = time.time()
+    m.run(risk=0.5)
+    history = Client(daemon.url).history("pr2", "door")
+    assert history["points"], history
+    at = history["points"][-1]["at"]
+    assert at.endswith("Z")
+    import datetime
+    t = datetime.datetime.fromisoformat(at.replace("Z", "+00:00")).timestamp()
+    assert before - 1 <= t <= time.time() + 1

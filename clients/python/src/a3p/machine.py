@@ -5,7 +5,11 @@ paper's Fig. 2, StateMachineRL), like the C++ a3p::client::TaskMachine.
     machine.add(LearningState("NAV", {"auto": nav_auto, "tele": nav_tele}, {"done": "TASK"}))
     machine.add(PlainState("OPEN_DOOR", open_door, {"done": "TASK"}))
     machine.add(LearningState("TASK", {"auto": turn_knob}, {"done": None}))
-    trace = machine.run(risk=0.1)
+    trace = machine.run(risk=0.1)           # acts: the policy's choice at r = 0.1
+    trace = machine.run(risk=0.1, learn=True)  # learns: the exploration rule may try others
+
+``run`` acts at its risk level unless asked to learn: a robot that should act at r pays for no
+exploration it did not ask for (docs/learning.md, "Exploring").
 
 An approach (or a plain state's action) is a callable returning its outcome label, or a
 StepResult (label and, for simulations, the duration); the label picks the transition (None ends
@@ -14,10 +18,16 @@ reported within its episode: the daemon adds a plain state's time to the learnin
 
 When the daemon cannot be reached the machine still runs: a learning state takes its default
 approach (the first, unless ``default`` names another) and the reports wait in the queue (a
-ReportQueue; durable when given a file), resent in order with the same report ids.
+ReportQueue; durable when given a file), resent in order with the same report ids. A daemon that
+refuses the machine's token (401/403) is no reason to stop the robot either: the default is
+taken, the reports stay queued until the token works, and the refusal is logged as an error with
+the fix (logger "a3p"); ``credentials_problem`` holds it. Each step is reported with ``at``, when
+it started (UTC), so history shows when robots acted, not when a queue was flushed.
 """
 from __future__ import annotations
 
+import datetime
+import logging
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -28,6 +38,14 @@ from .queue import ReportQueue
 from .types import Outcome
 
 __all__ = ["StepResult", "LearningState", "PlainState", "TaskMachine", "Step", "Trace"]
+
+_log = logging.getLogger("a3p")
+
+
+def _rfc3339(t: float) -> str:
+    """A Unix time as RFC 3339 UTC with milliseconds, as the daemon writes times."""
+    return datetime.datetime.fromtimestamp(t, datetime.timezone.utc).isoformat(
+        timespec="milliseconds").replace("+00:00", "Z")
 
 MIN_DURATION = 1e-6  # the daemon's floor (docs/api.md): a step measured as 0 s is sent as this
 
@@ -74,7 +92,7 @@ class Step:
     approach: Optional[str]
     outcome: str
     duration: float
-    fallback: bool = False  # the daemon was away: the default approach was taken
+    fallback: bool = False  # no answer to use (daemon away, token refused): the default was taken
     queued: bool = False  # its report still waits in the queue
 
 
@@ -98,6 +116,7 @@ class TaskMachine:
         # Episode ids are unique across processes and restarts: a run id, and a counter the
         # queue keeps.
         self._run = uuid.uuid4().hex[:12]
+        self._credentials: Optional[ProblemError] = None
         # An episode the last process on this queue died in is over (see ReportQueue).
         self.queue.abandon_open_episode()
 
@@ -131,9 +150,24 @@ class TaskMachine:
         except ProblemError as e:
             if e.status == 404 or e.status == 409:
                 return state.default or names[0], False  # nothing learned yet
+            if e.status in (401, 403):
+                self._credentials_refused(e)
             return state.default or names[0], True
         except A3PError:
             return state.default or names[0], True
+
+    @property
+    def credentials_problem(self) -> Optional[ProblemError]:
+        """The daemon's last refusal of this machine's token (its questions or its queued
+        reports), None once they get through again."""
+        return self._credentials or self.queue.credentials_problem()
+
+    def _credentials_refused(self, e: ProblemError) -> None:
+        if self._credentials is None:  # once until it works again: loud, not once per step
+            _log.error("a3pd refused this robot's token (%s): the machine takes its default "
+                       "approaches and queues its reports until the token works; fix it with "
+                       "A3P_TOKEN or Client(token=...): a robot:%s or admin token", e, self.robot)
+        self._credentials = e
 
     def new_episode(self) -> str:
         """Sends what an earlier run (or process) left, then names a new episode."""
@@ -141,7 +175,7 @@ class TaskMachine:
         return f"ep-{self._run}-{self.queue.counter('episodes')}"
 
     def step(self, state: Union[LearningState, PlainState], episode: str, index: int, risk: float,
-             explore: bool = True, greedy_q: bool = False,
+             explore: bool = False, greedy_q: bool = False,
              uniforms: Optional[Callable[[], Tuple[float, float]]] = None,
              last: bool = False) -> Tuple[Step, Optional[str]]:
         """Runs step ``index`` of ``episode`` in ``state``: chooses the approach (a learning
@@ -151,9 +185,12 @@ class TaskMachine:
         fallback = False
         if isinstance(state, LearningState):
             approach, fallback = self.choose(state, risk, explore, greedy_q, uniforms)
+            if not fallback:
+                self._credentials = None
             action = state.approaches.get(approach) or state.approaches[state.default or ""]
         else:
             action = state.action
+        started = time.time()
         t0 = time.monotonic()
         result = action()
         elapsed = time.monotonic() - t0
@@ -164,7 +201,8 @@ class TaskMachine:
             raise ValueError(f"state {state.name} has no transition for outcome {result.outcome!r}")
         target = state.transitions[result.outcome]
         outcome: Outcome = {"state": state.name, "duration": max(duration, MIN_DURATION),
-                            "episode": episode, "report_id": f"{episode}-{index}"}
+                            "episode": episode, "report_id": f"{episode}-{index}",
+                            "at": _rfc3339(started)}
         if approach is not None:
             outcome["approach"] = approach
         if target is None or last:
@@ -174,15 +212,20 @@ class TaskMachine:
         return Step(state.name, approach, result.outcome, duration, fallback, not delivered), \
             (None if last else target)
 
-    def run(self, risk: float = 0.0, explore: bool = True, greedy_q: bool = False,
-            uniforms: Optional[Callable[[], Tuple[float, float]]] = None, max_steps: int = 1000) -> Trace:
-        """Runs one episode from the start state and reports each step."""
+    def run(self, risk: float = 0.0, learn: bool = False, greedy_q: bool = False,
+            uniforms: Optional[Callable[[], Tuple[float, float]]] = None, max_steps: int = 1000,
+            explore: Optional[bool] = None) -> Trace:
+        """Runs one episode from the start state and reports each step. It acts at ``risk``
+        (the policy's choice, ``GET .../decision``) unless ``learn`` (or its older name
+        ``explore``): then the exploration rule picks (``GET .../explore``)."""
+        if explore is not None:
+            learn = explore
         self.check()
         trace = Trace(episode=self.new_episode())
         name: Optional[str] = self.start
         for index in range(max_steps):
             assert name is not None
-            step, name = self.step(self.states[name], trace.episode, index, risk, explore, greedy_q,
+            step, name = self.step(self.states[name], trace.episode, index, risk, learn, greedy_q,
                                    uniforms, last=index + 1 == max_steps)
             trace.steps.append(step)
             trace.total += step.duration

@@ -3,17 +3,27 @@
 Every outcome is written to the queue, and committed, before it is sent; it leaves the queue once
 the daemon acknowledged it. A process that restarts on the same file sends what is left first,
 in order and with the same report ids, so the daemon counts each outcome exactly once whether its
-earlier send got through or not. Outcomes the daemon refuses (4xx: it never will take them) move
-to the ``refused`` table, with the reason, rather than block the queue for ever.
+earlier send got through or not.
+
+What the daemon refuses is told apart by why:
+  - for the outcome's content (400, 409, 413: it never will take this one): the outcome moves to
+    the ``refused`` table, with the reason, rather than block the queue for ever (``refused()``);
+  - for the credentials (401: no or unknown token; 403: the token's role may not write this
+    robot): the outcome is fine, the token is not. Everything stays queued, in order, and is
+    resent by the first flush after the token is fixed; each such refusal is logged as an error
+    with the fix (logger "a3p"), counted (``credential_refusals_total()``) and kept
+    (``credentials_problem()``);
+  - for the daemon's state (408, 429, 5xx) or no answer: everything stays queued for later.
 
 Thread safety: one ReportQueue per thread (sqlite3 connections are not shared).
 """
 from __future__ import annotations
 
 import json
+import logging
 import sqlite3
 import time
-from typing import Any, Dict, List, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 # A row of the pending table: (seq, robot, task, outcome JSON).
 Row = Tuple[Any, ...]
@@ -22,6 +32,13 @@ from .client import Client, ProblemError, Unreachable
 from .types import Outcome
 
 __all__ = ["ReportQueue"]
+
+_log = logging.getLogger("a3p")
+
+# Refusals that are about the request's credentials, not its content: the outcomes stay queued.
+_CREDENTIALS = (401, 403)
+# Refusals that say "not now" (a deadline, a connection cap): the outcomes stay queued.
+_TRANSIENT = (408, 429)
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS pending(
@@ -44,6 +61,7 @@ class ReportQueue:
         self._db.execute("PRAGMA journal_mode=WAL")
         self._db.execute("PRAGMA synchronous=FULL")  # a queued report survives power loss too
         self._db.executescript(_SCHEMA)
+        self._credentials: Optional[ProblemError] = None
 
     def close(self) -> None:
         self._db.close()
@@ -107,8 +125,17 @@ class ReportQueue:
             self._db.execute("BEGIN")
             return self._bump(key)
 
+    def credentials_problem(self) -> Optional[ProblemError]:
+        """The last refusal for credentials (401/403) since the queue last delivered; None once
+        the token works again."""
+        return self._credentials
+
+    def credential_refusals_total(self) -> int:
+        """Flushes stopped by a refusal of the credentials (the outcomes stayed queued)."""
+        return self._get("credential_refusals")
+
     def refused(self) -> List[Tuple[str, str, Outcome, str]]:
-        """(robot, task, outcome, reason) of every outcome the daemon refused."""
+        """(robot, task, outcome, reason) of every outcome the daemon refused for its content."""
         rows = self._db.execute("SELECT robot, task, outcome, reason FROM refused ORDER BY seq")
         return [(r, t, json.loads(o), why) for r, t, o, why in rows]
 
@@ -130,7 +157,10 @@ class ReportQueue:
             except Unreachable:
                 return False
             except ProblemError as e:
-                if e.status >= 500:
+                if e.status in _CREDENTIALS:
+                    self._credentials_refused(robot, e)
+                    return False
+                if e.status >= 500 or e.status in _TRANSIENT:
                     return False  # the daemon's trouble: try again later
                 if len(run) > 1:
                     # Find the outcome it refuses: one at a time from here.
@@ -139,6 +169,7 @@ class ReportQueue:
                     continue
                 self._refuse(run[0], e)
                 continue
+            self._credentials = None
             self._forget([r[0] for r in run])
 
     def _send_one_by_one(self, client: Client, run: List[Row]) -> bool:
@@ -148,12 +179,32 @@ class ReportQueue:
             except Unreachable:
                 return False
             except ProblemError as e:
-                if e.status >= 500:
+                if e.status in _CREDENTIALS:
+                    self._credentials_refused(row[1], e)
+                    return False
+                if e.status >= 500 or e.status in _TRANSIENT:
                     return False
                 self._refuse(row, e)
                 continue
+            self._credentials = None
             self._forget([row[0]])
         return True
+
+    def _credentials_refused(self, robot: str, e: ProblemError) -> None:
+        first = self._credentials is None
+        self._credentials = e
+        with self._db:
+            self._db.execute("BEGIN")
+            n = self._bump("credential_refusals")
+        if first or n % 100 == 0:  # loud, but not once per step of a robot that runs on
+            fix = ("no token, or one the daemon does not know: give the robot a token "
+                   "(A3P_TOKEN, or Client(token=...); docs/ops.md, \"Securing a3pd\")"
+                   if e.status == 401 else
+                   f"the token's role may not write robot {robot}: it needs a robot:{robot} "
+                   "(or admin) token")
+            _log.error("a3pd refused the queued reports for their credentials (%s): %s. "
+                       "The %d outcomes stay queued and are sent once the token works "
+                       "(refusal %d)", e, fix, len(self), n)
 
     def _refuse(self, row: Row, e: ProblemError) -> None:
         with self._db:

@@ -36,10 +36,11 @@ class Episode:
 
     def __init__(self, client: Client, robot: str, task: str,
                  queue: Union[ReportQueue, str, None] = None, risk: float = 0.0,
-                 explore: bool = True) -> None:
+                 learn: bool = False) -> None:
+        """``learn``: explore (the exploration rule picks); else act at ``risk``."""
         self._machine = TaskMachine(client, robot, task, queue)
         self.risk = risk
-        self.explore = explore
+        self.explore = learn
         self.id: Optional[str] = None
         self._index = 0
 

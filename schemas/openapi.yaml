@@ -236,16 +236,29 @@ paths:
       description: >-
         A streamed CSV or NDJSON body (chunked or not) of logged durations, any robots and tasks.
         `strict` (default): one bad row and nothing is imported (400 listing every bad row);
-        `skip`: bad rows are listed in the answer and the others imported. Rows are committed
-        once, at the end; a row whose report_id was seen is a duplicate, not an error. A robot
-        token imports only its own robot's rows.
+        `skip`: bad rows are listed in the answer and the others imported, but an episode with a
+        bad row is left out whole (its steps would be joined into transitions no robot made).
+        The rows of an episode must be contiguous (and in `seq` order when given). Rows are
+        committed once, at the end; a row already known (its report_id, or without one its key
+        from `source`) is a duplicate, not an error. A robot token imports only its own robot's
+        rows.
       operationId: postV1Import
       parameters:
         - name: mode
           in: query
           required: false
-          description: strict (all or nothing) or skip (bad rows left out and listed)
+          description: strict (all or nothing) or skip (bad rows left out and listed; an episode with a bad row is left out whole)
           schema: {enum: [strict, skip], default: strict}
+        - name: source
+          in: query
+          required: false
+          description: the log's origin (a3p import sends the file's path); rows without a report id are keyed by it, their content and their order among identical rows, so importing the same log again counts every row once
+          schema: {type: string, minLength: 1, maxLength: 1024}
+        - name: columns
+          in: query
+          required: false
+          description: 'CSV: the header''s names for fields, FIELD=COLUMN,... (robot=robot_id,duration=secs)'
+          schema: {type: string}
       requestBody:
         required: true
         description: CSV with a header line, or NDJSON (one import row per line)
@@ -253,7 +266,7 @@ paths:
           text/csv:
             schema:
               type: string
-              description: 'UTF-8 (a BOM is allowed); the header names the columns: robot,task,state,approach,duration and optionally episode,seq,report_id,at, in any order'
+              description: 'UTF-8 (a BOM is allowed); the header names the columns, in any order: robot,task,state,approach,duration and optionally episode,seq,report_id,at,next_state,end (other names for them: docs/api.md); other columns are ignored and listed in the answer'
             example: "robot,task,state,approach,duration\npr2,corridor,START,tuck,20.1\npr2,corridor,START,keep,2.3\n"
           application/x-ndjson:
             schema:

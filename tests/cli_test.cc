@@ -102,7 +102,7 @@ TEST_F(CliTest, ImportsListEveryErrorFindTheirFormatAndReadStdin) {
   // Skip: the good row in, the six listed, and an exit code that says rows were left out.
   r = Sh(cli + " import --mode skip " + bad_csv, dir);
   EXPECT_EQ(r.code, 7) << r.out << r.err;
-  EXPECT_NE(r.out.find("7 rows read, 1 accepted, 0 duplicates, 6 rejected"), std::string::npos)
+  EXPECT_NE(r.out.find("7 rows read: 1 step stored, 0 already known, 6 rejected"), std::string::npos)
       << r.out;
   for (int line = 2; line <= 7; ++line) {
     EXPECT_NE(r.out.find("line " + std::to_string(line) + " duration"), std::string::npos) << r.out;
@@ -121,7 +121,7 @@ TEST_F(CliTest, ImportsListEveryErrorFindTheirFormatAndReadStdin) {
   for (const auto& [file, flags] : cases) {
     r = Sh(cli + " import" + flags + " " + file, dir);
     EXPECT_EQ(r.code, 0) << file << ": " << r.out << r.err;
-    EXPECT_NE(r.out.find("1 accepted"), std::string::npos) << file << ": " << r.out;
+    EXPECT_NE(r.out.find("1 step stored"), std::string::npos) << file << ": " << r.out;
   }
   r = Sh(cli + " --json table --robot r --task u", dir);
   EXPECT_EQ(nlohmann::json::parse(r.out)["outcomes"], 5);

@@ -197,7 +197,11 @@ TEST(ClientsTest, ReportsRefusedForTheirTokenWaitForAWorkingOne) {
   co.retries = 0;
   client::Client c(co);  // no token
   client::TaskMachine m(&c, "r1", "door");
-  m.AddLearningState("OPEN", {{"auto", [] { return client::StepResult{"done", 4.0}; }}},
+  m.AddLearningState("OPEN",
+                     {{"auto",
+                       [] {
+                         return client::StepResult{"done", 4.0};
+                       }}},
                      {{"done", ""}});
   for (int e = 0; e < 3; ++e) {
     StatusOr<client::Trace> t = m.Run({});

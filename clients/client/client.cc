@@ -280,7 +280,7 @@ StatusOr<std::string> Client::GetJson(const std::string& path) {
 }
 
 StatusOr<ImportAnswer> Client::Import(
-    const std::string& path, const std::string& content_type, const std::string& mode,
+    const std::string& path, const std::string& content_type, const ImportOptions& options,
     const std::function<void(std::uint64_t, std::uint64_t)>& progress) {
   auto in = std::make_shared<std::ifstream>(path, std::ios::binary);
   if (!*in) return NotFoundError("cannot open " + path);
@@ -292,16 +292,18 @@ StatusOr<ImportAnswer> Client::Import(
                     return static_cast<std::size_t>(in->gcount());
                   },
                   size};
-  return Import(std::move(body), content_type, mode, progress);
+  return Import(std::move(body), content_type, options, progress);
 }
 
 StatusOr<ImportAnswer> Client::Import(
-    BodySource body, const std::string& content_type, const std::string& mode,
+    BodySource body, const std::string& content_type, const ImportOptions& options,
     const std::function<void(std::uint64_t, std::uint64_t)>& progress) {
   httplib::Client& c = impl_->Http(options_);
   c.set_read_timeout(3600, 0);
   c.set_write_timeout(3600, 0);
-  const std::string path = "/v1/import?mode=" + UrlEncode(mode);
+  std::string path = "/v1/import?mode=" + UrlEncode(options.mode);
+  if (!options.source.empty()) path += "&source=" + UrlEncode(options.source);
+  if (!options.columns.empty()) path += "&columns=" + UrlEncode(options.columns);
   const std::uint64_t total = body.size.value_or(0);
   std::uint64_t sent = 0;
   std::vector<char> buf(1 << 16);
@@ -335,6 +337,11 @@ StatusOr<ImportAnswer> Client::Import(
   a.accepted = j.value("accepted", 0);
   a.duplicates = j.value("duplicates", 0);
   a.rejected_count = j.value("rejected_count", 0);
+  a.episodes_refused = j.value("episodes_refused", 0);
+  a.episode_rows_refused = j.value("episode_rows_refused", 0);
+  a.unkeyed = j.value("unkeyed", 0);
+  for (const json& col : j.value("ignored_columns", json::array()))
+    a.ignored_columns.push_back(col.get<std::string>());
   for (const json& x : j.value("rejected", json::array())) {
     a.rejected.push_back({x.value("line", 0), x.value("field", ""), x.value("reason", "")});
   }

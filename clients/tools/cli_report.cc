@@ -2,6 +2,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "clients/tools/cli_command.h"
@@ -37,8 +38,14 @@ int Report(Context& ctx, const ReportArgs& a) {
   });
 }
 
+// "1 step", "2 steps".
+std::string Count(std::int64_t n, const char* noun) {
+  return std::to_string(n) + " " + noun + (n == 1 ? "" : "s");
+}
+
 struct ImportArgs {
-  std::string file, mode = "strict", format = "auto";
+  std::string file, format = "auto";
+  client::ImportOptions options;
 };
 
 // Streams the file with a progress bar on a terminal, then lists what the daemon refused.
@@ -58,14 +65,39 @@ int Import(Context& ctx, const ImportArgs& a) {
                  static_cast<int>(100 * sent / total), static_cast<double>(sent) / 1e6,
                  static_cast<double>(total) / 1e6);
   };
+  client::ImportOptions options = a.options;
+  if (options.source.empty() && a.file != "-") {
+    // A re-import of this file (fixed lines and all) counts each row once.
+    std::error_code ec;
+    const std::filesystem::path abs = std::filesystem::absolute(a.file, ec);
+    options.source = ec ? a.file : abs.lexically_normal().string();
+  }
   StatusOr<client::ImportAnswer> r =
-      ctx.client.Import(std::move(in->body), in->content_type, a.mode, progress);
+      ctx.client.Import(std::move(in->body), in->content_type, options, progress);
   if (tty) std::fputc('\n', stderr);
   if (!r.ok()) return ctx.out.Fail(r.status());
   ctx.out.Answer(r->json, [&] {
-    std::printf("%lld rows read, %lld accepted, %lld duplicates, %lld rejected\n",
-                static_cast<long long>(r->rows), static_cast<long long>(r->accepted),
+    std::printf("%s read: %s stored, %lld already known, %lld rejected\n",
+                Count(r->rows, "row").c_str(), Count(r->accepted, "step").c_str(),
                 static_cast<long long>(r->duplicates), static_cast<long long>(r->rejected_count));
+    if (r->episodes_refused > 0) {
+      std::printf(
+          "  %lld episodes left out whole for a rejected row (%lld more rows): their steps "
+          "would have been joined into transitions no robot made\n",
+          static_cast<long long>(r->episodes_refused),
+          static_cast<long long>(r->episode_rows_refused));
+    }
+    if (!r->ignored_columns.empty()) {
+      std::string names;
+      for (const std::string& c : r->ignored_columns) names += (names.empty() ? "" : ", ") + c;
+      std::printf("  columns ignored: %s\n", names.c_str());
+    }
+    if (r->unkeyed > 0) {
+      std::printf(
+          "  %s without a report id and no --source: importing them again counts them "
+          "again\n",
+          Count(r->unkeyed, "step").c_str());
+    }
     for (const auto& x : r->rejected) {
       std::printf("  line %lld%s%s: %s\n", static_cast<long long>(x.line),
                   x.field.empty() ? "" : " ", x.field.c_str(), x.reason.c_str());
@@ -87,9 +119,9 @@ void AddReportCommands(Commands& c) {
                            [imp](Context& ctx) { return Import(ctx, *imp); });
   import->add_option("FILE", imp->file, "the file; - for stdin")->required();
   import
-      ->add_option("--mode", imp->mode,
+      ->add_option("--mode", imp->options.mode,
                    "strict: one bad row and nothing is imported; skip: bad rows are left out "
-                   "and listed (exit 7)")
+                   "and listed, an episode with one left out whole (exit 7)")
       ->check(CLI::IsMember({"strict", "skip"}))
       ->capture_default_str();
   import
@@ -97,6 +129,11 @@ void AddReportCommands(Commands& c) {
                    "auto: by the extension (.csv; .ndjson .jsonl .json), else by the content")
       ->check(CLI::IsMember({"auto", "csv", "ndjson"}))
       ->capture_default_str();
+  import->add_option("--source", imp->options.source,
+                     "the log's origin, which rows without a report id are keyed by (default: "
+                     "the file's absolute path): importing it again counts each row once");
+  import->add_option("--columns", imp->options.columns,
+                     "CSV: the header's names for fields, e.g. robot=robot_id,duration=secs");
 
   auto rep = std::make_shared<ReportArgs>();
   CLI::App* report = c.Add(nullptr, "report", "report one outcome: the time an approach took",

@@ -141,8 +141,19 @@ struct ExploreAnswer {
   bool explored = false;
 };
 
+// How an import is read (docs/api.md, "Import").
+struct ImportOptions {
+  std::string mode = "strict";  // strict: one bad row and nothing is stored; skip: left out
+  // The log's origin: rows without a report id are keyed by it (a re-import counts each once);
+  // empty: no keys.
+  std::string source;
+  std::string columns;  // CSV: the header's names for fields, "robot=robot_id,duration=secs"
+};
+
 struct ImportAnswer {
   std::int64_t rows = 0, accepted = 0, duplicates = 0, rejected_count = 0;
+  std::int64_t episodes_refused = 0, episode_rows_refused = 0, unkeyed = 0;
+  std::vector<std::string> ignored_columns;
   struct Rejected {
     std::int64_t line = 0;
     std::string field, reason;
@@ -207,11 +218,11 @@ class Client {
   // Streams a CSV or NDJSON file to POST /v1/import; `progress(bytes_sent, total)`.
   // `progress(sent, total)`: total is 0 when the size is unknown.
   StatusOr<ImportAnswer> Import(
-      BodySource body, const std::string& content_type, const std::string& mode,
+      BodySource body, const std::string& content_type, const ImportOptions& options,
       const std::function<void(std::uint64_t, std::uint64_t)>& progress = {});
   // The file at `path`; NotFound when it cannot be opened.
   StatusOr<ImportAnswer> Import(
-      const std::string& path, const std::string& content_type, const std::string& mode,
+      const std::string& path, const std::string& content_type, const ImportOptions& options,
       const std::function<void(std::uint64_t, std::uint64_t)>& progress = {});
   // Any request; the body of a 2xx answer as received (the CLI's commands).
   StatusOr<std::string> Send(const std::string& method, const std::string& path,

@@ -21,7 +21,7 @@ void Handlers::GetHistory(Request& q, Reply& r) {
   page.limit = static_cast<std::size_t>(p.Int("limit", 1, 10000).value_or(1000));
   if (const std::string* since = p.Raw("since")) {
     page.since_ms = TimestampMs(*since);
-    if (!page.since_ms) p.Error("since", "must be an RFC 3339 date-time");
+    if (!page.since_ms) p.Error("since", kTimestampRule);
   }
   if (const std::string* c = p.Raw("cursor")) {
     const std::optional<double> v = ParseNumber(*c);

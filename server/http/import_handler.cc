@@ -49,12 +49,13 @@ class LineSplitter {
 class Importer {
  public:
   Importer(Service* service, const Limits& limits, bool csv, bool strict,
-           std::optional<std::string> robot_scope)
+           std::optional<std::string> robot_scope, std::string source, CsvLayout::Mapping columns)
       : limits_(limits),
         csv_(csv),
         strict_(strict),
         robot_scope_(std::move(robot_scope)),
-        session_(service->BeginImport()) {}
+        columns_(std::move(columns)),
+        session_(service->BeginImport(std::move(source))) {}
 
   // One line of the body; false stops the stream.
   bool Line(std::string_view l) {
@@ -65,22 +66,28 @@ class Importer {
     if (l.empty()) return true;
     if (csv_ && !layout_) {
       CsvLayout parsed;
-      if (auto why = CsvLayout::Parse(l, &parsed)) {
-        fatal_ = BadRequest("line 1: " + *why, {{"/line/1", *why}});
+      if (auto why = CsvLayout::Parse(l, columns_, &parsed)) {
+        const std::string at = "/line/" + std::to_string(line_no_);
+        fatal_ = BadRequest("line " + std::to_string(line_no_) + ": " + *why, {{at, *why}});
         return false;
       }
       layout_ = parsed;
+      answer_.ignored_columns = layout_->ignored();
       return true;
     }
     ++answer_.rows;
     ImportRow row;
+    row.line = line_no_;
+    bool identified = false;
+    std::string field, reason;
     if (csv_) {
-      std::string field, reason;
-      if (!layout_->Row(l, &row, &field, &reason))
-        return Reject(std::move(field), std::move(reason));
-    } else if (auto e = wire::ParseImportLine(l, limits_, &row)) {
-      return Reject(e->pointer, e->message);
+      if (!layout_->Row(l, &row, &field, &reason, &identified)) {
+        return RejectRow(row, identified, std::move(field), std::move(reason));
+      }
+    } else if (auto e = wire::ParseImportLine(l, limits_, &row, &identified)) {
+      return RejectRow(row, identified, e->pointer, e->message);
     }
+    row.line = line_no_;
     if (robot_scope_ && row.robot != *robot_scope_) {
       fatal_ = MakeProblem(http_errors::kForbidden,
                            "line " + std::to_string(line_no_) + ": a robot:" + *robot_scope_ +
@@ -89,8 +96,13 @@ class Importer {
       return false;
     }
     if (strict_ && answer_.rejected_count > 0) return true;  // nothing will be stored
-    store_error_ = session_->Add(row);
-    return store_error_.ok();
+    StatusOr<std::optional<ImportChecks::Refusal>> added = session_->Add(std::move(row));
+    if (!added.ok()) {
+      store_error_ = added.status();
+      return false;
+    }
+    if (*added) return Reject((*added)->field, (*added)->reason);
+    return true;
   }
   void LineTooLong() {
     fatal_ = BadRequest("line " + std::to_string(line_no_ + 1) + " is longer than " +
@@ -114,6 +126,15 @@ class Importer {
   wire::ImportAnswer& answer() { return answer_; }
 
  private:
+  // A row the parser refused: its episode is refused with it when the row says whose it is.
+  bool RejectRow(const ImportRow& row, bool identified, std::string field, std::string reason) {
+    if (identified) {
+      session_->Rejected(row);
+    } else {
+      session_->Unreadable();
+    }
+    return Reject(std::move(field), std::move(reason));
+  }
   bool Reject(std::string field, std::string reason) {
     ++answer_.rejected_count;
     if (answer_.rejected.size() < limits_.max_listed_rejections)
@@ -136,6 +157,7 @@ class Importer {
   const Limits& limits_;
   const bool csv_, strict_;
   const std::optional<std::string> robot_scope_;
+  const CsvLayout::Mapping columns_;
   std::unique_ptr<ImportSession> session_;
   std::optional<CsvLayout> layout_;
   std::optional<Problem> fatal_;
@@ -150,6 +172,19 @@ void Handlers::Import(Request& q, Reply& r) {
   r.close = true;  // until the body has been read to its end
   QueryParams p(*q.query);
   const auto mode = p.Enum("mode", {"strict", "skip"}, "strict");
+  // What rows without a report id are keyed by: a re-import of the same source counts each once.
+  std::string source;
+  if (const std::string* s = p.Raw("source")) {
+    if (s->empty() || s->size() > 1024) {
+      p.Error("source", "must be 1-1024 characters (a path or a name of the log)");
+    } else {
+      source = *s;
+    }
+  }
+  CsvLayout::Mapping columns;
+  if (const std::string* c = p.Raw("columns")) {
+    if (auto why = CsvLayout::ParseMapping(*c, &columns)) p.Error("columns", *why);
+  }
   if (auto problem = p.Problems()) return r.Problem(*problem);
   const bool csv = q.media_type == "text/csv";
   if (!csv && q.media_type != "application/x-ndjson") {
@@ -158,7 +193,8 @@ void Handlers::Import(Request& q, Reply& r) {
         {{"/headers/content-type", "must be text/csv or application/x-ndjson"}}));
   }
   if (!q.read_body) return r.Problem(BadRequest("an import needs a body"));
-  Importer importer(service_, limits_, csv, *mode == "strict", q.robot_scope);
+  Importer importer(service_, limits_, csv, *mode == "strict", q.robot_scope, std::move(source),
+                    std::move(columns));
   importer.answer().mode = *mode;
   LineSplitter lines(limits_.max_import_line);
   bool too_long = false;

@@ -62,7 +62,7 @@ RouteTable::RouteTable() {
        .pattern = "/v1/import",
        .handler = &H::Import,
        .access = kImport,
-       .params = {"mode"},
+       .params = {"mode", "source", "columns"},
        .body = BodyKind::kStream,
        .request_schema = "import-row",
        .response_schema = "import-result"},

@@ -4,9 +4,14 @@
 
 namespace a3p::server {
 
-ImportSession::ImportSession(Ledger* ledger) : ledger_(ledger) {}
+ImportSession::ImportSession(Ledger* ledger, std::string source)
+    : ledger_(ledger), checks_(ledger, std::move(source)) {}
 
-Status ImportSession::Add(const ImportRow& row) { return spool_.Append(row); }
+StatusOr<std::optional<ImportChecks::Refusal>> ImportSession::Add(ImportRow row) {
+  if (std::optional<ImportChecks::Refusal> r = checks_.Check(row)) return r;
+  RETURN_IF_ERROR(spool_.Append(row));
+  return std::optional<ImportChecks::Refusal>();
+}
 
 StatusOr<ImportSession::Task*> ImportSession::TaskOf(const std::string& robot,
                                                      const std::string& task) {
@@ -47,6 +52,10 @@ bool ImportSession::Seen(const Task& task, const storage::LogRow& row) const {
 }
 
 Status ImportSession::Append(ImportRow in) {
+  if (checks_.EpisodeRefused(in)) {
+    ++result_.episode_rows_refused;
+    return OkStatus();
+  }
   ASSIGN_OR_RETURN(Task* const task, TaskOf(in.robot, in.task));
   // One clock read per 1024 rows: a row's received_ms is the import's, not the row's own time.
   if (result_.accepted % 1024 == 0) now_ms_ = ledger_->Now();
@@ -55,6 +64,7 @@ Status ImportSession::Append(ImportRow in) {
     ++result_.duplicates;
     return OkStatus();
   }
+  if (!r.report_id) ++result_.unkeyed;
   if (task->held) {
     if (task->held->episode != r.episode) task->held->end = true;  // the next row left the episode
     RETURN_IF_ERROR(Insert(*task, *task->held));
@@ -121,6 +131,7 @@ StatusOr<ImportResult> ImportSession::Finish() {
   SwapIn();
   l.StoreEvents(events_);
   result_.tasks = static_cast<std::int64_t>(tasks_.size());
+  result_.episodes_refused = checks_.episodes_refused();
   return result_;
 }
 

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "a3p/status.h"
+#include "server/service/import_checks.h"
 #include "server/service/import_spool.h"
 #include "server/service/ledger.h"
 #include "server/service/task_state.h"
@@ -30,11 +31,18 @@ namespace a3p::server {
 
 class ImportSession {
  public:
-  explicit ImportSession(Ledger* ledger);
+  // `source`: what rows without a report id are keyed by (server/service/import_checks.h).
+  ImportSession(Ledger* ledger, std::string source);
   ImportSession(const ImportSession&) = delete;
   ImportSession& operator=(const ImportSession&) = delete;
   ~ImportSession() = default;  // an unfinished session leaves nothing behind
-  Status Add(const ImportRow& row);
+  // Checks one parsed row against the rows before it (server/service/import_checks.h) and stages
+  // it; a refusal says why it is left out (the caller lists it).
+  StatusOr<std::optional<ImportChecks::Refusal>> Add(ImportRow row);
+  // A row the caller refused whose robot, task and episode were read (ImportChecks::Rejected);
+  // a line it could not read at all (ImportChecks::Unreadable).
+  void Rejected(const ImportRow& row) { checks_.Rejected(row); }
+  void Unreadable() { checks_.Unreadable(); }
   StatusOr<ImportResult> Finish();
 
  private:
@@ -54,6 +62,7 @@ class ImportSession {
   void SwapIn();
 
   Ledger* ledger_;
+  ImportChecks checks_;
   ImportSpool spool_;
   std::vector<storage::EventRecord> events_;  // caused by the staged rows
   std::map<std::pair<std::string, std::string>, Task> tasks_;

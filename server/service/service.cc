@@ -304,8 +304,8 @@ std::pair<double, double> Service::Uniforms() {
 // ---------------------------------------------------------------------------------------------
 // Import
 
-std::unique_ptr<ImportSession> Service::BeginImport() {
-  return std::make_unique<ImportSession>(&ledger_);
+std::unique_ptr<ImportSession> Service::BeginImport(std::string source) {
+  return std::make_unique<ImportSession>(&ledger_, std::move(source));
 }
 
 }  // namespace a3p::server

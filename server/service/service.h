@@ -73,7 +73,8 @@ class Service {
                        const std::function<void(const TaskState&)>& then = {});
   Status DeleteTask(const std::string& robot, const std::string& task);
 
-  std::unique_ptr<ImportSession> BeginImport();
+  // `source`: what the import's rows without a report id are keyed by (empty: no keys).
+  std::unique_ptr<ImportSession> BeginImport(std::string source = {});
 
   // Replays every task's whole log into fresh tables and rewrites the derived data.
   Status Rebuild();

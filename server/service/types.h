@@ -21,6 +21,8 @@ struct StepIn {
   std::optional<std::string> next_state;
   std::optional<std::string> at;
   bool end = false;
+  // An import's ordering of the steps of an episode (checked, not stored: docs/api.md, "Import").
+  std::optional<std::int64_t> seq;
 };
 
 struct StateDefinition {
@@ -50,6 +52,8 @@ struct ImportRow {
   std::string robot;
   std::string task;
   StepIn step;
+  std::int64_t line = 0;        // in the body, from 1
+  bool blank_approach = false;  // a CSV row whose approach field is empty (server/wire/csv.h)
 };
 
 struct IngestResult {
@@ -59,9 +63,12 @@ struct IngestResult {
 };
 
 struct ImportResult {
-  std::int64_t accepted = 0;
-  std::int64_t duplicates = 0;
+  std::int64_t accepted = 0;    // steps stored
+  std::int64_t duplicates = 0;  // steps already known (their report id, or their row's key)
   std::int64_t tasks = 0;
+  std::int64_t episodes_refused = 0;      // episodes left out whole for a refused row
+  std::int64_t episode_rows_refused = 0;  // their rows that were fine in themselves
+  std::int64_t unkeyed = 0;  // steps stored without a report id: an import again counts them again
 };
 
 struct TaskSummary {

@@ -41,10 +41,10 @@ bool ValidReportId(std::string_view s) {
 }
 
 bool ValidTimestamp(std::string_view s) {
-  // YYYY-MM-DDTHH:MM:SS[.frac](Z|+HH:MM|-HH:MM)
-  if (!Digits(s, 0, 4) || s.size() < 20 || s[4] != '-' || !Digits(s, 5, 2) || s[7] != '-' ||
-      !Digits(s, 8, 2) || (s[10] != 'T' && s[10] != 't') || !Digits(s, 11, 2) || s[13] != ':' ||
-      !Digits(s, 14, 2) || s[16] != ':' || !Digits(s, 17, 2)) {
+  // YYYY-MM-DD(T|t| )HH:MM:SS[.frac][Z|+HH:MM|-HH:MM]; no offset: UTC.
+  if (s.size() < 19 || !Digits(s, 0, 4) || s[4] != '-' || !Digits(s, 5, 2) || s[7] != '-' ||
+      !Digits(s, 8, 2) || (s[10] != 'T' && s[10] != 't' && s[10] != ' ') || !Digits(s, 11, 2) ||
+      s[13] != ':' || !Digits(s, 14, 2) || s[16] != ':' || !Digits(s, 17, 2)) {
     return false;
   }
   const int month = Num(s, 5, 2), day = Num(s, 8, 2), hour = Num(s, 11, 2), minute = Num(s, 14, 2),
@@ -63,7 +63,8 @@ bool ValidTimestamp(std::string_view s) {
     while (i < s.size() && s[i] >= '0' && s[i] <= '9') ++i;
     if (i == start || i - start > 9) return false;
   }
-  if (i < s.size() && (s[i] == 'Z' || s[i] == 'z')) return i + 1 == s.size();
+  if (i == s.size()) return true;  // no offset: UTC (docs/api.md, "Outcomes")
+  if (s[i] == 'Z' || s[i] == 'z') return i + 1 == s.size();
   if (i < s.size() && (s[i] == '+' || s[i] == '-')) {
     return i + 6 == s.size() && Digits(s, i + 1, 2) && s[i + 3] == ':' && Digits(s, i + 4, 2) &&
            Num(s, i + 1, 2) <= 23 && Num(s, i + 4, 2) <= 59;
@@ -83,7 +84,7 @@ std::optional<std::int64_t> TimestampMs(std::string_view s) {
   std::int64_t ms = ((days * 24 + Num(s, 11, 2)) * 60 + Num(s, 14, 2)) * 60'000 +
                     std::int64_t{Num(s, 17, 2)} * 1000;
   std::size_t i = 19;
-  if (s[i] == '.') {
+  if (i < s.size() && s[i] == '.') {
     std::int64_t frac = 0, digits = 0;
     for (++i; i < s.size() && s[i] >= '0' && s[i] <= '9'; ++i) {
       if (digits++ < 3) frac = frac * 10 + (s[i] - '0');
@@ -91,7 +92,7 @@ std::optional<std::int64_t> TimestampMs(std::string_view s) {
     for (; digits < 3; ++digits) frac *= 10;
     ms += frac;
   }
-  if (s[i] == '+' || s[i] == '-') {
+  if (i < s.size() && (s[i] == '+' || s[i] == '-')) {
     const std::int64_t offset = (Num(s, i + 1, 2) * 60 + Num(s, i + 4, 2)) * 60'000;
     ms += s[i] == '+' ? -offset : offset;
   }

@@ -13,7 +13,8 @@ namespace a3p::server {
 bool ValidId(std::string_view s);
 // 1-128 printable ASCII characters, no spaces (UUIDs, "robot7:2024-05-01:17", ...).
 bool ValidReportId(std::string_view s);
-// RFC 3339 date-time: 2026-12-13T15:04:05Z, fractions and numeric offsets allowed.
+// RFC 3339 date-time: 2026-12-13T15:04:05Z, fractions and numeric offsets allowed; a space for
+// the T, and no offset at all (2026-12-13 15:04:05, as many loggers write): read as UTC.
 bool ValidTimestamp(std::string_view s);
 // A valid timestamp as Unix milliseconds (fractions below a millisecond dropped, a leap second
 // read as the next second's start); nullopt when it is not valid.
@@ -29,5 +30,8 @@ inline constexpr double kMaxDuration = 1e7;
 // The largest integer a double holds exactly: the range of sequence numbers.
 inline constexpr double kMaxExactInteger = 9007199254740992.0;  // 2^53
 inline constexpr const char* kIdRule = "must match ^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$";
+inline constexpr const char* kTimestampRule =
+    "must be a date-time like 2026-12-01T09:00:01Z (RFC 3339; without an offset it is read as "
+    "UTC)";
 
 }  // namespace a3p::server

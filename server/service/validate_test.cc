@@ -26,10 +26,16 @@ TEST(ValidateTest, TimestampsAreRfc3339DateTimes) {
         "2026-12-13T15:04:05+02:00", "2024-02-29T00:00:00-11:30", "2026-06-30T23:59:60Z"}) {
     EXPECT_TRUE(ValidTimestamp(ok)) << ok;
   }
+  // What loggers write: a space for the T, no offset (read as UTC).
+  for (const char* ok : {"2026-12-13 15:04:05Z", "2026-12-13T15:04:05", "2026-12-13 15:04:05.25"}) {
+    EXPECT_TRUE(ValidTimestamp(ok)) << ok;
+  }
+  EXPECT_EQ(TimestampMs("2026-12-13T15:04:05"), TimestampMs("2026-12-13T15:04:05Z"));
+  EXPECT_EQ(TimestampMs("2026-12-13 15:04:05.25"), TimestampMs("2026-12-13T15:04:05.250Z"));
   for (const char* bad :
-       {"2026-12-13", "2026-12-13 15:04:05Z", "2026-13-01T00:00:00Z", "2026-02-29T00:00:00Z",
-        "2026-04-31T00:00:00Z", "2026-12-13T24:00:00Z", "2026-12-13T15:04:05",
-        "2026-12-13T15:04:05+2:00", "2026-12-13T15:04:05.Z", "yesterday"}) {
+       {"2026-12-13", "2026-13-01T00:00:00Z", "2026-02-29T00:00:00Z", "2026-04-31T00:00:00Z",
+        "2026-12-13T24:00:00Z", "2026-12-13T15:04:05+2:00", "2026-12-13T15:04:05.Z",
+        "2026-12-13T15:04:05 ", "2026-12-13_15:04:05", "yesterday"}) {
     EXPECT_FALSE(ValidTimestamp(bad)) << bad;
   }
 }

@@ -33,9 +33,10 @@ std::optional<Problem> ParseEpisode(std::string_view body, const Limits& limits,
 // server/service/definition_codec.h).
 std::optional<Problem> ParseDefinition(std::string_view body, const Limits& limits,
                                        TaskDefinition* out);
-// One NDJSON import line: an outcome object with "robot" and "task".
+// One NDJSON import line: a step object with "robot" and "task". On failure `identified` says
+// whether the row's robot, task and episode were read all the same (then `out` has them).
 std::optional<FieldError> ParseImportLine(std::string_view line, const Limits& limits,
-                                          ImportRow* out);
+                                          ImportRow* out, bool* identified);
 
 // --- Answers (wire_encode.cc) ---
 
@@ -93,6 +94,7 @@ struct ImportAnswer {
     std::string reason;
   };
   std::vector<Rejected> rejected;  // the first ones
+  std::vector<std::string> ignored_columns;
 };
 std::string EncodeImport(const ImportAnswer& a);
 

@@ -309,6 +309,10 @@ std::string EncodeImport(const ImportAnswer& a) {
   j["duplicates"] = a.stored.duplicates;
   j["rejected_count"] = a.rejected_count;
   j["tasks"] = a.stored.tasks;
+  j["episodes_refused"] = a.stored.episodes_refused;
+  j["episode_rows_refused"] = a.stored.episode_rows_refused;
+  j["unkeyed"] = a.stored.unkeyed;
+  j["ignored_columns"] = a.ignored_columns;
   ojson r = ojson::array();
   for (const auto& x : a.rejected) {
     ojson e = {{"line", x.line}, {"reason", x.reason}};

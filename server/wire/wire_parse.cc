@@ -29,7 +29,7 @@ void ReadStep(const json& j, const std::string& at, bool episode_step, bool impo
   auto duration = f.Duration("duration");
   auto report = f.String("report_id", false, ValidReportId,
                          "must be 1-128 printable ASCII characters without spaces");
-  auto ts = f.String("at", false, ValidTimestamp, "must be an RFC 3339 date-time");
+  auto ts = f.String("at", false, ValidTimestamp, kTimestampRule);
   std::optional<std::string> episode, next;
   std::optional<bool> end;
   if (!episode_step) {
@@ -221,7 +221,8 @@ std::optional<Problem> ParseDefinition(std::string_view body, const Limits& limi
 }
 
 std::optional<FieldError> ParseImportLine(std::string_view line, const Limits& limits,
-                                          ImportRow* out) {
+                                          ImportRow* out, bool* identified) {
+  *identified = false;
   if (Depth(line) > limits.max_depth) return FieldError{"", "too deeply nested"};
   std::string duplicate;
   const json j = ParseUnique(line, &duplicate);
@@ -232,12 +233,22 @@ std::optional<FieldError> ParseImportLine(std::string_view line, const Limits& l
   Fields f(j, "", &errors);
   auto robot = f.Id("robot", true);
   auto task = f.Id("task", true);
+  auto episode = f.Id("episode", false);
+  if (errors.empty()) {
+    out->robot = *robot;
+    out->task = *task;
+    out->step = StepIn{};
+    out->step.episode = episode;
+    *identified = true;
+  }
   if (const auto seq = j.find("seq");  // non-negative literals are nlohmann's "unsigned"
       seq != j.end() && !(seq->is_number_unsigned() && seq->get<double>() <= kMaxExactInteger))
     errors.push_back({"/seq", "must be an integer in [0, 2^53]"});
   if (!errors.empty()) return errors[0];
   ReadStep(j, "", false, true, &out->step, &errors);
   if (!errors.empty()) return errors[0];
+  if (const auto seq = j.find("seq"); seq != j.end())
+    out->step.seq = static_cast<std::int64_t>(seq->get<double>());
   out->robot = std::move(*robot);
   out->task = std::move(*task);
   return std::nullopt;

@@ -33,7 +33,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     case 3: {
       ImportRow row;
-      (void)wire::ParseImportLine(body, limits, &row);
+      bool identified = false;
+      (void)wire::ParseImportLine(body, limits, &row, &identified);
       break;
     }
     default:

@@ -135,7 +135,7 @@ export interface paths {
         put?: never;
         /**
          * Bulk import of logged durations
-         * @description A streamed CSV or NDJSON body (chunked or not) of logged durations, any robots and tasks. `strict` (default): one bad row and nothing is imported (400 listing every bad row); `skip`: bad rows are listed in the answer and the others imported. Rows are committed once, at the end; a row whose report_id was seen is a duplicate, not an error. A robot token imports only its own robot's rows.
+         * @description A streamed CSV or NDJSON body (chunked or not) of logged durations, any robots and tasks. `strict` (default): one bad row and nothing is imported (400 listing every bad row); `skip`: bad rows are listed in the answer and the others imported, but an episode with a bad row is left out whole (its steps would be joined into transitions no robot made). The rows of an episode must be contiguous (and in `seq` order when given). Rows are committed once, at the end; a row already known (its report_id, or without one its key from `source`) is a duplicate, not an error. A robot token imports only its own robot's rows.
          */
         post: operations["postV1Import"];
         delete?: never;
@@ -633,7 +633,7 @@ export interface components {
                 approach?: components["schemas"]["Id"];
                 duration: components["schemas"]["Duration"];
                 report_id?: components["schemas"]["ReportId"];
-                at?: components["schemas"]["Timestamp"];
+                at?: components["schemas"]["EventTime"];
             }[];
         };
         Event: {
@@ -647,6 +647,8 @@ export interface components {
             drift?: components["schemas"]["Drift"];
             log_id?: number;
         };
+        /** @description when the step happened: RFC 3339; a space for the T, and no offset (read as UTC), are taken too */
+        EventTime: string | unknown | unknown;
         /** GET /v1/robots/{r}/tasks/{t}/explore: the behaviour decision of a learning robot */
         Explore: {
             state: components["schemas"]["Id"];
@@ -758,11 +760,22 @@ export interface components {
         ImportResult: {
             /** @enum {unknown} */
             mode: "strict" | "skip";
+            /** @description the body's data lines (a CSV header and blank lines aside) */
             rows: number;
+            /** @description steps stored */
             accepted: number;
+            /** @description steps already known: the same report id, or without one the same row of the same source (an import again changes nothing) */
             duplicates: number;
             rejected_count: number;
             tasks: number;
+            /** @description mode=skip: episodes left out whole because one of their rows was refused (without it their steps would be joined into transitions no robot made) */
+            episodes_refused: number;
+            /** @description the rows of those episodes that were fine in themselves (not in rejected) */
+            episode_rows_refused: number;
+            /** @description steps stored with no report id and no source to key them by: importing the same rows again counts them again (give ?source=) */
+            unkeyed: number;
+            /** @description CSV columns that are none of the fields, as named in the header */
+            ignored_columns: string[];
             rejected: {
                 line: number;
                 field?: string;
@@ -771,7 +784,7 @@ export interface components {
         };
         /**
          * One NDJSON line of POST /v1/import
-         * @description an outcome with robot and task (and an optional integer seq); CSV files carry the same columns: robot,task,state,approach,duration[,episode,seq,report_id,at]
+         * @description a step with robot and task (and an optional integer seq: the order of its episode's steps); CSV files carry the same fields as named columns in any order (docs/api.md, "Import")
          */
         ImportRow: {
             robot: components["schemas"]["Id"];
@@ -783,7 +796,7 @@ export interface components {
             episode?: components["schemas"]["Id"];
             next_state?: components["schemas"]["Id"];
             end?: boolean;
-            at?: components["schemas"]["Timestamp"];
+            at?: components["schemas"]["EventTime"];
             seq?: number;
         };
         /** Answer to POST outcomes or episodes (sent once durable) */
@@ -814,7 +827,7 @@ export interface components {
             episode?: components["schemas"]["Id"];
             next_state?: components["schemas"]["Id"];
             end?: boolean;
-            at?: components["schemas"]["Timestamp"];
+            at?: components["schemas"]["EventTime"];
         };
         /** POST /v1/robots/{r}/tasks/{t}/outcomes */
         OutcomesRequest: components["schemas"]["Outcome"] | {
@@ -1388,8 +1401,12 @@ export interface operations {
     postV1Import: {
         parameters: {
             query?: {
-                /** @description strict (all or nothing) or skip (bad rows left out and listed) */
+                /** @description strict (all or nothing) or skip (bad rows left out and listed; an episode with a bad row is left out whole) */
                 mode?: "strict" | "skip";
+                /** @description the log's origin (a3p import sends the file's path); rows without a report id are keyed by it, their content and their order among identical rows, so importing the same log again counts every row once */
+                source?: string;
+                /** @description CSV: the header's names for fields, FIELD=COLUMN,... (robot=robot_id,duration=secs) */
+                columns?: string;
             };
             header?: never;
             path?: never;

@@ -315,10 +315,14 @@ class Rejected(TypedDict, total=False):
 class ImportResult(TypedDict, total=False):
     mode: str
     rows: int
-    accepted: int
-    duplicates: int
+    accepted: int  # steps stored
+    duplicates: int  # steps already known (their report id, or their row's key from the source)
     rejected_count: int
     tasks: int
+    episodes_refused: int  # episodes left out whole for a rejected row (mode=skip)
+    episode_rows_refused: int
+    unkeyed: int  # steps stored with no report id and no source: an import again counts them again
+    ignored_columns: List[str]
     rejected: List[Rejected]
 
 

@@ -102,7 +102,8 @@ TEST_F(CliTest, ImportsListEveryErrorFindTheirFormatAndReadStdin) {
   // Skip: the good row in, the six listed, and an exit code that says rows were left out.
   r = Sh(cli + " import --mode skip " + bad_csv, dir);
   EXPECT_EQ(r.code, 7) << r.out << r.err;
-  EXPECT_NE(r.out.find("7 rows read: 1 step stored, 0 already known, 6 rejected"), std::string::npos)
+  EXPECT_NE(r.out.find("7 rows read: 1 step stored, 0 already known, 6 rejected"),
+            std::string::npos)
       << r.out;
   for (int line = 2; line <= 7; ++line) {
     EXPECT_NE(r.out.find("line " + std::to_string(line) + " duration"), std::string::npos) << r.out;

@@ -40,8 +40,9 @@ std::vector<std::vector<float>> History::recent() const {
 }
 
 HistoryPoint History::Sample(const core::Table& table, const std::optional<std::string>& start,
-                             std::int64_t at_ms, std::int64_t log_id, bool with_policies) {
-  HistoryPoint p{at_ms, log_id, table.outcomes(), table.entries(), {}, {}};
+                             std::int64_t at_ms, std::int64_t received_ms, std::int64_t log_id,
+                             bool with_policies) {
+  HistoryPoint p{at_ms, received_ms, log_id, table.outcomes(), table.entries(), {}, {}};
   for (const auto& [state, approaches] : table.states()) {
     for (const auto& [approach, entry] : approaches) {
       PairSample s{PairIndex(state, approach), entry.n(), static_cast<float>(entry.q()), {}};
@@ -91,8 +92,8 @@ HistoryPoint History::Sample(const core::Table& table, const std::optional<std::
 }
 
 void History::Record(const core::Table& table, const std::optional<std::string>& start,
-                     std::int64_t at_ms, std::int64_t log_id) {
-  last_at_ms_ = at_ms;
+                     std::int64_t at_ms, std::int64_t received_ms, std::int64_t log_id) {
+  last_at_ms_ = std::max(last_at_ms_, at_ms);
   const std::int64_t outcomes = table.outcomes();
   const std::int64_t before = points_.empty() ? 0 : points_.back().outcomes;
   if (outcomes == 0 || outcomes / stride_ == before / stride_) return;
@@ -100,7 +101,7 @@ void History::Record(const core::Table& table, const std::optional<std::string>&
   // point that has them, and at every kPolicyEvery-th point of the grid.
   const bool with_policies =
       table.entries() != policy_entries_ || (outcomes / stride_) % kPolicyEvery == 0;
-  points_.push_back(Sample(table, start, at_ms, log_id, with_policies));
+  points_.push_back(Sample(table, start, at_ms, received_ms, log_id, with_policies));
   if (!points_.back().policies.empty()) policy_entries_ = points_.back().entries;
   if (points_.size() <= kMaxPoints) return;
   // Sample half as often from now on, and keep the first point of each new stride's bucket:
@@ -143,6 +144,7 @@ void History::Encode(std::string* out) const {
   w.Int(static_cast<std::int64_t>(points_.size()));
   for (const HistoryPoint& p : points_) {
     w.Int(p.at_ms);
+    w.Int(p.received_ms);
     w.Int(p.log_id);
     w.Int(p.outcomes);
     w.Int(p.entries);
@@ -210,12 +212,12 @@ bool History::Decode(std::string_view bytes) {
   for (auto& [state, approach] : pairs_) {
     if (!r.String(&state) || !r.String(&approach)) return false;
   }
-  if (!Count(r, 48, &n)) return false;
+  if (!Count(r, 56, &n)) return false;
   points_.assign(n, {});
   for (HistoryPoint& p : points_) {
     std::size_t k;
-    if (!r.Int(&p.at_ms) || !r.Int(&p.log_id) || !r.Int(&p.outcomes) || !r.Int(&p.entries) ||
-        !Count(r, 32, &k)) {
+    if (!r.Int(&p.at_ms) || !r.Int(&p.received_ms) || !r.Int(&p.log_id) || !r.Int(&p.outcomes) ||
+        !r.Int(&p.entries) || !Count(r, 32, &k)) {
       return false;
     }
     p.pairs.assign(k, {});

@@ -52,7 +52,8 @@ struct PolicySample {
 };
 
 struct HistoryPoint {
-  std::int64_t at_ms = 0;
+  std::int64_t at_ms = 0;        // when its outcome happened: the row's `at`, else its arrival
+  std::int64_t received_ms = 0;  // when the daemon took its outcome
   std::int64_t log_id = 0;
   std::int64_t outcomes = 0;
   std::int64_t entries = 0;
@@ -79,9 +80,10 @@ class History {
   static constexpr std::size_t kRecent = 256;
 
   // After one applied log row: samples a point when the outcomes crossed the next stride.
-  // `start` is the definition's start state, when it names one the table has.
+  // `start` is the definition's start state, when it names one the table has; `at_ms` when the
+  // row's step happened (its `at`, else its arrival), `received_ms` when it arrived.
   void Record(const core::Table& table, const std::optional<std::string>& start, std::int64_t at_ms,
-              std::int64_t log_id);
+              std::int64_t received_ms, std::int64_t log_id);
   void AddEvent(HistoryEvent e);
   // One learning outcome's duration, kept among the pair's newest kRecent (the histogram under
   // a pair's modes).
@@ -95,7 +97,7 @@ class History {
   std::vector<std::vector<float>> recent() const;
   // Drift events among events().
   std::int64_t drift_events() const { return drift_events_; }
-  // When the last row was applied (0: never).
+  // The latest time a step of the task happened (its rows' `at`, else their arrival; 0: none).
   std::int64_t last_at_ms() const { return last_at_ms_; }
 
   // Snapshot codec (server/service/snapshot.cc).
@@ -105,7 +107,8 @@ class History {
  private:
   std::uint32_t PairIndex(const std::string& state, const std::string& approach);
   HistoryPoint Sample(const core::Table& table, const std::optional<std::string>& start,
-                      std::int64_t at_ms, std::int64_t log_id, bool with_policies);
+                      std::int64_t at_ms, std::int64_t received_ms, std::int64_t log_id,
+                      bool with_policies);
 
   std::vector<HistoryPoint> points_;
   std::deque<HistoryEvent> events_;

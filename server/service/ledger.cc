@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "server/service/snapshot.h"
+#include "server/service/validate.h"
 
 namespace a3p::server {
 
@@ -94,7 +95,11 @@ void Ledger::ApplyRow(TaskState& t, const LogRow& row, std::vector<EventRecord>*
   t.version = NextVersion();
   ++t.log_rows;
   ++t.since_snapshot;
-  t.history.Record(*t.table, StartOf(t), row.received_ms, row.id);
+  // History is dated by when the step happened (the row's `at`), arrival beside it: a month of
+  // imported logs, or a queue flushed after an outage, is not one instant.
+  const std::int64_t at_ms =
+      row.at ? TimestampMs(*row.at).value_or(row.received_ms) : row.received_ms;
+  t.history.Record(*t.table, StartOf(t), at_ms, row.received_ms, row.id);
   for (core::Event& e : evs) {
     if (events != nullptr) {
       std::string detail;
@@ -102,14 +107,14 @@ void Ledger::ApplyRow(TaskState& t, const LogRow& row, std::vector<EventRecord>*
         core::ByteWriter w(&detail);
         core::EncodeDriftInfo(*e.drift, w);
       }
-      events->push_back({t.id, row.id, row.received_ms, std::string(core::EventKindName(e.kind)),
-                         e.state, e.approach, e.mean, e.entries, std::move(detail)});
+      events->push_back({t.id, row.id, at_ms, std::string(core::EventKindName(e.kind)), e.state,
+                         e.approach, e.mean, e.entries, std::move(detail)});
     }
     if (e.kind == core::EventKind::kDrift) {
       std::lock_guard<std::mutex> sl(stats_mu_);
       ++stats_.drift_events;
     }
-    t.history.AddEvent({row.received_ms, row.id, std::move(e)});
+    t.history.AddEvent({at_ms, row.id, std::move(e)});
   }
 }
 

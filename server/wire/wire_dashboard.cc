@@ -49,8 +49,13 @@ ojson PointJson(const History& h, const HistoryPoint& p) {
                         {"cvar", Widen(ps.cvar)},
                         {"policy", std::move(choices)}});
   }
-  return {{"at", Rfc3339(p.at_ms)}, {"log_id", p.log_id},        {"outcomes", p.outcomes},
-          {"entries", p.entries},   {"pairs", std::move(pairs)}, {"policies", std::move(policies)}};
+  return {{"at", Rfc3339(p.at_ms)},
+          {"received_at", Rfc3339(p.received_ms)},
+          {"log_id", p.log_id},
+          {"outcomes", p.outcomes},
+          {"entries", p.entries},
+          {"pairs", std::move(pairs)},
+          {"policies", std::move(policies)}};
 }
 
 ojson HistoryEventJson(const HistoryEvent& e) {

@@ -172,15 +172,18 @@ def test_a_report_refused_for_its_content_is_set_aside_and_the_rest_goes_on(daem
     assert Client(daemon.url).table("pr2", "t")["outcomes"] == 2
 
 
-def test_steps_carry_when_they_happened(daemon, tmp_path):
+def test_history_shows_when_the_robot_acted_not_when_its_report_arrived(daemon, monkeypatch):
+    # The step happens at a fixed past instant (the robot's clock, as a queue flushed after an
+    # outage would carry it); the daemon dates the point by it and keeps the arrival beside.
+    import a3p.machine
+    acted = 1767225600.0  # 2026-01-01T00:00:00Z
+    monkeypatch.setattr(a3p.machine.time, "time", lambda: acted)
     m = TaskMachine(Client(daemon.url), "pr2", "door")
     m.add(LearningState("OPEN", {"auto": lambda: StepResult("done", 4.0)}, {"done": None}))
-    before = time.time()
     m.run(risk=0.5)
-    history = Client(daemon.url).history("pr2", "door")
-    assert history["points"], history
-    at = history["points"][-1]["at"]
-    assert at.endswith("Z")
-    import datetime
-    t = datetime.datetime.fromisoformat(at.replace("Z", "+00:00")).timestamp()
-    assert before - 1 <= t <= time.time() + 1
+    monkeypatch.undo()
+    point = Client(daemon.url).history("pr2", "door")["points"][-1]
+    assert point["at"] == "2026-01-01T00:00:00.000Z"
+    assert point["received_at"] > "2026-12-01", point
+    summary = Client(daemon.url).summary()["task_list"][0]
+    assert summary["last_at"] == "2026-01-01T00:00:00.000Z"

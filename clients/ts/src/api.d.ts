@@ -716,7 +716,10 @@ export interface components {
             /** @description outcomes between two points */
             stride: number;
             points: {
+                /** @description when the point's outcome happened (the row's at, else its arrival) */
                 at: components["schemas"]["Timestamp"];
+                /** @description when the daemon took it */
+                received_at: components["schemas"]["Timestamp"];
                 log_id: number;
                 outcomes: number;
                 entries: number;

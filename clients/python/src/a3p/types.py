@@ -189,7 +189,8 @@ class HistoryPolicy(TypedDict, total=False):
 
 
 class HistoryPoint(TypedDict, total=False):
-    at: str
+    at: str  # when its outcome happened (the step's at, else its arrival)
+    received_at: str  # when the daemon took it
     log_id: int
     outcomes: int
     entries: int

@@ -165,5 +165,25 @@ TEST(TlsTest, ServesHttpsWithACertificateTheClientVerifies) {
   EXPECT_TRUE(!p || p->status != 200);
 }
 
+// An open loopback daemon takes no token until one exists; the first must be an admin's, or it
+// would lock out every admin route (token list, summary, backup) until a restart.
+TEST(AuthFirstTokenTest, TheFirstTokenOfAnOpenDaemonMustBeAnAdminsAndNamesMayHaveSpaces) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string());
+  Api api(d.port());
+  Response r =
+      api.Post("/v1/tokens", json{{"role", "robot:pr2"}, {"name", "pr2 in the lab"}}.dump());
+  ASSERT_EQ(r.status, 409) << r.body;
+  EXPECT_NE(r.body.find("a3p token create --role admin"), std::string::npos) << r.body;
+  EXPECT_EQ(api.Get("/v1/summary").status, 200) << "still open: nothing was made";
+  r = api.Post("/v1/tokens", json{{"role", "admin"}, {"name", "ops desk"}}.dump());
+  ASSERT_EQ(r.status, 201) << r.body;
+  const std::string admin = r.json["token"];
+  api.raw().set_bearer_token_auth(admin);
+  r = api.Post("/v1/tokens", json{{"role", "robot:pr2"}, {"name", "pr2 in the lab"}}.dump());
+  EXPECT_EQ(r.status, 201) << r.body;
+  EXPECT_EQ(r.json["name"], "pr2 in the lab");
+}
+
 }  // namespace
 }  // namespace a3p::testing

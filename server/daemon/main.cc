@@ -60,10 +60,19 @@ void AdoptFile(a3p::server::Auth& auth, const std::string& role, const std::stri
 // The token registry, with the adopted admin token when one is given.
 std::unique_ptr<a3p::server::Auth> Tokens(const DaemonSettings& s) {
   std::unique_ptr<a3p::storage::TokenStore> store;
+  auto opened = a3p::storage::TokenStore::Open(s.db);
+  if (!opened.ok()) Die("cannot open the tokens of " + s.db + ": " + opened.status().ToString());
   if (!s.insecure_no_auth) {
-    auto opened = a3p::storage::TokenStore::Open(s.db);
-    if (!opened.ok()) Die("cannot open the tokens of " + s.db + ": " + opened.status().ToString());
     store = std::move(opened).value();
+  } else if (auto all = (*opened)->All(); all.ok()) {
+    std::size_t live = 0;
+    for (const auto& t : *all) live += t.revoked_ms ? 0 : 1;
+    if (live > 0) {
+      std::fprintf(stderr,
+                   "a3pd: warning: --insecure-no-auth: the %zu tokens this database holds are not "
+                   "asked for; anyone who reaches %s may read and write every task\n",
+                   live, s.listen.c_str());
+    }
   }
   auto auth = a3p::server::Auth::Open(std::move(store));
   if (!auth.ok()) Die("cannot load the tokens of " + s.db + ": " + auth.status().ToString());

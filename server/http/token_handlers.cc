@@ -13,6 +13,15 @@ void Handlers::CreateToken(Request& q, Reply& r) {
     return r.Error(FailedPreconditionError("tokens are off (--insecure-no-auth)"));
   wire::TokenRequest asked;
   if (auto p = wire::ParseTokenRequest(q.body, limits_, &asked)) return r.Problem(*p);
+  // Tokens are enforced once one exists, and only an admin may list or make them: a first token
+  // of another role would lock every admin route out until a restart.
+  if (!auth_->enforced() && asked.role != "admin") {
+    return r.Error(FailedPreconditionError(
+        "the first token must be an admin token (tokens are enforced once one exists, and only "
+        "an admin can make or list them): make one first, a3p token create --role admin, then "
+        "make the " +
+        asked.role + " token with it"));
+  }
   StatusOr<std::pair<TokenInfo, std::string>> made = auth_->Create(asked.role, asked.name);
   if (!made.ok()) return r.Error(made.status());
   r.status = 201;

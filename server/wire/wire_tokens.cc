@@ -1,5 +1,7 @@
 // The token routes' bodies (docs/api.md, "Tokens"): the request to make one, a token's info (its
 // secret only in the answer that made it), the list.
+#include <algorithm>
+
 #include "server/wire/json_fields.h"
 #include "server/wire/wire.h"
 #include "server/wire/wire_parts.h"
@@ -30,8 +32,12 @@ std::optional<Problem> ParseTokenRequest(std::string_view body, const Limits& li
       "role", true, [](std::string_view s) { return ParseRole(s).has_value(); },
       "must be admin, reader or robot:ID");
   const auto name = f.String(
-      "name", false, [](std::string_view s) { return ValidReportId(s) || s.empty(); },
-      "must be 0-128 printable ASCII characters without spaces");
+      "name", false,
+      [](std::string_view s) {
+        return s.size() <= 128 &&
+               std::all_of(s.begin(), s.end(), [](char c) { return c >= ' ' && c <= '~'; });
+      },
+      "must be 0-128 printable ASCII characters (\"pr2 in the lab\")");
   if (!errors.empty()) return InvalidFields(std::move(errors));
   out->role = *role;
   out->name = name.value_or("");

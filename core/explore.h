@@ -11,6 +11,11 @@
 // exploring the approaches that need samples most are drawn most. The paper's modes count here as
 // the profile defines them (robust: confirmed modes only, so a tentative tail cell does not hold
 // the rate up for ever).
+//
+// Settled approaches (the robust profile, greedy by the policy at a risk r): an approach whose
+// figure at r is clearly worse than the best's — their 95 % intervals do not overlap — has
+// urgency 0 whatever its sample count: more samples of it would not change the answer, and a
+// robot that acts at r would pay for them. It is still drawn by epsilon, as any approach is.
 #pragma once
 
 #include <string>
@@ -22,12 +27,16 @@ namespace a3p::core {
 
 struct ExploreOptions {
   double epsilon = 0.1;
-  double target_samples = 1000.0;  // N
+  double target_samples = 1000.0;    // N
+  std::vector<std::string> settled;  // approaches of urgency 0 (see above)
 };
 
 struct ExploreChoice {
   std::string approach;
   bool explored = false;
+  // Why it explored: "untried" (no outcome yet), "under-sampled" (urgency > 0) or "epsilon";
+  // empty when it did not.
+  std::string why;
 };
 
 // The urgency u_a of one approach in `state` (1 when the table has no outcome for it).

@@ -6,6 +6,8 @@
 #include <cstdlib>
 #include <fstream>
 
+#include "a3p/random.h"
+#include "a3p/testing/statistics.h"
 #include "tests/corridor_feed.h"
 #include "tests/daemon.h"
 
@@ -235,6 +237,53 @@ TEST_F(ApiTest, SigtermStopsCleanly) {
   Api api(d.port());
   FeedUniformEpisodes(api, "r", "t", 100, 1);
   EXPECT_EQ(d.Stop(), 0);
+}
+
+// Learning stops paying for an approach once the answer is clear: at r = 0.1 an approach that
+// fails 10 % of the time is clearly worse than a steady one (their CVaR intervals far apart), so
+// the exploration rule gives it urgency 0 and draws it by epsilon only, whatever its sample count.
+TEST(ExploreApiTest, AnApproachClearlyWorseAtTheRiskAskedIsExploredByEpsilonOnly) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string(), {"--no-request-log"});
+  Api api(d.port());
+  Rng rng(5);
+  json batch = json::array();
+  for (int i = 0; i < 400; ++i) {
+    batch.push_back({{"state", "S"}, {"approach", "steady"}, {"duration", rng.Normal(30, 1)}});
+    const double risky = rng.Uniform() < 0.1 ? rng.Normal(200, 5) : rng.Normal(25, 1);
+    batch.push_back({{"state", "S"}, {"approach", "risky"}, {"duration", risky}});
+  }
+  ASSERT_EQ(api.Post("/v1/robots/r/tasks/t/outcomes", json{{"outcomes", batch}}.dump()).status,
+            200);
+  const std::string q = "/v1/robots/r/tasks/t/explore?state=S&greedy=risk&risk=0.1";
+  const Response first = api.Get(q + "&u1=0.5&u2=0.5");
+  ASSERT_EQ(first.status, 200) << first.body;
+  EXPECT_EQ(first.json["settled"], (json{"risky"}));
+  EXPECT_EQ(first.json["urgency"]["risky"], 0.0);
+  const double u_steady = first.json["urgency"]["steady"].get<double>();
+  EXPECT_NEAR(u_steady, 0.6, 0.01);  // 400 of the 1000 samples a mode wants
+  // The rule's own probability of drawing `risky` now: epsilon's share of an exploration.
+  const double eps = 0.1, p_explore = eps + (1 - eps) * u_steady;
+  const double p_risky = p_explore * (eps / 2) / (eps + (1 - eps) * u_steady);
+  const int n = 2000;
+  int risky = 0;
+  for (int i = 0; i < n; ++i) {
+    const double u1 = rng.Uniform();
+    const Response r =
+        api.Get(q + "&u1=" + std::to_string(u1) + "&u2=" + std::to_string(rng.Uniform()));
+    ASSERT_EQ(r.status, 200) << r.body;
+    risky += r.json["approach"] == "risky";
+    if (r.json["explored"].get<bool>()) {
+      EXPECT_TRUE(r.json.contains("why")) << r.body;
+    }
+  }
+  // Failure budget 1e-6 (z = 4.9): a right rule fails this by chance that rarely; without the
+  // settling, risky would come in ~32 % of the draws.
+  const double se = std::sqrt(p_risky * (1 - p_risky) / n);
+  EXPECT_NEAR(risky / double(n), p_risky, testing::ZBound(1e-6, 1) * se);
+  // The paper's profile keeps the paper's rule: nothing is settled.
+  ASSERT_EQ(api.Put("/v1/robots/r/tasks/t", R"({"profile":"paper"})").status, 200);
+  EXPECT_EQ(api.Get(q + "&u1=0.5&u2=0.5").json["settled"], json::array());
 }
 
 }  // namespace

@@ -5,6 +5,32 @@
 #include "core/explore.h"
 
 namespace a3p::server {
+namespace {
+
+// Fewer samples than this behind an approach's figures and it is never settled: its interval
+// would be a statement about a handful of durations.
+constexpr double kSettleMinSamples = 30.0;
+
+// The approaches of state `s` whose figure at the decision's risk is clearly worse than the
+// chosen one's: 95 % intervals apart (core/explore.h, "Settled approaches"). The paper's profile
+// settles none: it keeps the paper's rule exactly.
+std::vector<std::string> Settled(const core::TaskModel& m, int s, const core::DecisionResult& d,
+                                 core::Profile profile) {
+  std::vector<std::string> out;
+  if (profile == core::Profile::kPaper || d.approach < 0) return out;
+  const core::Interval best = d.alternatives[static_cast<std::size_t>(d.approach)].intervals.cvar;
+  const auto& approaches = m.states[static_cast<std::size_t>(s)].approaches;
+  for (std::size_t i = 0; i < d.alternatives.size(); ++i) {
+    const core::FigureIntervals& iv = d.alternatives[i].intervals;
+    if (static_cast<int>(i) != d.approach && iv.effective_n >= kSettleMinSamples &&
+        iv.cvar.lo > best.hi) {
+      out.push_back(approaches[i].name);
+    }
+  }
+  return out;
+}
+
+}  // namespace
 
 StatusOr<DecisionAnswer> Decide(Service& service, const std::string& robot, const std::string& task,
                                 const DecisionQuery& q) {
@@ -26,11 +52,15 @@ StatusOr<DecisionAnswer> Decide(Service& service, const std::string& robot, cons
     const std::pair<double, double> u = service.Uniforms();
     core::ExploreChoice choice;
     RETURN_IF_ERROR(service.WithTask(robot, task, [&](const TaskState& t) {
-      choice =
-          core::Explore(*t.table, q.state, CandidateApproaches(*t.table, t.definition, q.state),
-                        approaches[static_cast<std::size_t>(d.chosen)].name, u.first, u.second);
+      core::ExploreOptions options;
+      options.settled = Settled(d.model, s, d.result, t.table->profile());
+      choice = core::Explore(
+          *t.table, q.state, CandidateApproaches(*t.table, t.definition, q.state),
+          approaches[static_cast<std::size_t>(d.chosen)].name, u.first, u.second, options);
+      d.settled = std::move(options.settled);
     }));
     d.explored = choice.explored;
+    d.why = choice.why;
     const auto it = std::find_if(approaches.begin(), approaches.end(),
                                  [&](const auto& a) { return a.name == choice.approach; });
     if (it != approaches.end()) {
@@ -49,14 +79,17 @@ StatusOr<DecisionAnswer> Decide(Service& service, const std::string& robot, cons
 StatusOr<ExploreAnswer> Explore(Service& service, const std::string& robot, const std::string& task,
                                 const ExploreQuery& q) {
   std::optional<std::string> risk_choice;
+  std::optional<core::DecisionResult> decided;
+  StatusOr<core::TaskModel> model = FailedPreconditionError("not asked");
+  int s = -1;
   if (q.greedy == GreedyRule::kRisk) {
-    StatusOr<core::TaskModel> model = service.Model(robot, task);
-    const int s = model.ok() ? model->Index(q.state) : -1;
+    model = service.Model(robot, task);
+    s = model.ok() ? model->Index(q.state) : -1;
     if (s >= 0 && !model->states[static_cast<std::size_t>(s)].approaches.empty()) {
-      const core::DecisionResult d = core::Decide(*model, s, *q.risk, std::nullopt, q.policy);
-      if (d.approach < 0) return UnavailableError("the decision was given up");  // cancelled
+      decided = core::Decide(*model, s, *q.risk, std::nullopt, q.policy);
+      if (decided->approach < 0) return UnavailableError("the decision was given up");  // cancelled
       risk_choice = model->states[static_cast<std::size_t>(s)]
-                        .approaches[static_cast<std::size_t>(d.approach)]
+                        .approaches[static_cast<std::size_t>(decided->approach)]
                         .name;
     }
   }
@@ -74,14 +107,18 @@ StatusOr<ExploreAnswer> Explore(Service& service, const std::string& robot, cons
     } else if (q.greedy == GreedyRule::kQ) {
       greedy = core::GreedyByQ(table, q.state, names);
     }
+    core::ExploreOptions options;
+    if (decided) options.settled = Settled(*model, s, *decided, table.profile());
     const core::ExploreChoice choice =
-        core::Explore(table, q.state, names, greedy, u.first, u.second);
+        core::Explore(table, q.state, names, greedy, u.first, u.second, options);
     answer.greedy = greedy;
     answer.approach = choice.approach;
     answer.explored = choice.explored;
+    answer.why = choice.why;
     for (const std::string& a : names) {
-      answer.urgency.emplace_back(a, core::ExplorationUrgency(table, q.state, a));
+      answer.urgency.emplace_back(a, core::ExplorationUrgency(table, q.state, a, options));
     }
+    answer.settled = std::move(options.settled);
   };
   const Status found =
       service.WithTask(robot, task, [&](const TaskState& t) { decide(*t.table, t.definition); });

@@ -28,7 +28,9 @@ struct DecisionAnswer {
   double risk = 0.0;
   std::optional<double> deadline;
   bool explored = false;
-  int chosen = -1;  // approach index in the state's model
+  std::string why;                   // when explored: untried, under-sampled or epsilon
+  std::vector<std::string> settled;  // with explore: clearly worse at r, not explored for samples
+  int chosen = -1;                   // approach index in the state's model
   core::DecisionResult result;
   std::vector<core::ModeInfo> outliers;  // the chosen approach's outlier modes
   // Set when exploration chose an approach the definition names but nobody has tried: the
@@ -58,7 +60,9 @@ struct ExploreAnswer {
   std::string greedy;  // the approach the greedy rule chose
   GreedyRule greedy_rule = GreedyRule::kQ;
   bool explored = false;
+  std::string why;  // when explored: untried, under-sampled or epsilon
   std::vector<std::pair<std::string, double>> urgency;  // per candidate, in order
+  std::vector<std::string> settled;  // greedy=risk: clearly worse at r (core/explore.h)
 };
 
 // An unknown task is an empty table: a robot's first episode needs this answer too. NotFound

@@ -240,6 +240,8 @@ std::string EncodeDecision(const DecisionAnswer& d) {
   if (d.deadline) j["deadline"] = *d.deadline;
   j["approach"] = d.untried ? *d.untried : approaches[static_cast<std::size_t>(d.chosen)].name;
   j["explored"] = d.explored;
+  if (d.explored) j["why"] = d.why;
+  if (!d.settled.empty()) j["settled"] = d.settled;
   if (d.untried) {
     // Nobody has tried it: no figures to give (the alternatives are the tried approaches').
     j["untried"] = true;
@@ -296,9 +298,11 @@ std::string EncodeExplore(const ExploreAnswer& a) {
   ojson u = ojson::object();
   for (const auto& [name, v] : a.urgency) u[name] = v;
   const char* rule = a.greedy_rule == GreedyRule::kRisk ? "risk" : "q";
-  return ojson{{"state", a.state},   {"approach", a.approach}, {"explored", a.explored},
-               {"greedy", a.greedy}, {"rule", rule},           {"urgency", std::move(u)}}
-      .dump();
+  ojson j{{"state", a.state},   {"approach", a.approach}, {"explored", a.explored},
+          {"greedy", a.greedy}, {"rule", rule},           {"urgency", std::move(u)}};
+  if (a.explored) j["why"] = a.why;
+  j["settled"] = a.settled;
+  return j.dump();
 }
 
 std::string EncodeImport(const ImportAnswer& a) {

@@ -94,6 +94,8 @@ class Decision(Figures, total=False):
     deadline: float
     approach: str
     explored: bool
+    why: str  # when explored: untried, under-sampled or epsilon
+    settled: List[str]  # with explore: clearly worse at r, explored by epsilon only
     untried: bool  # then no figures: nobody has an outcome of this approach
     method: str
     policy: Dict[str, str]
@@ -105,9 +107,11 @@ class ExploreAnswer(TypedDict, total=False):
     state: str
     approach: str
     explored: bool
+    why: str  # when explored: untried, under-sampled or epsilon
     greedy: str
     rule: str
     urgency: Dict[str, float]
+    settled: List[str]  # rule=risk: clearly worse at r (95 % intervals apart): urgency 0
 
 
 class Policy(Figures, total=False):

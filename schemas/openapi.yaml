@@ -166,7 +166,7 @@ paths:
           content:
             text/plain:
               schema: {type: string}
-              example: "# TYPE a3p_outcomes_ingested_total counter\na3p_outcomes_ingested_total 9000\n"
+              example: "# TYPE a3p_steps_logged_total counter\na3p_steps_logged_total 9000\n"
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}
         '4XX': {$ref: '#/components/responses/Problem'}
@@ -758,7 +758,7 @@ paths:
           headers:
             A3p-Backup-Bytes: {description: the size of the copy (the body is chunked), schema: {type: integer, minimum: 0}}
             A3p-Backup-Last-Log-Id: {description: the newest outcome in the copy (0 for none), schema: {type: integer, minimum: 0}}
-            A3p-Backup-Outcomes: {description: outcomes in the copy, schema: {type: integer, minimum: 0}}
+            A3p-Backup-Steps: {description: 'steps in the copy''s log (docs/api.md, "Words")', schema: {type: integer, minimum: 0}}
             A3p-Backup-Schema-Version: {description: the database schema version of the copy, schema: {type: integer, minimum: 1}}
             Content-Disposition: {description: 'a file name with the time of the copy: attachment; filename="a3p-20261216T101500Z.db"', schema: {type: string}}
           content:

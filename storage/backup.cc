@@ -101,7 +101,7 @@ StatusOr<BackupInfo> Describe(sqlite3* db, const std::string& name) {
     if (!r->ok()) return r->status();
   }
   info.last_log_id = *last;
-  info.outcomes = *count;
+  info.steps = *count;
   info.tasks = *tasks;
   std::error_code ec;
   info.bytes = static_cast<std::int64_t>(std::filesystem::file_size(name, ec));

@@ -17,7 +17,7 @@ namespace a3p::storage {
 
 struct BackupInfo {
   std::int64_t last_log_id = 0;  // the newest outcome in the copy (0: none)
-  std::int64_t outcomes = 0;
+  std::int64_t steps = 0;        // in the log
   std::int64_t tasks = 0;
   std::int64_t schema_version = 0;
   std::int64_t bytes = 0;

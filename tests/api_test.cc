@@ -204,8 +204,7 @@ TEST_F(ApiTest, ListingsSummaryHistoryHealthAndMetrics) {
   EXPECT_EQ(history["events"][0]["kind"], "mode_created");
   const Response metrics = api.Get("/metrics");
   EXPECT_EQ(metrics.status, 200);
-  EXPECT_NE(metrics.body.find("a3p_outcomes_ingested_total 6300"), std::string::npos)
-      << metrics.body;
+  EXPECT_NE(metrics.body.find("a3p_steps_logged_total 6300"), std::string::npos) << metrics.body;
   EXPECT_NE(metrics.body.find("a3p_commit_duration_seconds_bucket"), std::string::npos);
   EXPECT_NE(metrics.body.find("a3p_http_request_duration_seconds_bucket{route=\"/v1/robots/{robot}/"
                               "tasks/{task}/outcomes\""),

@@ -54,7 +54,7 @@ TEST(MetricsTest, ImportsAndPostsAreCountedAndEverySeriesIsWellFormed) {
   const Response m = api.Get("/metrics");
   ASSERT_EQ(m.status, 200);
   const std::string& text = m.body;
-  EXPECT_EQ(Value(text, "a3p_outcomes_ingested_total"), 17) << text;
+  EXPECT_EQ(Value(text, "a3p_steps_logged_total"), 17) << text;
   EXPECT_EQ(Value(text, "a3p_commits_total"), 2);
   EXPECT_EQ(Value(text, "a3p_commit_batch_rows_sum"), 17);
 
@@ -147,7 +147,7 @@ TEST(MetricsTest, NoPerTaskSeriesWithMetricsTasksZero) {
   ASSERT_EQ(api.Post("/v1/import", Csv(2), "text/csv").status, 200);
   const Response m = api.Get("/metrics");
   EXPECT_EQ(m.body.find("a3p_task_outcomes"), std::string::npos);
-  EXPECT_EQ(Value(m.body, "a3p_outcomes_ingested_total"), 3);
+  EXPECT_EQ(Value(m.body, "a3p_steps_logged_total"), 3);
 }
 
 }  // namespace

@@ -265,7 +265,7 @@ TEST_F(OpsTest, ABackupUnderWriteLoadRestoresEveryAcknowledgedOutcome) {
   // Restored, the tables are the log's: the same as a rebuild of them.
   Ran restore = Sh(kDaemon + " --restore " + Path("copy.db") + " --db " + Path("restored.db"), dir);
   ASSERT_EQ(restore.code, 0) << restore.err;
-  EXPECT_NE(restore.out.find(std::to_string(copy.size()) + " outcomes of 3 tasks"),
+  EXPECT_NE(restore.out.find(std::to_string(copy.size()) + " steps of 3 tasks"),
             std::string::npos)
       << restore.out;
   auto tables = [&](const std::vector<std::string>& extra) {
@@ -336,7 +336,7 @@ TEST_F(OpsTest, BackupsAreForAdminsAndHealthFollowsTheWrittenAddress) {
   EXPECT_FALSE(std::filesystem::exists(Path("b1.db.part")));
   r = Sh(cli + "--token a3p_" + std::string(40, 'a') + " backup --out " + Path("b2.db"), dir);
   EXPECT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("backed up 0 outcomes"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("backed up 0 steps"), std::string::npos) << r.out;
 
   // The probe reads the address a3pd wrote; with no daemon there it fails.
   std::ifstream url_file(Path("a3pd.url"));

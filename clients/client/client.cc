@@ -399,7 +399,7 @@ StatusOr<BackupAnswer> Client::Backup(const std::string& out,
   BackupAnswer a;
   a.bytes = std::atoll(r->get_header_value("A3p-Backup-Bytes").c_str());
   a.last_log_id = std::atoll(r->get_header_value("A3p-Backup-Last-Log-Id").c_str());
-  a.outcomes = std::atoll(r->get_header_value("A3p-Backup-Outcomes").c_str());
+  a.steps = std::atoll(r->get_header_value("A3p-Backup-Steps").c_str());
   if (static_cast<std::uint64_t>(a.bytes) != got) {
     return fail(UnavailableError("the backup was cut short: " + std::to_string(got) + " of " +
                                  std::to_string(a.bytes) + " bytes (see the daemon's log)"));

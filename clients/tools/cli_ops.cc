@@ -37,11 +37,11 @@ int Backup(Context& ctx, const std::string& file) {
   if (tty) std::fputc('\n', stderr);
   if (!b.ok()) return ctx.out.Fail(b.status());
   const std::string json = "{\"file\":\"" + file + "\",\"bytes\":" + std::to_string(b->bytes) +
-                           ",\"outcomes\":" + std::to_string(b->outcomes) +
+                           ",\"steps\":" + std::to_string(b->steps) +
                            ",\"last_log_id\":" + std::to_string(b->last_log_id) + "}";
   return ctx.out.Answer(json, [&] {
-    std::printf("backed up %lld outcomes (log ids up to %lld) to %s, %lld bytes\n",
-                static_cast<long long>(b->outcomes), static_cast<long long>(b->last_log_id),
+    std::printf("backed up %lld steps (log ids up to %lld) to %s, %lld bytes\n",
+                static_cast<long long>(b->steps), static_cast<long long>(b->last_log_id),
                 file.c_str(), static_cast<long long>(b->bytes));
   });
 }

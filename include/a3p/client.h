@@ -165,8 +165,8 @@ struct ImportAnswer {
 // GET /v1/backup as written to a file: what the daemon said the copy holds.
 struct BackupAnswer {
   std::int64_t bytes = 0;
-  std::int64_t last_log_id = 0;  // the newest outcome in the copy
-  std::int64_t outcomes = 0;
+  std::int64_t last_log_id = 0;  // the newest step in the copy's log
+  std::int64_t steps = 0;        // in its log (docs/api.md, "Words")
 };
 
 class Client {

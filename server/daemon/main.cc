@@ -104,8 +104,8 @@ int Restore(const DaemonSettings& s) {
   if (auto problem = a3p::storage::DatabaseProblem(s.db)) Die(*problem);
   auto info = a3p::storage::RestoreDatabase(*s.restore, s.db);
   if (!info.ok()) Die("cannot restore " + *s.restore + ": " + info.status().message());
-  std::printf("restored %s to %s: %lld outcomes of %lld tasks (up to log id %lld)\n",
-              s.restore->c_str(), s.db.c_str(), static_cast<long long>(info->outcomes),
+  std::printf("restored %s to %s: %lld steps of %lld tasks (up to log id %lld)\n",
+              s.restore->c_str(), s.db.c_str(), static_cast<long long>(info->steps),
               static_cast<long long>(info->tasks), static_cast<long long>(info->last_log_id));
   return 0;
 }

@@ -33,7 +33,7 @@ void Handlers::Backup(Request& q, Reply& r) {
   r.headers.emplace_back("Content-Disposition", "attachment; filename=\"" + FileName() + "\"");
   r.headers.emplace_back("A3p-Backup-Bytes", std::to_string(copy->bytes));
   r.headers.emplace_back("A3p-Backup-Last-Log-Id", std::to_string(copy->last_log_id));
-  r.headers.emplace_back("A3p-Backup-Outcomes", std::to_string(copy->outcomes));
+  r.headers.emplace_back("A3p-Backup-Steps", std::to_string(copy->steps));
   r.headers.emplace_back("A3p-Backup-Schema-Version", std::to_string(copy->schema_version));
   r.stream = [copy](const std::function<bool(std::string_view)>& write,
                     const std::function<bool()>& stop) {

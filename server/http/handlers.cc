@@ -40,8 +40,8 @@ void Handlers::MetricsText(Request&, Reply& r) {
   for (const TaskSummary& t : tasks) entries += t.entries;
   r.type = "text/plain; version=0.0.4";
   r.body = metrics_->Render({
-      {"a3p_outcomes_ingested_total", "Outcomes committed since start.",
-       static_cast<double>(s.outcomes_ingested)},
+      {"a3p_steps_logged_total", "Steps committed to the log since start (docs/api.md, \"Words\").",
+       static_cast<double>(s.steps_logged)},
       {"a3p_commits_total", "Group commits since start.", static_cast<double>(s.commits)},
       {"a3p_snapshot_failures_total", "Snapshots that could not be written (retried later).",
        static_cast<double>(s.snapshot_failures)},

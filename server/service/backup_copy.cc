@@ -39,7 +39,7 @@ StatusOr<std::unique_ptr<BackupCopy>> Backups::Take() {
   std::unique_ptr<BackupCopy> copy(new BackupCopy(fd, &running_));
   copy->bytes = info->bytes;
   copy->last_log_id = info->last_log_id;
-  copy->outcomes = info->outcomes;
+  copy->steps = info->steps;
   copy->schema_version = info->schema_version;
   return copy;
 }

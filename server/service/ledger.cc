@@ -165,7 +165,7 @@ void Ledger::StoreEvents(const std::vector<EventRecord>& events) {
 
 void Ledger::CountCommit(std::size_t rows, double seconds) {
   std::lock_guard<std::mutex> sl(stats_mu_);
-  stats_.outcomes_ingested += static_cast<std::int64_t>(rows);
+  stats_.steps_logged += static_cast<std::int64_t>(rows);
   ++stats_.commits;
   if (stats_.commit_seconds.size() < 100000) {  // drained by every scrape
     stats_.commit_seconds.push_back(seconds);

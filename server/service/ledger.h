@@ -48,7 +48,7 @@ struct ServiceOptions {
 
 // Counters for /metrics.
 struct WriteStats {
-  std::int64_t outcomes_ingested = 0;
+  std::int64_t steps_logged = 0;
   std::int64_t commits = 0;
   std::int64_t snapshot_failures = 0;
   std::int64_t drift_events = 0;       // found while applying outcomes (live or replayed at start)

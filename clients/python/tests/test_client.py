@@ -108,7 +108,7 @@ def test_a_backup_is_the_whole_database_for_admins(make_daemon, tmp_path):
     admin = Client(d.url, token=d.token)
     admin.report("pr2", "t", [{"state": "S", "approach": "a", "duration": 1.5}] * 3)
     b = admin.backup(tmp_path / "copy.db")
-    assert b["outcomes"] == 3 and b["last_log_id"] == 3
+    assert b["steps"] == 3 and b["last_log_id"] == 3
     data = (tmp_path / "copy.db").read_bytes()
     assert data.startswith(b"SQLite format 3") and len(data) == b["bytes"]
     with pytest.raises(FileExistsError):

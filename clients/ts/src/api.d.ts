@@ -603,6 +603,13 @@ export interface components {
             deadline?: number;
             approach: components["schemas"]["Id"];
             explored: boolean;
+            /**
+             * @description with explore=true, when explored: the approach has no outcome yet, it still needs samples, or the plain epsilon draw
+             * @enum {unknown}
+             */
+            why?: "untried" | "under-sampled" | "epsilon";
+            /** @description with explore=true, robust profile: approaches clearly worse at this risk (95 % intervals apart, 30 samples or more), explored by epsilon only */
+            settled?: components["schemas"]["Id"][];
             outliers: {
                 mean: number;
                 sd: number;
@@ -660,6 +667,13 @@ export interface components {
             urgency: {
                 [key: string]: number;
             };
+            /**
+             * @description when explored: the approach has no outcome yet, it still needs samples (urgency > 0), or the plain epsilon draw
+             * @enum {unknown}
+             */
+            why?: "untried" | "under-sampled" | "epsilon";
+            /** @description rule=risk, robust profile: approaches clearly worse at the risk asked (95 % intervals apart, 30 samples or more): urgency 0, explored by epsilon only */
+            settled: components["schemas"]["Id"][];
         };
         Figures: {
             expected_time: number;
@@ -1012,6 +1026,7 @@ export interface components {
         TokenRequest: {
             /** @description admin (everything), reader (every GET), or robot:ID (that robot's tasks) */
             role: string;
+            /** @description what the token is for, printable ASCII, spaces allowed ("pr2 in the lab") */
             name?: string;
         };
     };
@@ -1299,8 +1314,8 @@ export interface operations {
                 };
                 content: {
                     /**
-                     * @example # TYPE a3p_outcomes_ingested_total counter
-                     *     a3p_outcomes_ingested_total 9000
+                     * @example # TYPE a3p_steps_logged_total counter
+                     *     a3p_steps_logged_total 9000
                      */
                     "text/plain": string;
                 };
@@ -2130,8 +2145,8 @@ export interface operations {
                     "A3p-Backup-Bytes"?: number;
                     /** @description the newest outcome in the copy (0 for none) */
                     "A3p-Backup-Last-Log-Id"?: number;
-                    /** @description outcomes in the copy */
-                    "A3p-Backup-Outcomes"?: number;
+                    /** @description steps in the copy's log (docs/api.md, "Words") */
+                    "A3p-Backup-Steps"?: number;
                     /** @description the database schema version of the copy */
                     "A3p-Backup-Schema-Version"?: number;
                     /** @description a file name with the time of the copy: attachment; filename="a3p-20261216T101500Z.db" */

@@ -354,7 +354,7 @@ class Client:
                 f.flush()
                 os.fsync(f.fileno())
                 announced = {k: int(r.headers.get("A3p-Backup-" + k.replace("_", "-").title(), "-1"))
-                             for k in ("bytes", "outcomes", "last_log_id")}
+                             for k in ("bytes", "steps", "last_log_id")}
         except urllib.error.HTTPError as e:
             _remove(part)
             raise _problem(e) from None
@@ -365,7 +365,7 @@ class Client:
             _remove(part)
             raise A3PError(f"the backup was cut short: {got} of {announced['bytes']} bytes")
         os.replace(part, path)
-        return Backup(file=path, bytes=got, outcomes=announced["outcomes"],
+        return Backup(file=path, bytes=got, steps=announced["steps"],
                       last_log_id=announced["last_log_id"])
 
 

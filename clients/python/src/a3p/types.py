@@ -345,9 +345,10 @@ class TokenList(TypedDict, total=False):
 
 
 class Backup(TypedDict):
-    """What ``Client.backup`` wrote: the file, its size, its outcomes and the newest one's log id."""
+    """What ``Client.backup`` wrote: the file, its size, the steps in its log and the newest
+    one's log id."""
 
     file: str
     bytes: int
-    outcomes: int
+    steps: int
     last_log_id: int

@@ -272,5 +272,21 @@ TEST(BadInputTest, RefusalsFollowTheErrorTable) {
   EXPECT_FALSE(deleted->has_header("Content-Type"));
 }
 
+// A refusal quotes what it refused: the caller need not guess which value was wrong.
+TEST(BadInputTest, ARefusalQuotesTheValueItRefused) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string(), {"--no-request-log"});
+  Api api(d.port());
+  Response r =
+      api.Post("/v1/robots/r/tasks/t/outcomes", R"({"state":"S","approach":"a","duration":-5})");
+  ASSERT_EQ(r.status, 400);
+  EXPECT_NE(r.json["errors"][0]["message"].get<std::string>().find("(found -5)"), std::string::npos)
+      << r.body;
+  api.Post("/v1/robots/r/tasks/t/outcomes", R"({"state":"S","approach":"a","duration":5})");
+  r = api.Get("/v1/robots/r/tasks/t/decision?state=S&risk=2");
+  ASSERT_EQ(r.status, 400);
+  EXPECT_NE(r.json["detail"].get<std::string>().find("(found '2')"), std::string::npos) << r.body;
+}
+
 }  // namespace
 }  // namespace a3p::testing

@@ -113,6 +113,23 @@ TEST_F(OpsTest, SettingsComeFromFlagsThenTheEnvironmentThenTheConfigFile) {
   EXPECT_GE(options, 28) << r.out;
 }
 
+// A start that fails for a flag's sake says why and leaves no new database file behind.
+TEST_F(OpsTest, AStartThatFailsLeavesNoNewDatabaseAndSaysWhyItCannotListen) {
+  Ran r = RunDaemon("", "--listen 127.0.0.1:0 --db " + Path("a.db") + " --admin-token-file " +
+                            File("short.token", "tooshort\n"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("at least 32 characters"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(Path("a.db"))) << "a failed start made a database";
+  Daemon taken(Path("first.db"));
+  r = RunDaemon("", "--listen 127.0.0.1:" + std::to_string(taken.port()) + " --db " + Path("b.db"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("Address already in use"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("another a3pd, or another program, listens there"), std::string::npos)
+      << r.err;
+  EXPECT_FALSE(std::filesystem::exists(Path("b.db"))) << "a failed start made a database";
+  EXPECT_FALSE(std::filesystem::exists(Path("b.db-wal")));
+}
+
 TEST_F(OpsTest, ADatabaseThatCannotBeOpenedIsExplained) {
   Ran r = RunDaemon("", "--listen 127.0.0.1:0 --db " + Path("missing/a3p.db"));
   EXPECT_EQ(r.code, 2);
@@ -265,8 +282,7 @@ TEST_F(OpsTest, ABackupUnderWriteLoadRestoresEveryAcknowledgedOutcome) {
   // Restored, the tables are the log's: the same as a rebuild of them.
   Ran restore = Sh(kDaemon + " --restore " + Path("copy.db") + " --db " + Path("restored.db"), dir);
   ASSERT_EQ(restore.code, 0) << restore.err;
-  EXPECT_NE(restore.out.find(std::to_string(copy.size()) + " steps of 3 tasks"),
-            std::string::npos)
+  EXPECT_NE(restore.out.find(std::to_string(copy.size()) + " steps of 3 tasks"), std::string::npos)
       << restore.out;
   auto tables = [&](const std::vector<std::string>& extra) {
     Daemon d(Path("restored.db"), extra);
@@ -301,7 +317,8 @@ TEST_F(OpsTest, ABackupUnderWriteLoadRestoresEveryAcknowledgedOutcome) {
   Daemon again(Path("restored.db"));
   const Ran twice = Sh(kCli + " --server " + again.url() + " backup --out " + Path("copy.db"), dir);
   EXPECT_EQ(twice.code, 6);
-  EXPECT_NE(twice.err.find("exists"), std::string::npos) << twice.err;
+  EXPECT_NE(twice.err.find("will not write " + Path("copy.db") + ": it exists"), std::string::npos)
+      << twice.err;
 }
 
 // A token file whose secret is stored already keeps the stored role: a3pd says so at start
@@ -326,12 +343,18 @@ TEST_F(OpsTest, BackupsAreForAdminsAndHealthFollowsTheWrittenAddress) {
   Daemon d(Path("a3p.db"), {"--admin-token-file", admin, "--token-file", "reader=" + reader,
                             "--address-file", Path("a3pd.url")});
   const std::string cli = kCli + " --server " + d.url() + " ";
+  // Refused with the daemon's own problem (not "HTTP 403"), in text and with --json.
   Ran r = Sh(cli + "backup --out " + Path("b0.db"), dir);
   EXPECT_EQ(r.code, 4) << "no token: refused";
-  EXPECT_NE(r.err.find("401"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("unauthenticated: this route needs a token"), std::string::npos) << r.err;
   r = Sh(cli + "--token a3p_" + std::string(40, 'r') + " backup --out " + Path("b1.db"), dir);
   EXPECT_EQ(r.code, 4) << "a reader: refused";
-  EXPECT_NE(r.err.find("403"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("a reader token may not GET /v1/backup"), std::string::npos) << r.err;
+  r = Sh(cli + "--json --token a3p_" + std::string(40, 'r') + " backup --out " + Path("b1.db"),
+         dir);
+  EXPECT_EQ(r.code, 4);
+  EXPECT_NE(r.out.find("\"status\":403"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("Failed"), std::string::npos) << r.out;
   EXPECT_FALSE(std::filesystem::exists(Path("b1.db")));
   EXPECT_FALSE(std::filesystem::exists(Path("b1.db.part")));
   r = Sh(cli + "--token a3p_" + std::string(40, 'a') + " backup --out " + Path("b2.db"), dir);

@@ -379,15 +379,26 @@ StatusOr<BackupAnswer> Client::Backup(const std::string& out,
   c.set_read_timeout(3600, 0);  // the copy of a large database is made before the first byte
   std::uint64_t got = 0;
   bool written = true;
+  int status = 0;
+  std::string refusal;  // the body of an answer that is not the copy (a problem)
   // Not retried: a second attempt would copy the database again from the start.
   httplib::Result r = c.Get(
-      "/v1/backup", [](const httplib::Response&) { return true; },
+      "/v1/backup",
+      [&](const httplib::Response& res) {
+        status = res.status;
+        return true;
+      },
       [&](const char* data, std::size_t n) {
+        if (status != 200) {
+          if (refusal.size() < (1 << 16)) refusal.append(data, n);
+          return true;
+        }
         written = std::fwrite(data, 1, n, f) == n;
         got += n;
         if (progress) progress(got);
         return written;
       });
+  if (r && status != 200) r.value().body = std::move(refusal);  // the problem, for Answer()
   const bool synced = std::fflush(f) == 0 && ::fsync(fileno(f)) == 0;
   std::fclose(f);
   auto fail = [&](Status s) {

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "a3p/command_line.h"
 #include "clients/tools/cli_command.h"
 #include "clients/tools/cli_print.h"
 
@@ -79,17 +80,22 @@ int Policy(Context& ctx, const PolicyArgs& a) {
 struct CurveArgs {
   TaskArgs task;
   int steps = 21;
+  std::optional<double> deadline;
 };
 
 int Curve(Context& ctx, const CurveArgs& a) {
-  const std::string q = a.task.Path("/risk-curve") + "?steps=" + std::to_string(a.steps);
-  return SendAndPrint(ctx, "GET", q, [](const std::string& body) {
+  std::string q = a.task.Path("/risk-curve") + "?steps=" + std::to_string(a.steps);
+  if (a.deadline) q += "&deadline=" + Num(*a.deadline);
+  return SendAndPrint(ctx, "GET", q, [&](const std::string& body) {
     const json rc = json::parse(body);
-    std::printf("  %6s %10s %10s %8s  policy\n", "risk", "expected", "CVaR", "P(out)");
+    std::printf("  %6s %10s %10s %8s%s  policy\n", "risk", "expected", "CVaR", "P(out)",
+                a.deadline ? " P(on time)" : "");
     for (const json& pt : rc["points"]) {
-      std::printf("  %6.3f %10.2f %10.2f %8.4f  %s\n", pt.value("risk", 0.0),
+      std::printf("  %6.3f %10.2f %10.2f %8.4f", pt.value("risk", 0.0),
                   pt.value("expected_time", 0.0), pt.value("cvar", 0.0),
-                  pt.value("outlier_probability", 0.0), PolicyText(pt["policy"]).c_str());
+                  pt.value("outlier_probability", 0.0));
+      if (a.deadline) std::printf(" %10.4f", pt.value("deadline_probability", 0.0));
+      std::printf("  %s\n", PolicyText(pt["policy"]).c_str());
     }
     for (const json& sw : rc["switch_points"]) {
       std::printf("switch at r = %.3f: {%s} -> {%s}\n", sw.value("risk", 0.0),
@@ -111,7 +117,7 @@ void AddDecideCommands(Commands& c) {
   AddTaskFlags(cmd, &d->task);
   cmd->add_option("--state", d->state, "the state")->required();
   AddRisk(cmd, &d->risk)->required();
-  cmd->add_option("--deadline", d->deadline, "seconds; adds P(on time)");
+  cmd->add_option("--deadline", d->deadline, "seconds; adds P(on time)")->check(a3p::Positive());
   cmd->add_flag("--explore", d->explore, "apply the exploration rule");
 
   auto e = std::make_shared<ExploreArgs>();
@@ -128,7 +134,7 @@ void AddDecideCommands(Commands& c) {
               [p](Context& ctx) { return Policy(ctx, *p); });
   AddTaskFlags(cmd, &p->task);
   AddRisk(cmd, &p->risk)->required();
-  cmd->add_option("--deadline", p->deadline, "seconds; adds P(on time)");
+  cmd->add_option("--deadline", p->deadline, "seconds; adds P(on time)")->check(a3p::Positive());
 
   auto rc = std::make_shared<CurveArgs>();
   cmd = c.Add(nullptr, "risk-curve", "policies and figures over a grid of r",
@@ -137,6 +143,8 @@ void AddDecideCommands(Commands& c) {
   cmd->add_option("--steps", rc->steps, "grid points")
       ->check(CLI::Range(2, 1001))
       ->capture_default_str();
+  cmd->add_option("--deadline", rc->deadline, "seconds; adds P(on time) at each point")
+      ->check(a3p::Positive());
 }
 
 }  // namespace a3p::tools

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "a3p/command_line.h"
 #include "clients/tools/cli_command.h"
 
 namespace a3p::tools {
@@ -28,7 +29,7 @@ int Health(Context& ctx, double timeout) {
 // A consistent copy of the daemon's database written to `file` (which must not exist).
 int Backup(Context& ctx, const std::string& file) {
   if (::access(file.c_str(), F_OK) == 0) {
-    return ctx.out.FileError(file, "it exists (a backup never overwrites a file)");
+    return ctx.out.FileError(file, "it exists (a backup never overwrites a file)", /*write=*/true);
   }
   const bool tty = isatty(STDERR_FILENO) != 0;
   StatusOr<client::BackupAnswer> b = ctx.client.Backup(file, [tty](std::uint64_t got) {
@@ -55,7 +56,7 @@ void AddOpsCommands(Commands& c) {
             "is the daemon ready? (the container's probe: exit 0 ready, 3 no answer, 5 not)",
             [timeout](Context& ctx) { return Health(ctx, *timeout); });
   health->add_option("--timeout", *timeout, "seconds to wait for the answer")
-      ->check(CLI::PositiveNumber)
+      ->check(a3p::Positive())
       ->capture_default_str();
 
   auto out = std::make_shared<std::string>();

@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
+#include "a3p/errors.h"
+
 namespace a3p::tools {
 namespace {
 
@@ -46,13 +48,15 @@ int Output::Fail(const Status& s) {
       std::printf("%s\n", p.dump().c_str());
     } else {
       // No answer to show: a problem of our own, in the daemon's format.
-      std::printf("%s\n", Json{{"type", code == kUnreachable ? "urn:a3p:problem:client:unreachable"
-                                                             : "urn:a3p:problem:client:error"},
-                               {"title", code == kUnreachable ? "Daemon unreachable" : "Failed"},
-                               {"detail", s.message()},
-                               {"code", std::string(StatusCodeName(s.code()))}}
-                              .dump()
-                              .c_str());
+      std::printf("%s\n",
+                  Json{{"type", code == kUnreachable ? "urn:a3p:problem:client:unreachable"
+                                                     : "urn:a3p:problem:client:error"},
+                       {"title", code == kUnreachable ? "Daemon unreachable"
+                                                      : std::string(HttpErrorOf(s.code()).title)},
+                       {"detail", s.message()},
+                       {"code", std::string(StatusCodeName(s.code()))}}
+                      .dump()
+                      .c_str());
     }
     return code;
   }
@@ -62,13 +66,13 @@ int Output::Fail(const Status& s) {
   return code;
 }
 
-int Output::FileError(const std::string& path, const std::string& why) {
-  const std::string detail = "cannot read " + path + ": " + why;
+int Output::FileError(const std::string& path, const std::string& why, bool write) {
+  const std::string detail = (write ? "will not write " : "cannot read ") + path + ": " + why;
   if (json_) {
     std::printf("%s\n", Json{{"type", "urn:a3p:problem:client:file"},
-                             {"title", "Cannot read the file"},
+                             {"title", write ? "Cannot write the file" : "Cannot read the file"},
                              {"detail", detail},
-                             {"code", "not_found"}}
+                             {"code", write ? "already_exists" : "not_found"}}
                             .dump()
                             .c_str());
   } else {

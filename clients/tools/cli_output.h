@@ -30,8 +30,8 @@ class Output {
   void Problem(int status, const std::string& body);
   // Tells the failure `s` and returns its exit code.
   int Fail(const Status& s);
-  // A local file that cannot be read: kLocalFile.
-  int FileError(const std::string& path, const std::string& why);
+  // A local file that cannot be read (or, `write`, written): kLocalFile.
+  int FileError(const std::string& path, const std::string& why, bool write = false);
   // Prints a successful answer: as it is with --json, otherwise `text()`'s lines.
   template <typename F>
   int Answer(const std::string& body, F&& text) {

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <memory>
 
+#include "a3p/command_line.h"
 #include "clients/tools/cli_command.h"
 #include "clients/tools/import_source.h"
 
@@ -142,9 +143,7 @@ void AddReportCommands(Commands& c) {
   report->add_option("--state", rep->state, "the state")->required();
   report->add_option("--approach", rep->approach,
                      "the approach (none: a plain state, with --episode)");
-  report->add_option("--duration", rep->duration, "seconds")
-      ->required()
-      ->check(CLI::PositiveNumber);
+  report->add_option("--duration", rep->duration, "seconds")->required()->check(a3p::Positive());
   report->add_option("--report-id", rep->report_id, "makes a resend harmless (counted once)");
   report->add_option("--episode", rep->episode, "the episode it belongs to");
   report->add_option("--next-state", rep->next_state, "the state it led to");

@@ -273,24 +273,24 @@ int main(int argc, char** argv) {
       app.add_option("--episodes", episodes,
                      "episodes per robot (with --reproduce: per seed, default " +
                          std::to_string(rep.episodes) + ")")
-          ->check(CLI::PositiveNumber)
+          ->check(a3p::Positive())
           ->capture_default_str();
   app.add_option("--seed", seed, "the exploration and sampling seed")
-      ->check(CLI::PositiveNumber)
+      ->check(a3p::Positive())
       ->capture_default_str();
   app.add_option("--domain", domain_path, "domain file (docs/domains.md)")->capture_default_str();
   app.add_option("--robots", robots, "robots run in parallel")
-      ->check(CLI::PositiveNumber)
+      ->check(a3p::Positive())
       ->capture_default_str();
   app.add_flag("--quiet", quiet, "print no progress and no table");
   app.add_flag("--reproduce", reproduce, "run the paper's experiment over HTTP into --out DIR");
   app.add_option("--out", rep.out, "--reproduce: the results' folder");
   app.add_option("--seeds", rep.seeds, "--reproduce: seeds per profile")
-      ->check(CLI::PositiveNumber)
+      ->check(a3p::Positive())
       ->capture_default_str();
   app.add_option("--policy-episodes", rep.policy_episodes,
                  "--reproduce: episodes each policy is run")
-      ->check(CLI::PositiveNumber)
+      ->check(a3p::Positive())
       ->capture_default_str();
   app.add_option("--profile", profile, "--reproduce: the learning profiles")
       ->check(CLI::IsMember({"paper", "robust", "both"}))

@@ -16,6 +16,21 @@ namespace a3p {
 
 inline constexpr int kUsageExit = 2;
 
+// A flag's value that must be a number > 0, refused with the value as given (CLI11's
+// PositiveNumber says "not in range 2.2250738585072014e-308 to 1.79...e+308" instead).
+inline CLI::Validator Positive() {
+  return CLI::Validator(
+      [](std::string& v) -> std::string {
+        char* end = nullptr;
+        const double d = std::strtod(v.c_str(), &end);
+        if (end == v.c_str() || *end != '\0' || !(d > 0.0) || d > 1.7e308) {
+          return "must be a number > 0 (found '" + v + "')";
+        }
+        return "";
+      },
+      "> 0", "POSITIVE");
+}
+
 inline void ParseOrExit(CLI::App& app, int argc, char** argv) {
   app.set_version_flag("--version", app.get_name() + " " + kVersion);
   try {

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -27,8 +28,17 @@ namespace {
 
 using a3p::server::DaemonSettings;
 
+// A database file this start made: a start that fails leaves no new file behind (a typo in a
+// flag must not leave an empty database where the operator expects none).
+std::string g_made_db;
+
 [[noreturn]] void Die(const std::string& why) {
   std::fprintf(stderr, "a3pd: %s\n", why.c_str());
+  if (!g_made_db.empty()) {
+    for (const char* suffix : {"", "-wal", "-shm", "-lock"}) {
+      std::remove((g_made_db + suffix).c_str());
+    }
+  }
   std::exit(a3p::kUsageExit);
 }
 
@@ -125,6 +135,7 @@ int main(int argc, char** argv) {
   signal(SIGPIPE, SIG_IGN);
 
   if (auto problem = a3p::storage::DatabaseProblem(settings.db)) Die(*problem);
+  if (!std::filesystem::exists(settings.db)) g_made_db = settings.db;
   auto lock = a3p::storage::DatabaseLock::Take(settings.db);
   if (!lock.ok()) Die(lock.status().message());
   a3p::storage::RemoveStaleCopies(settings.db);
@@ -152,7 +163,11 @@ int main(int argc, char** argv) {
   }
   a3p::server::HttpServer server(service->get(), http, auth.get());
   const a3p::StatusOr<int> port = server.Bind();
-  if (!port.ok()) Die(port.status().ToString());
+  if (!port.ok()) {
+    service->reset();  // closes the database before a file it made is removed
+    Die(port.status().message());
+  }
+  g_made_db.clear();  // serving: the database is the operator's now
   std::atomic<bool> stopped{false};
   std::thread waiter([&] {
     int sig = 0;

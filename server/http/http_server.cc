@@ -4,8 +4,10 @@
 #include <sys/socket.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 
 #include "server/http/access.h"
 #include "server/http/access_log.h"
@@ -377,11 +379,18 @@ StatusOr<int> HttpServer::Bind() {
   Impl& m = *impl_;
   RETURN_IF_ERROR(m.http.Init());
   int port = m.options.port;
-  if (port == 0) {
-    port = m.http.bind_to_any_port(m.options.host);
-    if (port <= 0) return UnavailableError("cannot bind " + m.options.host);
-  } else if (!m.http.bind_to_port(m.options.host, port)) {
-    return UnavailableError("cannot bind " + m.options.host + ":" + std::to_string(port));
+  errno = 0;
+  const bool bound = port == 0 ? (port = m.http.bind_to_any_port(m.options.host)) > 0
+                               : m.http.bind_to_port(m.options.host, port);
+  if (!bound) {
+    const int err = errno;
+    const std::string where = m.options.host + ":" + std::to_string(m.options.port);
+    std::string why = err != 0 ? std::strerror(err) : "the address cannot be used";
+    if (err == EADDRINUSE) why += ": another a3pd, or another program, listens there";
+    if (err == EACCES) why += ": ports below 1024 need privileges";
+    if (err == EADDRNOTAVAIL) why += ": no interface of this machine has that address";
+    return UnavailableError("cannot listen on " + where + " (" + why +
+                            "); choose another with --listen HOST:PORT");
   }
   // cpp-httplib listens with a backlog of 5 (fixed in Debian's build); Linux takes a second
   // listen() on the same socket as a new backlog.

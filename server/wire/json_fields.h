@@ -195,6 +195,11 @@ class Fields {
     return it->get<bool>();
   }
   void Error(std::string_view key, std::string message) {
+    // The value as given, so the caller sees what was refused (cut at 64 characters).
+    if (const auto it = obj_.find(key); it != obj_.end()) {
+      const std::string v = it->dump(-1, ' ', false, json::error_handler_t::replace);
+      message += " (found " + v.substr(0, 64) + (v.size() > 64 ? "..." : "") + ")";
+    }
     errors_->push_back({Ptr(base_, key), std::move(message)});
   }
   const std::string& base() const { return base_; }

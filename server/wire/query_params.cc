@@ -13,6 +13,10 @@ const std::string* QueryParams::Find(const char* name) const {
 }
 
 void QueryParams::Error(const char* name, std::string message) {
+  // The value as given, so the caller sees what was refused (cut at 64 characters).
+  if (const std::string* v = Find(name)) {
+    message += " (found '" + v->substr(0, 64) + (v->size() > 64 ? "...'" : "'") + ")";
+  }
   errors_.push_back({std::string("/query/") + name, std::move(message)});
 }
 

@@ -51,6 +51,10 @@ try {
     await page.goto(base + "/");
     await page.waitForSelector("#message:not([hidden])", { timeout: 10000 });
     check((await page.textContent("#message")).includes("token"), "without a token the page asks for one");
+    await page.waitForFunction(() => document.querySelector("#live")?.dataset.state === "refused", null, { timeout: 10000 }).then(
+      async () => check((await page.textContent("#live")).includes("needs a token"), "without a token the live status says it needs one, not 'offline'"),
+      () => check(false, "without a token the live status says it needs one, not 'offline'"),
+    );
     await page.fill("#token", reader);
     await page.click("#token-form button");
     await page.waitForSelector('tr[data-robot="pr2-1"]', { timeout: 10000 });
@@ -111,6 +115,29 @@ try {
   const switches = await page.$$eval('[data-testid="switch-point"]', (els) => els.map((e) => Number(e.dataset.value)));
   check(switches.length > 0 && JSON.stringify(switches) === JSON.stringify(curve.switch_points.map((s) => s.risk)), `switch points ${JSON.stringify(switches)} are the API's`);
 
+  // Learning over time: every point the history has is on the chart, and the policies (kept at
+  // some points only) are joined across the points without one
+  {
+    const history = await call("GET", `${T}/history`, null, reader);
+    await page.locator('[data-testid="history-policies"]').scrollIntoViewIfNeeded();
+    await page.waitForFunction(() => document.querySelector('[data-testid="history-policies"]')?.dataset.drawn, null, { timeout: 5000 });
+    const drawn = JSON.parse(await page.getAttribute('[data-testid="history-policies"]', "data-drawn"));
+    const points = Number(await page.getAttribute('[data-testid="history-policies"]', "data-points"));
+    check(points === history.points.length, `the history chart has all ${history.points.length} points (got ${points})`);
+    for (const r of [0, 0.5, 1]) {
+      const want = history.points.filter((p) => p.policies.some((q) => q.risk === r)).length;
+      const got = drawn[`policy at r = ${r}`];
+      check(got && got.values === want && got.joined, `the policy at r = ${r}: ${want} values drawn and joined (got ${JSON.stringify(got)})`);
+    }
+    // The task graph: every box inside the picture
+    const inside = await page.$eval("svg.graph", (svg) => {
+      const w = svg.viewBox.baseVal.width, hgt = svg.viewBox.baseVal.height;
+      return [...svg.querySelectorAll("rect")].every((r) => r.x.baseVal.value + r.width.baseVal.value <= w && r.y.baseVal.value + r.height.baseVal.value <= hgt);
+    });
+    check(inside, "the task graph: no box falls outside the picture");
+    await page.evaluate(() => window.scrollTo(0, 0));
+  }
+
   // Live: a new outcome shows within 2 s, with no reload
   await atRisk("End");
   const before = await val('[data-testid="task-view-outcomes"]');
@@ -141,6 +168,21 @@ try {
   const shownExpected = await page.$$eval('[data-testid="compare-expected"]', (els) => els.map((e) => Number(e.dataset.value)));
   check(JSON.stringify(shownExpected) === JSON.stringify(fleet.robots.map((r) => r.figures.expected_time)), "comparison: each robot's expected time is the API's");
   await page.screenshot({ path: join(shots, "compare.png") });
+  // A robot that starts the task elsewhere: named, and the comparison says it is not like for like
+  {
+    const late = Array.from({ length: 6 }, (_, i) => ({ state: "NAV_PACKED", approach: "auto", duration: 60 + i, next_state: "TASK" }))
+      .concat(Array.from({ length: 6 }, (_, i) => ({ state: "TASK", approach: "auto", duration: 30 + i, end: true })));
+    await call("POST", `/v1/robots/pr3/tasks/${task}/outcomes`, { outcomes: late });
+    let t = await stamp();
+    await page.goto(base + "/");
+    await rendered(t);
+    t = await stamp();
+    await page.goto(`${base}/#/compare/${task}`);
+    await rendered(t);
+    const starts = await page.$$eval('[data-testid="compare-start"]', (els) => els.map((e) => e.textContent));
+    check(starts.includes("START") && starts.includes("NAV_PACKED"), `comparison names each robot's start (${starts.join(", ")})`);
+    check((await page.$('[data-testid="compare-starts"]')) !== null, "comparison says the robots start in different states");
+  }
 
   // Back to the fleet: the drift flag
   await page.goto(base + "/");

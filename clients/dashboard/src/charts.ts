@@ -60,13 +60,22 @@ function markers(xs: { x: number; label: string }[], color = "#555"): uPlot.Plug
           ctx.setLineDash([5, 4]);
           ctx.lineWidth = 1.5 * devicePixelRatio;
           ctx.font = `${11 * devicePixelRatio}px sans-serif`;
-          for (const m of xs) {
+          // Labels go on the first row where they clear the one before: close marks do not
+          // write over each other.
+          const rowEnds: number[] = [];
+          const sorted = [...xs].sort((a, b) => a.x - b.x);
+          for (const m of sorted) {
             const px = u.valToPos(m.x, "x", true);
             ctx.beginPath();
             ctx.moveTo(px, u.bbox.top);
             ctx.lineTo(px, u.bbox.top + u.bbox.height);
             ctx.stroke();
-            ctx.fillText(m.label, px + 4 * devicePixelRatio, u.bbox.top + 12 * devicePixelRatio);
+            const x0 = px + 4 * devicePixelRatio;
+            const w = ctx.measureText(m.label).width;
+            let row = rowEnds.findIndex((end) => x0 > end + 4 * devicePixelRatio);
+            if (row < 0) row = rowEnds.length;
+            rowEnds[row] = x0 + w;
+            ctx.fillText(m.label, x0, u.bbox.top + (12 + 13 * row) * devicePixelRatio);
           }
           ctx.restore();
         },
@@ -81,6 +90,9 @@ export interface Line {
   dash?: boolean;
   color?: string;
   step?: boolean;
+  // Values at some x only (the history's policies come at every other point or less): the line
+  // joins them across the gaps, and each value is marked.
+  sparse?: boolean;
 }
 
 export function lineChart(
@@ -94,12 +106,12 @@ export function lineChart(
       stroke: l.color ?? palette[i % palette.length],
       width: 2,
       dash: l.dash ? [6, 4] : undefined,
-      spanGaps: false,
+      spanGaps: l.sparse === true,
       paths: l.step ? uPlot.paths.stepped!({ align: 1 }) : undefined,
-      points: { show: o.x.length < 40 },
+      points: { show: l.sparse === true || o.x.length < 40, size: 5 },
     }),
   );
-  return mount(
+  const chart = mount(
     el,
     {
       height: o.height ?? 240,
@@ -112,6 +124,10 @@ export function lineChart(
     [o.x, ...o.lines.map((l) => l.values)] as uPlot.AlignedData,
     o.label,
   );
+  // What the chart was given to draw (the browser test compares it with the API's answer).
+  el.dataset.points = String(o.x.length);
+  el.dataset.drawn = JSON.stringify(Object.fromEntries(o.lines.map((l) => [l.label, { values: l.values.filter((v) => v !== null).length, joined: l.sparse === true }])));
+  return chart;
 }
 
 export interface Mode {

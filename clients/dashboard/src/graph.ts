@@ -34,14 +34,21 @@ export function taskGraph(table: Schemas["Table"], start: string, policy: Record
   let maxDepth = Math.max(...depth.values());
   for (const s of next.keys()) if (!depth.has(s)) depth.set(s, ++maxDepth);
   if (depth.has(END)) depth.set(END, Math.max(...[...depth.entries()].filter(([k]) => k !== END).map(([, v]) => v)) + 1);
+  // Columns numbered without gaps (the end goes one past the last state, which may leave a
+  // depth empty): the picture is as wide as its columns, so no box falls off its right side.
+  const order = [...new Set(depth.values())].sort((a, b) => a - b);
+  const column = new Map<string, number>();
+  for (const [s, d] of depth) column.set(s, order.indexOf(d));
   const columns = new Map<number, string[]>();
-  for (const [s, d] of depth) columns.set(d, [...(columns.get(d) ?? []), s].sort());
+  for (const [s, c] of column) columns.set(c, [...(columns.get(c) ?? []), s].sort());
   const colW = 200, rowH = 84, boxW = 150, boxH = 46;
+  // A lane above the boxes for edges that skip a column: they go over the boxes, not through.
+  const lane = 34;
   const rows = Math.max(...[...columns.values()].map((c) => c.length));
-  const W = columns.size * colW, H = rows * rowH + 10;
+  const W = columns.size * colW, H = rows * rowH + 10 + lane;
   const pos = new Map<string, { x: number; y: number }>();
-  for (const [d, states] of columns) {
-    states.forEach((s, i) => pos.set(s, { x: d * colW + 20, y: (H - states.length * rowH) / 2 + i * rowH + 8 }));
+  for (const [c, states] of columns) {
+    states.forEach((s, i) => pos.set(s, { x: c * colW + 20, y: lane + (H - lane - states.length * rowH) / 2 + i * rowH + 8 }));
   }
   const root = svg("svg", { viewBox: `0 0 ${W} ${H}`, width: "100%", role: "img", "aria-label": `task graph: ${next.size} states, the chosen approach in each` });
   root.classList.add("graph");
@@ -59,9 +66,21 @@ export function taskGraph(table: Schemas["Table"], start: string, policy: Record
         if (!from || !to) continue;
         const x1 = from.x + boxW, y1 = from.y + boxH / 2, x2 = to.x, y2 = to.y + boxH / 2;
         const mid = (x1 + x2) / 2;
-        const path = to.x > from.x ? `M ${x1} ${y1} C ${mid} ${y1}, ${mid} ${y2}, ${x2} ${y2}` : `M ${from.x + boxW / 2} ${from.y} C ${from.x + boxW / 2} ${from.y - 40}, ${to.x + boxW / 2} ${to.y - 40}, ${to.x + boxW / 2} ${to.y}`;
+        const span = (column.get(t) ?? 0) - (column.get(s) ?? 0);
+        let path: string;
+        let labelY = Math.min(y1, y2) - 6;
+        if (span === 1) {
+          path = `M ${x1} ${y1} C ${mid} ${y1}, ${mid} ${y2}, ${x2} ${y2}`;
+        } else if (span > 1) {
+          // Over the columns between, in the lane, then down into the target's left side.
+          const top = lane / 2;
+          path = `M ${from.x + boxW / 2} ${from.y} C ${from.x + boxW / 2} ${top}, ${from.x + boxW / 2} ${top}, ${x1 + 20} ${top} L ${x2 - 30} ${top} C ${x2 - 10} ${top}, ${x2 - 20} ${y2}, ${x2} ${y2}`;
+          labelY = top - 4;
+        } else {
+          path = `M ${from.x + boxW / 2} ${from.y} C ${from.x + boxW / 2} ${from.y - 40}, ${to.x + boxW / 2} ${to.y - 40}, ${to.x + boxW / 2} ${to.y}`;
+        }
         root.append(svg("path", { d: path, class: chosen ? "edge chosen" : "edge", "marker-end": "url(#arrow)" }));
-        if (chosen) root.append(svg("text", { x: mid, y: Math.min(y1, y2) - 6, class: "edge-label", "text-anchor": "middle" }, `${Math.round(p * 100)} %`));
+        if (chosen) root.append(svg("text", { x: mid, y: labelY, class: "edge-label", "text-anchor": "middle" }, `${Math.round(p * 100)} %`));
       }
     }
   }

@@ -6,7 +6,9 @@ export interface Change {
   data: { robot?: string; task?: string; outcomes?: number; entries?: number; event?: { kind: string } };
 }
 
-export type LiveState = "live" | "connecting" | "offline";
+// "refused": the daemon answered, and refused the token (401: none or unknown, 403: its role):
+// not offline, and retrying changes nothing until the token does.
+export type LiveState = "live" | "connecting" | "offline" | "refused";
 
 export function follow(base: string, token: string | undefined, onChange: (c: Change) => void, onState: (s: LiveState) => void): () => void {
   let lastId: string | undefined;
@@ -42,6 +44,10 @@ export function follow(base: string, token: string | undefined, onChange: (c: Ch
         if (token) headers.Authorization = `Bearer ${token}`;
         if (lastId) headers["Last-Event-ID"] = lastId;
         const r = await fetch(`${base}/v1/events`, { headers, signal: controller.signal, cache: "no-store" });
+        if (r.status === 401 || r.status === 403) {
+          onState("refused");
+          return;  // a new token reconnects (main.ts)
+        }
         if (!r.ok || !r.body) throw new Error(`events: ${r.status}`);
         onState("live");
         const reader = r.body.pipeThrough(new TextDecoderStream()).getReader();

@@ -112,7 +112,7 @@ function connect(): void {
   stopLive?.();
   const live = byId("live");
   stopLive = follow("", token, changed, (s: LiveState) => {
-    live.textContent = s === "live" ? "● live" : s === "connecting" ? "connecting…" : "offline, retrying";
+    live.textContent = s === "live" ? "● live" : s === "connecting" ? "connecting…" : s === "refused" ? "needs a token" : "offline, retrying";
     live.dataset.state = s;
   });
 }

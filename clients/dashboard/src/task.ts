@@ -122,7 +122,7 @@ function learningPanel(el: HTMLElement, history: Schemas["History"]): void {
   const pts = history.points;
   const entries = h("div", { class: "chart" });
   const means = h("div", { class: "chart" });
-  const policies = h("div", { class: "chart" });
+  const policies = h("div", { class: "chart", "data-testid": "history-policies" });
   el.replaceChildren(h("h3", {}, "Learning over time"), h("p", { class: "muted" }, `${pts.length} points, one every ${history.stride} outcomes.`), entries, means, policies);
   if (pts.length === 0) return;
   const x = pts.map((p) => p.outcomes);
@@ -152,7 +152,7 @@ function learningPanel(el: HTMLElement, history: Schemas["History"]): void {
     x,
     xLabel: "outcomes",
     yLabel: "expected time (s)",
-    lines: risks.map((r) => ({ label: `policy at r = ${r}`, values: pts.map((p) => p.policies.find((q) => q.risk === r)?.expected_time ?? null) })),
+    lines: risks.map((r) => ({ label: `policy at r = ${r}`, values: pts.map((p) => p.policies.find((q) => q.risk === r)?.expected_time ?? null), sparse: true })),
     height: 200,
     label: "the expected time of the risk-optimal policy against outcomes",
   }));

@@ -45,6 +45,10 @@ endif()
 add_test(NAME Ops.monitoring COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-ops.sh)
 set_tests_properties(Ops.monitoring PROPERTIES LABELS e2e ENVIRONMENT "A3P_BUILD_DIR=${CMAKE_BINARY_DIR}")
 
+# Every ```sh block of README.md and docs/ runs as written (scripts/check-docs-examples.py).
+add_test(NAME Docs.examples COMMAND python3 ${PROJECT_SOURCE_DIR}/scripts/check-docs-examples.py)
+set_tests_properties(Docs.examples PROPERTIES LABELS repo ENVIRONMENT A3P_BUILD_DIR=${CMAKE_BINARY_DIR})
+
 # The Python client's pytest suite against this build's a3pd (scripts/check-python.sh).
 add_test(NAME Python.client COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-python.sh)
 set_tests_properties(Python.client PROPERTIES LABELS e2e
@@ -87,6 +91,8 @@ if(A3P_CHECKS)
     # docker/Dockerfile built and run, docker/compose.yaml brought up (scripts/container-test.sh):
     # alone, since a cold image build takes both cores for minutes.
     add_test(NAME Container.image COMMAND ${PROJECT_SOURCE_DIR}/scripts/container-test.sh)
-    set_tests_properties(Container.image PROPERTIES LABELS repo RUN_SERIAL TRUE TIMEOUT 2400)
+    # docs/ops.md's commands use build/bin/a3p: this build's (scripts/docs-deploying-test.sh).
+    set_tests_properties(Container.image PROPERTIES LABELS repo RUN_SERIAL TRUE TIMEOUT 2400
+                         ENVIRONMENT A3P_BUILD_DIR=${CMAKE_BINARY_DIR})
   endif()
 endif()

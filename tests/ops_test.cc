@@ -380,6 +380,19 @@ TEST_F(OpsTest, BackupsAreForAdminsAndHealthFollowsTheWrittenAddress) {
   r = Sh("A3P_LISTEN=127.0.0.1:" + std::to_string(d.port()) + " " + kCli + " health --timeout 1",
          dir);
   EXPECT_EQ(r.code, 3) << r.out << r.err;
+
+  // --wait keeps asking: for its whole budget when nothing answers, until ready when a3pd comes.
+  const auto asked = std::chrono::steady_clock::now();
+  r = Sh(kCli + " --server " + d.url() + " health --timeout 1 --wait 1", dir);
+  EXPECT_EQ(r.code, 3) << r.out << r.err;
+  EXPECT_GE(std::chrono::steady_clock::now() - asked, std::chrono::seconds(1));
+  Ran waited;
+  std::thread waiter(
+      [&] { waited = Sh(kCli + " --server " + d.url() + " health --wait 60", dir); });
+  d.Restart();
+  waiter.join();
+  EXPECT_EQ(waited.code, 0) << waited.err;
+  EXPECT_EQ(waited.out, "ready: " + d.url() + "\n");
 }
 
 }  // namespace

@@ -2,8 +2,10 @@
 // restore").
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <memory>
+#include <thread>
 
 #include "a3p/command_line.h"
 #include "clients/tools/cli_command.h"
@@ -11,16 +13,23 @@
 namespace a3p::tools {
 namespace {
 
-// GET /readyz once, within `timeout` seconds, without retries: exit 0 ready, 3 no answer, 5 not
-// ready. https on loopback is not verified (a probe checks liveness, not identity).
-int Health(Context& ctx, double timeout) {
+// GET /readyz within `timeout` seconds, without retries: exit 0 ready, 3 no answer, 5 not ready.
+// With `wait` > 0 it asks again every half second until ready or `wait` seconds have passed (a
+// deployment script's "until it is up"), then answers as the last try did. https on loopback is
+// not verified (a probe checks liveness, not identity).
+int Health(Context& ctx, double timeout, double wait) {
   client::ClientOptions options = ctx.options;
   options.retries = 0;
   options.timeout_seconds = timeout;
   options.loopback_unverified = true;
   const std::string url = options.server;
   client::Client c(std::move(options));
-  const Status s = c.Health();
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(wait);
+  Status s = c.Health();
+  while (!s.ok() && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    s = c.Health();
+  }
   if (!s.ok()) return ctx.out.Fail(s);
   return ctx.out.Answer("{\"status\":\"ready\",\"url\":\"" + url + "\"}",
                         [&] { std::printf("ready: %s\n", url.c_str()); });
@@ -51,12 +60,16 @@ int Backup(Context& ctx, const std::string& file) {
 
 void AddOpsCommands(Commands& c) {
   auto timeout = std::make_shared<double>(3.0);
+  auto wait = std::make_shared<double>(0.0);
   CLI::App* health =
       c.Add(nullptr, "health",
             "is the daemon ready? (the container's probe: exit 0 ready, 3 no answer, 5 not)",
-            [timeout](Context& ctx) { return Health(ctx, *timeout); });
-  health->add_option("--timeout", *timeout, "seconds to wait for the answer")
+            [timeout, wait](Context& ctx) { return Health(ctx, *timeout, *wait); });
+  health->add_option("--timeout", *timeout, "seconds to wait for each answer")
       ->check(a3p::Positive())
+      ->capture_default_str();
+  health->add_option("--wait", *wait, "keep asking for up to this many seconds until ready")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
 
   auto out = std::make_shared<std::string>();

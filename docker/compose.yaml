@@ -1,14 +1,9 @@
-# a3pd behind a TLS edge, with Prometheus on request (docs/ops.md, "Deploying"):
+# a3pd behind a TLS edge, with Prometheus on request: docs/ops.md, "Deploying", has the commands
+# (run at the repository's root: the secrets, `docker compose -f docker/compose.yaml -p a3p up -d
+# --build --wait`, backup and restore), and the container test runs them as written.
 #
-#   mkdir -p docker/secrets && cd docker/secrets
-#   head -c 32 /dev/urandom | base64 > admin.token      # your admin token
-#   head -c 32 /dev/urandom | base64 > reader.token     # Prometheus' (and dashboards')
-#   openssl req -x509 -newkey rsa:2048 -nodes -days 365 -subj /CN=robots.lab \
-#     -addext subjectAltName=DNS:robots.lab -keyout tls.key -out tls.crt   # or your CA's
-#   chmod 644 *      # read by the containers' users (a3pd: 10433, nginx: www-data)
-#   cd .. && docker compose -p a3p up -d --build                      # + --profile monitoring
-#   curl --cacert secrets/tls.crt --resolve robots.lab:8443:127.0.0.1 https://robots.lab:8443/readyz
-#
+# Secrets are files in ./secrets (or $A3P_SECRETS), group 10433, mode 640: a3pd runs in that
+# group and the edge and Prometheus are added to it (group_add), so no key is world-readable.
 # Published on 127.0.0.1:8443 unless A3P_EDGE_BIND says otherwise (0.0.0.0 for the network);
 # a3pd itself is not published: clients reach it through the edge only. podman: docker-compose
 # against podman's socket (docs/ops.md). scripts/compose-test.sh brings this file up.
@@ -47,6 +42,7 @@ services:
     ports:
       - "${A3P_EDGE_BIND:-127.0.0.1}:${A3P_EDGE_PORT:-8443}:8443"
     secrets: [tls_cert, tls_key]
+    group_add: ["10433"]  # reads the secrets (group 10433, mode 640)
     depends_on:
       a3pd:
         condition: service_healthy
@@ -66,6 +62,7 @@ services:
       - ./prometheus:/etc/prometheus:ro
       - prometheus-data:/prometheus
     secrets: [a3p_reader_token]
+    group_add: ["10433"]
     ports:
       - "127.0.0.1:${A3P_PROMETHEUS_PORT:-9090}:9090"
     depends_on:

@@ -6,12 +6,10 @@
 # token and the alert rules loaded. Run by scripts/container-test.sh (which picks the engine and
 # builds a3pd's image as $1, in its scratch folder $2).
 #
-# Where Docker runs: `docker compose up --wait` on the file as it is. With podman: the file as
-# `docker-compose config` resolves it, moved onto the host network (no bridge networks in this
-# sandbox: services on 127.0.0.1 with free ports instead of their names), run by docker-compose
-# against podman's Docker API (`podman system service`; podman-compose 1.0 cannot run services
-# on the host network). podman runs health checks only when asked here (no systemd timers), so
-# this script asks every second while compose waits for a3pd to be healthy.
+# With Docker as it is; with podman through scripts/docker_on_podman.py (first on PATH as
+# `docker`), which moves the services onto the host network (no bridge networks in this
+# sandbox: services on 127.0.0.1 with free ports instead of their names), runs docker-compose
+# against podman's Docker API and the health checks podman runs only when asked.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 # shellcheck source=scripts/container-lib.sh
@@ -28,95 +26,37 @@ free_port() {
   python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
 }
 engine="${engine:-podman}"
-[ "$engine" = podman ] && ce_configure_podman
 CE=("$engine")
-
-compose_cli=()
-if docker compose version >/dev/null 2>&1 && [ "$engine" = docker ]; then
-  compose_cli=(docker compose)
-elif command -v docker-compose >/dev/null 2>&1; then
-  compose_cli=(docker-compose)
+if [ "$engine" = podman ]; then
+  ce_configure_podman
+  ce_docker_shim "$work/shim"
 fi
-[ ${#compose_cli[@]} -gt 0 ] || { echo "compose-test: no docker compose nor docker-compose" >&2; exit 1; }
+docker compose version >/dev/null 2>&1 || command -v docker-compose >/dev/null 2>&1 ||
+  { echo "compose-test: no docker compose nor docker-compose" >&2; exit 1; }
 
-# The secrets a newcomer makes (docker/compose.yaml's header), in the scratch folder.
+# The secrets a newcomer makes (docs/ops.md), in the scratch folder.
 secrets="$work/secrets"
 mkdir -p "$secrets"
-head -c 32 /dev/urandom | base64 | tr -d '\n=' > "$secrets/admin.token"
-head -c 32 /dev/urandom | base64 | tr -d '\n=' > "$secrets/reader.token"
+head -c 32 /dev/urandom | base64 > "$secrets/admin.token"
+head -c 32 /dev/urandom | base64 > "$secrets/reader.token"
 openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=robots.lab \
   -addext subjectAltName=DNS:robots.lab -keyout "$secrets/tls.key" -out "$secrets/tls.crt" 2>/dev/null
-chmod 644 "$secrets"/*
+ce_secret_perms "$secrets"/*
 export A3P_SECRETS="$secrets"
 file="$root/docker/compose.yaml"
-
-check "docker/compose.yaml is valid (${compose_cli[*]} config)" \
-  "${compose_cli[@]}" -f "$file" --profile monitoring config -q
-
 edge_port="$(free_port)"
 prom_port="$(free_port)"
-a3pd_port=7433
+export A3P_EDGE_PORT="$edge_port" A3P_PROMETHEUS_PORT="$prom_port"
 project="a3p-test-$$"
-if [ "$engine" = docker ]; then
-  export A3P_EDGE_PORT="$edge_port" A3P_PROMETHEUS_PORT="$prom_port"
-  docker tag "$a3pd_image" a3p:local
-  compose=(docker compose -p "$project" -f "$file" --profile monitoring)
-  compose_down="${compose[*]} down -v -t 20"
-  "${compose[@]}" up -d --build --wait
-else
-  a3pd_port="$(free_port)"
-  # Images as compose would build them, from the same Dockerfiles.
-  podman tag "$a3pd_image" a3p:local
-  for svc in edge:nginx prometheus:prometheus; do
-    podman build -q --format docker --network host -f "$root/docker/${svc#*:}/Dockerfile" \
-      -t "a3p-${svc%%:*}:local" "$root" >/dev/null
-  done
-  # The scrape config, pointed at a3pd's host port.
-  mkdir -p "$work/prometheus"
-  cp "$root/docker/prometheus/alerts.yml" "$work/prometheus/"
-  sed "s/'a3pd:7433'/'127.0.0.1:$a3pd_port'/; s/scrape_interval: 15s/scrape_interval: 2s/" \
-    "$root/docker/prometheus/prometheus.yml" > "$work/prometheus/prometheus.yml"
-  "${compose_cli[@]}" -f "$file" --profile monitoring config > "$work/resolved.yaml"
-  python3 - "$work/resolved.yaml" "$work/compose.yaml" "$a3pd_port" "$edge_port" "$prom_port" \
-    "$work/prometheus" <<'PY'
-import sys, yaml
-src, dst, a3pd, edge, prom, promdir = sys.argv[1:]
-c = yaml.safe_load(open(src))
-for name, s in c["services"].items():
-    s.pop("build", None)
-    s.pop("ports", None)
-    s.pop("networks", None)
-    s["network_mode"] = "host"
-env = c["services"]["a3pd"]["environment"]
-env["A3P_LISTEN"] = f"127.0.0.1:{a3pd}"
-edge_env = c["services"]["edge"]["environment"]
-edge_env["A3P_UPSTREAM"] = f"127.0.0.1:{a3pd}"
-edge_env["A3P_EDGE_LISTEN"] = f"127.0.0.1:{edge}"
-p = c["services"]["prometheus"]
-p["volumes"] = [v if not str(v).startswith(("./prometheus", "/")) or "/etc/prometheus" not in str(v)
-                else f"{promdir}:/etc/prometheus:ro" for v in p["volumes"]]
-p["command"] = ["--config.file=/etc/prometheus/prometheus.yml", "--storage.tsdb.path=/prometheus",
-                f"--web.listen-address=127.0.0.1:{prom}"]
-c.pop("networks", None)
-yaml.safe_dump(c, open(dst, "w"))
-PY
-  podman system service --time=0 "unix://$work/podman.sock" >"$work/podman-service.log" 2>&1 &
-  service_pid=$!
-  for _ in $(seq 50); do [ -S "$work/podman.sock" ] && break; sleep 0.1; done
-  export DOCKER_HOST="unix://$work/podman.sock"
-  (
-    while kill -0 "$service_pid" 2>/dev/null; do
-      for c in $(podman ps --filter "label=com.docker.compose.project=$project" --format '{{.Names}}'); do
-        podman healthcheck run "$c" >/dev/null 2>&1 || true
-      done
-      sleep 1
-    done
-  ) &
-  compose=(docker-compose -p "$project" -f "$work/compose.yaml" --profile monitoring)
-  compose_down="${compose[*]} down -v -t 20; kill $service_pid"
-  timeout 180 "${compose[@]}" up -d >"$work/compose-up.log" 2>&1 || { cat "$work/compose-up.log"; exit 1; }
-fi
-trap '[ -n "${A3P_KEEP:-}" ] || eval "$compose_down" >/dev/null 2>&1 || true' EXIT
+compose=(docker compose -p "$project" -f "$file" --profile monitoring)
+
+check "docker/compose.yaml is valid (docker compose config)" "${compose[@]}" config -q
+
+# a3pd's image is the one container-test.sh built; the edge's and Prometheus' are built here.
+"${CE[@]}" tag "$a3pd_image" a3p:local
+down() { "${compose[@]}" down -v -t 20 >/dev/null 2>&1 || true; [ "$engine" = docker ] || docker shim-stop; }
+trap '[ -n "${A3P_KEEP:-}" ] || down' EXIT
+timeout 300 "${compose[@]}" up -d --wait >"$work/compose-up.log" 2>&1 || { cat "$work/compose-up.log"; exit 1; }
 
 edge="https://robots.lab:$edge_port"
 tls=(--cacert "$secrets/tls.crt" --resolve "robots.lab:$edge_port:127.0.0.1" -sS --max-time 10)
@@ -177,6 +117,6 @@ check "a backup through the edge" backup
 check "Prometheus scrapes a3pd with the reader token" scraped
 check "Prometheus has the 5 alert rules" rules
 
-eval "$compose_down" >/dev/null 2>&1 || true
+down
 trap - EXIT
 [ "$failures" -eq 0 ] || { echo "compose-test: $failures check(s) FAILED"; exit 1; }

@@ -10,6 +10,13 @@ cache="${A3P_CONTAINER_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/a3p-containers}"
 
 ce_log() { printf 'container-test: %s\n' "$*" >&2; }
 
+# Runs a command as root: itself when it is root, else through sudo.
+ce_sudo() { if [ "$(id -u)" -eq 0 ]; then "$@"; else sudo "$@"; fi; }
+
+# Secrets as docs/ops.md makes them: the user's, readable by group 10433 (the containers' users
+# are in it), by no one else.
+ce_secret_perms() { ce_sudo chgrp 10433 "$@" && chmod 640 "$@"; }
+
 # Debian packages podman needs here; installed when missing (as setup.sh does for the build).
 ce_install_podman() {
   local want=(podman buildah debootstrap fuse-overlayfs slirp4netns uidmap runc
@@ -55,6 +62,23 @@ events_logger = "file"
 EOF
   export CONTAINERS_CONF="$cache/conf/containers.conf"
   export CONTAINERS_STORAGE_CONF="$cache/conf/storage.conf"
+}
+
+# With podman: a folder holding `docker` (scripts/docker_on_podman.py, the translation of Docker
+# commands for this machine) and, for root without sudo, `sudo` (runs the command itself), put
+# first on PATH, so that commands written for Docker run as written. Its state goes in $1/state.
+ce_docker_shim() {
+  local dir="$1"
+  mkdir -p "$dir/bin" "$dir/state"
+  local here
+  here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+  printf '#!/bin/sh\nexec python3 %q "$@"\n' "$here/docker_on_podman.py" > "$dir/bin/docker"
+  chmod 755 "$dir/bin/docker"
+  if ! command -v sudo >/dev/null 2>&1 && [ "$(id -u)" -eq 0 ]; then
+    printf '#!/bin/sh\nexec "$@"\n' > "$dir/bin/sudo"
+    chmod 755 "$dir/bin/sudo"
+  fi
+  export PATH="$dir/bin:$PATH" A3P_SHIM_STATE="$dir/state"
 }
 
 ce_pick_engine() {

@@ -9,7 +9,8 @@
 # restart on the same volume keeps the outcome; the simulator runs inside against a3pd; `--user`
 # with another UID works on a fresh volume; a root-owned bind mount is refused with the folder
 # and the fix named; `a3p backup` inside writes to the WORKDIR; then the compose stack: HTTPS
-# with a token through the edge, plain HTTP and a missing token refused, Prometheus scraping.
+# with a token through the edge, plain HTTP and a missing token refused, Prometheus scraping;
+# then docs/ops.md's "Deploying" commands as written (scripts/docs-deploying-test.sh).
 #
 # Without systemd podman logs "unable to get systemd connection" for each health check timer it
 # cannot make: harmless (the script runs the checks itself), kept out of the output in
@@ -93,7 +94,7 @@ check "WORKDIR is /data" test "$("${CE[@]}" image inspect -f '{{.Config.WorkingD
 
 port="$(free_port)"
 head -c 32 /dev/urandom | base64 | tr -d '\n=' > "$work/admin.token"
-chmod 644 "$work/admin.token"
+ce_secret_perms "$work/admin.token"
 token="$(cat "$work/admin.token")"
 api="http://127.0.0.1:$port"
 run_a3pd() {  # run_a3pd NAME VOLUME [extra run args]
@@ -140,7 +141,7 @@ check "the backup is on the volume" "${CE[@]}" exec "$prefix-2" test -s /data/ba
 "${CE[@]}" stop -t 20 "$prefix-2" >/dev/null 2>>"$work/engine.log"
 
 echo "container-test: volumes and users"
-run_a3pd "$prefix-3" "$prefix-other" --user 54321
+run_a3pd "$prefix-3" "$prefix-other" --user 54321 --group-add 10433  # reads the token (640)
 check "--user 54321 on a fresh volume: healthy" wait_healthy "$prefix-3" 30
 "${CE[@]}" rm -f -t 5 "$prefix-3" >/dev/null 2>>"$work/engine.log"
 mkdir -p "$work/rootdir"
@@ -153,6 +154,9 @@ check "and exit status 2" test "$("${CE[@]}" inspect -f '{{.State.ExitCode}}' "$
 
 echo "container-test: docker/compose.yaml"
 engine="$engine" "$root/scripts/compose-test.sh" "$tag" "$work" || failures=$((failures + 1))
+
+echo "container-test: docs/ops.md \"Deploying\", as written"
+engine="$engine" "$root/scripts/docs-deploying-test.sh" "$work" || failures=$((failures + 1))
 
 if [ "$failures" -ne 0 ]; then
   echo "container-test: $failures check(s) FAILED"

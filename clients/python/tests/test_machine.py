@@ -187,3 +187,27 @@ def test_history_shows_when_the_robot_acted_not_when_its_report_arrived(daemon, 
     assert point["received_at"] > "2026-12-01", point
     summary = Client(daemon.url).summary()["task_list"][0]
     assert summary["last_at"] == "2026-01-01T00:00:00.000Z"
+
+
+def test_a_robot_acting_at_r_takes_the_policys_approach_and_learning_pays_only_epsilon(daemon, tmp_path):
+    # steady: 30 s; risky: 25 s, but 10 % of the time 200 s. At r = 0.1 the answer is clear
+    # (their 95 % CVaR intervals are far apart, 400 samples each).
+    import random
+    rng = random.Random(11)
+    c = Client(daemon.url)
+    batch = []
+    for _ in range(400):
+        batch.append({"state": "S", "approach": "steady", "duration": rng.gauss(30, 1)})
+        risky = rng.gauss(200, 5) if rng.random() < 0.1 else rng.gauss(25, 1)
+        batch.append({"state": "S", "approach": "risky", "duration": risky})
+    c.report("pr2", "door", batch)
+    assert c.decision("pr2", "door", "S", risk=0.1)["approach"] == "steady"
+    m = TaskMachine(c, "pr2", "door", str(tmp_path / "q.db"))
+    m.add(LearningState("S", {"steady": lambda: StepResult("done", 30.0),
+                              "risky": lambda: StepResult("done", 25.0)}, {"done": None}))
+    acting = [m.run(risk=0.1).steps[0].approach for _ in range(100)]
+    assert acting.count("steady") == 100  # acting: the policy's approach, always
+    learning = [m.run(risk=0.1, learn=True).steps[0].approach for _ in range(200)]
+    # Learning explores the settled approach by epsilon's share only (p = 0.05 per episode;
+    # without settling ~0.32). Failure budget 1e-6: at most 0.05 + 4.9 * sqrt(0.05 * 0.95 / 200).
+    assert learning.count("risky") <= 25, learning.count("risky")

@@ -6,7 +6,7 @@ namespace a3p::core {
 
 namespace {
 constexpr std::int64_t kMagic = 0x54503341;  // "A3PT"
-constexpr std::int64_t kVersion = 2;         // 2: cells with ranges, resolution, drift
+constexpr std::int64_t kVersion = 3;         // 2: cells with ranges, resolution, drift; 3: longest
 
 void EncodeOptions(const TableOptions& o, ByteWriter& w) {
   w.Double(o.q_alpha);

@@ -133,6 +133,9 @@ class ModeLearner {
   virtual std::optional<DriftInfo> LastDrift() const { return std::nullopt; }
   // The least sample count over the counted modes: what the exploration rule looks at.
   virtual std::int64_t LeastSampledMode() const = 0;
+  // The longest duration among those learned (0 before the first): beyond it a tail figure is
+  // the model's, not something seen (core/uncertainty.h, "extrapolated").
+  virtual double Longest() const = 0;
   virtual std::unique_ptr<ModeLearner> Clone() const = 0;
   virtual bool Equals(const ModeLearner& other) const = 0;
   virtual Profile profile() const = 0;

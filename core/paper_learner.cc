@@ -24,6 +24,7 @@ class PaperLearner final : public ModeLearner {
   explicit PaperLearner(const LearnerOptions& o) : z_(o.paper_outlier_z), p_(o.paper_merge_p) {}
 
   Change Add(double x) override {
+    longest_ = std::max(longest_, x);
     std::size_t best = modes_.size();
     double best_z = std::numeric_limits<double>::infinity();
     for (std::size_t k = 0; k < modes_.size(); ++k) {
@@ -62,18 +63,21 @@ class PaperLearner final : public ModeLearner {
     return least;
   }
 
+  double Longest() const override { return longest_; }
   std::unique_ptr<ModeLearner> Clone() const override {
     return std::make_unique<PaperLearner>(*this);
   }
   bool Equals(const ModeLearner& other) const override {
     const auto* o = dynamic_cast<const PaperLearner*>(&other);
-    return o != nullptr && o->modes_ == modes_ && o->z_ == z_ && o->p_ == p_;
+    return o != nullptr && o->modes_ == modes_ && o->z_ == z_ && o->p_ == p_ &&
+           o->longest_ == longest_;
   }
   Profile profile() const override { return Profile::kPaper; }
 
   void Encode(ByteWriter& w) const override {
     w.Int(static_cast<std::int64_t>(modes_.size()));
     for (const Moments& m : modes_) w.Moments(m);
+    w.Double(longest_);
   }
   bool Decode(ByteReader& r) override {
     std::int64_t n;
@@ -82,7 +86,7 @@ class PaperLearner final : public ModeLearner {
     for (Moments& m : modes_) {
       if (!r.Moments(&m) || m.n() < 1) return false;
     }
-    return true;
+    return r.Double(&longest_) && longest_ >= 0.0;
   }
 
  private:
@@ -133,6 +137,7 @@ class PaperLearner final : public ModeLearner {
   double z_;
   double p_;
   std::vector<Moments> modes_;  // in creation order; Modes() sorts
+  double longest_ = 0.0;        // bookkeeping for Longest(), not part of the paper's rule
 };
 
 }  // namespace

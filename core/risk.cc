@@ -109,7 +109,9 @@ RiskFigures Figures(std::span<const Component> mix, double risk, std::optional<d
   const double total = TotalWeight(mix);
   for (const Component& c : mix) f.outlier_probability += c.outlier ? c.weight / total : 0.0;
   if (r >= 1.0) {
-    f.var = MixtureQuantile(mix, kMinRisk);
+    // The lowest quantile the clamp allows; a Gaussian piece's left tail may reach below 0 there,
+    // a duration cannot.
+    f.var = std::max(0.0, MixtureQuantile(mix, kMinRisk));
     f.cvar = f.expected_time;
   } else {
     f.var = MixtureQuantile(mix, 1.0 - r);

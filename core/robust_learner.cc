@@ -247,6 +247,12 @@ std::int64_t RobustLearner::LeastSampledMode() const {
   return least;
 }
 
+double RobustLearner::Longest() const {
+  double longest = 0.0;
+  for (const Cell& c : cells_) longest = std::max(longest, c.hi);
+  return longest;
+}
+
 bool RobustLearner::Equals(const ModeLearner& other) const {
   const auto* o = dynamic_cast<const RobustLearner*>(&other);
   return o != nullptr && o->n_ == n_ && o->seen_ == seen_ && o->next_regroup_ == next_regroup_ &&

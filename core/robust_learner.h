@@ -95,6 +95,7 @@ class RobustLearner final : public ModeLearner {
   }
   std::optional<DriftInfo> LastDrift() const override { return last_drift_; }
   std::int64_t LeastSampledMode() const override;
+  double Longest() const override;  // the cells' largest hi (ranges of neighbours may overlap)
   std::unique_ptr<ModeLearner> Clone() const override {
     return std::make_unique<RobustLearner>(*this);
   }

@@ -153,8 +153,8 @@ StatusOr<TaskModel> ModelFromTable(const Table& table, const std::optional<std::
     StateModel& s = model.states[static_cast<std::size_t>(names[state])];
     for (const auto& [a, pair] : approaches) {
       ApproachModel am{
-          a, pair.learner().Mixture(), {}, pair.learner().Count(), pair.learner().OutlierCount(),
-          {}};
+          a,  pair.learner().Mixture(), {}, pair.learner().Count(), pair.learner().OutlierCount(),
+          {}, pair.learner().Longest()};
       std::sort(am.duration.begin(), am.duration.end(),
                 [](const Component& x, const Component& y) { return x.mean < y.mean; });
       am.convolved = Reduced(am.duration, kConvolvedComponents);

@@ -17,6 +17,7 @@
 #pragma once
 
 #include <functional>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -38,6 +39,9 @@ struct ApproachModel {
   // the whole remaining time (a mixture before it, or states after it); a step from a single
   // point that ends the task uses `duration` itself, so one-step answers are exact.
   std::vector<Component> convolved{};
+  // The longest duration learned; infinite for a model not learned from durations (a domain's
+  // truth), whose figures are never called extrapolated.
+  double longest = std::numeric_limits<double>::infinity();
 };
 
 inline constexpr std::size_t kConvolvedComponents = 8;

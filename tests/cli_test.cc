@@ -145,6 +145,14 @@ TEST_F(CliTest, EveryPartOfTheApiHasACommand) {
   r = Sh(cli + " report" + task + " --state PICK --approach auto --duration 12.5 --report-id p-1",
          dir);
   EXPECT_NE(r.out.find("0 accepted, 1 duplicates"), std::string::npos) << r.out;
+  // One duration: no interval, said with the reason; at r = 0 the figures are the model's.
+  r = Sh(cli + " decision" + task + " --state PICK --risk 0", dir);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("[no interval: PICK: 1 duration, no spread seen yet]"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("[extrapolated: the model's tail beyond the longest seen, 12.50 s]"),
+            std::string::npos)
+      << r.out;
   r = Sh(cli + " explore" + task + " --state PICK", dir);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(r.out.starts_with("in PICK: auto (greedy ") ||

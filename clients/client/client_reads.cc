@@ -22,6 +22,19 @@ Figures FiguresOf(const json& j) {
   f.outlier_probability = Num(j, "outlier_probability");
   if (j.contains("deadline_probability"))
     f.deadline_probability = j["deadline_probability"].get<double>();
+  if (const auto iv = j.find("intervals"); iv != j.end() && iv->is_object()) {
+    const auto pair = [&](const char* k) -> std::optional<Interval> {
+      const auto p = iv->find(k);
+      if (p == iv->end() || !p->is_array() || p->size() != 2) return std::nullopt;
+      return Interval{(*p)[0].get<double>(), (*p)[1].get<double>()};
+    };
+    f.expected_time_interval = pair("expected_time");
+    f.var_interval = pair("var");
+    f.cvar_interval = pair("cvar");
+    f.unknown = iv->value("unknown", "");
+  }
+  f.extrapolated = j.value("extrapolated", false);
+  if (j.contains("largest_observed")) f.largest_observed = j["largest_observed"].get<double>();
   return f;
 }
 

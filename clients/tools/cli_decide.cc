@@ -90,13 +90,17 @@ int Curve(Context& ctx, const CurveArgs& a) {
     const json rc = json::parse(body);
     std::printf("  %6s %10s %10s %8s%s  policy\n", "risk", "expected", "CVaR", "P(out)",
                 a.deadline ? " P(on time)" : "");
+    bool beyond = false;
     for (const json& pt : rc["points"]) {
-      std::printf("  %6.3f %10.2f %10.2f %8.4f", pt.value("risk", 0.0),
-                  pt.value("expected_time", 0.0), pt.value("cvar", 0.0),
+      const bool extrapolated = pt.value("extrapolated", false);
+      beyond = beyond || extrapolated;
+      std::printf("  %6.3f %10.2f %9.2f%s %8.4f", pt.value("risk", 0.0),
+                  pt.value("expected_time", 0.0), pt.value("cvar", 0.0), extrapolated ? "*" : " ",
                   pt.value("outlier_probability", 0.0));
       if (a.deadline) std::printf(" %10.4f", pt.value("deadline_probability", 0.0));
       std::printf("  %s\n", PolicyText(pt["policy"]).c_str());
     }
+    if (beyond) std::printf("  * extrapolated: the model's tail beyond the longest seen\n");
     for (const json& sw : rc["switch_points"]) {
       std::printf("switch at r = %.3f: {%s} -> {%s}\n", sw.value("risk", 0.0),
                   PolicyText(sw["from"]).c_str(), PolicyText(sw["to"]).c_str());

@@ -368,9 +368,14 @@ int main(int argc, char** argv) {
   for (double r : {1.0, 0.0}) {
     StatusOr<client::PolicyAnswer> p = c.Policy(first, task, r);
     if (!p.ok()) continue;
-    std::printf("policy at r = %g: %s   expected %.1f s, CVaR %.1f s, outlier probability %.3f\n",
-                r, PolicyLine(p->policy, *domain).c_str(), p->figures.expected_time,
-                p->figures.cvar, p->figures.outlier_probability);
+    const client::Figures& f = p->figures;
+    std::printf("policy at r = %g: %s   expected %.1f s, CVaR %.1f s", r,
+                PolicyLine(p->policy, *domain).c_str(), f.expected_time, f.cvar);
+    if (f.cvar_interval) {
+      std::printf(" (95 %%: %.1f-%.1f)", f.cvar_interval->lo, f.cvar_interval->hi);
+    }
+    std::printf(", outlier probability %.3f%s\n", f.outlier_probability,
+                f.extrapolated ? " - CVaR extrapolated beyond the longest seen" : "");
   }
   StatusOr<client::RiskCurveAnswer> curve = c.RiskCurve(first, task, 21);
   if (curve.ok()) {

@@ -100,9 +100,20 @@ struct TableView {
   const PairView* Find(const std::string& state, const std::string& approach) const;
 };
 
+// A 95 % interval [lo, hi] (docs/learning.md, "How sure").
+struct Interval {
+  double lo = 0, hi = 0;
+};
+
 struct Figures {
   double expected_time = 0, cvar = 0, var = 0, outlier_probability = 0;
   std::optional<double> deadline_probability;
+  // Absent where there is none: nothing learned, or a state seen once (`unknown` says which).
+  std::optional<Interval> expected_time_interval, var_interval, cvar_interval;
+  std::string unknown;
+  // VaR and CVaR are the model's tail beyond what was seen (docs/learning.md, "What r = 0 means").
+  bool extrapolated = false;
+  std::optional<double> largest_observed;
 };
 
 struct Decision {

@@ -36,19 +36,22 @@ ojson PolicyMap(const core::TaskModel& m, const core::Policy& p) {
   return j;
 }
 
-ojson Pair(const core::Interval& i) { return ojson::array({i.lo, i.hi}); }
+// An interval, or null where there is none (core/uncertainty.h: a state with one duration).
+ojson Pair(const core::Interval& i) { return i.known() ? ojson::array({i.lo, i.hi}) : ojson(); }
 
 // 95 % intervals (core/uncertainty.h); absent when a figure is not finite (nothing learned).
 void AddIntervals(const core::FigureIntervals& i, ojson& j) {
-  if (!std::isfinite(i.expected_time.lo) || !std::isfinite(i.expected_time.hi) ||
-      !std::isfinite(i.cvar.lo) || !std::isfinite(i.cvar.hi)) {
-    return;
-  }
+  if (std::isinf(i.expected_time.lo) || std::isinf(i.cvar.hi)) return;
   j["intervals"] = {{"level", i.level},
                     {"effective_n", std::isfinite(i.effective_n) ? ojson(i.effective_n) : ojson()},
                     {"expected_time", Pair(i.expected_time)},
+                    {"var", Pair(i.var)},
                     {"cvar", Pair(i.cvar)},
                     {"outlier_probability", Pair(i.outlier_probability)}};
+  if (!i.unknown.empty()) j["intervals"]["unknown"] = i.unknown;
+  // Whether the tail figures are the model's beyond what was seen (docs/learning.md, "r = 0").
+  j["extrapolated"] = i.extrapolated;
+  if (std::isfinite(i.largest_observed)) j["largest_observed"] = i.largest_observed;
 }
 
 ojson RegimeJson(const core::RegimeSummary& s) {

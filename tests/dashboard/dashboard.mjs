@@ -106,6 +106,9 @@ try {
     check(JSON.stringify(shown) === JSON.stringify(api.policy), `r = ${r}: the page's policy ${JSON.stringify(shown)} is the API's`);
     check((await val('[data-testid="policy-expected"]')) === api.expected_time, `r = ${r}: expected time ${api.expected_time}`);
     check((await val('[data-testid="policy-cvar"]')) === api.cvar, `r = ${r}: CVaR ${api.cvar}`);
+    const marked = (await page.getAttribute('[data-testid="policy-cvar"]', "data-extrapolated")) === "true";
+    const hover = (await page.getAttribute('[data-testid="policy-cvar"]', "title")) ?? "";
+    check(marked === api.extrapolated && (!marked || hover.includes("extrapolated")), `r = ${r}: CVaR marked extrapolated as the API says (${api.extrapolated}), with a note on hover`);
     if (r === 0) await page.screenshot({ path: join(shots, "task-r0.png") });
   }
   const p1 = await call("GET", `${T}/policy?risk=1`, null, reader), p0 = await call("GET", `${T}/policy?risk=0`, null, reader);
@@ -114,6 +117,11 @@ try {
   await page.waitForSelector('[data-testid="switch-point"]', { timeout: 10000 });
   const switches = await page.$$eval('[data-testid="switch-point"]', (els) => els.map((e) => Number(e.dataset.value)));
   check(switches.length > 0 && JSON.stringify(switches) === JSON.stringify(curve.switch_points.map((s) => s.risk)), `switch points ${JSON.stringify(switches)} are the API's`);
+  {
+    const beyond = curve.points.filter((p) => p.extrapolated).map((p) => p.risk);
+    const shown = await page.waitForSelector('[data-testid="curve-extrapolated"]', { timeout: 5000 }).then((e) => e.getAttribute("data-value")).catch(() => null);
+    check(beyond.length > 0 && shown !== null && Number(shown) === Math.max(...beyond), `the risk curve says where it extrapolates: r <= ${Math.max(...beyond)} as the API says (page: ${shown})`);
+  }
 
   // Learning over time: every point the history has is on the chart, and the policies (kept at
   // some points only) are joined across the points without one

@@ -3,7 +3,7 @@
 import type { A3pClient } from "../../ts/src/a3p";
 import { barChart } from "./charts";
 import { h } from "./dom";
-import { ago, count, figure } from "./format";
+import { ago, count, figure, tailFigure } from "./format";
 
 export async function renderCompare(api: A3pClient, root: HTMLElement, task: string, risk: number): Promise<void> {
   // An incomplete answer (the budget ran out) is asked again: the daemon keeps the policies it
@@ -21,8 +21,8 @@ export async function renderCompare(api: A3pClient, root: HTMLElement, task: str
       h("td", { "data-testid": "compare-start" }, r.start ?? "–"),
       h("td", {}, r.approach ?? "–"),
       h("td", { class: "r" }, r.figures ? figure(r.figures.expected_time, " s", "compare-expected") : r.outcomes > 0 && !f.complete ? h("span", { class: "muted", title: "the request's query budget ran out before this robot's policy" }, "over budget") : "–"),
-      h("td", { class: "r" }, r.figures?.intervals ? h("span", {}, figure(r.figures.intervals.expected_time[0]), " – ", figure(r.figures.intervals.expected_time[1])) : "–"),
-      h("td", { class: "r" }, r.figures ? figure(r.figures.cvar, " s") : "–"),
+      h("td", { class: "r" }, r.figures?.intervals?.expected_time ? h("span", {}, figure(r.figures.intervals.expected_time[0]), " – ", figure(r.figures.intervals.expected_time[1])) : r.figures?.intervals?.unknown ? h("span", { class: "muted", title: r.figures.intervals.unknown }, "none yet") : "–"),
+      h("td", { class: "r" }, r.figures ? tailFigure(r.figures, r.figures.cvar) : "–"),
       h("td", {}, ago(r.last_at)),
       h("td", {}, r.drift_events > 0 ? h("span", { class: "flag" }, `drift × ${r.drift_events}`) : "–"),
     ),

@@ -1,5 +1,6 @@
 // How numbers and times are shown. Every figure the page shows comes from an API answer; the
 // exact value is kept in data-value so the browser test (tests/dashboard) can compare it.
+import type { Schemas } from "../../ts/src/a3p";
 import { h } from "./dom";
 
 /** Seconds, 4 significant digits (151.9 s, 0.1834). */
@@ -16,6 +17,19 @@ export function pct(p: number): string {
 /** A number in an element that keeps its exact value. */
 export function figure(x: number, unit = "", testid?: string): HTMLElement {
   return h("span", { class: "num", "data-value": String(x), "data-testid": testid }, num(x) + unit);
+}
+
+/** A tail figure (VaR, CVaR), drawn lighter with the reason on hover when it is the model's tail
+ * beyond what was seen (docs/learning.md, "What r = 0 means"). */
+export function tailFigure(f: Schemas["Figures"], x: number, testid?: string): HTMLElement {
+  const el = figure(x, " s", testid);
+  if (f.extrapolated) {
+    el.classList.add("extrapolated");
+    el.dataset.extrapolated = "true";
+    const seen = f.largest_observed !== undefined ? `the longest seen is ${num(f.largest_observed)} s` : "fewer durations than the tail needs";
+    el.title = `extrapolated: the model's tail beyond what was seen (${seen}), not a measurement`;
+  }
+  return el;
 }
 
 export function count(x: number, testid?: string): HTMLElement {

@@ -4,7 +4,7 @@
 import { ProblemError, type A3pClient, type Schemas } from "../../ts/src/a3p";
 import { densityChart, lineChart, palette, whenVisible, type Line } from "./charts";
 import { h } from "./dom";
-import { ago, count, figure, num, pct } from "./format";
+import { ago, count, figure, num, pct, tailFigure } from "./format";
 import { taskGraph } from "./graph";
 
 export interface TaskData {
@@ -38,6 +38,13 @@ function policyText(p: Record<string, string>): string {
   return Object.entries(p).map(([s, a]) => `${s}: ${a}`).join(", ");
 }
 
+/** " (95 %: lo – hi)", or why there is none (a state seen once). */
+function interval(iv: Schemas["Intervals"] | undefined, pair: number[] | null | undefined): HTMLElement | null {
+  if (!iv) return null;
+  if (!pair) return h("span", { class: "muted", "data-testid": "no-interval" }, ` (no interval: ${iv.unknown ?? "too few durations"})`);
+  return h("span", { class: "muted" }, " (95 %: ", figure(pair[0]), " – ", figure(pair[1]), ")");
+}
+
 /** The policy panel's figures at the slider's risk level. */
 export function policyPanel(p: Schemas["Policy"]): HTMLElement {
   const iv = p.intervals;
@@ -51,8 +58,9 @@ export function policyPanel(p: Schemas["Policy"]): HTMLElement {
     h(
       "dl",
       { class: "figures" },
-      h("div", {}, h("dt", {}, "expected time"), h("dd", {}, figure(p.expected_time, " s", "policy-expected"), iv ? h("span", { class: "muted" }, " (95 %: ", figure(iv.expected_time[0]), " – ", figure(iv.expected_time[1]), ")") : null)),
-      h("div", {}, h("dt", {}, `CVaR at r = ${p.risk}`), h("dd", {}, figure(p.cvar, " s", "policy-cvar"), iv ? h("span", { class: "muted" }, " (95 %: ", figure(iv.cvar[0]), " – ", figure(iv.cvar[1]), ")") : null)),
+      h("div", {}, h("dt", {}, "expected time"), h("dd", {}, figure(p.expected_time, " s", "policy-expected"), interval(iv, iv?.expected_time))),
+      h("div", {}, h("dt", {}, `CVaR at r = ${p.risk}`), h("dd", {}, tailFigure(p, p.cvar, "policy-cvar"), interval(iv, iv?.cvar))),
+      h("div", {}, h("dt", {}, `VaR at r = ${p.risk}`), h("dd", {}, tailFigure(p, p.var, "policy-var"), interval(iv, iv?.var))),
       h("div", {}, h("dt", {}, "outlier probability"), h("dd", {}, h("span", { class: "num", "data-value": String(p.outlier_probability), "data-testid": "policy-outlier" }, pct(p.outlier_probability)), iv ? h("span", { class: "muted" }, ` (95 %: ${pct(iv.outlier_probability[0])} – ${pct(iv.outlier_probability[1])})`) : null)),
       h("div", {}, h("dt", {}, "search"), h("dd", {}, p.method)),
     ),
@@ -76,7 +84,16 @@ function curvePanel(el: HTMLElement, curve: Schemas["RiskCurve"]): HTMLElement {
           ),
         )),
   );
-  el.replaceChildren(h("h3", {}, "Risk curve"), chart, list);
+  // Where the CVaR is the model's tail beyond what was seen, say so under the chart.
+  const beyond = curve.points.filter((p) => p.extrapolated);
+  const note = beyond.length
+    ? h(
+        "p",
+        { class: "muted", "data-testid": "curve-extrapolated", "data-value": String(Math.max(...beyond.map((p) => p.risk))) },
+        `r ≤ ${num(Math.max(...beyond.map((p) => p.risk)))}: the figures are the model's tail, beyond the longest seen${beyond[0].largest_observed !== undefined ? ` (${num(beyond[0].largest_observed)} s)` : ""}.`,
+      )
+    : null;
+  el.replaceChildren(h("h3", {}, "Risk curve"), chart, list, ...(note ? [note] : []));
   lineChart(chart, {
     x: curve.points.map((p) => p.risk),
     xLabel: "risk level r",

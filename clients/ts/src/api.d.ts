@@ -684,6 +684,10 @@ export interface components {
             unaccounted_probability?: components["schemas"]["Probability"];
             mixture: components["schemas"]["Component"][];
             intervals?: components["schemas"]["Intervals"];
+            /** @description true when the tail figures are the model's beyond what was seen: the worst r fraction holds less than one sample, VaR lies beyond largest_observed, or a state has one duration (docs/learning.md, 'What r = 0 means') */
+            extrapolated?: boolean;
+            /** @description seconds: the longest one pass through the policy's states has been seen to take (each state's longest duration on the longest path; their sum when the policy can loop) */
+            largest_observed?: number;
         };
         /**
          * GET /v1/tasks/{task}/fleet
@@ -828,9 +832,15 @@ export interface components {
         Intervals: {
             level: number;
             effective_n: number | null;
-            expected_time: components["schemas"]["Interval"];
-            cvar: components["schemas"]["Interval"];
+            /** @description null: a state on the policy has one duration (see unknown) */
+            expected_time: components["schemas"]["Interval"] | null;
+            /** @description null: a state on the policy has one duration (see unknown) */
+            var: components["schemas"]["Interval"] | null;
+            /** @description null: a state on the policy has one duration (see unknown) */
+            cvar: components["schemas"]["Interval"] | null;
             outlier_probability: components["schemas"]["Interval"];
+            /** @description why there is no time interval, e.g. 'S: 1 duration, no spread seen yet' */
+            unknown?: string;
         };
         /**
          * One outcome

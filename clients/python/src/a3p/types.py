@@ -61,9 +61,11 @@ class Component(TypedDict, total=False):
 class Intervals(TypedDict, total=False):
     level: float
     effective_n: Optional[float]
-    expected_time: List[float]
-    cvar: List[float]
+    expected_time: Optional[List[float]]  # None: a state has one duration (see unknown)
+    var: Optional[List[float]]
+    cvar: Optional[List[float]]
     outlier_probability: List[float]
+    unknown: str
 
 
 class Figures(TypedDict, total=False):
@@ -75,6 +77,8 @@ class Figures(TypedDict, total=False):
     unaccounted_probability: float
     mixture: List[Component]
     intervals: Intervals
+    extrapolated: bool  # the tail figures are the model's beyond what was seen
+    largest_observed: float
 
 
 class Alternative(Figures, total=False):

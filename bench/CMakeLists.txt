@@ -14,9 +14,9 @@ if(NOT A3P_BUILD_BENCH)
   return()
 endif()
 
-add_executable(fidelity fidelity.cc fidelity_checks.cc fidelity_plot.cc shapes.cc)
-target_link_libraries(fidelity PRIVATE a3p::core nlohmann_json::nlohmann_json CLI11::CLI11
-                      a3p::warnings)
+add_executable(fidelity fidelity.cc fidelity_checks.cc fidelity_thin.cc fidelity_plot.cc shapes.cc)
+target_link_libraries(fidelity PRIVATE a3p::core a3p::experiment nlohmann_json::nlohmann_json
+                      CLI11::CLI11 a3p::warnings)
 
 # The fidelity checks are deterministic (seeded), so a quick run is a test; the full run
 # (--seeds 20 --coverage-runs 1000, ~30 s) is what docs/learning.md reports.

@@ -146,6 +146,7 @@ int main(int argc, char** argv) {
   }
   results["runs"] = std::move(runs);
   results["coverage"] = CoverageChecks(suite, coverage_runs, &failures);
+  results["thin_tails"] = ThinTailChecks(suite, coverage_runs, &failures);
   results["drift"] = DriftChecks(suite, quick ? 20000 : 100000, &failures);
   results["seconds"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();

@@ -41,6 +41,9 @@ double Rel(double model, double reference);
 
 // The 95 % intervals against the truth over `runs` seeded runs; adds failed checks to *failures.
 nlohmann::ordered_json CoverageChecks(const std::vector<Shape>& suite, int runs, int* failures);
+// The same where the tail is thin (r down to 1e-4, N from 20), on closed-form shapes and the
+// corridor's whole task (bench/fidelity_thin.cc).
+nlohmann::ordered_json ThinTailChecks(const std::vector<Shape>& suite, int runs, int* failures);
 // docs/learning.md's drift case (the r = 1 decision must move within 200 new samples) and
 // `stationary` samples of every shape with no drift event.
 nlohmann::ordered_json DriftChecks(const std::vector<Shape>& suite, std::int64_t stationary,

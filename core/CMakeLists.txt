@@ -1,7 +1,7 @@
 # a3p::core - the learning and risk maths. No I/O, no JSON, no clock, no random source.
 add_library(a3p_core
   learner.cc paper_learner.cc robust_learner.cc robust_shape.cc robust_codec.cc welch.cc table.cc episode.cc explore.cc
-  risk.cc task_model.cc policy.cc codec.cc bytes.cc drift.cc uncertainty.cc location_scale.cc)
+  risk.cc task_model.cc policy.cc codec.cc model_codec.cc bytes.cc drift.cc uncertainty.cc location_scale.cc)
 add_library(a3p::core ALIAS a3p_core)
 target_include_directories(a3p_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(a3p_core PUBLIC a3p::base Boost::headers Eigen3::Eigen PRIVATE a3p::warnings)

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include "core/model_codec.h"
+#include "core/policy.h"
+
 namespace a3p::core {
 namespace {
 
@@ -49,6 +52,29 @@ TEST(CodecTest, TruncatedOrCorruptSnapshotsAreRejected) {
   bad[0] ^= 1;
   EXPECT_EQ(DecodeTable(bad).status().code(), StatusCode::kDataLoss);
   EXPECT_FALSE(DecodeTable(bytes + "x").ok());
+}
+
+// A task model travels with a history point whose policies are still to be searched.
+TEST(CodecTest, TaskModelsRoundTripBitForBitAndTruncationsAreRejected) {
+  const TaskModel m = ModelFromTable(Learned(Profile::kRobust)).value();
+  std::string bytes;
+  ByteWriter w(&bytes);
+  EncodeTaskModel(m, w);
+  TaskModel back;
+  ByteReader r(bytes);
+  ASSERT_TRUE(DecodeTaskModel(r, &back));
+  EXPECT_TRUE(r.done());
+  std::string again;
+  ByteWriter w2(&again);
+  EncodeTaskModel(back, w2);
+  EXPECT_EQ(again, bytes);
+  EXPECT_EQ(BestPolicy(back, back.start, 0.1).figures.cvar,
+            BestPolicy(m, m.start, 0.1).figures.cvar);
+  for (std::size_t n = 0; n + 1 < bytes.size(); n += 5) {
+    ByteReader cut(std::string_view(bytes).substr(0, n));
+    TaskModel partial;
+    EXPECT_FALSE(DecodeTaskModel(cut, &partial) && cut.done()) << n;
+  }
 }
 
 }  // namespace

@@ -37,7 +37,7 @@ target_include_directories(a3p_dashboard_assets PRIVATE ${PROJECT_SOURCE_DIR})
 # (docs/architecture.md, "Server"; checked by scripts/check-layering.sh).
 add_library(a3p_server
   # service: the daemon's memory and its writes, no HTTP, no JSON but a definition's stored form.
-  service/history.cc service/task_state.cc service/snapshot.cc service/definition_codec.cc
+  service/history.cc service/history_worker.cc service/task_state.cc service/snapshot.cc service/definition_codec.cc
   service/change_feed.cc service/ledger.cc service/service.cc service/service_load.cc
   service/import_spool.cc service/import_checks.cc service/import_session.cc service/queries.cc service/validate.cc
   service/auth.cc service/backup_copy.cc

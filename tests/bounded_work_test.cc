@@ -1,12 +1,18 @@
 // Bounded work per query (docs/architecture.md, "What a policy search costs"): a cyclic task of 200
 // states is answered by the moment search, a query past its budget is 503 problem+json and costs
-// nothing after, and SIGTERM stops the daemon within seconds while queries run.
+// nothing after, and SIGTERM stops the daemon within seconds while queries run. No search on the
+// write path: an import of a fleet's 20-pair task leaves other robots' posts answered at once,
+// its history's policies searched in the background.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <set>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "tests/corridor_feed.h"
 #include "tests/daemon.h"
@@ -183,6 +189,81 @@ TEST(BoundedWorkTest, ListingsArePagedAndSizesAreLimited) {
   EXPECT_EQ(api.Get("/v1/robots/r0/tasks?limit=2&cursor=t1").json["tasks"][0]["task"], "t2");
   EXPECT_EQ(api.Get("/v1/summary?cursor=bad").status, 400);
   EXPECT_EQ(api.Get("/v1/summary?limit=0").status, 400);
+}
+
+// 10 robots' logs of a 5-state chain with 4 approaches each (20 pairs, two modes per pair),
+// 2000 steps a robot, as NDJSON for /v1/import (the task of bench/dashboard_load.mjs).
+std::string FleetLog() {
+  std::string out;
+  std::uint64_t seed = 7;
+  const auto rand = [&seed] {
+    seed = (seed * 1103515245 + 12345) % 2147483648;
+    return static_cast<double>(seed) / 2147483648.0;
+  };
+  for (int r = 0; r < 10; ++r) {
+    for (int e = 0; e < 400; ++e) {
+      for (int s = 0; s < 5; ++s) {
+        const int a = static_cast<int>(rand() * 4);
+        const double mean = 10.0 * (s + 1) + 5.0 * a + (rand() < 0.1 ? 40.0 : 0.0);
+        json row = {{"robot", "robot-" + std::to_string(r)},
+                    {"task", "big"},
+                    {"state", "S" + std::to_string(s)},
+                    {"approach", "a" + std::to_string(a)},
+                    {"duration", mean + rand() * 2}};
+        if (s < 4) {
+          row["next_state"] = "S" + std::to_string(s + 1);
+        } else {
+          row["end"] = true;
+        }
+        out += row.dump() + "\n";
+      }
+    }
+  }
+  return out;
+}
+
+TEST(BoundedWorkTest, AFleetImportLeavesOtherPostsAnsweredAndSearchesHistoryInTheBackground) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string(), {"--no-request-log"});
+  const std::string log = FleetLog();
+  std::atomic<bool> importing{true};
+  std::vector<double> waits;  // seconds per post made while the import ran
+  std::thread poster([&] {
+    Api api(d.port());
+    for (int i = 0; i < 20000 && importing; ++i) {
+      const auto t0 = Clock::now();
+      const json o = {{"state", "S"}, {"approach", "a"}, {"duration", 1.0 + i % 7}};
+      ASSERT_EQ(api.Post("/v1/robots/other/tasks/t/outcomes", o.dump()).status, 200);
+      waits.push_back(Seconds(t0));
+    }
+  });
+  Api api(d.port());
+  const auto started = Clock::now();
+  const Response imported = api.Post("/v1/import", log, "application/x-ndjson");
+  const double import_seconds = Seconds(started);
+  importing = false;
+  poster.join();
+  ASSERT_EQ(imported.status, 200) << imported.body.substr(0, 300);
+  EXPECT_EQ(imported.json["accepted"], 20000);
+  ASSERT_FALSE(waits.empty());
+  // Generous: a post waits at most for one group commit, never for the history's searches
+  // (they took minutes on the writer).
+  EXPECT_LT(*std::max_element(waits.begin(), waits.end()), 5.0) << waits.size() << " posts";
+  // The history's policies come in the background, and then are there.
+  const std::string history = "/v1/robots/robot-0/tasks/big/history";
+  const auto give_up = Clock::now() + std::chrono::seconds(120);
+  Response h = api.Get(history);
+  while (h.status == 200 && h.json["policies_pending"].get<int>() > 0 && Clock::now() < give_up) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a poll's interval
+    h = api.Get(history);
+  }
+  ASSERT_EQ(h.json["policies_pending"], 0) << "the searches never finished";
+  std::size_t with = 0;
+  for (const json& p : h.json["points"]) with += p["policies"].empty() ? 0 : 1;
+  EXPECT_GT(with, 0u);
+  std::printf("import %.2f s, %zu posts meanwhile (slowest %.3f s), history settled %.1f s later\n",
+              import_seconds, waits.size(), *std::max_element(waits.begin(), waits.end()),
+              Seconds(started) - import_seconds);
 }
 
 }  // namespace

@@ -27,11 +27,24 @@ class DashboardApiTest : public ::testing::Test {
 
 // Sampled every `stride` outcomes, at most 128 points, evenly spaced; the last point is the
 // table as it was then (modes, Q) and its policies are the API's at that moment.
+// The history once its points' policies are searched (off the write path, in the background:
+// `policies_pending` counts down to 0).
+Response SettledHistory(Api& api, const std::string& path) {
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  for (;;) {
+    Response h = api.Get(path);
+    if (h.status != 200 || h.json.value("policies_pending", 1) == 0 ||
+        std::chrono::steady_clock::now() > give_up) {
+      return h;
+    }
+  }
+}
+
 TEST_F(DashboardApiTest, HistoryIsBoundedEvenlySampledAndTrue) {
   Daemon d(Db());
   Api api(d.port());
   const int sent = FeedUniformEpisodes(api, "r1", "corridor", 1000, 3, 300);  // ~3000 outcomes
-  const Response h = api.Get(kHistory);
+  const Response h = SettledHistory(api, kHistory);
   ASSERT_EQ(h.status, 200) << h.body;
   const json& points = h.json["points"];
   const std::int64_t stride = h.json["stride"];
@@ -77,7 +90,7 @@ TEST_F(DashboardApiTest, HistoryPointsAreTheTableAndPolicyOfTheirMoment) {
                     {"duration", i % 2 ? 10.0 + i * 0.01 : 20.0 + i * 0.01}};
     ASSERT_EQ(api.Post(out, o.dump()).status, 200);
   }
-  const json h = api.Get(kHistory).json;
+  const json h = SettledHistory(api, kHistory).json;
   const json table = api.Get("/v1/robots/r1/tasks/corridor/table").json;
   const json& last = h["points"].back();
   ASSERT_EQ(last["outcomes"], 64);
@@ -113,7 +126,7 @@ TEST_F(DashboardApiTest, HistoryPagesWithLimitCursorAndSince) {
   Daemon d(Db());
   Api api(d.port());
   FeedUniformEpisodes(api, "r1", "corridor", 100, 5, 50);
-  const json all = api.Get(kHistory).json;
+  const json all = SettledHistory(api, kHistory).json;
   std::vector<json> paged;
   std::string cursor;
   for (int pages = 0; pages < 100; ++pages) {
@@ -142,14 +155,16 @@ TEST_F(DashboardApiTest, HistorySurvivesRestartsAndRebuilds) {
     Daemon d(Db(), {"--snapshot-every", "500"});
     Api api(d.port());
     FeedUniformEpisodes(api, "r1", "corridor", 400, 9, 120);
-    before = api.Get(kHistory).body;
+    before = SettledHistory(api, kHistory).body;
     d.Kill9();
     d.Start();
-    EXPECT_EQ(Api(d.port()).Get(kHistory).body, before);
+    Api after(d.port());
+    EXPECT_EQ(SettledHistory(after, kHistory).body, before);
     EXPECT_EQ(d.Stop(), 0);
   }
   Daemon rebuilt(Db(), {"--rebuild"});
-  const json a = json::parse(before), b = Api(rebuilt.port()).Get(kHistory).json;
+  Api from_log(rebuilt.port());
+  const json a = json::parse(before), b = SettledHistory(from_log, kHistory).json;
   EXPECT_EQ(a["recent"], b["recent"]);
   ASSERT_EQ(a["points"].size(), b["points"].size());
   // Policies: the same wherever both have them (a point loses its policies only when the
@@ -370,6 +385,7 @@ TEST_F(DashboardApiTest, CorsValidatorsAndCompression) {
   EXPECT_EQ(Header(c.Get("/v1/robots/r1/tasks/corridor/explore?state=START"), "Cache-Control"),
             "no-store");
   // gzip when asked (fast, a3pd's own); never brotli.
+  SettledHistory(api, kHistory);  // no policy lands between the reads below
   const std::string plain = c.Get("/v1/robots/r1/tasks/corridor/history")->body;
   httplib::Client raw("127.0.0.1", d.port());
   raw.set_decompress(false);

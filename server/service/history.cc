@@ -4,6 +4,7 @@
 #include <chrono>
 
 #include "core/bytes.h"
+#include "core/model_codec.h"
 #include "core/policy.h"
 
 namespace a3p::server {
@@ -42,7 +43,7 @@ std::vector<std::vector<float>> History::recent() const {
 HistoryPoint History::Sample(const core::Table& table, const std::optional<std::string>& start,
                              std::int64_t at_ms, std::int64_t received_ms, std::int64_t log_id,
                              bool with_policies) {
-  HistoryPoint p{at_ms, received_ms, log_id, table.outcomes(), table.entries(), {}, {}};
+  HistoryPoint p{at_ms, received_ms, log_id, table.outcomes(), table.entries(), {}, {}, nullptr};
   for (const auto& [state, approaches] : table.states()) {
     for (const auto& [approach, entry] : approaches) {
       PairSample s{PairIndex(state, approach), entry.n(), static_cast<float>(entry.q()), {}};
@@ -61,6 +62,12 @@ HistoryPoint History::Sample(const core::Table& table, const std::optional<std::
   if (candidates > kMaxPolicyCandidates) return p;
   StatusOr<core::TaskModel> model = core::ModelFromTable(table, start);
   if (!model.ok()) return p;
+  p.pending = std::make_shared<const PendingPolicies>(PendingPolicies{*std::move(model)});
+  return p;
+}
+
+std::optional<std::vector<SearchedPolicy>> History::Search(const PendingPolicies& p) {
+  const core::TaskModel& model = p.model;
   const auto end = std::chrono::steady_clock::now() +
                    std::chrono::microseconds(static_cast<std::int64_t>(kPolicyBudgetMs * 1e3));
   core::PolicyOptions options;
@@ -69,26 +76,53 @@ HistoryPoint History::Sample(const core::Table& table, const std::optional<std::
     late = late || std::chrono::steady_clock::now() > end;
     return late;
   };
+  std::vector<SearchedPolicy> out;
   for (const double risk : kRiskLevels) {
     const core::PolicyResult r =
-        core::BestPolicy(*model, model->start, risk, std::nullopt, -1, options);
-    if (late) {
-      p.policies.clear();  // incomplete answers are not kept
-      return p;
-    }
-    PolicySample ps{static_cast<float>(risk),
-                    static_cast<float>(r.figures.expected_time),
-                    static_cast<float>(r.figures.cvar),
-                    {}};
+        core::BestPolicy(model, model.start, risk, std::nullopt, -1, options);
+    if (late) return std::nullopt;  // incomplete answers are not kept
+    SearchedPolicy ps{static_cast<float>(risk),
+                      static_cast<float>(r.figures.expected_time),
+                      static_cast<float>(r.figures.cvar),
+                      {}};
     for (std::size_t s = 0; s < r.policy.size(); ++s) {
       if (r.policy[s] < 0) continue;
-      const core::StateModel& sm = model->states[s];
-      ps.choices.push_back(
-          PairIndex(sm.name, sm.approaches[static_cast<std::size_t>(r.policy[s])].name));
+      const core::StateModel& sm = model.states[s];
+      ps.choices.emplace_back(sm.name, sm.approaches[static_cast<std::size_t>(r.policy[s])].name);
     }
-    p.policies.push_back(std::move(ps));
+    out.push_back(std::move(ps));
   }
-  return p;
+  return out;
+}
+
+std::vector<std::pair<std::int64_t, std::shared_ptr<const PendingPolicies>>> History::Pending()
+    const {
+  std::vector<std::pair<std::int64_t, std::shared_ptr<const PendingPolicies>>> out;
+  for (const HistoryPoint& p : points_) {
+    if (p.pending) out.emplace_back(p.log_id, p.pending);
+  }
+  return out;
+}
+
+std::size_t History::PendingCount() const {
+  return static_cast<std::size_t>(std::count_if(points_.begin(), points_.end(),
+                                                [](const HistoryPoint& p) { return p.pending; }));
+}
+
+void History::Fill(std::int64_t log_id,
+                   const std::optional<std::vector<SearchedPolicy>>& policies) {
+  for (HistoryPoint& p : points_) {
+    if (p.log_id != log_id || !p.pending) continue;
+    p.pending.reset();
+    if (!policies) return;
+    for (const SearchedPolicy& sp : *policies) {
+      PolicySample ps{sp.risk, sp.expected_time, sp.cvar, {}};
+      for (const auto& [state, approach] : sp.choices)
+        ps.choices.push_back(PairIndex(state, approach));
+      p.policies.push_back(std::move(ps));
+    }
+    return;
+  }
 }
 
 void History::Record(const core::Table& table, const std::optional<std::string>& start,
@@ -102,7 +136,7 @@ void History::Record(const core::Table& table, const std::optional<std::string>&
   const bool with_policies =
       table.entries() != policy_entries_ || (outcomes / stride_) % kPolicyEvery == 0;
   points_.push_back(Sample(table, start, at_ms, received_ms, log_id, with_policies));
-  if (!points_.back().policies.empty()) policy_entries_ = points_.back().entries;
+  if (points_.back().pending) policy_entries_ = points_.back().entries;
   if (points_.size() <= kMaxPoints) return;
   // Sample half as often from now on, and keep the first point of each new stride's bucket:
   // every other point, aligned on the outcome grid, so the points of every kPolicyEvery-th
@@ -169,6 +203,8 @@ void History::Encode(std::string* out) const {
       w.Int(static_cast<std::int64_t>(ps.choices.size()));
       for (const std::uint32_t c : ps.choices) w.Int(c);
     }
+    w.Int(p.pending ? 1 : 0);  // a model still to be searched travels with its point
+    if (p.pending) core::EncodeTaskModel(p.pending->model, w);
   }
   for (const std::vector<float>& durations : recent()) {
     w.Int(static_cast<std::int64_t>(durations.size()));
@@ -250,7 +286,14 @@ bool History::Decode(std::string_view bytes) {
         if (!Index(r, pairs_.size(), &c)) return false;
       }
     }
-    if (!p.policies.empty()) policy_entries_ = p.entries;
+    std::int64_t pending;
+    if (!r.Int(&pending)) return false;
+    if (pending != 0) {
+      PendingPolicies model;
+      if (!core::DecodeTaskModel(r, &model.model)) return false;
+      p.pending = std::make_shared<const PendingPolicies>(std::move(model));
+    }
+    if (!p.policies.empty() || p.pending) policy_entries_ = p.entries;
   }
   recent_.assign(pairs_.size(), {});
   for (Ring& ring : recent_) {

@@ -6,11 +6,15 @@
 // evenly spaced in outcomes over the whole log: about kMaxPoints / 2 .. kMaxPoints of them for
 // any length, each a function of the log up to it (a rebuild samples the same points). A point
 // holds the task's counters and every pair's counted modes and Q. Some also hold the risk-optimal
-// policy from the start state at kRiskLevels: a policy search costs milliseconds on the writer, so
-// only points where the entries changed since the last point with policies, and every
-// kPolicyEvery-th point of the grid, get them; the search has a small time budget (kPolicyBudgetMs)
-// and is left out when it runs out or the task graph is large: history must not slow the writer
-// down.
+// policy from the start state at kRiskLevels: points where the entries changed since the last
+// point with policies, and every kPolicyEvery-th point of the grid, when the task graph is small
+// enough (kMaxPolicyStates, kMaxPolicyCandidates). A search costs milliseconds to seconds, so the
+// writer never runs one: it keeps the point's model (`pending`) and a background worker
+// (server/service/history_worker.h) searches it with no lock held and fills the point in; the
+// result is a function of the model alone, so a restart or a rebuild fills in the same; a
+// snapshot keeps a pending point's model (core/model_codec.h), searched after the restart. A
+// search past its time budget (kPolicyBudgetMs, a safety net) leaves the point without
+// policies.
 //
 // The newest kRecent durations of each pair are kept too (what a histogram shows).
 //
@@ -23,12 +27,14 @@
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "core/table.h"
+#include "core/task_model.h"
 
 namespace a3p::server {
 
@@ -51,6 +57,17 @@ struct PolicySample {
   std::vector<std::uint32_t> choices;  // the chosen pair of each reachable state
 };
 
+// What a point's policies are searched from: the task's model as that point saw it.
+struct PendingPolicies {
+  core::TaskModel model;
+};
+
+// A searched policy, its choices by name (the worker has no pair indices).
+struct SearchedPolicy {
+  float risk = 0, expected_time = 0, cvar = 0;
+  std::vector<std::pair<std::string, std::string>> choices;  // (state, approach)
+};
+
 struct HistoryPoint {
   std::int64_t at_ms = 0;        // when its outcome happened: the row's `at`, else its arrival
   std::int64_t received_ms = 0;  // when the daemon took its outcome
@@ -58,7 +75,8 @@ struct HistoryPoint {
   std::int64_t outcomes = 0;
   std::int64_t entries = 0;
   std::vector<PairSample> pairs;
-  std::vector<PolicySample> policies;  // empty when not computed (see above)
+  std::vector<PolicySample> policies;              // empty when not computed (see above)
+  std::shared_ptr<const PendingPolicies> pending;  // set until its policies are searched
 };
 
 struct HistoryEvent {
@@ -85,6 +103,16 @@ class History {
   void Record(const core::Table& table, const std::optional<std::string>& start, std::int64_t at_ms,
               std::int64_t received_ms, std::int64_t log_id);
   void AddEvent(HistoryEvent e);
+
+  // How many points' policies are still to be searched.
+  std::size_t PendingCount() const;
+  // Points whose policies are still to be searched, by log id, with their models.
+  std::vector<std::pair<std::int64_t, std::shared_ptr<const PendingPolicies>>> Pending() const;
+  // The policies at kRiskLevels of a pending model; nullopt past the time budget.
+  static std::optional<std::vector<SearchedPolicy>> Search(const PendingPolicies& p);
+  // Fills the pending point of `log_id` (gone or filled already: nothing). nullopt: none.
+  void Fill(std::int64_t log_id, const std::optional<std::vector<SearchedPolicy>>& policies);
+
   // One learning outcome's duration, kept among the pair's newest kRecent (the histogram under
   // a pair's modes).
   void AddDuration(const std::string& state, const std::string& approach, double seconds);

@@ -11,7 +11,9 @@ using storage::EventRecord;
 using storage::LogRow;
 
 Ledger::Ledger(std::unique_ptr<storage::Store> store, const ServiceOptions& options)
-    : store_(std::move(store)), options_(options) {}
+    : store_(std::move(store)),
+      options_(options),
+      history_worker_([this] { return All(); }, [this] { return NextVersion(); }) {}
 
 // ---------------------------------------------------------------------------------------------
 // Which state is current for a task
@@ -50,6 +52,8 @@ void Ledger::Publish(std::shared_ptr<TaskState> t) {
   std::unique_lock<std::shared_mutex> wl(tasks_mu_);
   auto key = std::make_pair(t->robot, t->task);
   tasks_[std::move(key)] = std::move(t);
+  wl.unlock();
+  history_worker_.Poke();  // a rebuilt state may have points to search
 }
 
 void Ledger::Remove(const std::string& robot, const std::string& task) {
@@ -100,6 +104,10 @@ void Ledger::ApplyRow(TaskState& t, const LogRow& row, std::vector<EventRecord>*
   const std::int64_t at_ms =
       row.at ? TimestampMs(*row.at).value_or(row.received_ms) : row.received_ms;
   t.history.Record(*t.table, StartOf(t), at_ms, row.received_ms, row.id);
+  if (!t.history.points().empty() && t.history.points().back().log_id == row.id &&
+      t.history.points().back().pending) {
+    history_worker_.Poke();
+  }
   for (core::Event& e : evs) {
     if (events != nullptr) {
       std::string detail;
@@ -127,6 +135,7 @@ void Ledger::PublishOutcomes(const TaskState& t, const std::vector<EventRecord>&
   }
   changes_.Publish({0, Change::Kind::kOutcomes, t.robot, t.task, at, t.table->outcomes(),
                     t.table->entries(), std::nullopt});
+  history_worker_.Poke();  // an import's staged history is current only now
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -27,6 +27,7 @@
 #include "a3p/status.h"
 #include "server/service/change_feed.h"
 #include "server/service/clock.h"
+#include "server/service/history_worker.h"
 #include "server/service/task_state.h"
 #include "storage/store.h"
 
@@ -99,6 +100,8 @@ class Ledger {
   void PublishOutcomes(const TaskState& t, const std::vector<storage::EventRecord>& events,
                        std::size_t from);
   ChangeFeed& changes() { return changes_; }
+  // Searches history policies off the write path (server/service/history_worker.h).
+  const HistoryWorker& history_worker() const { return history_worker_; }
   const ChangeFeed& changes() const { return changes_; }
 
   // --- Derived data: snapshots, events (a replay of the log makes them again) ---
@@ -131,6 +134,7 @@ class Ledger {
   ChangeFeed changes_;
   std::mutex stats_mu_;
   WriteStats stats_;
+  HistoryWorker history_worker_;  // last: stopped first, while the rest still stands
 };
 
 }  // namespace a3p::server

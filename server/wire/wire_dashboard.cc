@@ -75,6 +75,7 @@ std::string EncodeHistory(const TaskState& t, const HistoryPage& page) {
   const History& h = t.history;
   ojson j = parts::TaskHeader(t);
   j["stride"] = h.stride();
+  j["policies_pending"] = h.PendingCount();
   const auto wanted = [&](std::int64_t at_ms, std::int64_t log_id) {
     return log_id > page.after && (!page.since_ms || at_ms >= *page.since_ms);
   };

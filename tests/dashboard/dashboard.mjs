@@ -86,6 +86,9 @@ try {
   await page.screenshot({ path: join(shots, "fleet.png") });
 
   // Task view: entries, the slider at r = 1 and r = 0, the switch point
+  // The history's policies are searched in the background: the page and the checks below read
+  // the same history once none is pending.
+  for (let i = 0; i < 600 && (await call("GET", `${T}/history`, null, reader)).policies_pending > 0; i++) await new Promise((r) => setTimeout(r, 100));
   await page.goto(`${base}/#/task/${robot}/${task}`);
   await rendered();
   const table = await call("GET", `${T}/table`, null, reader);

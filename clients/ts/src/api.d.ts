@@ -733,6 +733,8 @@ export interface components {
             entries: number;
             /** @description outcomes between two points */
             stride: number;
+            /** @description points whose policies are still being searched (in the background, off the write path); they show none until then */
+            policies_pending: number;
             points: {
                 /** @description when the point's outcome happened (the row's at, else its arrival) */
                 at: components["schemas"]["Timestamp"];

@@ -203,7 +203,7 @@ class HistoryPoint(TypedDict, total=False):
     outcomes: int
     entries: int
     pairs: List[HistoryPair]
-    policies: List[HistoryPolicy]  # empty when the search did not fit its budget
+    policies: List[HistoryPolicy]  # empty when not searched (yet, or past its budget)
 
 
 class HistoryEvent(Event, total=False):
@@ -223,6 +223,7 @@ class History(TypedDict, total=False):
     outcomes: int
     entries: int
     stride: int  # outcomes between two points
+    policies_pending: int  # points whose policies are still being searched (in the background)
     points: List[HistoryPoint]
     events: List[HistoryEvent]
     recent: List[RecentDurations]

@@ -1,0 +1,54 @@
+// HistoryWorker: searches the history points' policies off the write path
+// (server/service/history.h): the writer and imports leave a point's model pending and Poke();
+// this thread takes each task's pending models under its lock, searches them with no lock held,
+// and fills the points in under the lock again, bumping the task's version so cached answers of
+// its history are not served stale.
+//
+// Thread safety: Poke() and Idle() from any thread.
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "server/service/task_state.h"
+
+namespace a3p::server {
+
+class HistoryWorker {
+ public:
+  // `tasks`: the current task states; `next_version`: a fresh TaskState::version.
+  HistoryWorker(std::function<std::vector<std::shared_ptr<TaskState>>()> tasks,
+                std::function<std::uint64_t()> next_version);
+  ~HistoryWorker();  // stops after the search under way; what is left stays pending
+  HistoryWorker(const HistoryWorker&) = delete;
+  HistoryWorker& operator=(const HistoryWorker&) = delete;
+
+  // Some task may have pending points.
+  void Poke();
+  // Whether nothing is pending or being searched (for tests that wait on it).
+  bool Idle() const;
+  // Searches done since the start, for /metrics.
+  std::int64_t searched() const;
+
+ private:
+  void Run();
+  // One pass over every task's pending points; false when stopping.
+  bool Pass();
+
+  std::function<std::vector<std::shared_ptr<TaskState>>()> tasks_;
+  std::function<std::uint64_t()> next_version_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  bool poked_ = false;
+  bool busy_ = false;
+  bool stopping_ = false;
+  std::int64_t searched_ = 0;
+  std::thread thread_;  // last: started once the rest is set up
+};
+
+}  // namespace a3p::server

@@ -41,7 +41,27 @@ struct Search {
     ranking.max_components = std::min(ranking.max_components, kRankComponents);
     return Evaluate(p, ranking);
   }
-  PolicyResult Evaluate(const Policy& p, const PropagationOptions& propagation) const {
+  // A candidate ranked only when it can win: a CVaR is never below its own mean, so one whose
+  // mean is past the best CVaR so far (by more than rounding) is skipped, its figures unasked.
+  void RankAndOffer(const Policy& p) {
+    PropagationOptions ranking = options.propagation;
+    ranking.max_components = std::min(ranking.max_components, kRankComponents);
+    PolicyResult r = Evaluate(p, ranking, /*figures=*/false);
+    if (has_best && !r.distribution.mixture.empty() &&
+        MixtureMean(r.distribution.mixture) >
+            best.figures.cvar + 1e-9 * std::fabs(best.figures.cvar)) {
+      return;
+    }
+    if (r.distribution.mixture.empty()) {
+      r.figures.expected_time = r.figures.var = r.figures.cvar = kInf;
+    } else {
+      r.figures = Figures(r.distribution.mixture, risk, deadline);
+    }
+    Offer(std::move(r));
+  }
+
+  PolicyResult Evaluate(const Policy& p, const PropagationOptions& propagation,
+                        bool figures = true) const {
     PolicyResult r;
     r.policy = p;
     if (cache != nullptr) {
@@ -59,6 +79,7 @@ struct Search {
     } else {
       r.distribution = RemainingTime(model, p, from, propagation);
     }
+    if (!figures) return r;
     if (r.distribution.mixture.empty()) {
       r.figures.expected_time = r.figures.var = r.figures.cvar = kInf;
     } else {
@@ -108,7 +129,7 @@ struct Search {
     const int s = FirstOpen(p);
     if (s < 0) {
       ++count;
-      if (evaluate) Offer(Rank(p));
+      if (evaluate) RankAndOffer(p);
       return;
     }
     const auto n = model.states[static_cast<std::size_t>(s)].approaches.size();

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 
 namespace a3p::core {
 namespace {
@@ -50,6 +51,60 @@ TEST(PolicyTest, SwitchPointMatchesBruteForceCrossing) {
   EXPECT_NEAR(curve.switch_points[0].risk, crossing, 1e-3);
   EXPECT_EQ(curve.switch_points[0].from[0], 1);
   EXPECT_EQ(curve.switch_points[0].to[0], 0);
+}
+
+// The exhaustive search skips a candidate whose mean is past the best CVaR so far (a CVaR is
+// never below its mean): it finds what ranking every candidate finds, on random chains with
+// failure modes, at risk levels from the clamp to 1.
+TEST(PolicyTest, ExhaustiveSearchFindsWhatRankingEveryCandidateFinds) {
+  std::uint64_t x = 0x2545F4914F6CDD1DULL;
+  const auto next = [&x] {
+    x ^= x << 13, x ^= x >> 7, x ^= x << 17;
+    return static_cast<double>(x >> 11) * 0x1.0p-53;
+  };
+  int compared = 0;
+  for (int k = 0; k < 60; ++k) {
+    TaskModel m;
+    const int states = 2 + static_cast<int>(next() * 3);
+    for (int s = 0; s < states; ++s) {
+      StateModel sm{"S" + std::to_string(s), {}};
+      const int approaches = 1 + static_cast<int>(next() * 3);
+      for (int a = 0; a < approaches; ++a) {
+        const double mean = 5 + 50 * next(), p = next() < 0.5 ? 0.0 : 0.2 * next();
+        ApproachModel am{"a" + std::to_string(a), {}, {{s + 1 < states ? s + 1 : -1, 1.0}}};
+        am.duration.push_back({1.0 - p, mean, 0.5 + 5 * next(), false});
+        if (p > 0) am.duration.push_back({p, mean * (2 + 3 * next()), 1 + 10 * next(), true});
+        sm.approaches.push_back(std::move(am));
+      }
+      m.states.push_back(std::move(sm));
+    }
+    m.start = 0;
+    for (const double r : {1e-4, 0.01, 0.1, 0.5, 1.0}) {
+      // Every policy (each state's approach), ranked as the search ranks (64 components).
+      PropagationOptions ranking;
+      ranking.max_components = 64;
+      Policy p(static_cast<std::size_t>(states), 0), best;
+      double best_cvar = 0, best_mean = 0;
+      for (;;) {
+        const Distribution d = RemainingTime(m, p, 0, ranking);
+        const RiskFigures f = Figures(d.mixture, r);
+        if (best.empty() || f.cvar < best_cvar ||
+            (f.cvar == best_cvar &&
+             (f.expected_time < best_mean || (f.expected_time == best_mean && p < best)))) {
+          best = p, best_cvar = f.cvar, best_mean = f.expected_time;
+        }
+        std::size_t s = 0;
+        while (s < p.size() && ++p[s] == static_cast<int>(m.states[s].approaches.size()))
+          p[s++] = 0;
+        if (s == p.size()) break;
+      }
+      const PolicyResult found = BestPolicy(m, 0, r);
+      ASSERT_EQ(found.method, "exhaustive");
+      EXPECT_EQ(found.policy, best) << "model " << k << " r " << r;
+      ++compared;
+    }
+  }
+  EXPECT_EQ(compared, 300);
 }
 
 TEST(PolicyTest, DecisionReportsEveryAlternative) {

@@ -9,6 +9,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <set>
 #include <string>
 #include <thread>
@@ -246,9 +247,10 @@ TEST(BoundedWorkTest, AFleetImportLeavesOtherPostsAnsweredAndSearchesHistoryInTh
   ASSERT_EQ(imported.status, 200) << imported.body.substr(0, 300);
   EXPECT_EQ(imported.json["accepted"], 20000);
   ASSERT_FALSE(waits.empty());
-  // Generous: a post waits at most for one group commit, never for the history's searches
-  // (they took minutes on the writer).
-  EXPECT_LT(*std::max_element(waits.begin(), waits.end()), 5.0) << waits.size() << " posts";
+  // Generous (more under the sanitizers, scripts/check-sanitized.sh): a post waits at most for
+  // one group commit, never for the history's searches (they took minutes on the writer).
+  const double bound = std::getenv("A3P_SANITIZED") != nullptr ? 30.0 : 5.0;
+  EXPECT_LT(*std::max_element(waits.begin(), waits.end()), bound) << waits.size() << " posts";
   // The history's policies come in the background, and then are there.
   const std::string history = "/v1/robots/robot-0/tasks/big/history";
   const auto give_up = Clock::now() + std::chrono::seconds(120);

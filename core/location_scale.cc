@@ -13,9 +13,16 @@ using NoPromotion = boost::math::policies::policy<boost::math::policies::promote
 
 // Below this many samples the approximation drifts from the exact factors by more than 1 %.
 constexpr double kApproximateFrom = 10.0;
-// Past this noncentrality the noncentral t's series does not converge; there the bound is all
-// the sd's uncertainty (c s with s from its chi-square interval), the mean's a few % of it.
+// Past this noncentrality the noncentral t's series does not converge; there the bounds grow
+// with c as the sd's chi-square interval makes them (the mean's share is fixed by then).
 constexpr double kLargeNoncentrality = 20.0;
+
+// The exact factors from the noncentral t.
+Factors Exact(double c, double n, double tail) {
+  const boost::math::non_central_t_distribution<double, NoPromotion> t(n - 1.0, -c * std::sqrt(n));
+  return {-boost::math::quantile(t, 1.0 - tail) / std::sqrt(n),
+          -boost::math::quantile(t, tail) / std::sqrt(n)};
+}
 
 }  // namespace
 
@@ -23,16 +30,18 @@ Factors LocationScaleFactors(double c, double n, double level) {
   const double tail = 0.5 * (1.0 - level);
   const double nu = n - 1.0;
   if (n < kApproximateFrom && std::fabs(c) * std::sqrt(n) > kLargeNoncentrality) {
+    // Continued from the exact factors at the threshold with the sd's slopes: continuous and
+    // increasing in c.
+    const double edge = std::copysign(kLargeNoncentrality / std::sqrt(n), c);
+    const Factors at = Exact(edge, n, tail);
     const boost::math::chi_squared_distribution<double, NoPromotion> chi2(nu);
     const double small = std::sqrt(nu / boost::math::quantile(chi2, 1.0 - tail));
     const double large = std::sqrt(nu / boost::math::quantile(chi2, tail));
-    return c > 0.0 ? Factors{c * small, c * large} : Factors{c * large, c * small};
+    const double d = c - edge;
+    return c > 0.0 ? Factors{at.lo + d * small, at.hi + d * large}
+                   : Factors{at.lo + d * large, at.hi + d * small};
   }
-  if (n < kApproximateFrom) {
-    const boost::math::non_central_t_distribution<double, NoPromotion> t(nu, -c * std::sqrt(n));
-    return {-boost::math::quantile(t, 1.0 - tail) / std::sqrt(n),
-            -boost::math::quantile(t, tail) / std::sqrt(n)};
-  }
+  if (n < kApproximateFrom) return Exact(c, n, tail);
   const double z = boost::math::quantile(
       boost::math::normal_distribution<double, NoPromotion>(0.0, 1.0), 1.0 - tail);
   const double a = 1.0 - z * z / (2.0 * nu);

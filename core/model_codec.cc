@@ -29,15 +29,20 @@ bool DecodeMixture(ByteReader& r, std::vector<Component>* mix) {
   std::size_t n;
   if (!Count(r, 32, &n)) return false;
   mix->assign(n, {});
+  double total = 0.0;
   for (Component& c : *mix) {
     std::int64_t outlier;
     if (!r.Double(&c.weight) || !r.Double(&c.mean) || !r.Double(&c.sd) || !r.Int(&outlier)) {
       return false;
     }
-    if (!(c.weight >= 0.0) || !std::isfinite(c.mean) || !(c.sd >= 0.0)) return false;
+    if (!std::isfinite(c.weight) || c.weight < 0.0 || !std::isfinite(c.mean) ||
+        !std::isfinite(c.sd) || c.sd < 0.0) {
+      return false;
+    }
     c.outlier = outlier != 0;
+    total += c.weight;
   }
-  return true;
+  return mix->empty() || total > 0.0;
 }
 
 }  // namespace
@@ -67,8 +72,9 @@ void EncodeTaskModel(const TaskModel& m, ByteWriter& w) {
 bool DecodeTaskModel(ByteReader& r, TaskModel* m) {
   std::int64_t start;
   std::size_t states;
-  if (!r.Int(&start) || !Count(r, 16, &states)) return false;
-  if (start < -1 || start >= static_cast<std::int64_t>(states)) return false;
+  // A model the policy search is run on: at least one state, and a start among them.
+  if (!r.Int(&start) || !Count(r, 16, &states) || states == 0) return false;
+  if (start < 0 || start >= static_cast<std::int64_t>(states)) return false;
   m->start = static_cast<int>(start);
   m->states.assign(states, {});
   for (StateModel& s : m->states) {
@@ -79,7 +85,8 @@ bool DecodeTaskModel(ByteReader& r, TaskModel* m) {
       std::size_t next;
       if (!r.String(&a.name) || !r.Int(&a.n) || !r.Int(&a.outliers) || !r.Double(&a.longest) ||
           !DecodeMixture(r, &a.duration) || !DecodeMixture(r, &a.convolved) ||
-          !Count(r, 16, &next)) {
+          !Count(r, 16, &next) || a.n < 0 || a.outliers < 0 || a.outliers > a.n ||
+          std::isnan(a.longest)) {
         return false;
       }
       a.next.assign(next, {});

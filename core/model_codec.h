@@ -2,7 +2,8 @@
 // whose policies are still to be searched (server/service/history.h): Decode(Encode(m)) equals m
 // bit for bit. Layout: the start index, then per state its name and per approach its name,
 // counts, longest duration, mixture, convolved mixture and transitions. A reader rejects a
-// truncated buffer or an out-of-range index and never reads past the end.
+// truncated buffer, an out-of-range index, a model with no state, and weights, means or sds that
+// are not finite (or a mixture of no weight); it never reads past the end.
 #pragma once
 
 #include "core/bytes.h"

@@ -114,12 +114,13 @@ RiskFigures Figures(std::span<const Component> mix, double risk, std::optional<d
     f.var = std::max(0.0, MixtureQuantile(mix, kMinRisk));
     f.cvar = f.expected_time;
   } else {
-    f.var = MixtureQuantile(mix, 1.0 - r);
+    const double var = MixtureQuantile(mix, 1.0 - r);
     // Rockafellar-Uryasev: cvar = var + E[(T - var)+] / r. For a continuous mixture this is
     // E[T | T >= var]; unlike a tail mean divided by the mass above var, it stays right when var
     // sits on an atom (a point mass: durations that happened), whichever side of it the root
     // lands on.
-    f.cvar = std::max(f.var + MixtureExcessMoments(mix, f.var).first / r, f.var);
+    f.cvar = std::max(var + MixtureExcessMoments(mix, var).first / r, var);
+    f.var = std::max(0.0, var);  // a wide Gaussian's low quantile may be below 0; a duration not
   }
   if (deadline) f.deadline_probability = MixtureCdf(mix, *deadline);
   return f;

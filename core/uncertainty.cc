@@ -144,23 +144,34 @@ class Tails {
         z_(boost::math::quantile(kN01, 0.5 + 0.5 * level)) {}
 
   TailIntervals At(double r, const RiskFigures& f) const {
-    if (mix_.size() == 1 && !mix_[0].outlier) return Gaussian(r);
-    memo_.emplace_back(r, f);
     const double r0 = std::min(1.0, kTailSamples / n_);
+    if (mix_.size() == 1 && !mix_[0].outlier) {
+      TailIntervals g = Gaussian(r);
+      g.var.hi = std::max(g.var.hi, ShortestHi(r0));
+      return g;
+    }
+    memo_.emplace_back(r, f);
     const double rv0 = std::min(0.5, r0);
     TailIntervals out;
     out.cvar = r >= r0 ? Envelope(r0, r) : Carried(r, r0, f, /*cvar=*/true);
     out.var = r >= rv0 ? TailVar(r) : Carried(r, rv0, f, /*cvar=*/false);
     if (1.0 - r < std::min(r0, 0.5)) {
       // A quantile in the thin lower tail (the 1e-4 one at r = 1): its order statistics are
-      // the few shortest durations, so the location-scale bound stands in below, and above it
-      // is at most the quantile below which 10 samples lie (or the mean, where a spread model
-      // puts even that below 0 s).
+      // the few shortest durations, so the location-scale bound stands in below.
       out.var.lo = std::min(out.var.lo, Scaled((f.var - mean_) / sd_).lo);
-      const double shortest = TailVar(1.0 - std::min(r0, 0.5)).hi;
-      out.var.hi = std::max(out.var.hi, shortest > 0.0 ? shortest : mean_interval_.hi);
     }
+    out.var.hi = std::max(out.var.hi, ShortestHi(r0));
     return out;
+  }
+
+  // A floor for VaR's upper bound at every r (so one stays monotone): the upper bound of the
+  // quantile below which 10 samples lie — nothing seen is sure to be shorter — or the mean's
+  // upper bound where a spread model puts even that below 0 s.
+  double ShortestHi(double r0) const {
+    const double p0 = std::min(r0, 0.5);
+    const double hi = mix_.size() == 1 && !mix_[0].outlier ? Scaled(GaussianK(1.0 - p0)).hi
+                                                           : TailVar(1.0 - p0).hi;
+    return hi > 0.0 ? hi : mean_interval_.hi;
   }
 
  private:
@@ -287,7 +298,7 @@ class Tails {
 
 void Hold(Interval& i, double figure) {
   i.lo = std::max(0.0, std::min(i.lo, figure));
-  i.hi = std::max(i.hi, figure);
+  i.hi = std::max({i.hi, i.lo, figure});
 }
 
 }  // namespace

@@ -167,18 +167,12 @@ TEST_F(DashboardApiTest, HistorySurvivesRestartsAndRebuilds) {
   const json a = json::parse(before), b = SettledHistory(from_log, kHistory).json;
   EXPECT_EQ(a["recent"], b["recent"]);
   ASSERT_EQ(a["points"].size(), b["points"].size());
-  // Policies: the same wherever both have them (a point loses its policies only when the
-  // search's safety-net time budget runs out, on an overloaded machine).
+  // Policies too: a search has no time budget (the size bounds decide), so the same points
+  // have the same policies.
   std::size_t both = 0;
   for (std::size_t i = 0; i < a["points"].size(); ++i) {
-    json pa = a["points"][i], pb = b["points"][i];
-    if (!pa["policies"].empty() && !pb["policies"].empty()) {
-      EXPECT_EQ(pa["policies"], pb["policies"]) << "point " << i;
-      ++both;
-    }
-    pa.erase("policies");
-    pb.erase("policies");
-    EXPECT_EQ(pa, pb) << "point " << i;
+    EXPECT_EQ(a["points"][i], b["points"][i]) << "point " << i;
+    both += a["points"][i]["policies"].empty() ? 0 : 1;
   }
   EXPECT_GT(both, 0u);
 }

@@ -1,7 +1,6 @@
 #include "server/service/history.h"
 
 #include <algorithm>
-#include <chrono>
 
 #include "core/bytes.h"
 #include "core/model_codec.h"
@@ -66,21 +65,16 @@ HistoryPoint History::Sample(const core::Table& table, const std::optional<std::
   return p;
 }
 
-std::optional<std::vector<SearchedPolicy>> History::Search(const PendingPolicies& p) {
+std::optional<std::vector<SearchedPolicy>> History::Search(const PendingPolicies& p,
+                                                           const std::function<bool()>& cancelled) {
   const core::TaskModel& model = p.model;
-  const auto end = std::chrono::steady_clock::now() +
-                   std::chrono::microseconds(static_cast<std::int64_t>(kPolicyBudgetMs * 1e3));
   core::PolicyOptions options;
-  bool late = false;
-  options.propagation.cancelled = [&] {
-    late = late || std::chrono::steady_clock::now() > end;
-    return late;
-  };
+  options.propagation.cancelled = cancelled;
   std::vector<SearchedPolicy> out;
   for (const double risk : kRiskLevels) {
     const core::PolicyResult r =
         core::BestPolicy(model, model.start, risk, std::nullopt, -1, options);
-    if (late) return std::nullopt;  // incomplete answers are not kept
+    if (cancelled()) return std::nullopt;  // incomplete answers are not kept
     SearchedPolicy ps{static_cast<float>(risk),
                       static_cast<float>(r.figures.expected_time),
                       static_cast<float>(r.figures.cvar),
@@ -95,34 +89,34 @@ std::optional<std::vector<SearchedPolicy>> History::Search(const PendingPolicies
   return out;
 }
 
-std::vector<std::pair<std::int64_t, std::shared_ptr<const PendingPolicies>>> History::Pending()
-    const {
-  std::vector<std::pair<std::int64_t, std::shared_ptr<const PendingPolicies>>> out;
+std::size_t History::PendingCount() const {
+  return static_cast<std::size_t>(std::count_if(
+      points_.begin(), points_.end(), [](const HistoryPoint& p) { return p.pending != nullptr; }));
+}
+
+std::vector<std::shared_ptr<const PendingPolicies>> History::Pending() const {
+  std::vector<std::shared_ptr<const PendingPolicies>> out;
   for (const HistoryPoint& p : points_) {
-    if (p.pending) out.emplace_back(p.log_id, p.pending);
+    if (p.pending) out.push_back(p.pending);
   }
   return out;
 }
 
-std::size_t History::PendingCount() const {
-  return static_cast<std::size_t>(std::count_if(points_.begin(), points_.end(),
-                                                [](const HistoryPoint& p) { return p.pending; }));
-}
-
-void History::Fill(std::int64_t log_id,
-                   const std::optional<std::vector<SearchedPolicy>>& policies) {
+bool History::Fill(const std::shared_ptr<const PendingPolicies>& model,
+                   const std::vector<SearchedPolicy>& policies) {
   for (HistoryPoint& p : points_) {
-    if (p.log_id != log_id || !p.pending) continue;
+    if (p.pending != model) continue;
     p.pending.reset();
-    if (!policies) return;
-    for (const SearchedPolicy& sp : *policies) {
+    for (const SearchedPolicy& sp : policies) {
       PolicySample ps{sp.risk, sp.expected_time, sp.cvar, {}};
-      for (const auto& [state, approach] : sp.choices)
+      for (const auto& [state, approach] : sp.choices) {
         ps.choices.push_back(PairIndex(state, approach));
+      }
       p.policies.push_back(std::move(ps));
     }
-    return;
+    return true;
   }
+  return false;
 }
 
 void History::Record(const core::Table& table, const std::optional<std::string>& start,
@@ -170,6 +164,7 @@ void History::Encode(std::string* out) const {
   core::ByteWriter w(out);
   w.Int(stride_);
   w.Int(last_at_ms_);
+  w.Int(policy_entries_);
   w.Int(static_cast<std::int64_t>(pairs_.size()));
   for (const auto& [state, approach] : pairs_) {
     w.String(state);
@@ -243,7 +238,10 @@ bool History::Decode(std::string_view bytes) {
   core::ByteReader r(bytes);
   std::size_t n;
   policy_entries_ = -1;
-  if (!r.Int(&stride_) || stride_ < 1 || !r.Int(&last_at_ms_) || !Count(r, 16, &n)) return false;
+  if (!r.Int(&stride_) || stride_ < 1 || !r.Int(&last_at_ms_) || !r.Int(&policy_entries_) ||
+      !Count(r, 16, &n)) {
+    return false;
+  }
   pairs_.assign(n, {});
   for (auto& [state, approach] : pairs_) {
     if (!r.String(&state) || !r.String(&approach)) return false;
@@ -293,7 +291,6 @@ bool History::Decode(std::string_view bytes) {
       if (!core::DecodeTaskModel(r, &model.model)) return false;
       p.pending = std::make_shared<const PendingPolicies>(std::move(model));
     }
-    if (!p.policies.empty() || p.pending) policy_entries_ = p.entries;
   }
   recent_.assign(pairs_.size(), {});
   for (Ring& ring : recent_) {

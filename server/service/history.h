@@ -10,11 +10,10 @@
 // point with policies, and every kPolicyEvery-th point of the grid, when the task graph is small
 // enough (kMaxPolicyStates, kMaxPolicyCandidates). A search costs milliseconds to seconds, so the
 // writer never runs one: it keeps the point's model (`pending`) and a background worker
-// (server/service/history_worker.h) searches it with no lock held and fills the point in; the
-// result is a function of the model alone, so a restart or a rebuild fills in the same; a
-// snapshot keeps a pending point's model (core/model_codec.h), searched after the restart. A
-// search past its time budget (kPolicyBudgetMs, a safety net) leaves the point without
-// policies.
+// (server/service/history_worker.h) searches it with no lock held and fills the point in. The
+// result is a function of the model alone (no time budget: the size bounds decide), and a
+// snapshot keeps a pending point's model (core/model_codec.h), so a restart or a rebuild fills in
+// the same.
 //
 // The newest kRecent durations of each pair are kept too (what a histogram shows).
 //
@@ -27,6 +26,7 @@
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -91,7 +91,6 @@ class History {
   static constexpr std::size_t kMaxPoints = 128;
   static constexpr std::size_t kMaxEvents = 1000;
   static constexpr std::array<double, 3> kRiskLevels = {0.0, 0.5, 1.0};
-  static constexpr double kPolicyBudgetMs = 250.0;  // a safety net: the size bounds decide
   static constexpr double kMaxPolicyCandidates = 1024;
   static constexpr std::size_t kMaxPolicyStates = 64;
   static constexpr std::int64_t kPolicyEvery = 8;
@@ -106,12 +105,16 @@ class History {
 
   // How many points' policies are still to be searched.
   std::size_t PendingCount() const;
-  // Points whose policies are still to be searched, by log id, with their models.
-  std::vector<std::pair<std::int64_t, std::shared_ptr<const PendingPolicies>>> Pending() const;
-  // The policies at kRiskLevels of a pending model; nullopt past the time budget.
-  static std::optional<std::vector<SearchedPolicy>> Search(const PendingPolicies& p);
-  // Fills the pending point of `log_id` (gone or filled already: nothing). nullopt: none.
-  void Fill(std::int64_t log_id, const std::optional<std::vector<SearchedPolicy>>& policies);
+  // The models of the points whose policies are still to be searched.
+  std::vector<std::shared_ptr<const PendingPolicies>> Pending() const;
+  // The policies at kRiskLevels of a pending model (none when the search failed); nullopt when
+  // `cancelled` said stop.
+  static std::optional<std::vector<SearchedPolicy>> Search(const PendingPolicies& p,
+                                                           const std::function<bool()>& cancelled);
+  // Fills the point that waits for `model` (gone, filled already, or rebuilt since with another
+  // model: nothing). Whether a point changed.
+  bool Fill(const std::shared_ptr<const PendingPolicies>& model,
+            const std::vector<SearchedPolicy>& policies);
 
   // One learning outcome's duration, kept among the pair's newest kRecent (the histogram under
   // a pair's modes).

@@ -1,5 +1,7 @@
 #include "server/service/history_worker.h"
 
+#include <exception>
+#include <optional>
 #include <utility>
 
 namespace a3p::server {
@@ -27,16 +29,6 @@ void HistoryWorker::Poke() {
   cv_.notify_one();
 }
 
-bool HistoryWorker::Idle() const {
-  std::lock_guard<std::mutex> l(mu_);
-  return !poked_ && !busy_;
-}
-
-std::int64_t HistoryWorker::searched() const {
-  std::lock_guard<std::mutex> l(mu_);
-  return searched_;
-}
-
 void HistoryWorker::Run() {
   for (;;) {
     {
@@ -44,37 +36,34 @@ void HistoryWorker::Run() {
       cv_.wait(l, [this] { return poked_ || stopping_; });
       if (stopping_) return;
       poked_ = false;
-      busy_ = true;
     }
-    const bool go_on = Pass();
-    {
-      std::lock_guard<std::mutex> l(mu_);
-      busy_ = false;
-    }
-    if (!go_on) return;
+    if (!Pass()) return;
   }
 }
 
 bool HistoryWorker::Pass() {
+  const std::function<bool()> stopping = [this] {
+    std::lock_guard<std::mutex> l(mu_);
+    return stopping_;
+  };
   for (const std::shared_ptr<TaskState>& t : tasks_()) {
-    std::vector<std::pair<std::int64_t, std::shared_ptr<const PendingPolicies>>> pending;
+    std::vector<std::shared_ptr<const PendingPolicies>> pending;
     {
       std::lock_guard<std::mutex> l(t->mu);
       pending = t->history.Pending();
     }
-    for (const auto& [log_id, model] : pending) {
-      {
-        std::lock_guard<std::mutex> l(mu_);
-        if (stopping_) return false;
+    for (const std::shared_ptr<const PendingPolicies>& model : pending) {
+      // No lock held: the writer goes on. A model the search cannot take (it throws) gets no
+      // policies, as it would every time.
+      std::optional<std::vector<SearchedPolicy>> policies;
+      try {
+        policies = History::Search(*model, stopping);
+      } catch (const std::exception&) {
+        policies.emplace();
       }
-      const auto policies = History::Search(*model);  // no lock held: the writer goes on
-      {
-        std::lock_guard<std::mutex> l(t->mu);
-        t->history.Fill(log_id, policies);
-        t->version = next_version_();
-      }
-      std::lock_guard<std::mutex> l(mu_);
-      ++searched_;
+      if (!policies) return false;  // stopping: what is left stays pending
+      std::lock_guard<std::mutex> l(t->mu);
+      if (t->history.Fill(model, *policies)) t->version = next_version_();
     }
   }
   return true;

@@ -4,7 +4,7 @@
 // and fills the points in under the lock again, bumping the task's version so cached answers of
 // its history are not served stale.
 //
-// Thread safety: Poke() and Idle() from any thread.
+// Thread safety: Poke() from any thread.
 #pragma once
 
 #include <condition_variable>
@@ -24,16 +24,12 @@ class HistoryWorker {
   // `tasks`: the current task states; `next_version`: a fresh TaskState::version.
   HistoryWorker(std::function<std::vector<std::shared_ptr<TaskState>>()> tasks,
                 std::function<std::uint64_t()> next_version);
-  ~HistoryWorker();  // stops after the search under way; what is left stays pending
+  ~HistoryWorker();  // cancels the search under way; what is left stays pending
   HistoryWorker(const HistoryWorker&) = delete;
   HistoryWorker& operator=(const HistoryWorker&) = delete;
 
   // Some task may have pending points.
   void Poke();
-  // Whether nothing is pending or being searched (for tests that wait on it).
-  bool Idle() const;
-  // Searches done since the start, for /metrics.
-  std::int64_t searched() const;
 
  private:
   void Run();
@@ -45,9 +41,7 @@ class HistoryWorker {
   mutable std::mutex mu_;
   std::condition_variable cv_;
   bool poked_ = false;
-  bool busy_ = false;
   bool stopping_ = false;
-  std::int64_t searched_ = 0;
   std::thread thread_;  // last: started once the rest is set up
 };
 

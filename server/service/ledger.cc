@@ -135,7 +135,8 @@ void Ledger::PublishOutcomes(const TaskState& t, const std::vector<EventRecord>&
   }
   changes_.Publish({0, Change::Kind::kOutcomes, t.robot, t.task, at, t.table->outcomes(),
                     t.table->entries(), std::nullopt});
-  history_worker_.Poke();  // an import's staged history is current only now
+  // An import's staged history is current only now.
+  if (t.history.PendingCount() > 0) history_worker_.Poke();
 }
 
 // ---------------------------------------------------------------------------------------------

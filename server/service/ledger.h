@@ -100,8 +100,6 @@ class Ledger {
   void PublishOutcomes(const TaskState& t, const std::vector<storage::EventRecord>& events,
                        std::size_t from);
   ChangeFeed& changes() { return changes_; }
-  // Searches history policies off the write path (server/service/history_worker.h).
-  const HistoryWorker& history_worker() const { return history_worker_; }
   const ChangeFeed& changes() const { return changes_; }
 
   // --- Derived data: snapshots, events (a replay of the log makes them again) ---
@@ -134,7 +132,9 @@ class Ledger {
   ChangeFeed changes_;
   std::mutex stats_mu_;
   WriteStats stats_;
-  HistoryWorker history_worker_;  // last: stopped first, while the rest still stands
+  // Searches history policies off the write path (server/service/history_worker.h). Last: it
+  // stops first, while what it reads still stands.
+  HistoryWorker history_worker_;
 };
 
 }  // namespace a3p::server

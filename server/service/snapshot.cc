@@ -7,10 +7,10 @@ namespace {
 
 constexpr std::int64_t kSnapshotMagic = 0x53505333;  // "3SPS"
 // 2: the history holds pair modes and policies (server/service/history.h); 3: its points are
-// dated by event time with the arrival beside; 4: a point keeps the model its policies are still
-// to be searched from. A snapshot of another version is not read: the task is rebuilt from its
-// log (server/service/service_load.cc).
-constexpr std::int64_t kSnapshotVersion = 4;
+// dated by event time with the arrival beside; 5: a point keeps the model its policies are still
+// to be searched from, and the history which entries its last policies were for. A snapshot of
+// another version is not read: the task is rebuilt from its log (server/service/service_load.cc).
+constexpr std::int64_t kSnapshotVersion = 5;
 }  // namespace
 
 std::string EncodeSnapshot(const TaskState& t) {

@@ -87,8 +87,14 @@ try {
 
   // Task view: entries, the slider at r = 1 and r = 0, the switch point
   // The history's policies are searched in the background: the page and the checks below read
-  // the same history once none is pending.
-  for (let i = 0; i < 600 && (await call("GET", `${T}/history`, null, reader)).policies_pending > 0; i++) await new Promise((r) => setTimeout(r, 100));
+  // the same answers once none is pending (and no search competes with a query's budget).
+  const settled = async () => {
+    for (const t of (await call("GET", "/v1/summary", null, reader)).task_list) {
+      const h = `/v1/robots/${t.robot}/tasks/${t.task}/history`;
+      for (let i = 0; i < 600 && (await call("GET", h, null, reader)).policies_pending > 0; i++) await new Promise((r) => setTimeout(r, 100));
+    }
+  };
+  await settled();
   await page.goto(`${base}/#/task/${robot}/${task}`);
   await rendered();
   const table = await call("GET", `${T}/table`, null, reader);
@@ -173,11 +179,12 @@ try {
   await page.screenshot({ path: join(shots, "task.png"), fullPage: true });
 
   // Robot against robot
+  await settled();
   await page.goto(`${base}/#/compare/${task}`);
   await rendered();
   const fleet = await call("GET", `/v1/tasks/${task}/fleet?risk=1`, null, reader);
   const shownExpected = await page.$$eval('[data-testid="compare-expected"]', (els) => els.map((e) => Number(e.dataset.value)));
-  check(JSON.stringify(shownExpected) === JSON.stringify(fleet.robots.map((r) => r.figures.expected_time)), "comparison: each robot's expected time is the API's");
+  check(JSON.stringify(shownExpected) === JSON.stringify(fleet.robots.map((r) => r.figures.expected_time)), `comparison: each robot's expected time is the API's (page ${JSON.stringify(shownExpected)})`);
   await page.screenshot({ path: join(shots, "compare.png") });
   // A robot that starts the task elsewhere: named, and the comparison says it is not like for like
   {

@@ -1,5 +1,9 @@
 #include "server/service/history_worker.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <exception>
 #include <optional>
 #include <utility>
@@ -30,6 +34,9 @@ void HistoryWorker::Poke() {
 }
 
 void HistoryWorker::Run() {
+  // Queries first: the searches yield the CPU to request threads (a niceness of 10 for this
+  // thread only; lowering one's own priority needs no privilege, and a failure changes nothing).
+  (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
   for (;;) {
     {
       std::unique_lock<std::mutex> l(mu_);

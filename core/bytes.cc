@@ -38,6 +38,12 @@ bool ByteReader::Int(std::int64_t* v) {
   *v = static_cast<std::int64_t>(u);
   return true;
 }
+bool ByteReader::Count(std::size_t bytes_each, std::size_t* n) {
+  std::int64_t v;
+  if (!Int(&v) || v < 0 || static_cast<std::uint64_t>(v) > remaining() / bytes_each) return false;
+  *n = static_cast<std::size_t>(v);
+  return true;
+}
 bool ByteReader::Double(double* v) {
   std::int64_t bits;
   if (!Int(&bits)) return false;

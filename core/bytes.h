@@ -34,6 +34,9 @@ class ByteReader {
   bool Double(double* v);
   bool String(std::string* s);
   bool Moments(core::Moments* m);
+  // A count of items of at least `bytes_each` bytes that the bytes left can hold (a corrupt count
+  // cannot make a reader allocate more than its input).
+  bool Count(std::size_t bytes_each, std::size_t* n);
   bool done() const { return in_.empty(); }
 
  private:

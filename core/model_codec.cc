@@ -15,19 +15,9 @@ void EncodeMixture(const std::vector<Component>& mix, ByteWriter& w) {
   }
 }
 
-// A count of items of at least `bytes_each` that the bytes left can hold.
-bool Count(ByteReader& r, std::size_t bytes_each, std::size_t* n) {
-  std::int64_t v;
-  if (!r.Int(&v) || v < 0 || static_cast<std::uint64_t>(v) > r.remaining() / bytes_each) {
-    return false;
-  }
-  *n = static_cast<std::size_t>(v);
-  return true;
-}
-
 bool DecodeMixture(ByteReader& r, std::vector<Component>* mix) {
   std::size_t n;
-  if (!Count(r, 32, &n)) return false;
+  if (!r.Count(32, &n)) return false;
   mix->assign(n, {});
   double total = 0.0;
   for (Component& c : *mix) {
@@ -73,19 +63,19 @@ bool DecodeTaskModel(ByteReader& r, TaskModel* m) {
   std::int64_t start;
   std::size_t states;
   // A model the policy search is run on: at least one state, and a start among them.
-  if (!r.Int(&start) || !Count(r, 16, &states) || states == 0) return false;
+  if (!r.Int(&start) || !r.Count(16, &states) || states == 0) return false;
   if (start < 0 || start >= static_cast<std::int64_t>(states)) return false;
   m->start = static_cast<int>(start);
   m->states.assign(states, {});
   for (StateModel& s : m->states) {
     std::size_t approaches;
-    if (!r.String(&s.name) || !Count(r, 48, &approaches)) return false;
+    if (!r.String(&s.name) || !r.Count(48, &approaches)) return false;
     s.approaches.assign(approaches, {});
     for (ApproachModel& a : s.approaches) {
       std::size_t next;
       if (!r.String(&a.name) || !r.Int(&a.n) || !r.Int(&a.outliers) || !r.Double(&a.longest) ||
           !DecodeMixture(r, &a.duration) || !DecodeMixture(r, &a.convolved) ||
-          !Count(r, 16, &next) || a.n < 0 || a.outliers < 0 || a.outliers > a.n ||
+          !r.Count(16, &next) || a.n < 0 || a.outliers < 0 || a.outliers > a.n ||
           std::isnan(a.longest)) {
         return false;
       }

@@ -251,15 +251,18 @@ TEST(BoundedWorkTest, AFleetImportLeavesOtherPostsAnsweredAndSearchesHistoryInTh
   // one group commit, never for the history's searches (they took minutes on the writer).
   const double bound = std::getenv("A3P_SANITIZED") != nullptr ? 30.0 : 5.0;
   EXPECT_LT(*std::max_element(waits.begin(), waits.end()), bound) << waits.size() << " posts";
-  // The history's policies come in the background, and then are there.
-  const std::string history = "/v1/robots/robot-0/tasks/big/history";
-  const auto give_up = Clock::now() + std::chrono::seconds(120);
-  Response h = api.Get(history);
-  while (h.status == 200 && h.json["policies_pending"].get<int>() > 0 && Clock::now() < give_up) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a poll's interval
-    h = api.Get(history);
+  // The history's policies come in the background, and then are there. The other robots' tasks
+  // are deleted first: a deleted task leaves no searches behind (and the wait is one robot's).
+  for (int r = 1; r < 10; ++r) {
+    const Response gone = api.Delete("/v1/robots/robot-" + std::to_string(r) + "/tasks/big");
+    ASSERT_LT(gone.status, 300) << gone.body;
   }
-  ASSERT_EQ(h.json["policies_pending"], 0) << "the searches never finished";
+  const auto give_up = Clock::now() + std::chrono::seconds(120);
+  while (MetricValue(api.Get("/metrics").body, "a3p_history_policies_pending") != 0) {
+    ASSERT_LT(Clock::now(), give_up) << "the searches never finished";
+  }
+  const Response h = api.Get("/v1/robots/robot-0/tasks/big/history");
+  ASSERT_EQ(h.json["policies_pending"], 0);
   std::size_t with = 0;
   for (const json& p : h.json["points"]) with += p["policies"].empty() ? 0 : 1;
   EXPECT_GT(with, 0u);

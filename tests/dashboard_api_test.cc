@@ -28,16 +28,13 @@ class DashboardApiTest : public ::testing::Test {
 // Sampled every `stride` outcomes, at most 128 points, evenly spaced; the last point is the
 // table as it was then (modes, Q) and its policies are the API's at that moment.
 // The history once its points' policies are searched (off the write path, in the background:
-// `policies_pending` counts down to 0).
+// the daemon's a3p_history_policies_pending counts down to 0).
 Response SettledHistory(Api& api, const std::string& path) {
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  for (;;) {
-    Response h = api.Get(path);
-    if (h.status != 200 || h.json.value("policies_pending", 1) == 0 ||
-        std::chrono::steady_clock::now() > give_up) {
-      return h;
-    }
+  while (MetricValue(api.Get("/metrics").body, "a3p_history_policies_pending") != 0 &&
+         std::chrono::steady_clock::now() < give_up) {
   }
+  return api.Get(path);
 }
 
 TEST_F(DashboardApiTest, HistoryIsBoundedEvenlySampledAndTrue) {

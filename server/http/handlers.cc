@@ -36,8 +36,11 @@ void Handlers::MetricsText(Request&, Reply& r) {
   for (std::size_t i = 0; i < s.commit_seconds.size(); ++i)
     metrics_->Commit(s.commit_seconds[i], s.group_rows[i]);
   const std::vector<TaskSummary> tasks = service_->Tasks();
-  std::int64_t entries = 0;
-  for (const TaskSummary& t : tasks) entries += t.entries;
+  std::int64_t entries = 0, pending = 0;
+  for (const TaskSummary& t : tasks) {
+    entries += t.entries;
+    pending += t.policies_pending;
+  }
   r.type = "text/plain; version=0.0.4";
   r.body = metrics_->Render({
       {"a3p_steps_logged_total", "Steps committed to the log since start (docs/api.md, \"Words\").",
@@ -50,6 +53,9 @@ void Handlers::MetricsText(Request&, Reply& r) {
        static_cast<double>(s.drift_events)},
       {"a3p_tasks", "Tasks held in memory.", static_cast<double>(tasks.size())},
       {"a3p_table_entries", "Counted outcome modes over all tables.", static_cast<double>(entries)},
+      {"a3p_history_policies_pending",
+       "History points whose policies the background search has still to find.",
+       static_cast<double>(pending)},
       {"a3p_event_streams", "Open GET /v1/events streams.",
        static_cast<double>(streams_.load(std::memory_order_relaxed))},
       {"a3p_http_requests_in_flight", "Requests being handled now (this scrape included).",

@@ -209,15 +209,6 @@ void History::Encode(std::string* out) const {
 
 namespace {
 
-// A count of items of at least `bytes_each` that the bytes left can hold.
-bool Count(core::ByteReader& r, std::size_t bytes_each, std::size_t* n) {
-  std::int64_t v;
-  if (!r.Int(&v) || v < 0 || static_cast<std::uint64_t>(v) > r.remaining() / bytes_each)
-    return false;
-  *n = static_cast<std::size_t>(v);
-  return true;
-}
-
 bool Float(core::ByteReader& r, float* f) {
   double d;
   if (!r.Double(&d)) return false;
@@ -239,26 +230,26 @@ bool History::Decode(std::string_view bytes) {
   std::size_t n;
   policy_entries_ = -1;
   if (!r.Int(&stride_) || stride_ < 1 || !r.Int(&last_at_ms_) || !r.Int(&policy_entries_) ||
-      !Count(r, 16, &n)) {
+      !r.Count(16, &n)) {
     return false;
   }
   pairs_.assign(n, {});
   for (auto& [state, approach] : pairs_) {
     if (!r.String(&state) || !r.String(&approach)) return false;
   }
-  if (!Count(r, 56, &n)) return false;
+  if (!r.Count(56, &n)) return false;
   points_.assign(n, {});
   for (HistoryPoint& p : points_) {
     std::size_t k;
     if (!r.Int(&p.at_ms) || !r.Int(&p.received_ms) || !r.Int(&p.log_id) || !r.Int(&p.outcomes) ||
-        !r.Int(&p.entries) || !Count(r, 32, &k)) {
+        !r.Int(&p.entries) || !r.Count(32, &k)) {
       return false;
     }
     p.pairs.assign(k, {});
     for (PairSample& s : p.pairs) {
       std::size_t modes;
       if (!Index(r, pairs_.size(), &s.pair) || !r.Int(&s.n) || !Float(r, &s.q) ||
-          !Count(r, 32, &modes)) {
+          !r.Count(32, &modes)) {
         return false;
       }
       s.modes.assign(modes, {});
@@ -271,12 +262,12 @@ bool History::Decode(std::string_view bytes) {
         m.outlier = outlier != 0;
       }
     }
-    if (!Count(r, 32, &k)) return false;
+    if (!r.Count(32, &k)) return false;
     p.policies.assign(k, {});
     for (PolicySample& ps : p.policies) {
       std::size_t choices;
       if (!Float(r, &ps.risk) || !Float(r, &ps.expected_time) || !Float(r, &ps.cvar) ||
-          !Count(r, 8, &choices)) {
+          !r.Count(8, &choices)) {
         return false;
       }
       ps.choices.assign(choices, 0);
@@ -295,7 +286,7 @@ bool History::Decode(std::string_view bytes) {
   recent_.assign(pairs_.size(), {});
   for (Ring& ring : recent_) {
     std::size_t k;
-    if (!Count(r, 8, &k) || k > kRecent) return false;
+    if (!r.Count(8, &k) || k > kRecent) return false;
     ring.values.assign(k, 0);
     for (float& d : ring.values) {
       if (!Float(r, &d)) return false;

@@ -239,7 +239,8 @@ std::vector<TaskSummary> Service::Tasks(const std::optional<std::string>& robot)
                    t->table->outcomes(), t->table->entries(),
                    static_cast<std::int64_t>(t->table->states().size()), t->created_ms,
                    t->history.last_at_ms() == 0 ? t->created_ms : t->history.last_at_ms(),
-                   t->history.drift_events()});
+                   t->history.drift_events(),
+                   static_cast<std::int64_t>(t->history.PendingCount())});
   }
   return out;
 }

@@ -80,7 +80,8 @@ struct TaskSummary {
   std::int64_t states = 0;
   std::int64_t created_ms = 0;
   std::int64_t last_ms = 0;
-  std::int64_t drift_events = 0;  // among the history's kept events (server/service/history.h)
+  std::int64_t drift_events = 0;      // among the history's kept events (server/service/history.h)
+  std::int64_t policies_pending = 0;  // history points whose policies are still being searched
 };
 
 }  // namespace a3p::server

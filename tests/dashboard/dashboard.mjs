@@ -89,10 +89,12 @@ try {
   // The history's policies are searched in the background: the page and the checks below read
   // the same answers once none is pending (and no search competes with a query's budget).
   const settled = async () => {
-    for (const t of (await call("GET", "/v1/summary", null, reader)).task_list) {
-      const h = `/v1/robots/${t.robot}/tasks/${t.task}/history`;
-      for (let i = 0; i < 600 && (await call("GET", h, null, reader)).policies_pending > 0; i++) await new Promise((r) => setTimeout(r, 100));
-    }
+    const pending = async () => {
+      const r = await fetch(base + "/metrics", { headers: { Authorization: `Bearer ${admin}` } });
+      return Number(/^a3p_history_policies_pending (\S+)$/m.exec(await r.text())?.[1] ?? 1);
+    };
+    const giveUp = Date.now() + 60000;
+    while ((await pending()) > 0 && Date.now() < giveUp);
   };
   await settled();
   await page.goto(`${base}/#/task/${robot}/${task}`);

@@ -27,18 +27,16 @@ StatusOr<std::unique_ptr<Service>> Service::Open(std::unique_ptr<storage::Store>
                                                  ServiceOptions options) {
   std::unique_ptr<Service> s(new Service(std::move(store), options));
   if (Status st = s->Load(); !st.ok()) return st;
-  s->writer_ = std::thread([p = s.get()] { p->WriterLoop(); });
   s->ready_ = true;
   return s;
 }
 
 Service::~Service() {
   {
-    std::lock_guard<std::mutex> l(queue_mu_);
+    std::unique_lock<std::mutex> l(queue_mu_);
     stopping_ = true;
+    drained_.wait(l, [&] { return queue_.empty(); });  // posts already queued are committed
   }
-  queue_cv_.notify_all();
-  if (writer_.joinable()) writer_.join();
   (void)SnapshotAll();
 }
 
@@ -57,14 +55,36 @@ StatusOr<IngestResult> Service::Ingest(const std::string& robot, const std::stri
   const std::int64_t now = options_.clock();
   for (StepIn& s : steps) job.rows.push_back(ToLogRow(std::move(s), job.task->id, now));
   RETURN_IF_ERROR(CheckLimits(*job.task, job.rows));
-  std::future<StatusOr<IngestResult>> done = job.done.get_future();
-  {
-    std::lock_guard<std::mutex> l(queue_mu_);
-    if (stopping_) return UnavailableError("the daemon is stopping");
-    queue_.push_back(&job);
+  std::unique_lock<std::mutex> l(queue_mu_);
+  if (stopping_) return UnavailableError("the daemon is stopping");
+  queue_.push_back(&job);
+  job.cv.wait(l, [&] { return job.done || queue_.front() == &job; });
+  if (!job.done) Lead(&job, l);
+  return std::move(job.result);
+}
+
+void Service::Lead(Job* self, std::unique_lock<std::mutex>& l) {
+  std::vector<Job*> group;
+  std::size_t rows = 0;
+  for (Job* job : queue_) {
+    if (!group.empty() && rows + job->rows.size() > options_.max_group_rows) break;
+    rows += job->rows.size();
+    group.push_back(job);
   }
-  queue_cv_.notify_one();
-  return done.get();
+  l.unlock();
+  std::vector<Job*> committing = group;  // CommitGroup drops the jobs it answers early
+  CommitGroup(committing);
+  l.lock();
+  for (Job* job : group) {
+    queue_.pop_front();  // the group is the queue's front, in order: only a leader pops
+    job->done = true;
+    if (job != self) job->cv.notify_one();
+  }
+  if (queue_.empty()) {
+    drained_.notify_all();
+  } else {
+    queue_.front()->cv.notify_one();  // it leads the next group
+  }
 }
 
 Status Service::CheckLimits(const TaskState& t, const std::vector<LogRow>& rows) const {
@@ -102,33 +122,13 @@ Status Service::CheckLimits(const TaskState& t, const std::vector<LogRow>& rows)
   return OkStatus();
 }
 
-void Service::WriterLoop() {
-  std::vector<Job*> group;
-  for (;;) {
-    {
-      std::unique_lock<std::mutex> l(queue_mu_);
-      queue_cv_.wait(l, [&] { return stopping_ || !queue_.empty(); });
-      if (queue_.empty() && stopping_) return;
-      std::size_t rows = 0;
-      while (!queue_.empty() &&
-             (group.empty() || rows + queue_.front()->rows.size() <= options_.max_group_rows)) {
-        rows += queue_.front()->rows.size();
-        group.push_back(queue_.front());
-        queue_.pop_front();
-      }
-    }
-    CommitGroup(group);
-    group.clear();
-  }
-}
-
 void Service::Reresolve(std::vector<Job*>& jobs) {
   std::erase_if(jobs, [&](Job* job) {
     if (!job->task->retired) return false;
     StatusOr<std::shared_ptr<TaskState>> now =
         ledger_.FindOrCreate(job->task->robot, job->task->task);
     if (!now.ok()) {
-      job->done.set_value(now.status());
+      job->result = now.status();
       return true;
     }
     job->task = *now;
@@ -175,7 +175,7 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
   if (status.ok()) status = store.Commit();
   if (!status.ok()) {
     store.Rollback();
-    for (Job* job : jobs) job->done.set_value(status);
+    for (Job* job : jobs) job->result = status;
     return;
   }
   const double commit_s =
@@ -197,7 +197,7 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
   }
   ledger_.StoreEvents(events);
   ledger_.CountCommit(total, commit_s);
-  for (std::size_t j = 0; j < jobs.size(); ++j) jobs[j]->done.set_value(std::move(results[j]));
+  for (std::size_t j = 0; j < jobs.size(); ++j) jobs[j]->result = std::move(results[j]);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,12 +1,13 @@
-// Service: the daemon's state and its one writer. It owns the Ledger (server/service/ledger.h: the
-// Store and a TaskState per (robot, task)) and the queue of writes.
+// Service: the daemon's state and its write queue. It owns the Ledger (server/service/ledger.h:
+// the Store and a TaskState per (robot, task)) and the queue of writes.
 //
-// Data flow of a write (Ingest): the request was validated at the edge; its rows join the queue of
-// the writer thread, which takes every queued request at once (group commit), drops report ids it
-// has already seen, appends the rest to the log in one transaction, commits, applies them to the
-// in-memory tables, tells the change feed, and only then wakes the requests up. Acknowledged means
-// committed. Reads (WithTask, Model) take the task's lock and never touch the disk. Imports:
-// server/service/import_session.h.
+// Data flow of a write (Ingest): the request was validated at the edge; its rows join the write
+// queue. The request at the queue's front leads: on its own thread it takes the queued requests
+// (group commit), drops report ids already seen, appends the rest to the log in one transaction,
+// commits, applies them to the in-memory tables, tells the change feed, and only then wakes the
+// others of its group and the next leader. One leader at a time, so writes stay serial; a post
+// alone never changes thread. Acknowledged means committed. Reads (WithTask, Model) take the task's
+// lock and never touch the disk. Imports: server/service/import_session.h.
 //
 // Start-up: per task, the latest snapshot (table state up to a log id), the report-id hashes
 // stored with the snapshots, then the log tail replayed. A table is a deterministic function of its
@@ -23,7 +24,6 @@
 #include <cstdint>
 #include <deque>
 #include <functional>
-#include <future>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -99,10 +99,15 @@ class Service {
   WriteStats TakeStats() { return ledger_.TakeStats(); }
 
  private:
+  // A post's rows waiting in the write queue. The first job in the queue leads: its thread commits
+  // the group at the front for every job in it (LevelDB's writer queue), so most posts never change
+  // thread; the others wait on their own `cv` until a leader did theirs or they lead.
   struct Job {
     std::shared_ptr<TaskState> task;
     std::vector<storage::LogRow> rows;
-    std::promise<StatusOr<IngestResult>> done;
+    StatusOr<IngestResult> result = IngestResult{};  // set by the group's leader
+    bool done = false;                               // under queue_mu_
+    std::condition_variable cv;
   };
 
   Service(std::unique_ptr<storage::Store> store, ServiceOptions options);
@@ -119,17 +124,19 @@ class Service {
   void Reresolve(std::vector<Job*>& jobs);
   // Whether the steps fit the task's size limits; the reason when not. Takes the task's lock.
   Status CheckLimits(const TaskState& t, const std::vector<storage::LogRow>& rows) const;
-  void WriterLoop();
+  // Commits the group at the queue's front. REQUIRES: `self` is the queue's front, queue_mu_ held
+  // by `l` (let go while it commits).
+  void Lead(Job* self, std::unique_lock<std::mutex>& l);
+  // Sets each job's result. REQUIRES: the jobs' thread leads.
   void CommitGroup(std::vector<Job*>& jobs);
 
   Ledger ledger_;
   const ServiceOptions& options_;  // ledger_'s
 
   std::mutex queue_mu_;
-  std::condition_variable queue_cv_;
   std::deque<Job*> queue_;
   bool stopping_ = false;
-  std::thread writer_;
+  std::condition_variable drained_;  // queue_ became empty
 
   std::mutex rng_mu_;
   Rng rng_;

@@ -45,7 +45,7 @@ add_library(a3p_server
   wire/csv.cc wire/wire_parse.cc wire/wire_encode.cc wire/wire_dashboard.cc wire/wire_tokens.cc
   wire/problem.cc wire/query_params.cc
   # net: the connections (knows no route): deadlines, caps, TLS, the worker pool.
-  net/socket_stream.cc net/worker_pool.cc net/transport.cc
+  net/conn.cc net/socket_stream.cc net/worker_pool.cc net/idle_loop.cc net/transport.cc
   # http: the route table, handlers, browsers, metrics, and the dispatch on the transport.
   http/access.cc http/access_log.cc http/routes.cc http/handlers.cc http/token_handlers.cc http/backup_handler.cc
   http/model_handlers.cc http/dashboard_handlers.cc http/import_handler.cc http/answer_cache.cc

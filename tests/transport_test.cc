@@ -4,6 +4,7 @@
 // checks; the daemons run with short deadlines so that the suite stays quick.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -215,32 +216,143 @@ TEST(TransportTest, AClientThatSendsItsWholeOversizedBodyReads413) {
   }
 }
 
+// A metric read on a connection of its own, closed after it (it takes a place only while it asks).
+double Metric(int port, const std::string& name) {
+  RawConn c(port, "127.0.0.2");
+  if (!c.ok() || !c.Send("GET /metrics HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n"))
+    return -1;
+  return MetricValue(c.ReadAll(milliseconds(5000)), name);
+}
+
+// Waits until `name` is at least `want`, at most `seconds`.
+bool MetricReaches(int port, const std::string& name, double want, double seconds) {
+  const auto give_up = Clock::now() + std::chrono::duration<double>(seconds);
+  while (Metric(port, name) < want) {
+    if (Clock::now() > give_up) return false;
+    std::this_thread::yield();
+  }
+  return true;
+}
+
+// The head of a post whose body never comes: it holds a worker until the body deadline.
+const std::string kHangingPost = kPost + "Content-Length: 100\r\n\r\n";
+
 TEST(TransportTest, AFullPoolStillAnswersAndStopsInSeconds) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(), {"--threads", "2", "--max-connections", "12",
-                                              "--header-timeout", "30", "--no-request-log"});
-  std::vector<std::unique_ptr<RawConn>> idle;
+  Daemon d((dir.path() / "a3p.db").string(),
+           {"--threads", "2", "--max-workers", "12", "--body-timeout", "30", "--no-request-log"});
+  std::vector<std::unique_ptr<RawConn>> held;
   for (int i = 0; i < 8; ++i) {  // from several addresses, past the 2 kept workers
-    idle.push_back(std::make_unique<RawConn>(d.port(), i % 2 ? "127.0.0.3" : "127.0.0.4"));
-    idle.back()->Send("GET /healthz HTTP/1.1\r\n");
+    held.push_back(std::make_unique<RawConn>(d.port(), i % 2 ? "127.0.0.3" : "127.0.0.4"));
+    held.back()->Send(kHangingPost);
   }
-  // Until a worker holds each of them (the metrics' own connection is the ninth).
-  {
-    Api api(d.port());
-    const auto give_up = Clock::now() + std::chrono::seconds(10);
-    while (MetricValue(api.Get("/metrics").body, "a3p_connections_open") < 9) {
-      ASSERT_LT(Clock::now(), give_up) << "the idle connections were never taken";
-    }
+  // Until a worker holds each of them (the metrics' own request is the ninth).
+  const auto give_up = Clock::now() + std::chrono::seconds(10);
+  for (;;) {
+    RawConn c(d.port(), "127.0.0.2");
+    c.Send("GET /metrics HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+    const std::string m = c.ReadAll(milliseconds(5000));
+    if (MetricValue(m, "a3p_connections_open") - MetricValue(m, "a3p_connections_idle") >= 9) break;
+    ASSERT_LT(Clock::now(), give_up) << "the requests were never taken";
   }
   const auto h = Timed(d.port(), "127.0.0.2", "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
   EXPECT_EQ(h.first, 200);
   EXPECT_LT(h.second, 0.5);
-  for (int i = 0; i < 6; ++i) {  // past --max-connections: 503 at once
-    idle.push_back(std::make_unique<RawConn>(d.port(), "127.0.0.5"));
-    idle.back()->Send("GET /healthz HTTP/1.1\r\n");
+  for (int i = 0; i < 6; ++i) {  // past --max-workers: 503 at once
+    held.push_back(std::make_unique<RawConn>(d.port(), "127.0.0.5"));
+    held.back()->Send(kHangingPost);
   }
-  std::string answer = idle.back()->ReadAll(milliseconds(2000));
+  std::string answer = held.back()->ReadAll(milliseconds(2000));
   EXPECT_EQ(RawConn::Status(answer), 503) << answer;
+  const auto t0 = Clock::now();
+  EXPECT_EQ(d.Stop(), 0);
+  EXPECT_LT(Seconds(t0), 5.0) << "SIGTERM waited for busy connections";
+}
+
+TEST(TransportTest, AtTheConnectionCapTheLongestSilentMakesRoomNeverOneSending) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string(),
+           {"--max-connections", "20", "--header-timeout", "30", "--no-request-log"});
+  std::vector<std::unique_ptr<RawConn>> sending, silent;
+  for (int i = 0; i < 12; ++i) {
+    sending.push_back(std::make_unique<RawConn>(d.port(), "127.0.0.3"));
+    ASSERT_TRUE(sending.back()->Send("GET /healthz HTTP/1.1\r\n"));
+  }
+  for (int i = 0; i < 8; ++i) silent.push_back(std::make_unique<RawConn>(d.port(), "127.0.0.4"));
+  // 20 held: the next one makes room. (A metrics request closed just before may still be
+  // lingering; its place goes first, uncounted: so newcomers come until one is shed.)
+  for (int i = 0; i < 10 && Metric(d.port(), "a3p_connections_shed_total") < 1; ++i)
+    silent.push_back(std::make_unique<RawConn>(d.port(), "127.0.0.4"));
+  ASSERT_TRUE(MetricReaches(d.port(), "a3p_connections_shed_total", 1, 10));
+  // Silent ones made room (which is oldest is the daemon's order of taking them, not quite the
+  // order they connected in); every one sending a request is still open.
+  const double shed = Metric(d.port(), "a3p_connections_shed_total");
+  int closed = 0;
+  for (auto& c : silent) closed += c->ClosedWithin(milliseconds(closed < shed ? 2000 : 0)) ? 1 : 0;
+  EXPECT_EQ(closed, shed) << "each shed connection is a silent one";
+  for (auto& c : sending) EXPECT_FALSE(c->ClosedWithin(milliseconds(0)));
+  const auto h = Timed(d.port(), "127.0.0.2", "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
+  EXPECT_EQ(h.first, 200);
+  // Every place held by a client sending a request: a newcomer gets 503, nobody is cut.
+  silent.clear();
+  while (Metric(d.port(), "a3p_connections_open") > 13) std::this_thread::yield();
+  std::vector<std::unique_ptr<RawConn>> late;  // one may find a place not yet freed: 503
+  for (int i = 0; i < 8; ++i) {
+    late.push_back(std::make_unique<RawConn>(d.port(), "127.0.0.5"));
+    ASSERT_TRUE(late.back()->Send("GET /healthz HTTP/1.1\r\n"));
+  }
+  // Once the daemon took all 8: 503 at once.
+  const auto give_up = Clock::now() + std::chrono::seconds(10);
+  std::pair<int, double> refused;
+  do {
+    refused = Timed(d.port(), "127.0.0.2", "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
+  } while (refused.first == 200 && Clock::now() < give_up);
+  EXPECT_EQ(refused.first, 503);
+  EXPECT_LT(refused.second, 1.0);
+  for (auto& c : sending) EXPECT_FALSE(c->ClosedWithin(milliseconds(0)));
+}
+
+TEST(TransportTest, TenThousandIdleConnectionsLeaveOthersAnsweredAtOnce) {
+  // The test holds its side of every connection too.
+  rlimit lim{};
+  ASSERT_EQ(::getrlimit(RLIMIT_NOFILE, &lim), 0);
+  lim.rlim_cur = lim.rlim_max;
+  ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &lim), 0);
+  constexpr int kAddresses = 200, kEach = 50;  // under the per-address cap of 64
+  if (lim.rlim_cur < kAddresses * kEach + 512) GTEST_SKIP() << "open-file limit too low";
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string(), {"--header-timeout", "60", "--no-request-log"});
+  const long rss0 = RssKb(d.pid());
+  std::vector<std::unique_ptr<RawConn>> idle;
+  for (int i = 0; i < kAddresses * kEach; ++i) {
+    const std::string from = "127.0.1." + std::to_string(1 + i % kAddresses);
+    idle.push_back(std::make_unique<RawConn>(d.port(), from.c_str()));
+    ASSERT_TRUE(idle.back()->ok()) << i;
+    if (i % 4 == 0) idle.back()->Send("GET /healthz HTTP/1.1\r\nHost: x\r\n");  // a head cut
+  }
+  ASSERT_TRUE(MetricReaches(d.port(), "a3p_connections_idle", kAddresses * kEach, 60))
+      << "the connections were never all taken";
+  const long rss1 = RssKb(d.pid());
+  std::vector<double> health, post;
+  for (int i = 0; i < 100; ++i) {
+    const auto h = Timed(d.port(), "127.0.0.2", "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
+    EXPECT_EQ(h.first, 200);
+    health.push_back(h.second);
+    const auto p =
+        Timed(d.port(), "127.0.0.2",
+              kPost + "Content-Length: " + std::to_string(kOutcome.size()) + "\r\n\r\n" + kOutcome);
+    EXPECT_EQ(p.first, 200);
+    post.push_back(p.second);
+  }
+  std::printf("%d idle connections: healthz p99 %.1f ms, post p99 %.1f ms, %.2f KiB each\n",
+              kAddresses * kEach, P99(health) * 1e3, P99(post) * 1e3,
+              static_cast<double>(rss1 - rss0) / (kAddresses * kEach));
+  // A generous bound (a request costs about 1 ms here): far below what a daemon out of threads
+  // shows (seconds, until the header deadline).
+  const double bound = std::getenv("A3P_SANITIZED") != nullptr ? 2.0 : 0.5;
+  EXPECT_LT(P99(health), bound);
+  EXPECT_LT(P99(post), bound);
+  EXPECT_EQ(Metric(d.port(), "a3p_connections_shed_total"), 0);
   const auto t0 = Clock::now();
   EXPECT_EQ(d.Stop(), 0);
   EXPECT_LT(Seconds(t0), 5.0) << "SIGTERM waited for idle connections";

@@ -49,9 +49,15 @@ std::map<std::string, CLI::Option*> Options(CLI::App& app, DaemonSettings& s) {
   by_key["threads"] = app.add_option("--threads", t.threads, "HTTP workers kept")
                           ->check(kPositive)
                           ->capture_default_str();
+  by_key["max_workers"] =
+      app.add_option("--max-workers", t.max_workers,
+                     "HTTP workers at most, one per request being served (beyond: 503 at once)")
+          ->check(kPositive)
+          ->capture_default_str();
   by_key["max_connections"] =
       app.add_option("--max-connections", t.max_connections,
-                     "open connections at most (the pool grows to it; beyond: 503 at once)")
+                     "open connections at most, idle ones included (beyond: the longest silent "
+                     "one is closed, else 503 at once)")
           ->check(kPositive)
           ->capture_default_str();
   by_key["max_connections_per_client"] =

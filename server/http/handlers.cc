@@ -41,6 +41,7 @@ void Handlers::MetricsText(Request&, Reply& r) {
     entries += t.entries;
     pending += t.policies_pending;
   }
+  const Metrics::Connections conns = metrics_->connections();
   r.type = "text/plain; version=0.0.4";
   r.body = metrics_->Render({
       {"a3p_steps_logged_total", "Steps committed to the log since start (docs/api.md, \"Words\").",
@@ -61,7 +62,16 @@ void Handlers::MetricsText(Request&, Reply& r) {
       {"a3p_http_requests_in_flight", "Requests being handled now (this scrape included).",
        static_cast<double>(metrics_->in_flight())},
       {"a3p_connections_open", "Connections open now (idle keep-alive ones included).",
-       static_cast<double>(metrics_->connections())},
+       static_cast<double>(conns.open)},
+      {"a3p_connections_idle", "Open connections held by the event loop, with no request served.",
+       static_cast<double>(conns.idle)},
+      {"a3p_connections_max",
+       "Open connections at most (--max-connections, or what the "
+       "open-file limit allows).",
+       static_cast<double>(conns.max)},
+      {"a3p_connections_shed_total",
+       "Idle connections closed to make room for new ones at --max-connections.",
+       static_cast<double>(conns.shed)},
   });
   // Per-task series for the tasks with the most outcomes only: one per task of a large fleet
   // would swamp the scraper (--metrics-tasks).

@@ -295,7 +295,10 @@ struct HttpServer::Impl {
 HttpServer::HttpServer(Service* service, HttpOptions options, Auth* auth)
     : impl_(std::make_unique<Impl>(service, std::move(options), auth)) {
   Impl& m = *impl_;
-  m.metrics.connections = [&m] { return m.http.open_connections(); };
+  m.metrics.connections = [&m] {
+    const Transport::Counts c = m.http.counts();
+    return Metrics::Connections{c.open, c.idle, c.shed, c.max_connections};
+  };
   httplib::Server& s = m.http;
   s.set_keep_alive_max_count(100000);  // only what the Keep-Alive header says: Transport decides
   // The body limit is enforced per route by the dispatcher (imports are streamed, unbounded).
@@ -393,8 +396,8 @@ StatusOr<int> HttpServer::Bind() {
                             "); choose another with --listen HOST:PORT");
   }
   // cpp-httplib listens with a backlog of 5 (fixed in Debian's build); Linux takes a second
-  // listen() on the same socket as a new backlog.
-  if (m.listen_fd >= 0) ::listen(m.listen_fd, 1024);
+  // listen() on the same socket as a new backlog (capped by net.core.somaxconn).
+  if (m.listen_fd >= 0) ::listen(m.listen_fd, 4096);
   return port;
 }
 

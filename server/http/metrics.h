@@ -46,9 +46,13 @@ class Metrics {
   void Began() { in_flight_.fetch_add(1, std::memory_order_relaxed); }
   void Ended() { in_flight_.fetch_sub(1, std::memory_order_relaxed); }
   int in_flight() const { return in_flight_.load(std::memory_order_relaxed); }
-  // Open connections (a3p_connections_open), as the transport counts them; set once, before
-  // serving.
-  std::function<int()> connections = [] { return 0; };
+  // The transport's connection counts (a3p_connections_*); set once, before serving.
+  struct Connections {
+    int open = 0, idle = 0;
+    std::int64_t shed = 0;
+    int max = 0;
+  };
+  std::function<Connections()> connections = [] { return Connections{}; };
   // Renders every series; `gauges` are name -> value pairs appended as they are.
   std::string Render(const std::vector<std::tuple<std::string, std::string, double>>& gauges) const;
 

@@ -45,30 +45,53 @@ int MsUntil(SteadyClock::time_point t) {
   return static_cast<int>(std::clamp<long long>(ms, 0, 1 << 30));
 }
 
-std::string PeerAddress(int fd) {
-  std::string ip = "?";
-  int port = 0;
-  Address(fd, true, ip, port);
-  return ip.empty() ? "?" : ip;
+Endpoints EndpointsOf(int fd) {
+  Endpoints e;
+  Address(fd, true, e.remote_ip, e.remote_port);
+  Address(fd, false, e.local_ip, e.local_port);
+  if (e.remote_ip.empty()) e.remote_ip = "?";
+  return e;
 }
 
 SocketStream::SocketStream(int fd, SSL* ssl, StreamLimits limits, ConnState* state,
-                           std::function<bool()> stopping)
-    : fd_(fd), ssl_(ssl), limits_(limits), state_(state), stopping_(std::move(stopping)) {}
+                           std::function<bool()> stopping, const Endpoints* ends)
+    : fd_(fd),
+      ssl_(ssl),
+      ends_(ends),
+      limits_(limits),
+      state_(state),
+      stopping_(std::move(stopping)) {}
 
-bool SocketStream::is_readable() const { return pos_ < len_ || Pending() || Wait(POLLIN); }
+void SocketStream::Preload(std::string bytes) {
+  early_ = std::move(bytes);
+  early_pos_ = 0;
+}
+
+bool SocketStream::Buffered() const { return !early_.empty() || pos_ < len_ || Pending(); }
+
+bool SocketStream::is_readable() const { return Buffered() || Wait(POLLIN); }
 bool SocketStream::is_writable() const { return Wait(POLLOUT); }
 
 ssize_t SocketStream::read(char* ptr, size_t size) {
-  if (pos_ == len_) {
-    const ssize_t n = Fill();
-    if (n <= 0) return n;
+  const char* from;
+  std::size_t avail;
+  const bool early = early_pos_ < early_.size();
+  if (early) {
+    from = early_.data() + early_pos_;
+    avail = early_.size() - early_pos_;
+    state_->received = true;
+  } else {
+    if (pos_ == len_) {
+      const ssize_t n = Fill();
+      if (n <= 0) return n;
+    }
+    from = buf_ + pos_;
+    avail = len_ - pos_;
   }
-  const std::size_t n = std::min(size, len_ - pos_);
+  const std::size_t n = std::min(size, avail);
   if (state_->phase == ConnState::Phase::kHeaders) {
     state_->header_bytes += n;
-    state_->header_lines +=
-        static_cast<std::size_t>(std::count(buf_ + pos_, buf_ + pos_ + n, '\n'));
+    state_->header_lines += static_cast<std::size_t>(std::count(from, from + n, '\n'));
     if (state_->header_bytes > limits_.max_header_bytes ||
         state_->header_lines > limits_.max_headers + 1) {
       state_->refusal = &http_errors::kHeadersTooLarge;
@@ -77,8 +100,16 @@ ssize_t SocketStream::read(char* ptr, size_t size) {
   } else {
     state_->body_bytes += n;
   }
-  std::memcpy(ptr, buf_ + pos_, n);
-  pos_ += n;
+  std::memcpy(ptr, from, n);
+  if (early) {
+    early_pos_ += n;
+    if (early_pos_ == early_.size()) {
+      early_.clear();
+      early_pos_ = 0;
+    }
+  } else {
+    pos_ += n;
+  }
   return static_cast<ssize_t>(n);
 }
 
@@ -105,14 +136,18 @@ ssize_t SocketStream::write(const char* ptr, size_t size) {
 }
 
 void SocketStream::get_remote_ip_and_port(std::string& ip, int& port) const {
-  Address(fd_, true, ip, port);
+  if (ends_ == nullptr) return Address(fd_, true, ip, port);
+  ip = ends_->remote_ip;
+  port = ends_->remote_port;
 }
 void SocketStream::get_local_ip_and_port(std::string& ip, int& port) const {
-  Address(fd_, false, ip, port);
+  if (ends_ == nullptr) return Address(fd_, false, ip, port);
+  ip = ends_->local_ip;
+  port = ends_->local_port;
 }
 
 bool SocketStream::WaitForRequest(double seconds) {
-  if (pos_ < len_ || Pending()) return true;
+  if (Buffered()) return true;
   const SteadyClock::time_point end = After(seconds);
   while (!stopping_()) {
     pollfd p{fd_, POLLIN, 0};

@@ -1,6 +1,7 @@
 // SocketStream: the byte stream of one connection (plain or TLS) that cpp-httplib parses a
 // request from and writes its answer to (httplib::Stream). What it holds, per call:
-//  - reads are buffered (16 KiB); a wait for bytes or for room to write lasts at most
+//  - reads are buffered (16 KiB), after the bytes preloaded; a wait for bytes or for room to write
+//  lasts at most
 //    `io_timeout` and never past the request's deadline (ConnState::deadline): a trickle of one
 //    byte a second runs into the deadline, which marks the request 408 (ConnState::refusal);
 //  - while the headers are read (ConnState::Phase::kHeaders), what the parser consumes is
@@ -19,6 +20,7 @@
 #include <string>
 
 #include "a3p/errors.h"
+#include "server/net/conn.h"
 
 namespace a3p::server {
 
@@ -52,10 +54,11 @@ struct StreamLimits {
 
 class SocketStream : public httplib::Stream {
  public:
-  // `fd` non-blocking; `ssl` null for plain TCP, else an SSL set on `fd`. REQUIRES: `state`
-  // outlives the stream.
+  // `fd` non-blocking; `ssl` null for plain TCP, else an SSL set on `fd`; `ends` the socket's
+  // (null: asked of the socket when cpp-httplib wants them). REQUIRES: `state` and `ends`
+  // outlive the stream.
   SocketStream(int fd, SSL* ssl, StreamLimits limits, ConnState* state,
-               std::function<bool()> stopping);
+               std::function<bool()> stopping, const Endpoints* ends = nullptr);
 
   bool is_readable() const override;
   bool is_writable() const override;
@@ -65,6 +68,11 @@ class SocketStream : public httplib::Stream {
   void get_local_ip_and_port(std::string& ip, int& port) const override;
   socket_t socket() const override { return fd_; }
 
+  // Bytes that were read from the socket before the stream was made (the idle loop's): they are
+  // read first.
+  void Preload(std::string bytes);
+  // Whether bytes are here to read without waiting.
+  bool Buffered() const;
   // Waits for the first byte of the next request, at most `seconds`, in short slices so that a
   // stopping daemon is noticed. False when none comes or the peer closed.
   bool WaitForRequest(double seconds);
@@ -79,15 +87,18 @@ class SocketStream : public httplib::Stream {
 
   int fd_;
   SSL* ssl_;
+  const Endpoints* ends_;
   StreamLimits limits_;
   ConnState* state_;
   std::function<bool()> stopping_;
   mutable SteadyClock::time_point stop_seen_{};
   char buf_[16384];
   std::size_t pos_ = 0, len_ = 0;
+  std::string early_;  // Preload's bytes
+  std::size_t early_pos_ = 0;
 };
 
-// The peer's address of a socket, as text ("?" when unknown).
-std::string PeerAddress(int fd);
+// A socket's two ends ("?" and 0 for what is unknown).
+Endpoints EndpointsOf(int fd);
 
 }  // namespace a3p::server

@@ -7,12 +7,15 @@
 #include <openssl/err.h>
 #include <openssl/ssl.h>
 #include <poll.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <mutex>
 #include <unordered_map>
@@ -65,9 +68,30 @@ struct Transport::Clients {
 
 Transport::Transport(TransportOptions options)
     : options_(std::move(options)), clients_(std::make_unique<Clients>()) {
+  IdleOptions idle{options_.header_timeout,
+                   options_.keep_alive,
+                   options_.linger,
+                   options_.linger_total,
+                   options_.max_header_bytes,
+                   options_.max_headers,
+                   RefusalText(http_errors::kRequestTimeout, "the request did not arrive in time")};
+  loop_ = std::make_unique<IdleLoop>(
+      idle,
+      [this](std::unique_ptr<Conn> c) {
+        Conn* raw = c.release();  // std::function needs a copyable task
+        pool_->enqueue([this, raw] { Serve(std::unique_ptr<Conn>(raw)); });
+      },
+      [this](std::unique_ptr<Conn> c) { Finish(std::move(c)); });
   const auto core = static_cast<std::size_t>(std::max(1, options_.threads));
-  const auto max = static_cast<std::size_t>(std::max(options_.threads, options_.max_connections));
-  new_task_queue = [core, max] { return new WorkerPool(core, max); };
+  const auto max = static_cast<std::size_t>(std::max(options_.threads, options_.max_workers));
+  new_task_queue = [this, core, max] {
+    // The loop hands requests to this pool, so it stops first (WorkerPool::shutdown).
+    pool_ = new WorkerPool(core, max, [this] { loop_->Stop(); });
+    if (Status s = loop_->Start(); !s.ok())
+      std::fprintf(stderr, "a3pd: no event loop (%s): idle connections are closed\n",
+                   s.message().c_str());
+    return pool_;
+  };
   // cpp-httplib's own timeouts only bound what it does outside our stream (nothing, today).
   set_keep_alive_timeout(static_cast<time_t>(options_.keep_alive));
   set_read_timeout(static_cast<time_t>(options_.io_timeout), 0);
@@ -75,10 +99,31 @@ Transport::Transport(TransportOptions options)
 }
 
 Transport::~Transport() {
+  loop_->Stop();
   if (ssl_ctx_ != nullptr) SSL_CTX_free(static_cast<SSL_CTX*>(ssl_ctx_));
 }
 
 Status Transport::Init() {
+  // Each connection is a descriptor; the rest (database, logs, imports' staging files, the
+  // listener) fit in the reserve.
+  constexpr rlim_t kReserve = 256;
+  rlimit lim{};
+  if (::getrlimit(RLIMIT_NOFILE, &lim) == 0) {
+    const rlim_t want = static_cast<rlim_t>(options_.max_connections) + kReserve;
+    if (lim.rlim_cur < want) {
+      lim.rlim_cur = std::min(want, lim.rlim_max);
+      (void)::setrlimit(RLIMIT_NOFILE, &lim);
+      (void)::getrlimit(RLIMIT_NOFILE, &lim);
+    }
+    if (lim.rlim_cur < want) {
+      const int fit = static_cast<int>(std::max<rlim_t>(lim.rlim_cur, 2 * kReserve) - kReserve);
+      std::fprintf(stderr,
+                   "a3pd: the open-file limit (%llu) holds %d connections, not the %d asked for; "
+                   "raise it (ulimit -n, LimitNOFILE=) for more\n",
+                   static_cast<unsigned long long>(lim.rlim_cur), fit, options_.max_connections);
+      options_.max_connections = fit;
+    }
+  }
   if (options_.tls_cert.empty() && options_.tls_key.empty()) return OkStatus();
   if (options_.tls_cert.empty() || options_.tls_key.empty())
     return InvalidArgumentError("TLS needs both --tls-cert and --tls-key");
@@ -136,55 +181,141 @@ const HttpError* Transport::TransportRefusal() {
   return t_conn == nullptr ? nullptr : t_conn->refusal;
 }
 
+Transport::Counts Transport::counts() const {
+  return {open_.load(std::memory_order_relaxed), static_cast<int>(loop_->held()),
+          shed_.load(std::memory_order_relaxed), options_.max_connections};
+}
+
 bool Transport::process_and_close_socket(socket_t sock) {
+  if (std::unique_ptr<Conn> c = Admit(sock)) Serve(std::move(c));
+  return true;
+}
+
+std::unique_ptr<Conn> Transport::Admit(int fd) {
   if (WorkerPool::Shedding()) {
-    RefuseAndClose(sock, http_errors::kUnavailable, "the daemon is at its connection limit");
-    return true;
+    RefuseAndClose(fd, http_errors::kUnavailable, "the daemon is at its request limit");
+    return nullptr;
   }
-  const std::string peer = PeerAddress(sock);
+  Endpoints ends = EndpointsOf(fd);
+  const std::string& peer = ends.remote_ip;
   {
     std::lock_guard<std::mutex> l(clients_->mu);
     int& n = clients_->open[peer];
     if (options_.max_per_client > 0 && n >= options_.max_per_client) {
       if (n == 0) clients_->open.erase(peer);
-      RefuseAndClose(sock, http_errors::kTooManyRequests,
+      RefuseAndClose(fd, http_errors::kTooManyRequests,
                      "too many connections from this address (at most " +
                          std::to_string(options_.max_per_client) + ")");
-      return true;
+      return nullptr;
     }
     ++n;
   }
-  open_.fetch_add(1, std::memory_order_relaxed);
-  Serve(sock);
-  open_.fetch_sub(1, std::memory_order_relaxed);
-  {
-    std::lock_guard<std::mutex> l(clients_->mu);
-    if (--clients_->open[peer] == 0) clients_->open.erase(peer);
+  auto c = std::make_unique<Conn>();
+  c->fd = fd;
+  c->ends = std::move(ends);
+  // Counted before the room is made, so that two at once cannot both take the last place.
+  if (open_.fetch_add(1, std::memory_order_relaxed) >= options_.max_connections) {
+    const IdleLoop::Shed shed = loop_->ShedOne();
+    if (shed == IdleLoop::Shed::kSilent) shed_.fetch_add(1, std::memory_order_relaxed);
+    if (shed == IdleLoop::Shed::kNone) {
+      RefuseAndClose(fd, http_errors::kUnavailable, "the daemon is at its connection limit");
+      c->fd = -1;
+      Finish(std::move(c));
+      return nullptr;
+    }
   }
-  return true;
-}
-
-void Transport::Serve(int fd) {
   int yes = 1;
   ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &yes, sizeof yes);
   ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) | O_NONBLOCK);
+  if (ssl_ctx_ != nullptr) {
+    c->ssl = SSL_new(static_cast<SSL_CTX*>(ssl_ctx_));
+    if (c->ssl == nullptr || SSL_set_fd(c->ssl, fd) != 1) {
+      Finish(std::move(c));
+      return nullptr;
+    }
+  }
+  return c;
+}
+
+Transport::Gathered Transport::Gather(Conn& c, double hold) {
+  if (c.in.empty() && hold > 0 && (c.ssl == nullptr || SSL_pending(c.ssl) == 0)) {
+    pollfd p{c.fd, POLLIN, 0};
+    if (::poll(&p, 1, static_cast<int>(std::ceil(hold * 1e3))) <= 0) return Gathered::kMore;
+  }
+  if (c.ssl != nullptr && !c.handshaken) {
+    const int r = SSL_accept(c.ssl);
+    if (r != 1)
+      return SSL_get_error(c.ssl, r) == SSL_ERROR_WANT_READ ? Gathered::kMore : Gathered::kGone;
+    c.handshaken = true;
+  }
+  // One byte past the limit is enough for the worker to refuse the head with 431.
+  const std::size_t cap = options_.max_header_bytes + 1;
+  const std::size_t had = c.in.size();
+  bool ended = false;
+  char buf[16384];
+  while (c.in.size() < cap) {
+    const std::size_t want = std::min(sizeof buf, cap - c.in.size());
+    ssize_t n;
+    if (c.ssl != nullptr) {
+      n = SSL_read(c.ssl, buf, static_cast<int>(want));
+      if (n <= 0) {
+        ended = SSL_get_error(c.ssl, static_cast<int>(n)) != SSL_ERROR_WANT_READ;
+        break;
+      }
+    } else {
+      n = ::recv(c.fd, buf, want, MSG_DONTWAIT);
+      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) break;
+      if (n <= 0) {
+        ended = true;
+        break;
+      }
+    }
+    c.in.append(buf, static_cast<std::size_t>(n));
+  }
+  if (had == 0 && !c.in.empty()) c.head_since = SteadyClock::now();
+  // From the start: the loop hands a connection over once its head is whole.
+  if (HeadReady(c.in, 0, options_.max_header_bytes, options_.max_headers)) return Gathered::kHead;
+  // A client that ended its side after part of a request is answered what came (400).
+  if (ended) return c.in.empty() ? Gathered::kGone : Gathered::kHead;
+  return Gathered::kMore;
+}
+
+void Transport::Finish(std::unique_ptr<Conn> c) {
+  if (c->ssl != nullptr) SSL_free(c->ssl);
+  if (c->fd >= 0) ::close(c->fd);
+  open_.fetch_sub(1, std::memory_order_relaxed);
+  std::lock_guard<std::mutex> l(clients_->mu);
+  if (--clients_->open[c->ends.remote_ip] == 0) clients_->open.erase(c->ends.remote_ip);
+}
+
+void Transport::Serve(std::unique_ptr<Conn> c) {
+  if (WorkerPool::Shedding()) {  // every worker is busy: this one runs on the loop's thread
+    RefuseAndClose(c->fd, http_errors::kUnavailable, "the daemon is at its request limit");
+    c->fd = -1;
+    return Finish(std::move(c));
+  }
+  // How long a worker keeps a connection after an answer, for a next request that follows at
+  // once (a client's loop of requests): a round trip on a LAN, far below a robot's think time.
+  constexpr double kHold = 0.002;
+  const int fd = c->fd;
   ConnState conn;
   conn.deadline = After(options_.header_timeout);
   t_conn = &conn;
-  SSL* ssl = nullptr;
-  if (ssl_ctx_ != nullptr) {
-    ssl = SSL_new(static_cast<SSL_CTX*>(ssl_ctx_));
-    if (ssl != nullptr) SSL_set_fd(ssl, fd);
-  }
   const auto stopping = [this] { return svr_sock_ == INVALID_SOCKET; };
-  SocketStream stream(fd, ssl,
+  SocketStream stream(fd, c->ssl,
                       {options_.io_timeout, options_.max_header_bytes, options_.max_headers}, &conn,
-                      stopping);
-  const bool up = ssl_ctx_ == nullptr || (ssl != nullptr && stream.Handshake());
-  for (int served = 0; up && !stopping(); ++served) {
-    if (!stream.WaitForRequest(served == 0 ? options_.header_timeout : options_.keep_alive)) {
-      break;
+                      stopping, &c->ends);
+  double hold = 0.0;  // the loop and the listener hand a connection over when bytes came
+  bool park = false;
+  while (!stopping()) {
+    if (!stream.Buffered()) {  // else: a pipelined request, already read
+      const Gathered g = Gather(*c, hold);
+      if (g == Gathered::kMore) park = true;
+      if (g != Gathered::kHead) break;
+      stream.Preload(std::move(c->in));
+      c->in.clear();
     }
+    hold = kHold;
     conn = ConnState{};
     conn.fd = fd;
     conn.deadline = After(options_.header_timeout);  // HeadersRead moves it to the body's
@@ -197,6 +328,8 @@ void Transport::Serve(int fd) {
       if (t_conn != nullptr) t_conn->accept_encoding = req.get_header_value("Accept-Encoding");
       req.headers.erase("Accept-Encoding");
     });
+    ++c->served;
+    c->head_since = {};
     if (conn.refusal != nullptr && !conn.answered && conn.received) {
       const std::string text = RefusalText(
           *conn.refusal, conn.refusal->http == 408 ? "the request did not arrive in time"
@@ -207,26 +340,10 @@ void Transport::Serve(int fd) {
     if (!ok || closed || conn.close_after || conn.refusal != nullptr) break;
   }
   t_conn = nullptr;
-  if (ssl != nullptr) {
-    (void)SSL_shutdown(ssl);  // close_notify, without waiting for the peer's
-    SSL_free(ssl);
-  }
-  // Lingering close (nginx's lingering_time and lingering_timeout): the client may still be
-  // sending a body the daemon refused; what it sends is read and dropped while it keeps sending
-  // (a pause of `linger` ends it), for at most `linger_total`, so that it reads the answer
-  // instead of a reset, however large the body.
-  ::shutdown(fd, SHUT_WR);
-  const SteadyClock::time_point give_up = After(options_.linger_total);
-  char scratch[16384];
-  for (;;) {
-    const SteadyClock::time_point pause_end = std::min(give_up, After(options_.linger));
-    pollfd p{fd, POLLIN, 0};
-    if (::poll(&p, 1, MsUntil(pause_end)) <= 0) break;
-    const ssize_t n = ::recv(fd, scratch, sizeof scratch, MSG_DONTWAIT);
-    if (n <= 0 && !(n < 0 && (errno == EAGAIN || errno == EINTR))) break;
-    if (SteadyClock::now() >= give_up) break;
-  }
-  ::close(fd);
+  if (park && !stopping()) return loop_->Park(std::move(c));
+  if (c->ssl != nullptr && c->handshaken) (void)SSL_shutdown(c->ssl);  // close_notify, no wait
+  // Lingering close (nginx's lingering_time and lingering_timeout), in the loop.
+  loop_->Linger(std::move(c));
 }
 
 }  // namespace a3p::server

@@ -8,8 +8,10 @@ namespace {
 thread_local bool t_shedding = false;
 }  // namespace
 
-WorkerPool::WorkerPool(std::size_t core, std::size_t max)
-    : core_(std::max<std::size_t>(core, 1)), max_(std::max(core_, max)) {}
+WorkerPool::WorkerPool(std::size_t core, std::size_t max, std::function<void()> before_shutdown)
+    : core_(std::max<std::size_t>(core, 1)),
+      max_(std::max(core_, max)),
+      before_shutdown_(std::move(before_shutdown)) {}
 
 bool WorkerPool::Shedding() { return t_shedding; }
 
@@ -37,6 +39,7 @@ void WorkerPool::enqueue(std::function<void()> fn) {
 }
 
 void WorkerPool::shutdown() {
+  if (before_shutdown_) before_shutdown_();
   {
     std::lock_guard<std::mutex> l(mu_);
     stop_ = true;

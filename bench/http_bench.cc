@@ -1,10 +1,14 @@
-// http_bench: a3pd's HTTP figures, each beside the same figure of bench/minimal_server measured in
-// the same run (client and servers share the machine).
+// http_bench: a3pd's HTTP figures, each beside the same figure of bench/minimal_server (a
+// cpp-httplib server that answers at once) and of nginx (`return 200`, an event-loop server),
+// measured in the same run, alternated over rounds (client and servers share the machine).
 //
 //   http_bench [--seconds S] [--grow-to N] [--import-rows N] [--startup-outcomes N] [--quick]
 //
 // Scenarios (keep-alive clients, one thread per connection):
-//   post-1       one outcome per request, 16 and 64 connections     vs minimal POST
+//   post-1       one outcome per request, 16 and 64 connections     vs minimal POST, nginx
+//   open loop    posts and decisions due at a fixed rate (wrk2's way: latency from when a
+//                request was due), vs the same on minimal and nginx
+//   idle         the post figures again while 10,000 connections from 200 addresses sit idle
 //   post-100     100 outcomes per request, each with a report id, until the log holds --grow-to
 //                outcomes; outcomes/s per million logged
 //   decision     GET decision (corridor, r = 0), 16 and 64 connections  vs minimal GET
@@ -199,42 +203,111 @@ int main(int argc, char** argv) {
               std::thread::hardware_concurrency(), seconds);
 
   Proc minimal = Spawn({(bin / "minimal_server").string()});
+  Proc nginx = SpawnNginx(dir.string());
+  if (nginx.pid <= 0) std::printf("(nginx not installed: its column is left out)\n");
+  // Idle connections must outlive the idle phase: the header deadline is set past it.
   Proc a3pd = Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db",
-                     (dir / "bench.db").string(), "--no-request-log"});
+                     (dir / "bench.db").string(), "--no-request-log", "--header-timeout", "600"});
   FeedCorridor(a3pd.port, 5000);
+  using Request = std::function<httplib::Result(httplib::Client&, long)>;
+  // Each figure in `rounds` rounds, the servers alternated within each: minimal, nginx, a3pd.
+  constexpr int kRounds = 3;
+  struct Trio {
+    Load minimal, nginx, ours;
+  };
+  const auto trio = [&](int conns, const Request& base, const Request& ours) {
+    std::vector<Load> m, n, o;
+    for (int round = 0; round < kRounds; ++round) {
+      m.push_back(Run(minimal.port, conns, seconds / kRounds, base));
+      if (nginx.pid > 0) n.push_back(Run(nginx.port, conns, seconds / kRounds, base));
+      o.push_back(Run(a3pd.port, conns, seconds / kRounds, ours));
+    }
+    return Trio{Merge(m), n.empty() ? Load{} : Merge(n), Merge(o)};
+  };
+  const Request minimal_post = [](httplib::Client& c, long i) {
+    return c.Post("/ingest", OneOutcome(i), "application/json");
+  };
+  const Request a3pd_post = [](httplib::Client& c, long i) {
+    return c.Post("/v1/robots/pr2/tasks/load/outcomes", OneOutcome(i), "application/json");
+  };
+  const Request minimal_get = [](httplib::Client& c, long) { return c.Get("/query"); };
+  const Request decision = [](httplib::Client& c, long) {
+    return c.Get("/v1/robots/pr2/tasks/corridor/decision?state=START&risk=0");
+  };
+  const Request policy = [](httplib::Client& c, long) {
+    return c.Get("/v1/robots/pr2/tasks/corridor/policy?risk=0");
+  };
+  const Load* with_nginx = nullptr;
+  Trio post16;
 
-  std::printf("\nIngestion (POST, keep-alive):\n");
+  std::printf("\nIngestion (POST, keep-alive; %d rounds, the range of their rates in brackets):\n",
+              kRounds);
   for (int conns : {16, 64}) {
-    const Load base = Run(minimal.port, conns, seconds, [](httplib::Client& c, long i) {
-      return c.Post("/ingest", OneOutcome(i), "application/json");
-    });
-    const Load ours = Run(a3pd.port, conns, seconds, [](httplib::Client& c, long i) {
-      return c.Post("/v1/robots/pr2/tasks/load/outcomes", OneOutcome(i), "application/json");
-    });
+    const Trio t = trio(conns, minimal_post, a3pd_post);
+    if (conns == 16) post16 = t;
+    with_nginx = nginx.pid > 0 ? &t.nginx : nullptr;
     char name[64];
     std::snprintf(name, sizeof name, "minimal POST, %d conns", conns);
-    Row(name, base, nullptr);
+    Row(name, t.minimal, nullptr);
+    if (with_nginx) {
+      std::snprintf(name, sizeof name, "nginx POST, %d conns", conns);
+      Row(name, t.nginx, nullptr);
+    }
     std::snprintf(name, sizeof name, "a3pd 1 outcome/request, %d conns", conns);
-    Row(name, ours, &base);
+    Row(name, t.ours, &t.minimal, "req/s", 1.0, with_nginx);
   }
 
   std::printf("\nQueries (GET, keep-alive, corridor table):\n");
   for (int conns : {16, 64}) {
-    const Load base =
-        Run(minimal.port, conns, seconds, [](httplib::Client& c, long) { return c.Get("/query"); });
-    const Load dec = Run(a3pd.port, conns, seconds, [](httplib::Client& c, long) {
-      return c.Get("/v1/robots/pr2/tasks/corridor/decision?state=START&risk=0");
-    });
-    const Load pol = Run(a3pd.port, conns, seconds, [](httplib::Client& c, long) {
-      return c.Get("/v1/robots/pr2/tasks/corridor/policy?risk=0");
-    });
+    const Trio dec = trio(conns, minimal_get, decision);
+    const Trio pol = trio(conns, minimal_get, policy);
+    with_nginx = nginx.pid > 0 ? &dec.nginx : nullptr;
     char name[64];
     std::snprintf(name, sizeof name, "minimal GET, %d conns", conns);
-    Row(name, base, nullptr);
+    Row(name, dec.minimal, nullptr);
+    if (with_nginx) {
+      std::snprintf(name, sizeof name, "nginx GET, %d conns", conns);
+      Row(name, dec.nginx, nullptr);
+    }
     std::snprintf(name, sizeof name, "a3pd decision, %d conns", conns);
-    Row(name, dec, &base);
+    Row(name, dec.ours, &dec.minimal, "req/s", 1.0, with_nginx);
     std::snprintf(name, sizeof name, "a3pd policy, %d conns", conns);
-    Row(name, pol, &base);
+    Row(name, pol.ours, &pol.minimal, "req/s", 1.0, nginx.pid > 0 ? &pol.nginx : nullptr);
+  }
+
+  // A rate every server here sustains (a3pd's closed-loop figure is over twice it), so that the
+  // latencies are the servers' own, not a queue's.
+  constexpr double kRate = 5000;
+  std::printf("\nOpen loop: %.0f requests/s due, 16 conns, latency from when each was due:\n",
+              kRate);
+  const auto open_row = [&](const char* what, const Request& base, const Request& ours) {
+    const Load m = RunOpen(minimal.port, 16, kRate, seconds, base);
+    const Load n = nginx.pid > 0 ? RunOpen(nginx.port, 16, kRate, seconds, base) : Load{};
+    const Load o = RunOpen(a3pd.port, 16, kRate, seconds, ours);
+    char name[64];
+    std::snprintf(name, sizeof name, "minimal, %s", what);
+    Row(name, m, nullptr);
+    if (nginx.pid > 0) {
+      std::snprintf(name, sizeof name, "nginx, %s", what);
+      Row(name, n, nullptr);
+    }
+    std::snprintf(name, sizeof name, "a3pd, %s", what);
+    Row(name, o, &m, "req/s", 1.0, nginx.pid > 0 ? &n : nullptr);
+  };
+  open_row("posts", minimal_post, a3pd_post);
+  open_row("decisions", minimal_get, decision);
+
+  {
+    constexpr int kIdle = 10000;
+    IdleConnections idle(a3pd.port, kIdle, 50);
+    std::printf("\nWith %d idle connections from %d addresses held open on a3pd:\n", idle.open(),
+                (idle.open() + 49) / 50);
+    const Load o = Run(a3pd.port, 16, seconds, a3pd_post);
+    Row("a3pd 1 outcome/request, 16 conns", o, &post16.minimal, "req/s", 1.0,
+        nginx.pid > 0 ? &post16.nginx : nullptr);
+    const Load oo = RunOpen(a3pd.port, 16, kRate, seconds, a3pd_post);
+    Row("a3pd open loop, posts", oo, nullptr);
+    std::printf("  (ratios against the figures without idle connections above)\n");
   }
 
   {
@@ -296,6 +369,7 @@ int main(int argc, char** argv) {
   }
   Stop(a3pd);
   Stop(minimal);
+  if (nginx.pid > 0) Stop(nginx);
 
   std::printf("\nCSV import of %ld rows (report ids), streamed:\n", import_rows);
   {

@@ -10,6 +10,7 @@ packages=(
   libsqlite3-dev libcpp-httplib-dev libcli11-dev libssl-dev openssl libyaml-cpp-dev zlib1g-dev
   clang clang-format libclang-rt-14-dev
   gnuplot-nox prometheus python3-pytest python3-venv python3-mypy
+  nginx-light
   chromium
 )
 
@@ -59,6 +60,14 @@ if [ "$(id -u)" -ne 0 ]; then
   sudo=(sudo)
 fi
 export DEBIAN_FRONTEND=noninteractive
+# A package's service (nginx's, the bench's second baseline) is not started by its install:
+# a3p's benches start their own on a free port. policy-rc.d is Debian's way to say so.
+policy=/usr/sbin/policy-rc.d
+if [ ! -e "$policy" ]; then
+  printf '#!/bin/sh\nexit 101\n' | "${sudo[@]}" tee "$policy" >/dev/null
+  "${sudo[@]}" chmod +x "$policy"
+  trap '"${sudo[@]}" rm -f "$policy"' EXIT
+fi
 "${sudo[@]}" apt-get update -qq
 "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 install_node_modules

@@ -39,11 +39,19 @@ void WalCheckpointer::Attach(sqlite3* writer) {
 }
 
 void WalCheckpointer::Grew(sqlite3* writer, int wal_pages) {
-  if (wal_pages < pages_) return;
-  if (wal_pages >= 16 * pages_) {  // the thread cannot keep up: bound the WAL here
+  if (wal_pages < pages_) {
+    told_at_ = 0;  // the WAL restarted
+    return;
+  }
+  if (wal_pages >= 4 * pages_) {
+    // Under a steady stream of commits the thread never catches the WAL's end, so it never
+    // restarts. The thread has copied most of it: this commit copies the rest (what the thread
+    // has not), and the next one starts the WAL from its beginning.
     (void)sqlite3_wal_checkpoint_v2(writer, nullptr, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
     return;
   }
+  if (wal_pages < told_at_ + pages_) return;  // told already: once per `pages_` new pages
+  told_at_ = wal_pages;
   {
     std::lock_guard<std::mutex> l(mu_);
     due_ = true;

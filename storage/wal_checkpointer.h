@@ -6,10 +6,12 @@
 // Attach() turns the writer connection's automatic checkpoint off and installs a WAL hook that
 // tells this thread how long the WAL is after each commit; past `pages` the thread runs a PASSIVE
 // checkpoint on its own connection, which never blocks the writer or readers (frames a reader
-// still needs stay for the next one). Should the WAL still grow to 16x `pages` (a checkpoint that
-// cannot keep up), the commit that finds it so does one itself: the WAL stays bounded.
+// still needs stay for the next one). A WAL restarts from its beginning only once a checkpoint has
+// caught its end, which a thread running beside a steady stream of commits never does: the commit
+// that finds the WAL at 4x `pages` copies the few frames the thread has not, and the WAL restarts.
+// The WAL stays bounded (4x `pages`) and commits copy a small part of it.
 //
-// Thread safety: Grew may be called from any thread (the writer's commit).
+// Thread safety: Grew is called by the store's commits, one at a time, from any thread.
 #pragma once
 
 #include <sqlite3.h>
@@ -46,6 +48,7 @@ class WalCheckpointer {
   std::mutex mu_;
   std::condition_variable cv_;
   bool due_ = false, stop_ = false;
+  int told_at_ = 0;  // the WAL's length when the thread was last told (commits are serial)
   std::thread thread_;
 };
 

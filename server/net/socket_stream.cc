@@ -114,6 +114,24 @@ ssize_t SocketStream::read(char* ptr, size_t size) {
 }
 
 ssize_t SocketStream::write(const char* ptr, size_t size) {
+  constexpr std::size_t kKeep = 16384;
+  if (!state_->streaming && out_.size() + size <= kKeep) {
+    out_.append(ptr, size);
+    return static_cast<ssize_t>(size);
+  }
+  if (!Flush()) return -1;
+  return WriteAll(ptr, size);
+}
+
+bool SocketStream::Flush() {
+  if (out_.empty()) return true;
+  const ssize_t n = WriteAll(out_.data(), out_.size());
+  const bool ok = n == static_cast<ssize_t>(out_.size());
+  out_.clear();
+  return ok;
+}
+
+ssize_t SocketStream::WriteAll(const char* ptr, std::size_t size) {
   std::size_t done = 0;
   while (done < size) {
     ssize_t n;

@@ -6,7 +6,8 @@
 //    byte a second runs into the deadline, which marks the request 408 (ConnState::refusal);
 //  - while the headers are read (ConnState::Phase::kHeaders), what the parser consumes is
 //    counted: past `max_header_bytes` or `max_headers` lines a read fails and marks it 431;
-//  - a stopping daemon (`stopping()`) ends reads at once and writes within a second.
+//  - a stopping daemon (`stopping()`) ends reads at once and writes within a second;
+//  - small writes are kept back until Flush (one send per small answer).
 //
 // Thread safety: one thread uses a stream (the worker serving its connection).
 #pragma once
@@ -31,6 +32,8 @@ SteadyClock::time_point After(double seconds);
 // Milliseconds until `t`, at least 0 (a poll timeout).
 int MsUntil(SteadyClock::time_point t);
 
+class SocketStream;
+
 // One request's progress on its connection: what the stream counts and the transport's hooks
 // (server/net/transport.h) read and set.
 struct ConnState {
@@ -39,10 +42,12 @@ struct ConnState {
   std::size_t header_bytes = 0, header_lines = 0, body_bytes = 0;
   bool close_after = false;            // the answer said Connection: close
   bool answered = false;               // an answer was written for the current request
+  bool streaming = false;              // the answer is a stream: every write goes out at once
   bool received = false;               // a byte of the current request arrived
   const HttpError* refusal = nullptr;  // 408 or 431, set by the stream
   double body_timeout = 0.0;           // seconds, from the end of the headers
   int fd = -1;
+  SocketStream* stream = nullptr;  // the connection's, for Transport::Streaming's flush
   std::string accept_encoding;  // the request's, hidden from cpp-httplib (server/net/transport.cc)
 };
 
@@ -78,9 +83,14 @@ class SocketStream : public httplib::Stream {
   bool WaitForRequest(double seconds);
   // The TLS handshake, under the request's deadline. REQUIRES: ssl set.
   bool Handshake();
+  // Writes what write() kept back; false when the peer cannot take it. An answer's small writes
+  // (its head, then its body) are kept until its end, or 16 KiB, or the answer turns out to be a
+  // stream (ConnState::streaming), so that a small answer is one send, not two.
+  bool Flush();
 
  private:
   bool Pending() const;
+  ssize_t WriteAll(const char* ptr, std::size_t size);
   int SslWant(int r) const;  // which way to wait after an SSL call returned r (0: an error)
   bool Wait(int events) const;
   ssize_t Fill();
@@ -94,6 +104,7 @@ class SocketStream : public httplib::Stream {
   mutable SteadyClock::time_point stop_seen_{};
   char buf_[16384];
   std::size_t pos_ = 0, len_ = 0;
+  std::string out_;    // writes kept back (Flush)
   std::string early_;  // Preload's bytes
   std::size_t early_pos_ = 0;
 };

@@ -156,6 +156,8 @@ void Transport::HeadersRead() {
 void Transport::Streaming() {
   if (t_conn == nullptr) return;
   t_conn->deadline = SteadyClock::time_point::max();
+  t_conn->streaming = true;  // its head goes out now, each part as it is written
+  if (t_conn->stream != nullptr) (void)t_conn->stream->Flush();
 }
 
 void Transport::AnswerWritten(bool close) {
@@ -253,7 +255,10 @@ Transport::Gathered Transport::Gather(Conn& c, double hold) {
   const std::size_t had = c.in.size();
   bool ended = false;
   char buf[16384];
-  while (c.in.size() < cap) {
+  // Read only while the head is not whole (the loop hands a connection over once it is): no
+  // read that would only say "nothing more yet".
+  bool ready = HeadReady(c.in, 0, options_.max_header_bytes, options_.max_headers);
+  while (!ready) {
     const std::size_t want = std::min(sizeof buf, cap - c.in.size());
     ssize_t n;
     if (c.ssl != nullptr) {
@@ -271,10 +276,10 @@ Transport::Gathered Transport::Gather(Conn& c, double hold) {
       }
     }
     c.in.append(buf, static_cast<std::size_t>(n));
+    ready = HeadReady(c.in, 0, options_.max_header_bytes, options_.max_headers);  // or past `cap`
   }
   if (had == 0 && !c.in.empty()) c.head_since = SteadyClock::now();
-  // From the start: the loop hands a connection over once its head is whole.
-  if (HeadReady(c.in, 0, options_.max_header_bytes, options_.max_headers)) return Gathered::kHead;
+  if (ready) return Gathered::kHead;
   // A client that ended its side after part of a request is answered what came (400).
   if (ended) return c.in.empty() ? Gathered::kGone : Gathered::kHead;
   return Gathered::kMore;
@@ -318,6 +323,7 @@ void Transport::Serve(std::unique_ptr<Conn> c) {
     hold = kHold;
     conn = ConnState{};
     conn.fd = fd;
+    conn.stream = &stream;
     conn.deadline = After(options_.header_timeout);  // HeadersRead moves it to the body's
     conn.body_timeout = options_.body_timeout;
     bool closed = false;
@@ -337,6 +343,7 @@ void Transport::Serve(std::unique_ptr<Conn> c) {
       conn.deadline = After(options_.io_timeout);
       (void)stream.write(text.data(), text.size());
     }
+    if (!stream.Flush()) break;  // the answer's writes were kept back until its end
     if (!ok || closed || conn.close_after || conn.refusal != nullptr) break;
   }
   t_conn = nullptr;

@@ -227,7 +227,8 @@ struct HttpServer::Impl {
     std::optional<std::uint64_t> version;
     std::string key;
     if (route.cacheable) {
-      if (StatusOr<std::uint64_t> v = service->Version(q.ids[0], q.ids[1]); v.ok()) {
+      if (StatusOr<std::uint64_t> v = service->Version(q.ids[0], q.ids[1], route.shows_history);
+          v.ok()) {
         version = *v;
         key = AnswerCache::Key(q.path, *q.query);
         if (std::optional<std::string> hit = cache.Get(key, *version)) {

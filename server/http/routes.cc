@@ -115,6 +115,7 @@ RouteTable::RouteTable() {
        .access = kRobotRead,
        .params = {"since", "limit", "cursor"},
        .cacheable = true,
+       .shows_history = true,
        .response_schema = "history"},
       // Deciding.
       {.method = "GET",

@@ -31,6 +31,9 @@ struct Route {
   // A pure query of one task: its answer depends only on the task's version (unless the
   // handler marks it no_store), so it may be served from the answer cache.
   bool cacheable = false;
+  // Its answer shows the history, whose policies the background search fills in later: it is
+  // cached by a version that those fills change too (Service::Version).
+  bool shows_history = false;
   // Probes and scrapers: unknown query parameters are ignored rather than refused.
   bool lenient_query = false;
   std::string_view request_schema = {};   // empty: none

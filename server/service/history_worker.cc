@@ -70,7 +70,7 @@ bool HistoryWorker::Pass() {
       }
       if (!policies) return false;  // stopping: what is left stays pending
       std::lock_guard<std::mutex> l(t->mu);
-      if (t->history.Fill(model, *policies)) t->version = next_version_();
+      if (t->history.Fill(model, *policies)) t->history_version = next_version_();
     }
   }
   return true;

@@ -212,11 +212,13 @@ Status Service::WithTask(const std::string& robot, const std::string& task,
   return OkStatus();
 }
 
-StatusOr<std::uint64_t> Service::Version(const std::string& robot, const std::string& task) const {
+StatusOr<std::uint64_t> Service::Version(const std::string& robot, const std::string& task,
+                                         bool with_history) const {
   std::shared_ptr<TaskState> t = ledger_.Find(robot, task);
   if (!t) return NotFoundError("no task '" + task + "' of robot '" + robot + "'");
   std::lock_guard<std::mutex> l(t->mu);
-  return t->version;
+  // One counter draws both: the larger changes whenever either does.
+  return with_history ? std::max(t->version, t->history_version) : t->version;
 }
 
 StatusOr<core::TaskModel> Service::Model(const std::string& robot, const std::string& task) const {

@@ -92,8 +92,10 @@ class Service {
 
   bool ready() const { return ready_; }
 
-  // The task's current version (TaskState::version); NotFound for an unknown task.
-  StatusOr<std::uint64_t> Version(const std::string& robot, const std::string& task) const;
+  // The task's current version (TaskState::version; `with_history`: one that also changes when a
+  // history point's policies are filled in); NotFound for an unknown task.
+  StatusOr<std::uint64_t> Version(const std::string& robot, const std::string& task,
+                                  bool with_history = false) const;
 
   // Counters for /metrics; drains the per-commit samples.
   WriteStats TakeStats() { return ledger_.TakeStats(); }

@@ -46,8 +46,11 @@ struct TaskState : TaskMemory {
   IdSet ids;                           // report-id hashes of the whole log
   std::vector<std::uint64_t> new_ids;  // ... of rows since the last snapshot
   // Changes whenever the task's memory does (unique across tasks and their re-creations): what
-  // answer caches key on.
+  // answer caches key on. A history point's policies, filled in by the background search, change
+  // only `history_version` (drawn from the same counter), so that the answers that do not show
+  // the history (table, policy, risk curve, ...) stay cached while the search goes on.
   std::uint64_t version = 0;
+  std::uint64_t history_version = 0;
   // Deleted: a write that still holds this state goes to the task's current one (the writer
   // looks it up again), never to this orphan. Guarded by the service's store lock, not mu.
   bool retired = false;

@@ -37,6 +37,19 @@ for (let r = 0; r < 10; ++r) {
 }
 const imp = await fetch(`${base}/v1/import`, { method: "POST", headers: { "Content-Type": "application/x-ndjson" }, body: rows.join("\n") + "\n" });
 if (!imp.ok) throw new Error(`import: ${imp.status} ${await imp.text()}`);
+// A user opens the dashboard some time after an import: a3pd computes the answers a view asks
+// for first once a task is quiet (AnswerWarmer), and the history's policies in the background.
+// The first loads below are timed once both are done; how long that took is printed.
+const metric = async (name) => Number(new RegExp(`^${name} (\\S+)$`, "m").exec(await (await fetch(`${base}/metrics`)).text())?.[1] ?? NaN);
+const imported = performance.now();
+let warmed = null, histories = null;
+while ((warmed === null || histories === null) && performance.now() - imported < 300000) {
+  await new Promise((r) => setTimeout(r, 100));
+  const since = performance.now() - imported;
+  if (warmed === null && (await metric("a3p_answer_warming_pending")) === 0 && since > 1500) warmed = since;
+  if (histories === null && (await metric("a3p_history_policies_pending")) === 0) histories = since;
+}
+console.log(`after the import: answers computed ahead in ${(warmed / 1000).toFixed(1)} s, history policies in ${(histories / 1000).toFixed(1)} s`);
 
 const views = [
   ["task view", "/#/task/robot-0/big", ["/v1/robots/robot-0/tasks/big/table", "/v1/robots/robot-0/tasks/big/history", "/v1/robots/robot-0/tasks/big/risk-curve?steps=21", "/v1/robots/robot-0/tasks/big/policy?risk=1"]],

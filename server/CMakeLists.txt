@@ -48,7 +48,7 @@ add_library(a3p_server
   net/conn.cc net/socket_stream.cc net/worker_pool.cc net/idle_loop.cc net/transport.cc
   # http: the route table, handlers, browsers, metrics, and the dispatch on the transport.
   http/access.cc http/access_log.cc http/routes.cc http/handlers.cc http/token_handlers.cc http/backup_handler.cc
-  http/model_handlers.cc http/dashboard_handlers.cc http/import_handler.cc http/answer_cache.cc
+  http/model_handlers.cc http/dashboard_handlers.cc http/import_handler.cc http/answer_cache.cc http/answer_warmer.cc
   http/metrics.cc http/process_metrics.cc http/browser.cc http/http_server.cc)
 add_library(a3p::server ALIAS a3p_server)
 # Its files share most of their headers: compiled in batches (CMake's unity build) they build

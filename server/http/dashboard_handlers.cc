@@ -38,6 +38,37 @@ void Handlers::GetHistory(Request& q, Reply& r) {
   if (!s.ok()) r.Error(s);
 }
 
+std::optional<Handlers::FleetPolicy> Handlers::FleetPolicyOf(const std::string& robot,
+                                                             const std::string& task, double risk,
+                                                             const std::function<bool()>& cancelled,
+                                                             bool search) {
+  const auto key = std::make_tuple(robot, task, risk);
+  const StatusOr<std::uint64_t> version = service_->Version(robot, task);
+  if (!version.ok()) return std::nullopt;
+  {
+    std::lock_guard<std::mutex> l(fleet_mu_);
+    const auto it = fleet_cache_.find(key);
+    if (it != fleet_cache_.end() && it->second.version == *version) return it->second;
+  }
+  if (!search) return std::nullopt;
+  StatusOr<core::TaskModel> m = service_->Model(robot, task);
+  if (!m.ok()) return std::nullopt;
+  core::PolicyOptions o;
+  o.propagation.cancelled = cancelled;
+  core::PolicyResult best = core::BestPolicy(*m, m->start, risk, std::nullopt, -1, o);
+  if (cancelled && cancelled()) return std::nullopt;
+  FleetPolicy found{*version, std::move(*m), std::move(best)};
+  std::lock_guard<std::mutex> l(fleet_mu_);
+  if (fleet_cache_.size() >= 4096) fleet_cache_.clear();
+  fleet_cache_[key] = found;
+  return found;
+}
+
+void Handlers::WarmFleet(const std::string& robot, const std::string& task, double risk,
+                         const std::function<bool()>& cancelled) {
+  (void)FleetPolicyOf(robot, task, risk, cancelled, true);
+}
+
 void Handlers::GetFleet(Request& q, Reply& r) {
   QueryParams p(*q.query);
   const auto risk = p.Number("risk", false, 0.0, 1.0, false, "must be a number in [0, 1]");
@@ -59,32 +90,13 @@ void Handlers::GetFleet(Request& q, Reply& r) {
       break;
     }
     wire::FleetRow row{std::move(s), std::nullopt, std::nullopt};
-    const auto key = std::make_tuple(row.summary.robot, task, risk.value_or(1.0));
-    const StatusOr<std::uint64_t> version = service_->Version(row.summary.robot, task);
-    {
-      std::lock_guard<std::mutex> l(fleet_mu_);
-      const auto it = fleet_cache_.find(key);
-      if (version.ok() && it != fleet_cache_.end() && it->second.version == *version) {
-        row.model = it->second.model;
-        row.policy = it->second.policy;
-      }
-    }
-    if (complete && !row.policy) {
-      if (StatusOr<core::TaskModel> m = service_->Model(row.summary.robot, task); m.ok()) {
-        core::PolicyOptions o;
-        o.propagation.cancelled = q.cancelled;
-        core::PolicyResult best =
-            core::BestPolicy(*m, m->start, risk.value_or(1.0), std::nullopt, -1, o);
-        if (q.Cancelled()) {
-          complete = false;
-        } else {
-          row.policy = std::move(best);
-          row.model = std::move(*m);
-          std::lock_guard<std::mutex> l(fleet_mu_);
-          if (fleet_cache_.size() >= 4096) fleet_cache_.clear();
-          if (version.ok()) fleet_cache_[key] = {*version, *row.model, *row.policy};
-        }
-      }
+    // Past the budget, only what is cached.
+    if (std::optional<FleetPolicy> f =
+            FleetPolicyOf(row.summary.robot, task, risk.value_or(1.0), q.cancelled, complete)) {
+      row.model = std::move(f->model);
+      row.policy = std::move(f->policy);
+    } else if (q.Cancelled()) {
+      complete = false;
     }
     rows.push_back(std::move(row));
   }

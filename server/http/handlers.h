@@ -45,6 +45,10 @@ class Handlers {
   // Dashboards (server/http/dashboard_handlers.cc).
   void GetHistory(Request& q, Reply& r);
   void GetFleet(Request& q, Reply& r);
+  // Searches (and caches) the task's fleet-view policy at `risk` ahead of a request for it
+  // (server/http/answer_warmer.h).
+  void WarmFleet(const std::string& robot, const std::string& task, double risk,
+                 const std::function<bool()>& cancelled);
   void Events(Request& q, Reply& r);
   void GetDecision(Request& q, Reply& r);
   void GetExplore(Request& q, Reply& r);
@@ -76,6 +80,11 @@ class Handlers {
   };
   std::mutex fleet_mu_;
   std::map<std::tuple<std::string, std::string, double>, FleetPolicy> fleet_cache_;
+  // The task's fleet-view policy at `risk`, cached or searched (and cached); none when the task
+  // is gone, has no model, or the search was cancelled.
+  std::optional<FleetPolicy> FleetPolicyOf(const std::string& robot, const std::string& task,
+                                           double risk, const std::function<bool()>& cancelled,
+                                           bool search);
   std::string run_;  // this process's run id, in change ids (a restart is seen)
 };
 

@@ -12,6 +12,7 @@
 #include "server/http/access.h"
 #include "server/http/access_log.h"
 #include "server/http/answer_cache.h"
+#include "server/http/answer_warmer.h"
 #include "server/http/browser.h"
 #include "server/http/handlers.h"
 #include "server/http/metrics.h"
@@ -104,6 +105,35 @@ struct HttpServer::Impl {
   Transport http;
   int listen_fd = -1;
   std::atomic<bool> stopping{false};
+  std::mutex warmer_mu;
+  std::unique_ptr<AnswerWarmer> warmer;  // while it serves (Run to Stop)
+
+  // What a dashboard asks for first, computed into the caches after a change (AnswerWarmer):
+  // each as the route's handler would answer it (same cache key, same version rule).
+  void WarmTask(const std::string& robot, const std::string& task,
+                const std::function<bool()>& cancelled) {
+    static const std::multimap<std::string, std::string> kPolicy{{"risk", "1"}};
+    static const std::multimap<std::string, std::string> kCurve{{"steps", "21"}};
+    for (const auto& [suffix, params] :
+         {std::pair{"/policy", &kPolicy}, std::pair{"/risk-curve", &kCurve}}) {
+      Request q;
+      q.path = "/v1/robots/" + robot + "/tasks/" + task + suffix;
+      const RouteTable::Match m = routes.Find("GET", q.path);
+      if (m.route == nullptr || !m.route->cacheable) continue;
+      const StatusOr<std::uint64_t> version = service->Version(robot, task);
+      if (!version.ok()) return;
+      const std::string key = AnswerCache::Key(q.path, *params);
+      if (cache.Get(key, *version)) continue;
+      q.query = params;
+      q.ids = m.ids;
+      q.cancelled = cancelled;
+      Reply reply;
+      (handlers.*(m.route->handler))(q, reply);
+      if (reply.status == 200 && !reply.no_store) cache.Put(key, *version, std::move(reply.body));
+      if (cancelled()) return;
+    }
+    handlers.WarmFleet(robot, task, 1.0, cancelled);
+  }
 
   // Everything before the handler; a refusal is answered here.
   void Dispatch(const httplib::Request& req, httplib::Response& res,
@@ -296,6 +326,10 @@ struct HttpServer::Impl {
 HttpServer::HttpServer(Service* service, HttpOptions options, Auth* auth)
     : impl_(std::make_unique<Impl>(service, std::move(options), auth)) {
   Impl& m = *impl_;
+  m.metrics.warming = [&m] {
+    std::lock_guard<std::mutex> l(m.warmer_mu);
+    return m.warmer ? m.warmer->waiting() : 0;
+  };
   m.metrics.connections = [&m] {
     const Transport::Counts c = m.http.counts();
     return Metrics::Connections{c.open, c.idle, c.shed, c.max_connections};
@@ -403,6 +437,16 @@ StatusOr<int> HttpServer::Bind() {
 }
 
 Status HttpServer::Run() {
+  {
+    Impl& m = *impl_;
+    std::lock_guard<std::mutex> l(m.warmer_mu);
+    if (!m.stopping) {
+      m.warmer = std::make_unique<AnswerWarmer>(
+          m.service->changes(),
+          [&m](const std::string& robot, const std::string& task,
+               const std::function<bool()>& cancelled) { m.WarmTask(robot, task, cancelled); });
+    }
+  }
   if (!impl_->http.listen_after_bind())
     return UnavailableError("the listener stopped with an error");
   return OkStatus();
@@ -411,6 +455,8 @@ Status HttpServer::Run() {
 void HttpServer::Stop() {
   impl_->stopping = true;  // running queries give up (Canceller)
   impl_->http.stop();
+  std::lock_guard<std::mutex> l(impl_->warmer_mu);
+  impl_->warmer.reset();  // stops it
 }
 
 bool HttpServer::tls() const { return impl_->http.tls(); }

@@ -53,6 +53,8 @@ class Metrics {
     int max = 0;
   };
   std::function<Connections()> connections = [] { return Connections{}; };
+  // Tasks whose first-asked answers are still to be computed ahead (AnswerWarmer).
+  std::function<std::size_t()> warming = [] { return std::size_t{0}; };
   // Renders every series; `gauges` are name -> value pairs appended as they are.
   std::string Render(const std::vector<std::tuple<std::string, std::string, double>>& gauges) const;
 

@@ -1,0 +1,68 @@
+#include "server/http/answer_warmer.h"
+
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <map>
+#include <utility>
+
+namespace a3p::server {
+
+AnswerWarmer::AnswerWarmer(const ChangeFeed& feed, Warm warm, double quiet, double most_wait,
+                           double budget)
+    : feed_(feed),
+      warm_(std::move(warm)),
+      quiet_(quiet),
+      most_wait_(most_wait),
+      budget_(budget),
+      thread_([this] { Run(); }) {}
+
+AnswerWarmer::~AnswerWarmer() { Stop(); }
+
+void AnswerWarmer::Stop() {
+  stop_ = true;
+  if (thread_.joinable()) thread_.join();
+}
+
+void AnswerWarmer::Run() {
+  // Requests first (as the history's searches: server/service/history_worker.cc).
+  (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
+  struct Pending {
+    std::chrono::steady_clock::time_point first, last;
+  };
+  std::map<std::pair<std::string, std::string>, Pending> pending;
+  std::uint64_t after = feed_.last();
+  while (!stop_) {
+    const ChangeFeed::Batch b = feed_.Since(after, std::chrono::milliseconds(200));
+    const std::chrono::steady_clock::time_point now = std::chrono::steady_clock::now();
+    for (const Change& c : b.changes) {
+      after = c.seq;
+      const auto key = std::make_pair(c.robot, c.task);
+      if (c.kind == Change::Kind::kDeleted) {
+        pending.erase(key);
+      } else if (c.kind == Change::Kind::kOutcomes || c.kind == Change::Kind::kDefinition) {
+        auto [it, fresh] = pending.try_emplace(key, Pending{now, now});
+        if (!fresh) it->second.last = now;
+      }
+    }
+    waiting_ = pending.size();
+    if (b.lost) after = feed_.last();  // behind: what was dropped is warmed at its next change
+    for (auto it = pending.begin(); it != pending.end() && !stop_;) {
+      if (now - it->second.last < quiet_ && now - it->second.first < most_wait_) {
+        ++it;
+        continue;
+      }
+      const std::chrono::steady_clock::time_point give_up =
+          std::chrono::steady_clock::now() +
+          std::chrono::duration_cast<std::chrono::steady_clock::duration>(budget_);
+      warm_(it->first.first, it->first.second, [this, give_up] {
+        return stop_.load(std::memory_order_relaxed) || std::chrono::steady_clock::now() > give_up;
+      });
+      it = pending.erase(it);
+      waiting_ = pending.size();
+    }
+  }
+}
+
+}  // namespace a3p::server

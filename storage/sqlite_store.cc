@@ -9,7 +9,6 @@
 #include "storage/migrations.h"
 #include "storage/sqlite_stmt.h"
 #include "storage/store.h"
-#include "storage/wal_checkpointer.h"
 
 namespace a3p::storage {
 namespace {
@@ -19,7 +18,6 @@ class SqliteStore final : public Store {
   ~SqliteStore() override {
     stmts_.clear();
     if (db_ != nullptr) sqlite3_close_v2(db_);
-    checkpointer_.reset();  // after the writer: its close is the last, which empties the WAL
   }
 
   Status Open(const std::string& path, const StoreOptions& o) {
@@ -35,11 +33,6 @@ class SqliteStore final : public Store {
                                 std::to_string(o.cache_mb * 1024) + "; PRAGMA temp_store=MEMORY;";
     if (Status s = Exec(pragmas.c_str(), "pragmas"); !s.ok()) return s;
     if (Status s = Migrate(); !s.ok()) return s;
-    // Checkpoints off the commit path (storage/wal_checkpointer.h), at SQLite's own threshold.
-    StatusOr<std::unique_ptr<WalCheckpointer>> c = WalCheckpointer::Start(path, 1000);
-    if (!c.ok()) return c.status();
-    checkpointer_ = std::move(*c);
-    checkpointer_->Attach(db_);
     return PrepareAll();
   }
 
@@ -342,7 +335,6 @@ class SqliteStore final : public Store {
   }
 
   sqlite3* db_ = nullptr;
-  std::unique_ptr<WalCheckpointer> checkpointer_;
   std::vector<Stmt*> stmts_;
   Stmt begin_, commit_, rollback_, savepoint_, release_, rollback_to_, insert_, scan_, count_,
       tasks_, insert_robot_, insert_task_, find_task_, set_definition_, delete_outcomes_,

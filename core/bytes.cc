@@ -5,7 +5,9 @@
 namespace a3p::core {
 
 void ByteWriter::Uint64(std::uint64_t v) {
-  for (int i = 0; i < 8; ++i) out_->push_back(static_cast<char>((v >> (8 * i)) & 0xff));
+  char b[8];  // little-endian, whatever the machine's order; one append, not eight
+  for (int i = 0; i < 8; ++i) b[i] = static_cast<char>((v >> (8 * i)) & 0xff);
+  out_->append(b, sizeof b);
 }
 void ByteWriter::Int(std::int64_t v) { Uint64(static_cast<std::uint64_t>(v)); }
 void ByteWriter::Double(double v) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <condition_variable>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -32,6 +33,7 @@ TEST(DurabilityTest, KillNineUnderConcurrentLoadLosesNoAcknowledgedOutcome) {
   std::mutex mu;
   std::set<std::string> acked, sent;
   std::atomic<long> posts{0};
+  std::condition_variable posted;  // with mu: each acknowledged post
 
   auto client = [&](int id) {
     Rng rng(static_cast<std::uint64_t>(id));
@@ -68,7 +70,7 @@ TEST(DurabilityTest, KillNineUnderConcurrentLoadLosesNoAcknowledgedOutcome) {
           std::lock_guard<std::mutex> l(mu);
           acked.insert(ids.begin(), ids.end());
           ++posts;
-          posts.notify_all();
+          posted.notify_all();
           break;
         }
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -81,12 +83,11 @@ TEST(DurabilityTest, KillNineUnderConcurrentLoadLosesNoAcknowledgedOutcome) {
   // and the last restart is followed by some more.
   Rng rng(99);
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  // Bounded: a daemon that stopped answering fails the test below instead of hanging it.
   auto after_posts = [&](long n) {
     const long target = posts.load() + n;
-    for (long seen = posts.load(); seen < target && std::chrono::steady_clock::now() < give_up;
-         seen = posts.load()) {
-      posts.wait(seen);  // woken by each acknowledged post
-    }
+    std::unique_lock<std::mutex> l(mu);
+    posted.wait_until(l, give_up, [&] { return posts.load() >= target; });
   };
   for (int round = 0; round < 5; ++round) {
     after_posts(20 + static_cast<long>(rng.Below(100)));

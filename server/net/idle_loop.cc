@@ -176,8 +176,11 @@ void IdleLoop::Run() {
       std::lock_guard<std::mutex> l(mu_);
       const Clock::time_point now = Clock::now();
       for (int i = 0; i < n; ++i) {
-        auto it = entries_.find(events[i].data.u64);
-        if (it != entries_.end()) OnEvent(*it->second, events[i].events, now);  // else: shed
+        // Copied out: epoll_event is packed, its u64 is not aligned for a reference.
+        const std::uint64_t id = events[i].data.u64;
+        const std::uint32_t what = events[i].events;
+        auto it = entries_.find(id);
+        if (it != entries_.end()) OnEvent(*it->second, what, now);  // else: shed
       }
       Expire(now);
       serve.swap(to_serve_);

@@ -13,7 +13,7 @@ case "${1:-}" in
     cd build-clang
     # The tests that bound a latency run alone afterwards: under sanitizers, beside another
     # test on a 2-core machine, they would measure the neighbour.
-    timed='TransportTest.SlowHeaders|RaceTest.ASlowImport|BoundedWorkTest'
+    timed='TransportTest.SlowHeaders|TransportTest.TenThousand|RaceTest.ASlowImport|BoundedWorkTest'
     ctest -j"$(nproc)" --timeout 900 --output-on-failure -LE repo -E "$timed" | tail -n 25
     ctest -j1 --timeout 900 --output-on-failure -R "$timed" | tail -n 40
     ;;

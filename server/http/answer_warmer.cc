@@ -20,6 +20,18 @@ AnswerWarmer::AnswerWarmer(const ChangeFeed& feed, Warm warm, double quiet, doub
 
 AnswerWarmer::~AnswerWarmer() { Stop(); }
 
+std::size_t AnswerWarmer::waiting() const {
+  const std::uint64_t last = feed_.last();  // first: a change read after it counts as read
+  std::lock_guard<std::mutex> l(mu_);
+  return waiting_ + (last > read_ ? 1 : 0);
+}
+
+void AnswerWarmer::Tell(std::size_t waiting, std::uint64_t read) {
+  std::lock_guard<std::mutex> l(mu_);
+  waiting_ = waiting;
+  read_ = read;
+}
+
 void AnswerWarmer::Stop() {
   stop_ = true;
   if (thread_.joinable()) thread_.join();
@@ -46,8 +58,8 @@ void AnswerWarmer::Run() {
         if (!fresh) it->second.last = now;
       }
     }
-    waiting_ = pending.size();
     if (b.lost) after = feed_.last();  // behind: what was dropped is warmed at its next change
+    Tell(pending.size(), after);
     for (auto it = pending.begin(); it != pending.end() && !stop_;) {
       if (now - it->second.last < quiet_ && now - it->second.first < most_wait_) {
         ++it;
@@ -60,7 +72,7 @@ void AnswerWarmer::Run() {
         return stop_.load(std::memory_order_relaxed) || std::chrono::steady_clock::now() > give_up;
       });
       it = pending.erase(it);
-      waiting_ = pending.size();
+      Tell(pending.size(), after);
     }
   }
 }

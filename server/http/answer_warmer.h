@@ -15,7 +15,9 @@
 #include <atomic>
 #include <chrono>
 #include <cstddef>
+#include <cstdint>
 #include <functional>
+#include <mutex>
 #include <string>
 #include <thread>
 
@@ -35,17 +37,21 @@ class AnswerWarmer {
   AnswerWarmer& operator=(const AnswerWarmer&) = delete;
 
   void Stop();
-  // Tasks changed and not warmed yet (a3p_answer_warming_pending).
-  std::size_t waiting() const { return waiting_.load(std::memory_order_relaxed); }
+  // Tasks changed and not warmed yet, one more while changes are still unread
+  // (a3p_answer_warming_pending): 0 means every change so far has been followed.
+  std::size_t waiting() const;
 
  private:
   void Run();
+  void Tell(std::size_t waiting, std::uint64_t read);
 
   const ChangeFeed& feed_;
   const Warm warm_;
   const std::chrono::duration<double> quiet_, most_wait_, budget_;
   std::atomic<bool> stop_{false};
-  std::atomic<std::size_t> waiting_{0};
+  mutable std::mutex mu_;
+  std::size_t waiting_ = 0;  // tasks pending, under mu_
+  std::uint64_t read_ = 0;   // the last change read, under mu_
   std::thread thread_;
 };
 

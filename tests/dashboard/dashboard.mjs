@@ -88,17 +88,23 @@ try {
   // Task view: entries, the slider at r = 1 and r = 0, the switch point
   // The history's policies are searched in the background: the page and the checks below read
   // the same answers once none is pending (and no search competes with a query's budget).
+  // The history's searches and the answers computed ahead (docs/dashboard.md, "Speed") are done.
   const settled = async () => {
     const pending = async () => {
       const r = await fetch(base + "/metrics", { headers: { Authorization: `Bearer ${admin}` } });
-      return Number(/^a3p_history_policies_pending (\S+)$/m.exec(await r.text())?.[1] ?? 1);
+      const text = await r.text();
+      const metric = (name) => Number(new RegExp(`^${name} (\\S+)$`, "m").exec(text)?.[1] ?? 1);
+      return metric("a3p_history_policies_pending") + metric("a3p_answer_warming_pending");
     };
     const giveUp = Date.now() + 60000;
     while ((await pending()) > 0 && Date.now() < giveUp);
   };
   await settled();
-  await page.goto(`${base}/#/task/${robot}/${task}`);
-  await rendered();
+  {
+    const before = await stamp();  // a hash-only navigation keeps the old stamp
+    await page.goto(`${base}/#/task/${robot}/${task}`);
+    await rendered(before);
+  }
   const table = await call("GET", `${T}/table`, null, reader);
   check((await val('[data-testid="task-view-entries"]')) === table.entries, `task view: ${table.entries} entries as the API says`);
   check(table.entries === 17, `the corridor learned: 17 entries (got ${table.entries})`);
@@ -182,8 +188,11 @@ try {
 
   // Robot against robot
   await settled();
-  await page.goto(`${base}/#/compare/${task}`);
-  await rendered();
+  {
+    const before = await stamp();  // a hash-only navigation keeps the old stamp
+    await page.goto(`${base}/#/compare/${task}`);
+    await rendered(before);
+  }
   const fleet = await call("GET", `/v1/tasks/${task}/fleet?risk=1`, null, reader);
   const shownExpected = await page.$$eval('[data-testid="compare-expected"]', (els) => els.map((e) => Number(e.dataset.value)));
   check(JSON.stringify(shownExpected) === JSON.stringify(fleet.robots.map((r) => r.figures.expected_time)), `comparison: each robot's expected time is the API's (page ${JSON.stringify(shownExpected)})`);
@@ -205,8 +214,11 @@ try {
   }
 
   // Back to the fleet: the drift flag
-  await page.goto(base + "/");
-  await rendered();
+  {
+    const before = await stamp();  // a hash-only navigation keeps the old stamp
+    await page.goto(base + "/");
+    await rendered(before);
+  }
   check((await page.$(`tr[data-robot="${robot}"] [data-testid="drift-flag"]`)) !== null, "the fleet view flags the drift");
 
   // Assets: what a3pd serves for the page, under 500 kB
@@ -216,8 +228,11 @@ try {
 
   // Tablet width: nothing wider than the screen
   await page.setViewportSize({ width: 820, height: 1180 });
-  await page.goto(`${base}/#/task/${robot}/${task}`);
-  await rendered();
+  {
+    const before = await stamp();  // a hash-only navigation keeps the old stamp
+    await page.goto(`${base}/#/task/${robot}/${task}`);
+    await rendered(before);
+  }
   const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
   check(overflow <= 1, `tablet width (820 px): no horizontal overflow (${overflow} px)`);
   await page.screenshot({ path: join(shots, "task-tablet.png") });

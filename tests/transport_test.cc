@@ -237,6 +237,19 @@ bool MetricReaches(int port, const std::string& name, double want, double second
 // The head of a post whose body never comes: it holds a worker until the body deadline.
 const std::string kHangingPost = kPost + "Content-Length: 100\r\n\r\n";
 
+TEST(TransportTest, AClientThatAsksToContinueIsToldBeforeItSendsTheBody) {
+  TempDir dir;
+  Daemon d((dir.path() / "a3p.db").string(), {"--no-request-log"});
+  RawConn c(d.port(), "127.0.0.2");
+  ASSERT_TRUE(c.Send(kPost + "Expect: 100-continue\r\nContent-Length: " +
+                     std::to_string(kOutcome.size()) + "\r\n\r\n"));
+  // curl waits 1 s for it, other clients until their own deadline: it must come at once.
+  const std::string interim = c.ReadAll(milliseconds(1000));
+  EXPECT_EQ(interim.rfind("HTTP/1.1 100 Continue\r\n", 0), 0u) << interim;
+  ASSERT_TRUE(c.Send(kOutcome));
+  EXPECT_EQ(RawConn::Status(c.ReadAll(milliseconds(2000))), 200);
+}
+
 TEST(TransportTest, AFullPoolStillAnswersAndStopsInSeconds) {
   TempDir dir;
   Daemon d((dir.path() / "a3p.db").string(),
@@ -262,8 +275,13 @@ TEST(TransportTest, AFullPoolStillAnswersAndStopsInSeconds) {
     held.push_back(std::make_unique<RawConn>(d.port(), "127.0.0.5"));
     held.back()->Send(kHangingPost);
   }
-  std::string answer = held.back()->ReadAll(milliseconds(2000));
-  EXPECT_EQ(RawConn::Status(answer), 503) << answer;
+  // Two of the six find no worker (which two is the order their heads reached the daemon).
+  int refused = 0;
+  for (std::size_t i = 8; i < held.size(); ++i) {
+    refused += RawConn::Status(held[i]->ReadAll(milliseconds(300))) == 503 ? 1 : 0;
+  }
+  EXPECT_GE(refused, 1) << "past --max-workers: 503 at once";
+  EXPECT_LE(refused, 2) << "only past --max-workers";
   const auto t0 = Clock::now();
   EXPECT_EQ(d.Stop(), 0);
   EXPECT_LT(Seconds(t0), 5.0) << "SIGTERM waited for busy connections";

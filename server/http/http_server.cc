@@ -447,8 +447,13 @@ Status HttpServer::Run() {
                const std::function<bool()>& cancelled) { m.WarmTask(robot, task, cancelled); });
     }
   }
-  if (!impl_->http.listen_after_bind())
-    return UnavailableError("the listener stopped with an error");
+  const bool listened = impl_->http.listen_after_bind();
+  {
+    // However serving ended, the warmer ends with it: the service it reads may go next.
+    std::lock_guard<std::mutex> l(impl_->warmer_mu);
+    impl_->warmer.reset();
+  }
+  if (!listened) return UnavailableError("the listener stopped with an error");
   return OkStatus();
 }
 

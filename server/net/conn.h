@@ -25,7 +25,11 @@ struct Conn {
   Endpoints ends;           // ends.remote_ip: the client's address, for the per-address cap
   std::string in;           // bytes of the next request read before a worker parses it
   std::chrono::steady_clock::time_point head_since{};  // when `in` got its first byte
-  int served = 0;                                      // requests answered on it
+  // While it waits for a request (no byte of it yet): the end of that wait, set once per wait
+  // (at accept, after each answer), so that parking it again (a TLS handshake or record that
+  // comes a byte at a time) never extends it.
+  std::chrono::steady_clock::time_point idle_until{};
+  int served = 0;  // requests answered on it
 };
 
 // Whether `in` holds a request's whole head (up to its empty line), or more than a head may be

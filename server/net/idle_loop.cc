@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 
 namespace a3p::server {
@@ -44,6 +45,10 @@ Status IdleLoop::Start() {
 void IdleLoop::Stop() {
   stop_ = true;
   if (thread_.joinable()) thread_.join();
+  FinishAll();
+}
+
+void IdleLoop::FinishAll() {
   std::vector<std::unique_ptr<Conn>> all;
   {
     std::lock_guard<std::mutex> l(mu_);
@@ -91,8 +96,11 @@ void IdleLoop::Add(std::unique_ptr<Conn> c, bool linger) {
           StartLinger(e, now);
         } else {
           e.silent_at = silent_.insert(silent_.end(), e.id);
-          SetDeadline(
-              e, now + Secs(e.conn->served == 0 ? options_.header_timeout : options_.keep_alive));
+          const Clock::time_point idle_end =
+              e.conn->idle_until != Clock::time_point{}
+                  ? e.conn->idle_until
+                  : now + Secs(e.conn->served == 0 ? options_.header_timeout : options_.keep_alive);
+          SetDeadline(e, idle_end);
           if (!e.conn->in.empty()) Heard(e);  // part of a head came already
         }
         entries_.emplace(e.id, std::move(owned));
@@ -170,7 +178,12 @@ void IdleLoop::Run() {
       }
     }
     const int n = ::epoll_wait(epoll_, events, kBatch, wait_ms);
-    if (n < 0 && errno != EINTR) break;
+    if (n < 0 && errno != EINTR) {
+      // Never expected (a bad descriptor or argument): said, and nothing left held for ever.
+      std::fprintf(stderr, "a3pd: the connection loop failed (%s): its connections are closed\n",
+                   std::strerror(errno));
+      return FinishAll();
+    }
     std::vector<std::unique_ptr<Conn>> serve, finish;
     {
       std::lock_guard<std::mutex> l(mu_);
@@ -251,7 +264,8 @@ void IdleLoop::Drop(Entry& e, Clock::time_point now) {
 void IdleLoop::Expire(Clock::time_point now) {
   while (!deadlines_.empty() && deadlines_.begin()->first <= now) {
     Entry& e = *entries_.at(deadlines_.begin()->second);
-    if (e.linger || e.conn->in.empty()) {
+    // A TLS session cannot take a plain 408 (it would read as a broken record): closed.
+    if (e.linger || e.conn->in.empty() || e.conn->ssl != nullptr) {
       Release(e, to_finish_);
       continue;
     }

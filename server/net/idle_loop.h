@@ -76,6 +76,8 @@ class IdleLoop {
   using Clock = std::chrono::steady_clock;
   struct Entry;
   void Run();
+  // Closes everything held; later connections are finished at once. Idempotent.
+  void FinishAll();
   void Add(std::unique_ptr<Conn> c, bool linger);
   void OnEvent(Entry& e, std::uint32_t events, Clock::time_point now);
   void ReadHead(Entry& e, Clock::time_point now);

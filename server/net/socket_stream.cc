@@ -220,6 +220,8 @@ bool SocketStream::Wait(int events) const {
 }
 
 ssize_t SocketStream::Fill() {
+  // What was written goes out before waiting for the peer, who may wait for it (100 Continue).
+  if (!Flush()) return -1;
   pos_ = len_ = 0;
   for (;;) {
     ssize_t n;

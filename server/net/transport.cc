@@ -214,6 +214,7 @@ std::unique_ptr<Conn> Transport::Admit(int fd) {
   }
   auto c = std::make_unique<Conn>();
   c->fd = fd;
+  c->idle_until = After(options_.header_timeout);  // its first request's first byte
   c->ends = std::move(ends);
   // Counted before the room is made, so that two at once cannot both take the last place.
   if (open_.fetch_add(1, std::memory_order_relaxed) >= options_.max_connections) {
@@ -295,8 +296,11 @@ void Transport::Finish(std::unique_ptr<Conn> c) {
 
 void Transport::Serve(std::unique_ptr<Conn> c) {
   if (WorkerPool::Shedding()) {  // every worker is busy: this one runs on the loop's thread
-    RefuseAndClose(c->fd, http_errors::kUnavailable, "the daemon is at its request limit");
-    c->fd = -1;
+    // (A TLS session is closed without a word: a plain 503 would read as a broken record.)
+    if (c->ssl == nullptr) {
+      RefuseAndClose(c->fd, http_errors::kUnavailable, "the daemon is at its request limit");
+      c->fd = -1;
+    }
     return Finish(std::move(c));
   }
   // How long a worker keeps a connection after an answer, for a next request that follows at
@@ -336,6 +340,7 @@ void Transport::Serve(std::unique_ptr<Conn> c) {
     });
     ++c->served;
     c->head_since = {};
+    c->idle_until = After(options_.keep_alive);  // the wait for the next request starts
     if (conn.refusal != nullptr && !conn.answered && conn.received) {
       const std::string text = RefusalText(
           *conn.refusal, conn.refusal->http == 408 ? "the request did not arrive in time"

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <exception>
 #include <set>
+#include <string>
 
 #include "server/service/definition_codec.h"
 #include "server/service/import_session.h"
@@ -73,7 +75,13 @@ void Service::Lead(Job* self, std::unique_lock<std::mutex>& l) {
   }
   l.unlock();
   std::vector<Job*> committing = group;  // CommitGroup drops the jobs it answers early
-  CommitGroup(committing);
+  try {
+    CommitGroup(committing);
+  } catch (const std::exception& e) {
+    // Whatever failed, the group is answered and the queue goes on: a throw here must not leave
+    // every later write waiting for a leader that never comes. Nothing of it was acknowledged.
+    for (Job* job : group) job->result = InternalError(std::string("write failed: ") + e.what());
+  }
   l.lock();
   for (Job* job : group) {
     queue_.pop_front();  // the group is the queue's front, in order: only a leader pops

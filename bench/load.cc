@@ -47,6 +47,28 @@ long PeakRssKb(pid_t pid) {
   return -1;
 }
 
+namespace {
+
+// One run's figures from its connections' latencies (ms) and error counts, since `t0`.
+Load Summary(Clock::time_point t0, const std::vector<std::vector<float>>& lat,
+             const std::vector<long>& errs) {
+  Load out;
+  out.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  std::vector<float> all;
+  for (auto& l : lat) all.insert(all.end(), l.begin(), l.end());
+  for (long e : errs) out.errors += e;
+  out.requests = static_cast<long>(all.size());
+  if (!all.empty()) {
+    std::sort(all.begin(), all.end());
+    out.p50_ms = all[all.size() / 2];
+    out.p99_ms = all[std::min(all.size() - 1, all.size() * 99 / 100)];
+  }
+  out.rate_lo = out.rate_hi = out.rate();
+  return out;
+}
+
+}  // namespace
+
 Load Run(int port, int conns, double seconds,
          const std::function<httplib::Result(httplib::Client&, long)>& request,
          const std::string& token) {
@@ -80,18 +102,7 @@ Load Run(int port, int conns, double seconds,
   std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
   stop = true;
   for (auto& t : ts) t.join();
-  Load out;
-  out.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  std::vector<float> all;
-  for (auto& l : lat) all.insert(all.end(), l.begin(), l.end());
-  for (long e : errs) out.errors += e;
-  out.requests = static_cast<long>(all.size());
-  if (!all.empty()) {
-    std::sort(all.begin(), all.end());
-    out.p50_ms = all[all.size() / 2];
-    out.p99_ms = all[std::min(all.size() - 1, all.size() * 99 / 100)];
-  }
-  return out;
+  return Summary(t0, lat, errs);
 }
 
 Load Merge(const std::vector<Load>& rounds) {
@@ -142,19 +153,7 @@ Load RunOpen(int port, int conns, double rate, double seconds,
     });
   }
   for (auto& t : ts) t.join();
-  Load out;
-  out.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  std::vector<float> all;
-  for (auto& l : lat) all.insert(all.end(), l.begin(), l.end());
-  for (long e : errs) out.errors += e;
-  out.requests = static_cast<long>(all.size());
-  if (!all.empty()) {
-    std::sort(all.begin(), all.end());
-    out.p50_ms = all[all.size() / 2];
-    out.p99_ms = all[std::min(all.size() - 1, all.size() * 99 / 100)];
-  }
-  out.rate_lo = out.rate_hi = out.rate();
-  return out;
+  return Summary(t0, lat, errs);
 }
 
 IdleConnections::IdleConnections(int port, int count, int per_address) {

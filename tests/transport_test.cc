@@ -59,6 +59,22 @@ double P99(std::vector<double> v) {
   return v[std::min(v.size() - 1, v.size() * 99 / 100)];
 }
 
+// 100 healthz and 100 posts from 127.0.0.2, each on a connection of its own: their seconds.
+std::pair<std::vector<double>, std::vector<double>> HealthAndPostSeconds(int port) {
+  std::vector<double> health, post;
+  for (int i = 0; i < 100; ++i) {
+    const auto h = Timed(port, "127.0.0.2", "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
+    EXPECT_EQ(h.first, 200);
+    health.push_back(h.second);
+    const auto p =
+        Timed(port, "127.0.0.2",
+              kPost + "Content-Length: " + std::to_string(kOutcome.size()) + "\r\n\r\n" + kOutcome);
+    EXPECT_EQ(p.first, 200);
+    post.push_back(p.second);
+  }
+  return {health, post};
+}
+
 TEST(TransportTest, SlowHeadersFromOneAddressStarveNoOther) {
   TempDir dir;
   Daemon d((dir.path() / "a3p.db").string(), {"--header-timeout", "3", "--no-request-log"});
@@ -76,17 +92,7 @@ TEST(TransportTest, SlowHeadersFromOneAddressStarveNoOther) {
       std::this_thread::sleep_for(milliseconds(100));
     }
   });
-  std::vector<double> health, post;
-  for (int i = 0; i < 100; ++i) {
-    const auto h = Timed(d.port(), "127.0.0.2", "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
-    EXPECT_EQ(h.first, 200);
-    health.push_back(h.second);
-    const auto p =
-        Timed(d.port(), "127.0.0.2",
-              kPost + "Content-Length: " + std::to_string(kOutcome.size()) + "\r\n\r\n" + kOutcome);
-    EXPECT_EQ(p.first, 200);
-    post.push_back(p.second);
-  }
+  const auto [health, post] = HealthAndPostSeconds(d.port());
   // 100 ms: far above a request's own cost on loopback (about 1 ms), far below a 3 s stall; under
   // the sanitizers (scripts/check-sanitized.sh sets A3P_SANITIZED), where every request costs
   // several times more, the run checks the behaviour with a bound of 1 s.
@@ -351,17 +357,7 @@ TEST(TransportTest, TenThousandIdleConnectionsLeaveOthersAnsweredAtOnce) {
   ASSERT_TRUE(MetricReaches(d.port(), "a3p_connections_idle", kAddresses * kEach, 60))
       << "the connections were never all taken";
   const long rss1 = RssKb(d.pid());
-  std::vector<double> health, post;
-  for (int i = 0; i < 100; ++i) {
-    const auto h = Timed(d.port(), "127.0.0.2", "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
-    EXPECT_EQ(h.first, 200);
-    health.push_back(h.second);
-    const auto p =
-        Timed(d.port(), "127.0.0.2",
-              kPost + "Content-Length: " + std::to_string(kOutcome.size()) + "\r\n\r\n" + kOutcome);
-    EXPECT_EQ(p.first, 200);
-    post.push_back(p.second);
-  }
+  const auto [health, post] = HealthAndPostSeconds(d.port());
   std::printf("%d idle connections: healthz p99 %.1f ms, post p99 %.1f ms, %.2f KiB each\n",
               kAddresses * kEach, P99(health) * 1e3, P99(post) * 1e3,
               static_cast<double>(rss1 - rss0) / (kAddresses * kEach));

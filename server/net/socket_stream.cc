@@ -164,28 +164,6 @@ void SocketStream::get_local_ip_and_port(std::string& ip, int& port) const {
   port = ends_->local_port;
 }
 
-bool SocketStream::WaitForRequest(double seconds) {
-  if (Buffered()) return true;
-  const SteadyClock::time_point end = After(seconds);
-  while (!stopping_()) {
-    pollfd p{fd_, POLLIN, 0};
-    const int r = ::poll(&p, 1, std::min(100, MsUntil(end)));
-    if (r > 0) return (p.revents & POLLIN) != 0;
-    if (r < 0 && errno != EINTR) return false;
-    if (SteadyClock::now() >= end) return false;
-  }
-  return false;
-}
-
-bool SocketStream::Handshake() {
-  for (;;) {
-    const int r = SSL_accept(ssl_);
-    if (r == 1) return true;
-    const int want = SslWant(r);
-    if (want == 0 || !Wait(want)) return false;
-  }
-}
-
 bool SocketStream::Pending() const { return ssl_ != nullptr && SSL_pending(ssl_) > 0; }
 
 int SocketStream::SslWant(int r) const {

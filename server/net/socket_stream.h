@@ -78,11 +78,6 @@ class SocketStream : public httplib::Stream {
   void Preload(std::string bytes);
   // Whether bytes are here to read without waiting.
   bool Buffered() const;
-  // Waits for the first byte of the next request, at most `seconds`, in short slices so that a
-  // stopping daemon is noticed. False when none comes or the peer closed.
-  bool WaitForRequest(double seconds);
-  // The TLS handshake, under the request's deadline. REQUIRES: ssl set.
-  bool Handshake();
   // Writes what write() kept back; false when the peer cannot take it. An answer's small writes
   // (its head, then its body) are kept until its end, or 16 KiB, or the answer turns out to be a
   // stream (ConnState::streaming), so that a small answer is one send, not two.

@@ -113,10 +113,9 @@ TEST_F(SocketStreamTest, AWriteToAPeerThatNeverReadsEndsAtTheIoTimeout) {
   EXPECT_LT(written, ssize_t{64} << 20) << "the peer never read, yet everything was written";
 }
 
-TEST_F(SocketStreamTest, APeerThatClosesEndsTheWaitForTheNextRequest) {
+TEST_F(SocketStreamTest, APeerThatClosesEndsTheStream) {
   SocketStream s = Stream();
   Peer("G");
-  EXPECT_TRUE(s.WaitForRequest(5.0));
   EXPECT_EQ(ReadAll(s, 1), "G");
   ::close(fds_[1]);
   fds_[1] = -1;
@@ -124,17 +123,11 @@ TEST_F(SocketStreamTest, APeerThatClosesEndsTheWaitForTheNextRequest) {
   EXPECT_EQ(s.read(buf, sizeof buf), 0) << "end of stream";
 }
 
-TEST_F(SocketStreamTest, NoRequestInTimeEndsTheWait) {
-  SocketStream s = Stream();
-  EXPECT_FALSE(s.WaitForRequest(0.05));
-}
-
 TEST_F(SocketStreamTest, AStoppingDaemonEndsReadsAtOnce) {
   SocketStream s = Stream();
   stopping_ = true;
   char buf[8];
   EXPECT_EQ(s.read(buf, sizeof buf), -1);
-  EXPECT_FALSE(s.WaitForRequest(30.0));
   EXPECT_EQ(state_.refusal, nullptr);
 }
 

@@ -281,13 +281,15 @@ TEST(TransportTest, AFullPoolStillAnswersAndStopsInSeconds) {
     held.push_back(std::make_unique<RawConn>(d.port(), "127.0.0.5"));
     held.back()->Send(kHangingPost);
   }
-  // Two of the six find no worker (which two is the order their heads reached the daemon).
+  // Two of the six find no worker (which two is the order their heads reached the daemon); a
+  // third may, when the worker that answered the health check has sent its answer but not yet
+  // gone back to the pool (a window a slow, sanitized build makes wide).
   int refused = 0;
   for (std::size_t i = 8; i < held.size(); ++i) {
     refused += RawConn::Status(held[i]->ReadAll(milliseconds(300))) == 503 ? 1 : 0;
   }
   EXPECT_GE(refused, 1) << "past --max-workers: 503 at once";
-  EXPECT_LE(refused, 2) << "only past --max-workers";
+  EXPECT_LE(refused, 3) << "only past --max-workers";
   const auto t0 = Clock::now();
   EXPECT_EQ(d.Stop(), 0);
   EXPECT_LT(Seconds(t0), 5.0) << "SIGTERM waited for busy connections";

@@ -23,11 +23,14 @@ double TotalWeight(std::span<const Component> mix) {
   return w;
 }
 
-double Phi(double z) { return boost::math::cdf(kStdNormal, std::clamp(z, -40.0, 40.0)); }
-double PhiBar(double z) {
-  return boost::math::cdf(boost::math::complement(kStdNormal, std::clamp(z, -40.0, 40.0)));
+// Phi(z) = erfc(-z / sqrt 2) / 2, the formula Boost's normal CDF uses; the C library's erfc is
+// as accurate (within an ulp or two) and twice as fast, and the CDF is most of a policy query.
+double Phi(double z) { return 0.5 * std::erfc(-std::clamp(z, -40.0, 40.0) * M_SQRT1_2); }
+double PhiBar(double z) { return 0.5 * std::erfc(std::clamp(z, -40.0, 40.0) * M_SQRT1_2); }
+double phi(double z) {
+  constexpr double kInvSqrt2Pi = 0.398942280401432677939946059934;
+  return std::fabs(z) > 40.0 ? 0.0 : kInvSqrt2Pi * std::exp(-0.5 * z * z);
 }
-double phi(double z) { return std::fabs(z) > 40.0 ? 0.0 : boost::math::pdf(kStdNormal, z); }
 
 }  // namespace
 
@@ -52,6 +55,37 @@ double MixtureCdf(std::span<const Component> mix, double t) {
   return s / TotalWeight(mix);
 }
 
+namespace {
+
+// Where the p-quantile should be if the components did not overlap: in the component where the
+// weight below it, in order of the means, reaches p, at that component's own quantile. Newton's
+// method starts there: from the mixture's moments it would start in the gap between a main mode
+// and a distant failure mode, where the density is 1e-100. O(n^2), so for small mixtures only;
+// past kGuessComponents the Gaussian with the mixture's mean and variance.
+constexpr std::size_t kGuessComponents = 32;
+
+double FirstGuess(std::span<const Component> mix, double p, double zp) {
+  if (mix.size() > kGuessComponents) {
+    return MixtureMean(mix) + zp * std::sqrt(MixtureVariance(mix));
+  }
+  const double want = p * TotalWeight(mix);
+  for (std::size_t k = 0; k < mix.size(); ++k) {
+    const Component& c = mix[k];
+    if (!(c.weight > 0.0)) continue;
+    double below = 0.0;  // the weight before k, ties of means in index order
+    for (std::size_t i = 0; i < mix.size(); ++i) {
+      if (mix[i].mean < c.mean || (mix[i].mean == c.mean && i < k)) below += mix[i].weight;
+    }
+    const double local = (want - below) / c.weight;
+    if (local > 0.0 && local < 1.0) {
+      return c.mean + boost::math::quantile(kStdNormal, local) * Sd(c);
+    }
+  }
+  return MixtureMean(mix) + zp * std::sqrt(MixtureVariance(mix));
+}
+
+}  // namespace
+
 double MixtureQuantile(std::span<const Component> mix, double p) {
   const double zp = boost::math::quantile(kStdNormal, p);
   double lo = std::numeric_limits<double>::infinity();
@@ -66,14 +100,60 @@ double MixtureQuantile(std::span<const Component> mix, double p) {
   // left end of a flat stretch of F at p (an atom's jump reaching p exactly) instead of anywhere
   // on it, and moves a continuous quantile by 1e-12 / density.
   const double target = p - 1e-12;
-  auto f = [&](double t) { return MixtureCdf(mix, t) - target; };
-  const double flo = f(lo);
-  const double fhi = f(hi);
+  // Solved on the tail's side of the median: the mass beyond t (1 - F above the median, F below)
+  // against its goal, so a quantile at 1 - 1e-4 is found from a mass of 1e-4 held to full
+  // precision, not from the difference of two numbers near 1.
+  const bool upper = p >= 0.5;
+  const double goal = upper ? 1.0 - target : target;
+  const double total = TotalWeight(mix);
+  // The tail mass beyond t and the density at t, in one pass over the components.
+  const auto tail = [&](double t) {
+    double mass = 0.0;
+    double density = 0.0;
+    for (const Component& c : mix) {
+      const double sd = Sd(c);
+      const double z = (t - c.mean) / sd;
+      mass += c.weight * (upper ? PhiBar(z) : Phi(z));
+      density += c.weight * phi(z) / sd;
+    }
+    return std::pair{mass / total, density / total};
+  };
+  // Negative below the root, positive above, as F(t) - target is.
+  const auto below = [&](double mass) { return upper ? goal - mass : mass - goal; };
+  // Newton's method on log(mass) - log(goal), from FirstGuess: near-linear in t for Gaussian
+  // tails (log-concave), so it converges in 2-3 steps where Newton on F itself overshoots by
+  // orders of magnitude in a flat tail. Every evaluation narrows the bracket (F(lo) <= p <= F(hi):
+  // F is a convex combination of the components' CDFs); a step that leaves it (F flat between
+  // modes, a near-atom's jump) halves it instead; after 8 steps TOMS 748 takes what is left, as
+  // it took the whole bracket before. Both stop at 48 bits, so the figures are the same.
+  constexpr double kTolerance = 0x1p-47;  // eps_tolerance(48): |a - b| <= 2^(1-48) min(|a|, |b|)
+  double flo = std::numeric_limits<double>::quiet_NaN();
+  double fhi = flo;
+  double t = FirstGuess(mix, p, zp);
+  if (!(t > lo && t < hi)) t = 0.5 * (lo + hi);
+  for (int i = 0; i < 8; ++i) {
+    const auto [mass, density] = tail(t);
+    const double ft = below(mass);
+    if (ft == 0.0) return t;
+    (ft < 0.0 ? lo : hi) = t;
+    (ft < 0.0 ? flo : fhi) = ft;
+    if (!(mass > 0.0 && density > 0.0)) {
+      t = 0.5 * (lo + hi);
+      continue;
+    }
+    const double step = (std::log(mass) - std::log(goal)) * mass / density;
+    const double next = upper ? t + step : t - step;
+    if (std::fabs(next - t) <= kTolerance * std::min(std::fabs(next), std::fabs(t))) return next;
+    t = next > lo && next < hi ? next : 0.5 * (lo + hi);
+  }
+  if (std::isnan(flo)) flo = below(tail(lo).first);
+  if (std::isnan(fhi)) fhi = below(tail(hi).first);
   if (flo >= 0.0) return lo;
   if (fhi <= 0.0) return hi;
   std::uintmax_t iterations = 100;
   const auto [a, b] = boost::math::tools::toms748_solve(
-      f, lo, hi, flo, fhi, boost::math::tools::eps_tolerance<double>(48), iterations);
+      [&](double x) { return below(tail(x).first); }, lo, hi, flo, fhi,
+      boost::math::tools::eps_tolerance<double>(48), iterations);
   return 0.5 * (a + b);
 }
 

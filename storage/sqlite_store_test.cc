@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <map>
 
 #include "storage/faulty_store.h"
 #include "storage/migrations.h"
@@ -92,6 +93,41 @@ TEST_F(SqliteStoreTest, CommittedRowsAreScannedInLogOrder) {
   ASSERT_EQ(seen.size(), 100u);
   for (int i = 0; i < 100; ++i) EXPECT_EQ(seen[static_cast<std::size_t>(i)], 1.0 + i);
   EXPECT_EQ(*store->CountOutcomes(t.id), 100);
+}
+
+// Rows appended several to a statement get the ids a scan reads back, in their order.
+TEST_F(SqliteStoreTest, RowsAppendedTogetherGetTheirOwnIdsInOrder) {
+  auto store = std::move(*OpenSqliteStore(path_));
+  const TaskRecord t = *store->EnsureTask("r1", "corridor", "robust", 5);
+  const TaskRecord u = *store->EnsureTask("r2", "corridor", "robust", 5);
+  ASSERT_TRUE(store->Begin().ok());
+  LogRow first = Row(u.id, 0.5);
+  ASSERT_TRUE(store->InsertOutcome(&first).ok());
+  std::vector<LogRow> rows;
+  for (int i = 0; i < 70; ++i) {  // two statements' worth and a rest, of two tasks
+    rows.push_back(
+        Row(i % 5 ? t.id : u.id, 1.0 + i,
+            i % 3 ? std::optional<std::string>("id-" + std::to_string(i)) : std::nullopt));
+  }
+  std::vector<LogRow*> ptrs;
+  for (LogRow& r : rows) ptrs.push_back(&r);
+  ASSERT_TRUE(store->InsertOutcomes(ptrs).ok());
+  ASSERT_TRUE(store->Commit().ok());
+  std::map<std::int64_t, double> by_id;  // what the log holds
+  for (const TaskRecord& task : {t, u}) {
+    ASSERT_TRUE(store
+                    ->ScanOutcomes(task.id, 0,
+                                   [&](const LogRow& r) {
+                                     by_id[r.id] = r.duration;
+                                     return true;
+                                   })
+                    .ok());
+  }
+  ASSERT_EQ(by_id.size(), 71u);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i].id, first.id + 1 + static_cast<std::int64_t>(i));
+    EXPECT_EQ(by_id[rows[i].id], rows[i].duration) << i;
+  }
 }
 
 TEST_F(SqliteStoreTest, RolledBackRowsAreNotStored) {

@@ -83,6 +83,15 @@ class Store {
 
   // Within a transaction: appends one row, sets row->id.
   virtual Status InsertOutcome(LogRow* row) = 0;
+  // Within a transaction: appends the rows in their order (ids ascending), sets each id; on an
+  // error, which rows were appended is unknown and the caller rolls back. One statement per
+  // several rows where the engine gains by it; by default, one InsertOutcome each.
+  virtual Status InsertOutcomes(std::span<LogRow* const> rows) {
+    for (LogRow* row : rows) {
+      if (Status s = InsertOutcome(row); !s.ok()) return s;
+    }
+    return OkStatus();
+  }
   // Log rows of a task with id > after, in log order, until fn returns false.
   virtual Status ScanOutcomes(std::int64_t task_id, std::int64_t after,
                               const std::function<bool(const LogRow&)>& fn) = 0;

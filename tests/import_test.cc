@@ -2,6 +2,7 @@
 // rows listed by line).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <set>
 #include <string>
 #include <tuple>
@@ -35,6 +36,76 @@ TEST(ImportTest, CsvImportLearnsTheRowsAndDedupesReportIds) {
   const Response again = api.Post("/v1/import", csv, "text/csv");
   EXPECT_EQ(again.json["accepted"], 0);
   EXPECT_EQ(again.json["duplicates"], 3000);
+}
+
+// A large import is appended several rows to a statement and applied on a second thread: its
+// tables equal those of the same rows imported in small pieces (applied inline), and a limit
+// crossed near its end refuses the whole of it, as in a small one.
+TEST(ImportTest, ALargeImportLearnsWhatSmallOnesDoAndIsRefusedWhole) {
+  std::string header = "robot,task,state,approach,duration,report_id,episode,seq\n";
+  std::vector<std::string> rows;
+  a3p::Rng rng(11);
+  for (int e = 0; e < 4000; ++e) {  // 12,000 rows: two tasks' episodes, interleaved by task
+    const std::string robot = e % 2 ? "r1" : "r2";
+    for (int k = 0; k < 3; ++k) {
+      const double d = (k == 0   ? 20.0
+                        : k == 1 ? 60.0
+                                 : 30.0) +
+                       rng.Uniform() * 4.0 + (rng.Uniform() < 0.03 ? 90.0 : 0.0);
+      const std::string id = "ep" + std::to_string(e) + "-" + std::to_string(k);
+      rows.push_back(robot + ",corridor," +
+                     (k == 0   ? "START"
+                      : k == 1 ? "NAV"
+                               : "TASK") +
+                     "," + (k == 1 ? "auto" : "tuck") + "," + std::to_string(d) + "," + id + ",ep" +
+                     std::to_string(e) + "," + std::to_string(k) + "\n");
+    }
+  }
+  TempDir dir;
+  Daemon whole((dir.path() / "whole.db").string(), {"--no-request-log"});
+  Daemon pieces((dir.path() / "pieces.db").string(), {"--no-request-log"});
+  Api a(whole.port()), b(pieces.port());
+  std::string all = header;
+  for (const std::string& r : rows) all += r;
+  for (int again = 0; again < 2; ++again) {  // a queue resent whole: duplicates, counted once
+    for (int i = 0; i < 300; ++i) {
+      all += "r1,plain,S,a," + std::to_string(5 + i % 7) + ",p-" + std::to_string(i) + ",,\n";
+    }
+  }
+  const Response big = a.Post("/v1/import", all, "text/csv");
+  ASSERT_EQ(big.status, 200) << big.body;
+  EXPECT_EQ(big.json["accepted"], 12300);
+  EXPECT_EQ(big.json["duplicates"], 300);
+  EXPECT_EQ(a.Get("/v1/robots/r1/tasks/plain/table").json["outcomes"], 300);
+  for (std::size_t from = 0; from < rows.size(); from += 999) {  // 999 rows: whole episodes
+    std::string piece = header;
+    for (std::size_t i = from; i < std::min(rows.size(), from + 999); ++i) piece += rows[i];
+    ASSERT_EQ(b.Post("/v1/import", piece, "text/csv").status, 200);
+  }
+  for (const char* robot : {"r1", "r2"}) {
+    const std::string path = std::string("/v1/robots/") + robot + "/tasks/corridor/table";
+    const json x = a.Get(path).json, y = b.Get(path).json;
+    EXPECT_EQ(x["outcomes"], 6000);
+    ASSERT_TRUE(x["states"].is_array() && x["states"].size() == 3) << x.dump();
+    EXPECT_EQ(x["states"], y["states"]) << robot;
+  }
+  // The same log after a restart (snapshot and tail) gives the same table.
+  const json before = a.Get("/v1/robots/r1/tasks/corridor/table").json;
+  ASSERT_EQ(whole.Stop(), 0);
+  Daemon again((dir.path() / "whole.db").string(), {"--no-request-log"});
+  EXPECT_EQ(Api(again.port()).Get("/v1/robots/r1/tasks/corridor/table").json["states"],
+            before["states"]);
+
+  Daemon limited((dir.path() / "limited.db").string(),
+                 {"--max-states-per-task", "3", "--no-request-log"});
+  Api c(limited.port());
+  std::string late = all;
+  late += "r1,corridor,EXTRA,auto,5,late-1,,\n";  // a fourth state, after 12,000 good rows
+  const Response refused = c.Post("/v1/import", late, "text/csv");
+  EXPECT_EQ(refused.status, 409) << refused.body;
+  EXPECT_NE(refused.body.find("states"), std::string::npos) << refused.body;
+  EXPECT_EQ(c.Get("/v1/robots/r1/tasks/corridor/table").status, 404);
+  EXPECT_EQ(c.Post("/v1/import", all, "text/csv").json["accepted"], 12300);
 }
 
 // Excel writes "CSV UTF-8" with a byte order mark; Windows loggers end lines with CRLF.

@@ -39,16 +39,18 @@ StatusOr<ImportSession::Task*> ImportSession::TaskOf(const std::string& robot,
   return last_;
 }
 
-// Whether the row's report id is known: in the live task, applied to the staged memory already,
-// or the row held back.
-bool ImportSession::Seen(const Task& task, const storage::LogRow& row) const {
+ImportSession::~ImportSession() { (void)StopApplier(); }
+
+// Whether the row's report id is known: in the live task, or earlier in this import. A new one
+// goes into the staged memory's set at once (on this thread: Apply, on the applier's, touches
+// no report id), so the rows held back or not yet applied count too.
+bool ImportSession::Seen(Task& task, const storage::LogRow& row) {
   if (!row.report_id) return false;
   if (task.live) {
     std::lock_guard<std::mutex> tl(task.live->mu);
     if (task.live->ids.Contains(row.report_hash)) return true;
   }
-  return task.staged->ids.Contains(row.report_hash) ||
-         (task.held && task.held->report_id && task.held->report_hash == row.report_hash);
+  return !Ledger::NoteReportId(*task.staged, row);
 }
 
 Status ImportSession::Append(ImportRow in) {
@@ -78,8 +80,79 @@ Status ImportSession::Append(ImportRow in) {
 }
 
 Status ImportSession::Insert(Task& task, storage::LogRow& row) {
-  RETURN_IF_ERROR(ledger_->store().InsertOutcome(&row));
-  ledger_->ApplyRow(*task.staged, row, &events_);
+  ++result_.accepted;
+  pending_.emplace_back(&task, std::move(row));
+  return pending_.size() >= kPendingRows ? Flush() : OkStatus();
+}
+
+// The pending rows appended (several to a statement), then applied in their order: here, or by
+// the applier while the next rows are appended.
+Status ImportSession::Flush() {
+  std::vector<storage::LogRow*> rows;
+  rows.reserve(pending_.size());
+  for (auto& [task, row] : pending_) rows.push_back(&row);
+  RETURN_IF_ERROR(ledger_->store().InsertOutcomes(rows));
+  if (!applier_.joinable()) {
+    for (auto& [task, row] : pending_) RETURN_IF_ERROR(Apply(*task, row));
+    pending_.clear();
+    return OkStatus();
+  }
+  std::unique_lock<std::mutex> l(apply_mu_);
+  apply_cv_.wait(l, [&] { return chunks_.size() < kChunksInFlight || !apply_status_.ok(); });
+  if (!apply_status_.ok()) return apply_status_;
+  chunks_.push_back(std::move(pending_));
+  l.unlock();
+  apply_cv_.notify_all();
+  pending_ = {};
+  pending_.reserve(kPendingRows);
+  return OkStatus();
+}
+
+void ImportSession::StartApplier() {
+  applier_ = std::thread([this] {
+    for (;;) {
+      std::vector<std::pair<Task*, storage::LogRow>> chunk;
+      {
+        std::unique_lock<std::mutex> l(apply_mu_);
+        apply_cv_.wait(l, [&] { return !chunks_.empty() || closing_; });
+        if (chunks_.empty()) return;
+        chunk = std::move(chunks_.front());
+        chunks_.pop_front();
+      }
+      apply_cv_.notify_all();  // room for the next chunk
+      Status st = OkStatus();
+      try {
+        for (auto& [task, row] : chunk) {
+          st = Apply(*task, row);
+          if (!st.ok()) break;
+        }
+      } catch (const std::exception& e) {
+        st = InternalError(std::string("applying an import: ") + e.what());
+      }
+      if (!st.ok()) {
+        std::lock_guard<std::mutex> l(apply_mu_);
+        apply_status_ = st;
+        chunks_.clear();
+        apply_cv_.notify_all();
+        return;
+      }
+    }
+  });
+}
+
+Status ImportSession::StopApplier() {
+  if (!applier_.joinable()) return OkStatus();
+  {
+    std::lock_guard<std::mutex> l(apply_mu_);
+    closing_ = true;
+  }
+  apply_cv_.notify_all();
+  applier_.join();
+  return apply_status_;
+}
+
+Status ImportSession::Apply(Task& task, const storage::LogRow& row) {
+  ledger_->ApplyStep(*task.staged, row, &events_);
   const ServiceOptions& o = ledger_->options();
   if (task.staged->table->states().size() > o.max_states_per_task) {
     return FailedPreconditionError("task " + task.staged->robot + "/" + task.staged->task +
@@ -95,7 +168,6 @@ Status ImportSession::Insert(Task& task, storage::LogRow& row) {
                                      std::to_string(o.max_approaches_per_state) + " approaches");
     }
   }
-  ++result_.accepted;
   return OkStatus();
 }
 
@@ -103,8 +175,14 @@ StatusOr<ImportResult> ImportSession::Finish() {
   Ledger& l = *ledger_;
   RETURN_IF_ERROR(spool_.Rewind());
   std::lock_guard<std::mutex> lock(l.mu());
+  // The applier stops before the store lock is let go, whatever the way out.
+  struct Joiner {
+    ImportSession* s;
+    ~Joiner() { (void)s->StopApplier(); }
+  } joiner{this};
   const auto t0 = std::chrono::steady_clock::now();
   RETURN_IF_ERROR(l.store().Begin());
+  if (spool_.rows() >= kPipelineRows) StartApplier();
   Status st = OkStatus();
   for (ImportRow row; st.ok();) {
     StatusOr<bool> more = spool_.Next(&row);
@@ -121,6 +199,8 @@ StatusOr<ImportResult> ImportSession::Finish() {
     st = Insert(task, *task.held);
     task.held.reset();
   }
+  if (st.ok()) st = Flush();
+  if (Status applied = StopApplier(); st.ok()) st = applied;
   if (st.ok()) st = l.store().Commit();
   if (!st.ok()) {
     l.store().Rollback();

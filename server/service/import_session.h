@@ -2,8 +2,9 @@
 // While the body streams in, Add() only stages the validated rows (server/service/import_spool.h):
 // nothing any other writer needs is held, however slowly the client sends. Finish() then takes the
 // store lock once: it appends the staged rows in one transaction, applying them to a copy of each
-// task's memory as they go (server/service/task_state.h: TaskMemory::Clone), so nothing is read
-// back from the log; commits; and swaps the copies in. Other writes wait for that one commit only.
+// task's memory as they go (server/service/task_state.h: TaskMemory::Clone; a large import's on a
+// second thread, a few hundred rows behind), so nothing is read back from the log; commits; and
+// swaps the copies in. Other writes wait for that one commit only.
 // The rows of an episode must be contiguous and in order: an episode ends where the next row of its
 // task names another episode, or at the end of the import (its last row is held back one row to
 // mark it so).
@@ -11,11 +12,14 @@
 // Thread safety: one thread drives a session.
 #pragma once
 
+#include <condition_variable>
+#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -35,7 +39,7 @@ class ImportSession {
   ImportSession(Ledger* ledger, std::string source);
   ImportSession(const ImportSession&) = delete;
   ImportSession& operator=(const ImportSession&) = delete;
-  ~ImportSession() = default;  // an unfinished session leaves nothing behind
+  ~ImportSession();  // an unfinished session leaves nothing behind
   // Checks one parsed row against the rows before it (server/service/import_checks.h) and stages
   // it; a refusal says why it is left out (the caller lists it).
   StatusOr<std::optional<ImportChecks::Refusal>> Add(ImportRow row);
@@ -57,15 +61,36 @@ class ImportSession {
   // The steps of Finish, under the store lock and inside its transaction.
   Status Append(ImportRow in);
   StatusOr<Task*> TaskOf(const std::string& robot, const std::string& task);
-  bool Seen(const Task& task, const storage::LogRow& row) const;
+  bool Seen(Task& task, const storage::LogRow& row);
+  // Queues the row; every kPendingRows rows, Flush appends them and applies them to the staged
+  // memories (Apply: the limits on states and approaches are checked there).
   Status Insert(Task& task, storage::LogRow& row);
+  Status Flush();
+  Status Apply(Task& task, const storage::LogRow& row);
+  // The applier: a thread that applies the flushed chunks in order while this one appends the
+  // next (the store's inserts and the learner each take about half of an import's time). It
+  // touches only the staged memories (their report ids excepted: Seen keeps those) and the
+  // events; the store lock, held by Finish throughout, covers what it shares with the Ledger.
+  void StartApplier();
+  Status StopApplier();  // joins it; what it failed with, if it did
   void SwapIn();
 
   Ledger* ledger_;
   ImportChecks checks_;
   ImportSpool spool_;
-  std::vector<storage::EventRecord> events_;  // caused by the staged rows
-  std::map<std::pair<std::string, std::string>, Task> tasks_;
+  std::vector<storage::EventRecord> events_;                   // caused by the staged rows
+  std::map<std::pair<std::string, std::string>, Task> tasks_;  // nodes: Task* stay valid
+  static constexpr std::size_t kPendingRows = 256;
+  std::vector<std::pair<Task*, storage::LogRow>> pending_;
+  // Imports smaller than this apply inline: a thread is not worth it for a few thousand rows.
+  static constexpr std::int64_t kPipelineRows = 4096;
+  static constexpr std::size_t kChunksInFlight = 16;  // bounds the rows held twice in memory
+  std::mutex apply_mu_;
+  std::condition_variable apply_cv_;
+  std::deque<std::vector<std::pair<Task*, storage::LogRow>>> chunks_;  // to apply, in order
+  bool closing_ = false;
+  Status apply_status_;
+  std::thread applier_;
   ImportResult result_;
   Task* last_ = nullptr;  // the task of the previous row
   std::int64_t now_ms_ = 0;

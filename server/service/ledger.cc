@@ -73,12 +73,14 @@ std::vector<std::shared_ptr<TaskState>> Ledger::All(const std::optional<std::str
 // ---------------------------------------------------------------------------------------------
 // Applying the log
 
-void Ledger::ApplyRow(TaskState& t, const LogRow& row, std::vector<EventRecord>* events) {
+bool Ledger::NoteReportId(TaskState& t, const LogRow& row) {
+  if (!row.report_id || !t.ids.Insert(row.report_hash)) return false;
+  t.new_ids.push_back(row.report_hash);
+  return true;
+}
+
+void Ledger::ApplyStep(TaskState& t, const LogRow& row, std::vector<EventRecord>* events) {
   std::vector<core::Event> evs;
-  if (row.report_id) {
-    t.ids.Insert(row.report_hash);
-    t.new_ids.push_back(row.report_hash);
-  }
   if (row.episode) {
     auto it = t.episodes.find(*row.episode);
     if (it == t.episodes.end()) {

@@ -92,9 +92,18 @@ class Ledger {
   // --- Applying the log ---
 
   // Applies one logged row to a task's memory; the table events it caused are appended to
-  // `events` (null: not kept). REQUIRES: t.mu held.
+  // `events` (null: not kept). REQUIRES: t.mu held. It is NoteReportId then ApplyStep, which an
+  // import runs on two threads (server/service/import_session.h).
   void ApplyRow(TaskState& t, const storage::LogRow& row,
-                std::vector<storage::EventRecord>* events);
+                std::vector<storage::EventRecord>* events) {
+    NoteReportId(t, row);
+    ApplyStep(t, row, events);
+  }
+  // The row's report id, if any, into the task's set (and its new ids); false if it was there.
+  static bool NoteReportId(TaskState& t, const storage::LogRow& row);
+  // The rest of ApplyRow: the table, episodes, history, version, events. Touches no report id.
+  void ApplyStep(TaskState& t, const storage::LogRow& row,
+                 std::vector<storage::EventRecord>* events);
   // Tells the change feed of a task's new outcomes and of its table events in events[from..].
   // REQUIRES: t.mu held.
   void PublishOutcomes(const TaskState& t, const std::vector<storage::EventRecord>& events,

@@ -157,11 +157,11 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
   std::vector<std::vector<char>> keep(jobs.size());
   Status status = store.Begin();
   std::map<std::int64_t, IdSet> seen;  // report ids within this group, per task
-  std::size_t total = 0;
-  for (std::size_t j = 0; j < jobs.size() && status.ok(); ++j) {
+  std::vector<LogRow*> append;         // the rows kept, in log order
+  for (std::size_t j = 0; j < jobs.size(); ++j) {
     Job& job = *jobs[j];
     keep[j].assign(job.rows.size(), 1);
-    for (std::size_t i = 0; i < job.rows.size() && status.ok(); ++i) {
+    for (std::size_t i = 0; i < job.rows.size(); ++i) {
       LogRow& row = job.rows[i];
       if (row.report_id) {
         bool known;
@@ -175,11 +175,12 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
           continue;
         }
       }
-      status = store.InsertOutcome(&row);
+      append.push_back(&row);
       ++results[j].accepted;
-      ++total;
     }
   }
+  const std::size_t total = append.size();
+  if (status.ok()) status = store.InsertOutcomes(append);
   if (status.ok()) status = store.Commit();
   if (!status.ok()) {
     store.Rollback();

@@ -32,6 +32,8 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 find_package(Boost 1.74 REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
+# The outcome bodies' fast path (server/wire/simd_outcomes.h): Debian 12's simdjson 3.0.
+find_package(simdjson 3.0 REQUIRED CONFIG)
 find_package(Threads REQUIRED)
 find_package(CLI11 2.1 REQUIRED CONFIG)
 # TLS for a3pd (server/net/transport.cc) and token hashing: Debian's OpenSSL 3, which cpp-httplib

@@ -6,7 +6,7 @@ set -euo pipefail
 packages=(
   build-essential cmake pkg-config git
   libgtest-dev libgmock-dev libbenchmark-dev
-  libboost-dev libeigen3-dev nlohmann-json3-dev
+  libboost-dev libeigen3-dev nlohmann-json3-dev libsimdjson-dev
   libsqlite3-dev libcpp-httplib-dev libcli11-dev libssl-dev openssl libyaml-cpp-dev zlib1g-dev
   clang clang-format libclang-rt-14-dev
   gnuplot-nox prometheus python3-pytest python3-venv python3-mypy

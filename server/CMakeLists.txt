@@ -42,7 +42,7 @@ add_library(a3p_server
   service/import_spool.cc service/import_checks.cc service/import_session.cc service/queries.cc service/validate.cc
   service/auth.cc service/backup_copy.cc
   # wire: the JSON and CSV codecs, problems, query parameters.
-  wire/csv.cc wire/wire_parse.cc wire/wire_encode.cc wire/wire_dashboard.cc wire/wire_tokens.cc
+  wire/csv.cc wire/simd_outcomes.cc wire/wire_parse.cc wire/wire_encode.cc wire/wire_dashboard.cc wire/wire_tokens.cc
   wire/problem.cc wire/query_params.cc
   # net: the connections (knows no route): deadlines, caps, TLS, the worker pool.
   net/conn.cc net/socket_stream.cc net/worker_pool.cc net/idle_loop.cc net/transport.cc
@@ -58,7 +58,7 @@ set_target_properties(a3p_server PROPERTIES UNITY_BUILD ${A3P_UNITY} UNITY_BUILD
 target_include_directories(a3p_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(a3p_server
   PUBLIC a3p::storage a3p::core a3p::openapi a3p_dashboard_assets Threads::Threads
-  PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenSSL::SSL OpenSSL::Crypto ZLIB::ZLIB
+  PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json simdjson::simdjson OpenSSL::SSL OpenSSL::Crypto ZLIB::ZLIB
           a3p::warnings)
 
 # The program: settings (flags, environment, config file) and the daemon's life.

@@ -1,6 +1,7 @@
 #include <set>
 
 #include "server/wire/json_fields.h"
+#include "server/wire/simd_outcomes.h"
 #include "server/wire/wire.h"
 
 namespace a3p::server::wire {
@@ -67,6 +68,12 @@ Problem TooMany(const std::string& what, std::size_t max) {
 
 std::optional<Problem> ParseOutcomes(std::string_view body, const Limits& limits,
                                      std::vector<StepIn>* out) {
+  if (FastOutcomes(body, limits, out)) return std::nullopt;
+  return ReadOutcomes(body, limits, out);
+}
+
+std::optional<Problem> ReadOutcomes(std::string_view body, const Limits& limits,
+                                    std::vector<StepIn>* out) {
   json j;
   if (auto p = ParseJson(body, limits, &j)) return p;
   std::vector<FieldError> errors;

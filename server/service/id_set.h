@@ -36,18 +36,23 @@ class IdSet {
     }
   }
   std::size_t size() const { return size_; }
-
- private:
-  static std::size_t Mix(std::uint64_t h) { return static_cast<std::size_t>(h ^ (h >> 29)); }
-  void Grow() {
+  // Room for n values in all without growing.
+  void Reserve(std::size_t n) {
+    std::size_t slots = slots_.empty() ? 64 : slots_.size();
+    while (n * 10 > slots * 6) slots *= 2;
+    if (slots == slots_.size()) return;
     std::vector<std::uint64_t> old;
     old.swap(slots_);
-    slots_.assign(old.empty() ? 64 : old.size() * 2, 0);
+    slots_.assign(slots, 0);
     size_ = 0;
     for (std::uint64_t h : old) {
       if (h != 0) Insert(h);
     }
   }
+
+ private:
+  static std::size_t Mix(std::uint64_t h) { return static_cast<std::size_t>(h ^ (h >> 29)); }
+  void Grow() { Reserve(slots_.empty() ? 1 : (slots_.size() * 2) * 6 / 10); }
   std::vector<std::uint64_t> slots_;
   std::size_t size_ = 0;
 };

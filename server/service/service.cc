@@ -161,15 +161,13 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
   for (std::size_t j = 0; j < jobs.size(); ++j) {
     Job& job = *jobs[j];
     keep[j].assign(job.rows.size(), 1);
+    IdSet& group = seen[job.task->id];
+    group.Reserve(group.size() + job.rows.size());
+    std::lock_guard<std::mutex> tl(job.task->mu);  // its ids: read here, written by writers only
     for (std::size_t i = 0; i < job.rows.size(); ++i) {
       LogRow& row = job.rows[i];
       if (row.report_id) {
-        bool known;
-        {
-          std::lock_guard<std::mutex> tl(job.task->mu);
-          known = job.task->ids.Contains(row.report_hash);
-        }
-        if (known || !seen[job.task->id].Insert(row.report_hash)) {
+        if (job.task->ids.Contains(row.report_hash) || !group.Insert(row.report_hash)) {
           keep[j][i] = 0;
           ++results[j].duplicates;
           continue;

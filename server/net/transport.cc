@@ -40,20 +40,30 @@ std::string RefusalText(const HttpError& e, const std::string& detail) {
          "Content-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body;
 }
 
-// Reads what has arrived without waiting, so that closing does not reset the connection while
-// the client's request is unread (a reset can destroy the answer before the client reads it).
-void DrainNow(int fd) {
+// Reads what has arrived, waiting up to `wait_ms` for a first byte, so that closing does not
+// reset the connection while the client's request is unread or on its way (a reset can destroy
+// the answer before the client reads it). A client sends its request as it connects: a new
+// connection refused at once is given a few milliseconds for it; one whose request was read
+// already, none.
+void Drain(int fd, int wait_ms) {
   char buf[4096];
-  for (int i = 0; i < 64 && ::recv(fd, buf, sizeof buf, MSG_DONTWAIT) > 0; ++i) {
+  pollfd p{fd, POLLIN, 0};
+  for (int i = 0; i < 64; ++i) {
+    if (::poll(&p, 1, i == 0 ? wait_ms : 0) <= 0) return;
+    if (::recv(fd, buf, sizeof buf, MSG_DONTWAIT) <= 0) return;
   }
 }
 
+// How long a refused new connection is given for its request to arrive (a LAN's round trip and
+// more; a worker, never the event loop, waits it).
+constexpr int kRefusedWaitMs = 5;
+
 // An answer written at once, without waiting for the client, then the connection closed.
-void RefuseAndClose(int fd, const HttpError& e, const std::string& detail) {
+void RefuseAndClose(int fd, const HttpError& e, const std::string& detail, int wait_ms = 0) {
   const std::string text = RefusalText(e, detail);
   (void)::send(fd, text.data(), text.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
   ::shutdown(fd, SHUT_WR);
-  DrainNow(fd);
+  Drain(fd, wait_ms);
   ::close(fd);
 }
 
@@ -207,7 +217,8 @@ std::unique_ptr<Conn> Transport::Admit(int fd) {
       if (n == 0) clients_->open.erase(peer);
       RefuseAndClose(fd, http_errors::kTooManyRequests,
                      "too many connections from this address (at most " +
-                         std::to_string(options_.max_per_client) + ")");
+                         std::to_string(options_.max_per_client) + ")",
+                     kRefusedWaitMs);
       return nullptr;
     }
     ++n;
@@ -221,7 +232,8 @@ std::unique_ptr<Conn> Transport::Admit(int fd) {
     const IdleLoop::Shed shed = loop_->ShedOne();
     if (shed == IdleLoop::Shed::kSilent) shed_.fetch_add(1, std::memory_order_relaxed);
     if (shed == IdleLoop::Shed::kNone) {
-      RefuseAndClose(fd, http_errors::kUnavailable, "the daemon is at its connection limit");
+      RefuseAndClose(fd, http_errors::kUnavailable, "the daemon is at its connection limit",
+                     kRefusedWaitMs);
       c->fd = -1;
       Finish(std::move(c));
       return nullptr;

@@ -53,9 +53,15 @@ bool ByteReader::Double(double* v) {
   return true;
 }
 bool ByteReader::String(std::string* s) {
+  std::string_view v;
+  if (!View(&v)) return false;
+  s->assign(v);
+  return true;
+}
+bool ByteReader::View(std::string_view* s) {
   std::int64_t n;
   if (!Int(&n) || n < 0 || static_cast<std::uint64_t>(n) > in_.size()) return false;
-  s->assign(in_.substr(0, static_cast<std::size_t>(n)));
+  *s = in_.substr(0, static_cast<std::size_t>(n));
   in_.remove_prefix(static_cast<std::size_t>(n));
   return true;
 }

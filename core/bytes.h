@@ -33,6 +33,8 @@ class ByteReader {
   std::size_t remaining() const { return in_.size(); }
   bool Double(double* v);
   bool String(std::string* s);
+  // A string's bytes in place (valid while the input is).
+  bool View(std::string_view* s);
   bool Moments(core::Moments* m);
   // A count of items of at least `bytes_each` bytes that the bytes left can hold (a corrupt count
   // cannot make a reader allocate more than its input).

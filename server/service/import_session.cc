@@ -10,6 +10,13 @@ ImportSession::ImportSession(Ledger* ledger, std::string source)
 StatusOr<std::optional<ImportChecks::Refusal>> ImportSession::Add(ImportRow row) {
   if (std::optional<ImportChecks::Refusal> r = checks_.Check(row)) return r;
   RETURN_IF_ERROR(spool_.Append(row));
+  if (row.step.report_id) {  // counted by task (runs of one task: looked up when it changes)
+    if (!last_count_ || last_count_->first.first != row.robot ||
+        last_count_->first.second != row.task) {
+      last_count_ = &*keyed_.try_emplace({row.robot, row.task}, 0).first;
+    }
+    ++last_count_->second;
+  }
   return std::optional<ImportChecks::Refusal>();
 }
 
@@ -32,6 +39,11 @@ StatusOr<ImportSession::Task*> ImportSession::TaskOf(const std::string& robot,
       static_cast<TaskMemory&>(*t.staged) = t.live->Clone();
       t.staged->definition = t.live->definition;
       t.staged->created_ms = t.live->created_ms;
+    }
+    // Room for the report ids staged for it, made once: grown row by row, the set's copies and
+    // fresh pages were a tenth of an import's time.
+    if (const auto n = keyed_.find(key); n != keyed_.end()) {
+      t.staged->ids.Reserve(t.staged->ids.size() + static_cast<std::size_t>(n->second));
     }
     it = tasks_.emplace(std::move(key), std::move(t)).first;
   }

@@ -93,6 +93,9 @@ class ImportSession {
   std::thread applier_;
   ImportResult result_;
   Task* last_ = nullptr;  // the task of the previous row
+  // Staged rows with a report id, by (robot, task): the room each task's id set needs.
+  std::map<std::pair<std::string, std::string>, std::int64_t> keyed_;
+  std::pair<const std::pair<std::string, std::string>, std::int64_t>* last_count_ = nullptr;
   std::int64_t now_ms_ = 0;
 };
 

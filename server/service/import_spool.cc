@@ -29,9 +29,8 @@ bool GetOptional(core::ByteReader& r, std::optional<std::string>* s) {
   return r.String(&**s);
 }
 
-std::string Encode(const ImportRow& row) {
-  std::string out;
-  core::ByteWriter w(&out);
+void Encode(const ImportRow& row, std::string* out) {
+  core::ByteWriter w(out);
   w.String(row.robot);
   w.String(row.task);
   w.String(row.step.state);
@@ -42,7 +41,6 @@ std::string Encode(const ImportRow& row) {
   PutOptional(w, row.step.next_state);
   PutOptional(w, row.step.at);
   w.Int(row.step.end ? 1 : 0);
-  return out;
 }
 
 bool Decode(std::string_view in, ImportRow* row) {
@@ -84,8 +82,14 @@ Status ImportSpool::Open() {
 }
 
 Status ImportSpool::Append(const ImportRow& row) {
-  const std::string rec = Encode(row);
-  core::ByteWriter(&buffer_).String(rec);
+  // A record is its length (as ByteWriter::String writes one), then the row: encoded in place,
+  // its length filled in after.
+  const std::size_t at = buffer_.size();
+  buffer_.append(8, '\0');
+  Encode(row, &buffer_);
+  std::string length;
+  core::ByteWriter(&length).Int(static_cast<std::int64_t>(buffer_.size() - at - 8));
+  buffer_.replace(at, 8, length);
   ++rows_;
   return buffer_.size() >= kChunk ? Flush() : OkStatus();
 }
@@ -112,9 +116,9 @@ Status ImportSpool::Rewind() {
 StatusOr<bool> ImportSpool::Next(ImportRow* row) {
   for (;;) {
     core::ByteReader r(std::string_view(buffer_).substr(read_at_));
-    std::string rec;
+    std::string_view rec;
     const std::size_t before = r.remaining();
-    if (r.String(&rec)) {
+    if (r.View(&rec)) {
       read_at_ += before - r.remaining();
       if (!Decode(rec, row)) return DataLossError("import staging file: a record is corrupt");
       return true;

@@ -5,8 +5,9 @@
 // fraction, clamped to [1e-4, 1]):
 //
 //   var_r   the time exceeded with probability r: F(var_r) = 1 - r, F = sum_i w_i Phi(z_i(t)),
-//           found by TOMS 748 between the components' own (1 - r)-quantiles, which bracket it
-//           because F is a convex combination of their CDFs;
+//           found between the components' own (1 - r)-quantiles, which bracket it because F is
+//           a convex combination of their CDFs, by Newton's method on the log of the tail mass
+//           (TOMS 748 where Newton's steps do not converge), to 48 bits;
 //   cvar_r  E[T | T >= var_r], the mean of the worst r fraction, computed as Rockafellar and
 //           Uryasev's var_r + E[(T - var_r)+] / r (the same for continuous mixtures, and right
 //           for atoms too). For one Gaussian,

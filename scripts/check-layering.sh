@@ -38,18 +38,21 @@ rooms="core storage server/service server/wire server/net server/http server/dae
 #  - cpp-httplib and the connections (server/net): the transport itself and the one file that
 #    adapts its requests to the handlers' (server/http/http_server.*); handlers see
 #    server/http/exchange.h, never a transport type.
-walls="nlohmann httplib net"
+#  - simdjson: the outcome bodies' fast path (server/wire/simd_outcomes.cc) only.
+walls="nlohmann httplib net simdjson"
 wall_include() {
   case "$1" in
     nlohmann) echo '#include <nlohmann/' ;;
     httplib) echo '#include <httplib\.h>' ;;
     net) echo '#include "server/net/' ;;
+    simdjson) echo '#include <simdjson' ;;
   esac
 }
 wall_files() {
   case "$1" in
     nlohmann) echo "server/wire/* server/service/definition_codec.cc server/daemon/config.cc" ;;
     httplib|net) echo "server/net/* server/http/http_server.* server/daemon/*" ;;
+    simdjson) echo "server/wire/simd_outcomes.cc" ;;
   esac
 }
 

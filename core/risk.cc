@@ -125,7 +125,8 @@ double MixtureQuantile(std::span<const Component> mix, double p) {
   // orders of magnitude in a flat tail. Every evaluation narrows the bracket (F(lo) <= p <= F(hi):
   // F is a convex combination of the components' CDFs); a step that leaves it (F flat between
   // modes, a near-atom's jump) halves it instead; after 8 steps TOMS 748 takes what is left, as
-  // it took the whole bracket before. Both stop at 48 bits, so the figures are the same.
+  // it took the whole bracket before. Both stop at 48 bits. (Near p = 1 the root is now found
+  // more exactly: F - p near 1 lost ~1e-16 / density to rounding, the tail mass does not.)
   constexpr double kTolerance = 0x1p-47;  // eps_tolerance(48): |a - b| <= 2^(1-48) min(|a|, |b|)
   double flo = std::numeric_limits<double>::quiet_NaN();
   double fhi = flo;

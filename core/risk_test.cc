@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -54,6 +55,49 @@ TEST(RiskTest, SingleGaussianMatchesClosedForm) {
     EXPECT_NEAR(f.var, 152.0 + 2.87 * z, 1e-8);
     EXPECT_NEAR(f.cvar, 152.0 + 2.87 * std::exp(-0.5 * z * z) / std::sqrt(2 * M_PI) / r, 1e-7);
     EXPECT_NEAR(f.cvar, NumericCvar(g, r), 1e-6);
+  }
+}
+
+// Quantiles deep in either tail, of mixtures whose modes are far apart or nearly atoms, hold the
+// defining property to nearly full precision: the mass beyond the root (a long double sum, from
+// the side of the tail) is the target p - 1e-12 to 1e-9 of itself (near p = 1, to what the
+// double p - 1e-12 carries), or the root is at a jump the target falls inside.
+TEST(RiskTest, QuantilesHoldInBothTailsOfHardMixtures) {
+  const std::vector<std::vector<Component>> mixtures = {
+      {{1.0, 1.0, 1.0, false}},
+      {{0.95, 100.0, 3.0, false}, {0.05, 280.0, 4.0, true}},    // a distant failure mode
+      {{0.5, 29.18, 1e-10, false}, {0.5, 31.3, 1e-10, false}},  // two near-atoms
+      {{0.6, 10.0, 0.5, false}, {0.3, 10.4, 2.0, false}, {0.1, 60.0, 20.0, true}},
+  };
+  const auto beyond = [](const std::vector<Component>& mix, double t, bool upper) {
+    long double m = 0;
+    for (const Component& c : mix) {
+      const long double z = (static_cast<long double>(t) - c.mean) / std::max(c.sd, 1e-300);
+      m += c.weight * 0.5L * std::erfc((upper ? z : -z) / std::sqrt(2.0L));
+    }
+    return m;
+  };
+  for (const auto& mix : mixtures) {
+    for (double p : {1e-9, 1e-4, 0.02, 0.3, 0.5, 0.7, 0.98, 1 - 1e-4, 1 - 1e-9}) {
+      const double q = MixtureQuantile(mix, p);
+      const bool upper = p >= 0.5;
+      // (One component's quantile is its own closed form, at p itself.)
+      const long double target = mix.size() == 1 ? p : p - 1e-12L;
+      const long double goal = upper ? 1.0L - target : target;
+      const long double at = beyond(mix, q, upper);
+      // p - 1e-12 is a double: near 1 it carries 1e-16 of rounding, all of the tail's precision.
+      const long double gap =
+          std::fabs(at - goal) / goal - (upper ? 0x1p-52L / goal : 0.0L);  // less an ulp of 1
+      const double step = 1e-12 * std::max(1.0, std::fabs(q));
+      // Either close to the goal, or at a jump (a near-atom) that the goal falls inside.
+      const long double lower = beyond(mix, q - step, upper);
+      const long double higher = beyond(mix, q + step, upper);
+      const bool straddles =
+          upper ? (lower >= goal && higher <= goal) : (lower <= goal && higher >= goal);
+      EXPECT_TRUE(gap < 1e-9L || straddles)
+          << "p " << p << " q " << q << " mass " << static_cast<double>(at) << " goal "
+          << static_cast<double>(goal) << " of " << mix.size() << " components";
+    }
   }
 }
 

@@ -210,18 +210,19 @@ std::unique_ptr<Conn> Transport::Admit(int fd) {
   }
   Endpoints ends = EndpointsOf(fd);
   const std::string& peer = ends.remote_ip;
+  bool too_many = false;
   {
     std::lock_guard<std::mutex> l(clients_->mu);
     int& n = clients_->open[peer];
-    if (options_.max_per_client > 0 && n >= options_.max_per_client) {
-      if (n == 0) clients_->open.erase(peer);
-      RefuseAndClose(fd, http_errors::kTooManyRequests,
-                     "too many connections from this address (at most " +
-                         std::to_string(options_.max_per_client) + ")",
-                     kRefusedWaitMs);
-      return nullptr;
-    }
-    ++n;
+    too_many = options_.max_per_client > 0 && n >= options_.max_per_client;
+    if (!too_many) ++n;
+  }
+  if (too_many) {  // refused with the lock let go: the wait is this connection's alone
+    RefuseAndClose(fd, http_errors::kTooManyRequests,
+                   "too many connections from this address (at most " +
+                       std::to_string(options_.max_per_client) + ")",
+                   kRefusedWaitMs);
+    return nullptr;
   }
   auto c = std::make_unique<Conn>();
   c->fd = fd;
@@ -232,10 +233,10 @@ std::unique_ptr<Conn> Transport::Admit(int fd) {
     const IdleLoop::Shed shed = loop_->ShedOne();
     if (shed == IdleLoop::Shed::kSilent) shed_.fetch_add(1, std::memory_order_relaxed);
     if (shed == IdleLoop::Shed::kNone) {
+      c->fd = -1;
+      Finish(std::move(c));  // uncounted first: while it waits it holds no place
       RefuseAndClose(fd, http_errors::kUnavailable, "the daemon is at its connection limit",
                      kRefusedWaitMs);
-      c->fd = -1;
-      Finish(std::move(c));
       return nullptr;
     }
   }

@@ -1,6 +1,7 @@
 #include "server/service/import_session.h"
 
 #include <chrono>
+#include <system_error>
 
 namespace a3p::server {
 
@@ -40,9 +41,10 @@ StatusOr<ImportSession::Task*> ImportSession::TaskOf(const std::string& robot,
       t.staged->definition = t.live->definition;
       t.staged->created_ms = t.live->created_ms;
     }
-    // Room for the report ids staged for it, made once: grown row by row, the set's copies and
-    // fresh pages were a tenth of an import's time.
-    if (const auto n = keyed_.find(key); n != keyed_.end()) {
+    // A new task's room for the report ids staged for it, made once: grown row by row, the
+    // set's copies and fresh pages were a tenth of an import's time. (A live task's staged set
+    // is not kept: SwapIn adds its new ids to the live one.)
+    if (const auto n = keyed_.find(key); !t.live && n != keyed_.end()) {
       t.staged->ids.Reserve(t.staged->ids.size() + static_cast<std::size_t>(n->second));
     }
     it = tasks_.emplace(std::move(key), std::move(t)).first;
@@ -51,7 +53,7 @@ StatusOr<ImportSession::Task*> ImportSession::TaskOf(const std::string& robot,
   return last_;
 }
 
-ImportSession::~ImportSession() { (void)StopApplier(); }
+ImportSession::~ImportSession() { (void)StopApplier(/*cancel=*/true); }
 
 // Whether the row's report id is known: in the live task, or earlier in this import. A new one
 // goes into the staged memory's set at once (on this thread: Apply, on the applier's, touches
@@ -152,11 +154,12 @@ void ImportSession::StartApplier() {
   });
 }
 
-Status ImportSession::StopApplier() {
+Status ImportSession::StopApplier(bool cancel) {
   if (!applier_.joinable()) return OkStatus();
   {
     std::lock_guard<std::mutex> l(apply_mu_);
     closing_ = true;
+    if (cancel) chunks_.clear();  // rows that will be rolled back: not worth applying
   }
   apply_cv_.notify_all();
   applier_.join();
@@ -190,11 +193,26 @@ StatusOr<ImportResult> ImportSession::Finish() {
   // The applier stops before the store lock is let go, whatever the way out.
   struct Joiner {
     ImportSession* s;
-    ~Joiner() { (void)s->StopApplier(); }
+    ~Joiner() { (void)s->StopApplier(/*cancel=*/true); }
   } joiner{this};
   const auto t0 = std::chrono::steady_clock::now();
   RETURN_IF_ERROR(l.store().Begin());
-  if (spool_.rows() >= kPipelineRows) StartApplier();
+  // Rolled back on every way out but a commit, an exception's included: a transaction left open
+  // would take in the next writer's statements and lose them with its own rollback.
+  struct Transaction {
+    storage::Store& store;
+    bool open = true;
+    ~Transaction() {
+      if (open) store.Rollback();
+    }
+  } transaction{l.store()};
+  if (spool_.rows() >= kPipelineRows) {
+    try {
+      StartApplier();
+    } catch (const std::system_error&) {
+      // No thread to be had (a process limit): the rows are applied on this one.
+    }
+  }
   Status st = OkStatus();
   for (ImportRow row; st.ok();) {
     StatusOr<bool> more = spool_.Next(&row);
@@ -212,12 +230,10 @@ StatusOr<ImportResult> ImportSession::Finish() {
     task.held.reset();
   }
   if (st.ok()) st = Flush();
-  if (Status applied = StopApplier(); st.ok()) st = applied;
+  if (Status applied = StopApplier(/*cancel=*/!st.ok()); st.ok()) st = applied;
   if (st.ok()) st = l.store().Commit();
-  if (!st.ok()) {
-    l.store().Rollback();
-    return st;
-  }
+  if (!st.ok()) return st;  // rolled back
+  transaction.open = false;
   l.CountCommit(static_cast<std::size_t>(result_.accepted),
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   SwapIn();

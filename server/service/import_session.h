@@ -69,10 +69,13 @@ class ImportSession {
   Status Apply(Task& task, const storage::LogRow& row);
   // The applier: a thread that applies the flushed chunks in order while this one appends the
   // next (the store's inserts and the learner each take about half of an import's time). It
-  // touches only the staged memories (their report ids excepted: Seen keeps those) and the
-  // events; the store lock, held by Finish throughout, covers what it shares with the Ledger.
+  // touches only the staged memories' fields that Seen does not (Seen keeps the report ids) and
+  // the events; of the Ledger, what ApplyStep uses is safe from any thread (the version counter
+  // is atomic, the stats and the history worker's poke have their own mutexes). Finish holds the
+  // store lock until it has joined it.
   void StartApplier();
-  Status StopApplier();  // joins it; what it failed with, if it did
+  // Joins it (after the chunks queued, or at once with `cancel`); what it failed with, if it did.
+  Status StopApplier(bool cancel = false);
   void SwapIn();
 
   Ledger* ledger_;

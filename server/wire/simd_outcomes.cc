@@ -13,8 +13,10 @@ namespace {
 namespace dom = simdjson::dom;
 
 // A body up to this size is read by the thread's own parser, which keeps its buffers (about 15
-// bytes per byte of body) for the next request; a larger one by a parser of its own.
+// bytes per byte of body) for the next request; a larger one, up to kMaxFastBytes, by a parser of
+// its own; past that the full parser reads it (a 16 MiB body would cost ~250 MB of tape here).
 constexpr std::size_t kKeptParserBytes = 64 << 10;
+constexpr std::size_t kMaxFastBytes = 1 << 20;
 
 bool String(dom::element v, bool (*valid)(std::string_view), std::optional<std::string>* out) {
   std::string_view s;
@@ -134,8 +136,10 @@ bool Read(dom::element doc, const Limits& limits, std::vector<StepIn>* out) {
 }  // namespace
 
 bool FastOutcomes(std::string_view body, const Limits& limits, std::vector<StepIn>* out) {
-  // The shapes read here nest 3 deep: under a lower limit the full parser refuses them.
-  if (limits.max_depth < 3) return false;
+  out->clear();
+  // The batch nests 3 deep: under a lower limit (rare; a single outcome nests 1 deep) the full
+  // parser decides.
+  if (limits.max_depth < 3 || body.size() > kMaxFastBytes) return false;
   thread_local dom::parser kept(kKeptParserBytes);
   std::optional<dom::parser> own;
   dom::parser* parser = &kept;

@@ -65,11 +65,8 @@ namespace {
 constexpr std::size_t kGuessComponents = 32;
 
 double FirstGuess(std::span<const Component> mix, double p, double zp) {
-  if (mix.size() > kGuessComponents) {
-    return MixtureMean(mix) + zp * std::sqrt(MixtureVariance(mix));
-  }
   const double want = p * TotalWeight(mix);
-  for (std::size_t k = 0; k < mix.size(); ++k) {
+  for (std::size_t k = 0; k < mix.size() && mix.size() <= kGuessComponents; ++k) {
     const Component& c = mix[k];
     if (!(c.weight > 0.0)) continue;
     double below = 0.0;  // the weight before k, ties of means in index order

@@ -292,12 +292,16 @@ class SqliteStore final : public Store {
       Stmt* s;
       const char* sql;
     };
-    std::string insert_many =
-        "INSERT INTO outcomes(task_id, state, approach, duration, episode, next_state, is_end, "
-        "report_id, report_hash, at, received_ms) VALUES";
-    for (std::size_t k = 0; k < kRowsPerInsert; ++k) {
-      insert_many += k == 0 ? "(?,?,?,?,?,?,?,?,?,?,?)" : ",(?,?,?,?,?,?,?,?,?,?,?)";
-    }
+    // An INSERT of n outcome rows, in BindRow's column order.
+    const auto insert = [](std::size_t n) {
+      std::string sql =
+          "INSERT INTO outcomes(task_id, state, approach, duration, episode, next_state, is_end, "
+          "report_id, report_hash, at, received_ms) VALUES";
+      for (std::size_t k = 0; k < n; ++k)
+        sql += k == 0 ? "(?,?,?,?,?,?,?,?,?,?,?)" : ",(?,?,?,?,?,?,?,?,?,?,?)";
+      return sql;
+    };
+    const std::string insert_one = insert(1), insert_many = insert(kRowsPerInsert);
     const P all[] = {
         {&begin_, "BEGIN IMMEDIATE"},
         {&commit_, "COMMIT"},
@@ -305,9 +309,7 @@ class SqliteStore final : public Store {
         {&savepoint_, "SAVEPOINT a3p_atomic"},
         {&release_, "RELEASE a3p_atomic"},
         {&rollback_to_, "ROLLBACK TO a3p_atomic"},
-        {&insert_,
-         "INSERT INTO outcomes(task_id, state, approach, duration, episode, next_state, "
-         "is_end, report_id, report_hash, at, received_ms) VALUES(?,?,?,?,?,?,?,?,?,?,?)"},
+        {&insert_, insert_one.c_str()},
         {&insert_many_, insert_many.c_str()},
         {&scan_,
          "SELECT id, state, approach, duration, episode, next_state, is_end, report_id, "

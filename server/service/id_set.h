@@ -52,7 +52,7 @@ class IdSet {
 
  private:
   static std::size_t Mix(std::uint64_t h) { return static_cast<std::size_t>(h ^ (h >> 29)); }
-  void Grow() { Reserve(slots_.empty() ? 1 : (slots_.size() * 2) * 6 / 10); }
+  void Grow() { Reserve(size_ + 1); }
   std::vector<std::uint64_t> slots_;
   std::size_t size_ = 0;
 };

@@ -2,6 +2,8 @@
 
 #include <simdjson.h>
 
+#include <algorithm>
+#include <array>
 #include <optional>
 #include <string>
 
@@ -35,33 +37,16 @@ bool Step(dom::element e, StepIn* out) {
   dom::object obj;
   if (e.get_object().get(obj) != simdjson::SUCCESS) return false;
   enum Field { kState, kApproach, kDuration, kReportId, kEpisode, kNextState, kEnd, kAt, kCount };
+  static constexpr std::array<std::string_view, kCount> kNames = {
+      "state", "approach", "duration", "report_id", "episode", "next_state", "end", "at"};
   bool seen[kCount] = {};
   std::optional<std::string> state;
   std::optional<bool> end;
-  bool has_duration = false;
   for (const dom::key_value_pair kv : obj) {
-    const std::string_view k = kv.key;
-    Field f;
-    if (k == "state") {
-      f = kState;
-    } else if (k == "approach") {
-      f = kApproach;
-    } else if (k == "duration") {
-      f = kDuration;
-    } else if (k == "report_id") {
-      f = kReportId;
-    } else if (k == "episode") {
-      f = kEpisode;
-    } else if (k == "next_state") {
-      f = kNextState;
-    } else if (k == "end") {
-      f = kEnd;
-    } else if (k == "at") {
-      f = kAt;
-    } else {
-      return false;  // not a known field
-    }
-    if (seen[f]) return false;  // given twice
+    const auto f =
+        static_cast<Field>(std::find(kNames.begin(), kNames.end(), kv.key) - kNames.begin());
+    if (f == kCount) return false;  // not a known field
+    if (seen[f]) return false;      // given twice
     seen[f] = true;
     bool ok = false;
     switch (f) {
@@ -78,7 +63,6 @@ bool Step(dom::element e, StepIn* out) {
         ok = kv.value.is_number() && kv.value.get_double().get(d) == simdjson::SUCCESS &&
              !DurationProblem(d);
         out->duration = d;
-        has_duration = true;
         break;
       }
       case kReportId:
@@ -104,7 +88,7 @@ bool Step(dom::element e, StepIn* out) {
     }
     if (!ok) return false;
   }
-  if (!state || !has_duration) return false;                 // required
+  if (!state || !seen[kDuration]) return false;              // required
   if (!out->approach && !out->episode) return false;         // required outside an episode
   if (end.value_or(false) && out->next_state) return false;  // an end goes nowhere
   out->state = std::move(*state);

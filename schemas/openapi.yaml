@@ -719,7 +719,7 @@ paths:
       description: >-
         A text/event-stream of what changes, as it is committed: `outcomes` (a task's new
         outcomes: its counters after them), `table-event` (a mode made, merged, split or retired,
-        or a drift), `definition`, `deleted`; `reset` when changes were missed (the client then
+        or a drift), `definition`, `deleted`, `history` (a history point's policies were searched: the history answer changed, the table did not); `reset` when changes were missed (the client then
         reloads). Each frame's id resumes the stream (Last-Event-ID); a comment every 15 s keeps
         idle proxies from closing it. At most --max-event-streams streams are open (503 beyond).
       operationId: getV1Events

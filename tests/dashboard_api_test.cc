@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <functional>
 #include <mutex>
 #include <thread>
 
@@ -235,10 +236,14 @@ class Stream {
   }
   // Waits (at most `s` seconds) until the text read contains `what`.
   bool WaitFor(const std::string& what, double s = 5) {
+    return WaitUntil([&](const std::string& t) { return t.find(what) != std::string::npos; }, s);
+  }
+  // ... until `done` holds of the text read.
+  bool WaitUntil(const std::function<bool(const std::string&)>& done, double s) {
     std::unique_lock<std::mutex> l(mu_);
     return cv_.wait_for(l, std::chrono::duration<double>(s), [&] {
-      return text_.find(what) != std::string::npos || ended_;
-    }) && text_.find(what) != std::string::npos;
+      return done(text_) || ended_;
+    }) && done(text_);
   }
   int Status(double s = 5) {
     std::unique_lock<std::mutex> l(mu_);
@@ -269,6 +274,16 @@ std::unique_ptr<Stream> Open(int port, httplib::Headers headers = {},
     auto s = std::make_unique<Stream>(port, headers, query);
     if (s->Status() != 503 || std::chrono::steady_clock::now() > end) return s;
   }
+}
+
+// Whether the stream has an `event` frame whose data contains `what`.
+bool HasFrame(const std::string& text, const std::string& event, const std::string& what) {
+  const std::string head = "event: " + event + "\ndata: ";
+  for (std::size_t at = text.find(head); at != std::string::npos; at = text.find(head, at + 1)) {
+    if (text.substr(at, text.find('\n', at + head.size()) - at).find(what) != std::string::npos)
+      return true;
+  }
+  return false;
 }
 
 std::string LastId(const std::string& text) {
@@ -305,8 +320,8 @@ TEST_F(DashboardApiTest, EventsStreamTellsOfOutcomesAndResumes) {
   {
     auto resumed = Open(d.port(), {{"Last-Event-ID", id}});
     ASSERT_TRUE(resumed->WaitFor("\"outcomes\":3")) << resumed->text();
-    EXPECT_NE(resumed->text().find("\"outcomes\":2"), std::string::npos);
-    EXPECT_EQ(resumed->text().find("\"outcomes\":1,"), std::string::npos);
+    EXPECT_TRUE(HasFrame(resumed->text(), "outcomes", "\"outcomes\":2,"));
+    EXPECT_FALSE(HasFrame(resumed->text(), "outcomes", "\"outcomes\":1,"));
     EXPECT_EQ(resumed->text().find("event: reset"), std::string::npos);
   }
   {
@@ -338,6 +353,31 @@ TEST_F(DashboardApiTest, EventsStreamTellsOfOutcomesAndResumes) {
 
 std::string Header(const httplib::Result& r, const char* name) {
   return r && r->has_header(name) ? r->get_header_value(name) : "";
+}
+
+// The history's policies are searched after the outcomes are answered; the stream says when
+// they are in (a view showing the history redraws then, and the answer cache warms again).
+TEST_F(DashboardApiTest, EventsStreamTellsWhenTheHistorysPoliciesAreIn) {
+  Daemon d(Db());
+  Api api(d.port());
+  Stream s(d.port(), {}, "?robot=r1");
+  ASSERT_EQ(s.Status(), 200);
+  ASSERT_TRUE(s.WaitFor("retry: 2000"));
+  const std::string out = "/v1/robots/r1/tasks/corridor/outcomes";
+  for (int i = 0; i < 64; ++i) {
+    const json o = {{"state", "A"}, {"approach", i % 2 ? "x" : "y"}, {"duration", 10.0 + i}};
+    ASSERT_EQ(api.Post(out, o.dump()).status, 200);
+  }
+  const json h = SettledHistory(api, kHistory).json;
+  ASSERT_EQ(h["policies_pending"], 0) << h.dump();
+  // A search after all 64 says so, with the task's counters (at most 10 s).
+  EXPECT_TRUE(s.WaitUntil(
+      [](const std::string& t) {
+        return HasFrame(t, "history", R"("robot":"r1","task":"corridor")") &&
+               HasFrame(t, "history", R"("outcomes":64,)");
+      },
+      10))
+      << s.text();
 }
 
 TEST_F(DashboardApiTest, CorsValidatorsAndCompression) {

@@ -53,7 +53,7 @@ void AnswerWarmer::Run() {
       const auto key = std::make_pair(c.robot, c.task);
       if (c.kind == Change::Kind::kDeleted) {
         pending.erase(key);
-      } else if (c.kind == Change::Kind::kOutcomes || c.kind == Change::Kind::kDefinition) {
+      } else if (c.kind != Change::Kind::kTableEvent) {  // its kOutcomes change follows
         auto [it, fresh] = pending.try_emplace(key, Pending{now, now});
         if (!fresh) it->second.last = now;
       }

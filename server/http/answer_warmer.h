@@ -1,5 +1,6 @@
-// AnswerWarmer: computes the answers a dashboard asks for first (a task's policy at r = 1, its
-// 21-step risk curve, its row of the fleet comparison) once a task's table changed, so that
+// AnswerWarmer: computes the answers a dashboard asks for first (a task's table, history,
+// policy at r = 1, 21-step risk curve, its row of the fleet comparison) once a task's table or
+// history changed, so that
 // opening a view finds them in the answer cache instead of waiting for a policy search (a
 // 20-pair task's risk curve takes about 0.6 s here; docs/dashboard.md, "Speed").
 //

@@ -112,15 +112,16 @@ struct HttpServer::Impl {
   // each as the route's handler would answer it (same cache key, same version rule).
   void WarmTask(const std::string& robot, const std::string& task,
                 const std::function<bool()>& cancelled) {
-    static const std::multimap<std::string, std::string> kPolicy{{"risk", "1"}};
-    static const std::multimap<std::string, std::string> kCurve{{"steps", "21"}};
+    static const std::multimap<std::string, std::string> kNone, kPolicy{{"risk", "1"}},
+        kCurve{{"steps", "21"}};
     for (const auto& [suffix, params] :
-         {std::pair{"/policy", &kPolicy}, std::pair{"/risk-curve", &kCurve}}) {
+         {std::pair{"/table", &kNone}, std::pair{"/history", &kNone},
+          std::pair{"/policy", &kPolicy}, std::pair{"/risk-curve", &kCurve}}) {
       Request q;
       q.path = "/v1/robots/" + robot + "/tasks/" + task + suffix;
       const RouteTable::Match m = routes.Find("GET", q.path);
       if (m.route == nullptr || !m.route->cacheable) continue;
-      const StatusOr<std::uint64_t> version = service->Version(robot, task);
+      const StatusOr<std::uint64_t> version = service->Version(robot, task, m.route->shows_history);
       if (!version.ok()) return;
       const std::string key = AnswerCache::Key(q.path, *params);
       if (cache.Get(key, *version)) continue;

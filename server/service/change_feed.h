@@ -1,6 +1,7 @@
 // ChangeFeed: what changed in the daemon's memory, in order, for the live stream of
 // GET /v1/events (server/event_stream.h): a task's new outcomes (one change per task per commit),
-// its table events, a new definition, a deletion. The newest kKeep changes are kept so that a
+// its table events, a new definition, a deletion, its history's policies searched (the
+// history answer changed, not the table). The newest kKeep changes are kept so that a
 // client that reconnects with the last sequence number it saw misses nothing, or learns that it
 // did (then it reloads).
 //
@@ -21,7 +22,7 @@
 namespace a3p::server {
 
 struct Change {
-  enum class Kind { kOutcomes, kTableEvent, kDefinition, kDeleted };
+  enum class Kind { kOutcomes, kTableEvent, kDefinition, kDeleted, kHistory };
   std::uint64_t seq = 0;  // from 1, increasing
   Kind kind = Kind::kOutcomes;
   std::string robot, task;

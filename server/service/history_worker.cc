@@ -11,9 +11,11 @@
 namespace a3p::server {
 
 HistoryWorker::HistoryWorker(std::function<std::vector<std::shared_ptr<TaskState>>()> tasks,
-                             std::function<std::uint64_t()> next_version)
+                             std::function<std::uint64_t()> next_version,
+                             std::function<void(TaskState&)> searched)
     : tasks_(std::move(tasks)),
       next_version_(std::move(next_version)),
+      searched_(std::move(searched)),
       thread_([this] { Run(); }) {}
 
 HistoryWorker::~HistoryWorker() {
@@ -59,6 +61,7 @@ bool HistoryWorker::Pass() {
       std::lock_guard<std::mutex> l(t->mu);
       pending = t->history.Pending();
     }
+    bool filled = false;
     for (const std::shared_ptr<const PendingPolicies>& model : pending) {
       // No lock held: the writer goes on. A model the search cannot take (it throws) gets no
       // policies, as it would every time.
@@ -70,8 +73,12 @@ bool HistoryWorker::Pass() {
       }
       if (!policies) return false;  // stopping: what is left stays pending
       std::lock_guard<std::mutex> l(t->mu);
-      if (t->history.Fill(model, *policies)) t->history_version = next_version_();
+      if (t->history.Fill(model, *policies)) {
+        t->history_version = next_version_();
+        filled = true;
+      }
     }
+    if (filled) searched_(*t);
   }
   return true;
 }

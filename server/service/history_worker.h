@@ -2,7 +2,8 @@
 // (server/service/history.h): the writer and imports leave a point's model pending and Poke();
 // this thread takes each task's pending models under its lock, searches them with no lock held,
 // and fills the points in under the lock again, bumping the task's version so cached answers of
-// its history are not served stale.
+// its history are not served stale, then says so (`searched`: once per task and pass, no lock
+// held).
 //
 // Thread safety: Poke() from any thread.
 #pragma once
@@ -21,9 +22,11 @@ namespace a3p::server {
 
 class HistoryWorker {
  public:
-  // `tasks`: the current task states; `next_version`: a fresh TaskState::version.
+  // `tasks`: the current task states; `next_version`: a fresh TaskState::version; `searched`:
+  // some of a task's points got their policies.
   HistoryWorker(std::function<std::vector<std::shared_ptr<TaskState>>()> tasks,
-                std::function<std::uint64_t()> next_version);
+                std::function<std::uint64_t()> next_version,
+                std::function<void(TaskState&)> searched);
   ~HistoryWorker();  // cancels the search under way; what is left stays pending
   HistoryWorker(const HistoryWorker&) = delete;
   HistoryWorker& operator=(const HistoryWorker&) = delete;
@@ -38,6 +41,7 @@ class HistoryWorker {
 
   std::function<std::vector<std::shared_ptr<TaskState>>()> tasks_;
   std::function<std::uint64_t()> next_version_;
+  std::function<void(TaskState&)> searched_;
   mutable std::mutex mu_;
   std::condition_variable cv_;
   bool poked_ = false;

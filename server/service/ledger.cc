@@ -13,7 +13,13 @@ using storage::LogRow;
 Ledger::Ledger(std::unique_ptr<storage::Store> store, const ServiceOptions& options)
     : store_(std::move(store)),
       options_(options),
-      history_worker_([this] { return All(); }, [this] { return NextVersion(); }) {}
+      history_worker_(
+          [this] { return All(); }, [this] { return NextVersion(); },
+          [this](TaskState& t) {
+            std::lock_guard<std::mutex> l(t.mu);
+            changes_.Publish({0, Change::Kind::kHistory, t.robot, t.task, options_.clock(),
+                              t.table->outcomes(), t.table->entries(), std::nullopt});
+          }) {}
 
 // ---------------------------------------------------------------------------------------------
 // Which state is current for a task

@@ -17,9 +17,12 @@ export interface TaskData {
 /** What the view draws at once; the risk curve (a search at many risk levels, the costliest
  *  answer) follows into its panel (fillCurve). */
 export async function loadTask(api: A3pClient, robot: string, task: string, risk: number): Promise<TaskData> {
+  // All three at once (one round trip); a task with no outcomes yet has no policy to show.
+  const policy = api.policy(robot, task, { risk });
+  policy.catch(() => undefined);  // read below, or not needed
   const [table, history] = await Promise.all([api.table(robot, task), api.history(robot, task)]);
   if (table.outcomes === 0) return { table, history, curve: null, policy: null };
-  return { table, history, curve: null, policy: await api.policy(robot, task, { risk }) };
+  return { table, history, curve: null, policy: await policy };
 }
 
 export async function fillCurve(api: A3pClient, root: HTMLElement, robot: string, task: string, d: TaskData): Promise<void> {
@@ -221,8 +224,8 @@ export function renderTask(root: HTMLElement, robot: string, task: string, d: Ta
   const curve = h("section", { class: "panel", "aria-label": "risk curve" }, h("h3", {}, "Risk curve"), h("p", { class: "muted" }, "computing the policy at 21 risk levels…"));
   if (d.curve) curvePanel(curve, d.curve);
   const learning = h("section", { class: "panel", "aria-label": "learning over time" });
-  const modes = h("section", { class: "panel wide", "aria-label": "outcome modes" });
-  const events = h("section", { class: "panel wide", "aria-label": "events" });
+  const modes = h("section", { class: "panel wide below", "aria-label": "outcome modes" });
+  const events = h("section", { class: "panel wide below", "aria-label": "events" });
   root.replaceChildren(header, h("div", { class: "panels" }, graph, curve, learning, modes, events));
   learningPanel(learning, d.history);
   modesPanel(modes, d);

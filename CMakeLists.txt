@@ -46,6 +46,10 @@ find_package(ZLIB REQUIRED)
 # with its pkg-config flags or the ABI differs silently. One imported target for every layer.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
+# libpq (Debian's libpq-dev, PostgreSQL 15): the PostgreSQL store, and the throw-away servers of
+# its tests. Its C API, with a thin wrapper of our own (storage/pg_conn.h): a C++ binding would
+# add a dependency for the twenty calls a3p makes.
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET GLOBAL libpq>=15)
 
 if(A3P_SANITIZE)
   # Global on purpose: every object must be instrumented alike. Undefined behaviour is fatal.

@@ -18,7 +18,7 @@ FROM debian:${DEBIAN} AS build
 RUN apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
       build-essential cmake pkg-config libboost-dev libeigen3-dev nlohmann-json3-dev libsimdjson-dev \
       libsqlite3-dev libcpp-httplib-dev libcli11-dev libssl-dev libyaml-cpp-dev zlib1g-dev \
-      nodejs npm ca-certificates \
+      libpq-dev nodejs npm ca-certificates \
     && apt-get clean && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
@@ -35,7 +35,7 @@ FROM debian:${DEBIAN}-slim
 # The fixed user, and /data owned by it with group 0 and group-writable (setgid: files made in it
 # keep group 0), so that `--user ANY_UID` (whose group is 0) can use a fresh volume too.
 RUN apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
-      libsqlite3-0 libcpp-httplib0.11 libssl3 libsimdjson14 \
+      libsqlite3-0 libcpp-httplib0.11 libssl3 libsimdjson14 libpq5 \
     && apt-get clean && rm -rf /var/lib/apt/lists/* /var/cache/apt/* /var/log/apt /var/log/dpkg.log \
     && groupadd --gid 10433 a3p \
     && useradd --uid 10433 --gid 10433 --home-dir /data --no-create-home --shell /usr/sbin/nologin a3p \

@@ -39,13 +39,15 @@ rooms="core storage server/service server/wire server/net server/http server/dae
 #    adapts its requests to the handlers' (server/http/http_server.*); handlers see
 #    server/http/exchange.h, never a transport type.
 #  - simdjson: the outcome bodies' fast path (server/wire/simd_outcomes.cc) only.
-walls="nlohmann httplib net simdjson"
+#  - libpq: the PostgreSQL connection (storage/pg_conn.*) and the tests' throw-away server.
+walls="nlohmann httplib net simdjson libpq"
 wall_include() {
   case "$1" in
     nlohmann) echo '#include <nlohmann/' ;;
     httplib) echo '#include <httplib\.h>' ;;
     net) echo '#include "server/net/' ;;
     simdjson) echo '#include <simdjson' ;;
+    libpq) echo '#include <libpq' ;;
   esac
 }
 wall_files() {
@@ -53,6 +55,7 @@ wall_files() {
     nlohmann) echo "server/wire/* server/service/definition_codec.cc server/daemon/config.cc" ;;
     httplib|net) echo "server/net/* server/http/http_server.* server/daemon/*" ;;
     simdjson) echo "server/wire/simd_outcomes.cc" ;;
+    libpq) echo "storage/pg_conn.* tests/pg_server.cc" ;;
   esac
 }
 
@@ -63,6 +66,7 @@ check_tree() {  # the tracked files of the work tree; prints violations, returns
     while IFS=: read -r file line text; do
       [[ "$file" == *_test.cc ]] && [[ "$room" == server/* ]] && continue  # tests see the whole layer
       inc=$(sed -E 's/.*#include "([^"]+)".*/\1/' <<<"$text")
+      [[ "$file" == *_test.cc ]] && [[ "$inc" == tests/* ]] && continue  # and the test harnesses
       pass=0
       for p in $ok; do [[ "$inc" == "$p"* ]] && pass=1; done
       if [ "$pass" -eq 0 ]; then
@@ -84,7 +88,7 @@ check_tree() {  # the tracked files of the work tree; prints violations, returns
         echo "$file:$line: ${text#\#include } is for $(wall_files "$wall") only" >&2
         status=1
       fi
-    done < <(git grep -n -E "$(wall_include "$wall")" -- server/ || true)
+    done < <(git grep -n -E "$(wall_include "$wall")" -- server/ storage/ core/ || true)
   done
   return "$status"
 }

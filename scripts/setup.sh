@@ -12,6 +12,8 @@ packages=(
   gnuplot-nox prometheus python3-pytest python3-venv python3-mypy
   nginx-light
   chromium
+  # The PostgreSQL store (libpq) and the throw-away servers its tests start (tests/pg_server.h).
+  libpq-dev postgresql-15
 )
 
 # The schema checks of the integration tests run Ajv on Node.js; Debian's nodejs will do when the

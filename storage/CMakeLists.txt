@@ -1,11 +1,14 @@
-# a3p::storage - the durable log, tasks, snapshots and events, on SQLite.
+# a3p::storage - the durable log, tasks, snapshots and events, on SQLite or PostgreSQL.
 find_package(SQLite3 REQUIRED)
-add_library(a3p_storage store.cc sqlite_store.cc token_store.cc backup.cc database_file.cc)
+add_library(a3p_storage store.cc sqlite_store.cc token_store.cc backup.cc database_file.cc
+            pg_conn.cc postgres_store.cc pg_token_store.cc)
 add_library(a3p::storage ALIAS a3p_storage)
 target_include_directories(a3p_storage PUBLIC ${PROJECT_SOURCE_DIR})
 # core: the byte codec of the stored blobs (core/bytes.h).
-target_link_libraries(a3p_storage PUBLIC a3p::base a3p::core PRIVATE SQLite::SQLite3 a3p::warnings)
+target_link_libraries(a3p_storage PUBLIC a3p::base a3p::core PRIVATE SQLite::SQLite3 PkgConfig::LIBPQ a3p::warnings)
 
 if(A3P_BUILD_TESTS)
-  a3p_add_test(storage_test SOURCES sqlite_store_test.cc LIBS a3p::storage LABELS unit)
+  # On both engines: SQLite, and a throw-away PostgreSQL (a3p_pg_server, tests/pg_server.h).
+  a3p_add_test(storage_test SOURCES store_test.cc LIBS a3p::storage a3p_pg_server PkgConfig::LIBPQ
+               LABELS unit)
 endif()

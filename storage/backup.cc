@@ -12,6 +12,7 @@
 #include "storage/database_file.h"
 #include "storage/migrations.h"
 #include "storage/sqlite_stmt.h"
+#include "storage/store.h"
 
 namespace a3p::storage {
 namespace {
@@ -110,7 +111,14 @@ StatusOr<BackupInfo> Describe(sqlite3* db, const std::string& name) {
 
 }  // namespace
 
+// PostgreSQL keeps its own backups, better than a copy a3pd could make.
+constexpr const char* kPostgresBackup =
+    "a3pd on PostgreSQL leaves backups to the database server: pg_dump of a3p's tables, or "
+    "pg_basebackup with WAL archiving for point-in-time recovery (docs/ops.md, \"Storage "
+    "engines\")";
+
 StatusOr<BackupInfo> BackupDatabase(const std::string& db, const std::string& out) {
+  if (IsPostgres(db)) return FailedPreconditionError(kPostgresBackup);
   if (std::filesystem::exists(out)) return FailedPreconditionError(out + " exists");
   auto src = OpenDb(db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX);
   if (!src.ok()) return src.status();
@@ -148,6 +156,7 @@ StatusOr<BackupInfo> InspectBackup(const std::string& file) {
 }
 
 StatusOr<BackupInfo> RestoreDatabase(const std::string& from, const std::string& db) {
+  if (IsPostgres(db)) return FailedPreconditionError(kPostgresBackup);
   for (const char* suffix : {"", "-wal"}) {
     if (std::filesystem::exists(db + suffix)) {
       return FailedPreconditionError(db + suffix +

@@ -11,6 +11,8 @@
 #include <cstring>
 #include <filesystem>
 
+#include "storage/store.h"
+
 namespace a3p::storage {
 namespace {
 
@@ -82,6 +84,13 @@ std::optional<std::string> DatabaseProblem(const std::string& db) {
 }
 
 std::string ExplainOpenFailure(const std::string& db, const Status& failure) {
+  if (IsPostgres(db)) {
+    return DescribeDatabase(db) + ": " + failure.message() +
+           (failure.code() == StatusCode::kUnavailable
+                ? ": check the connection string (--db), that the server runs and takes a3pd's "
+                  "user (docs/ops.md, \"Storage engines\")"
+                : "");
+  }
   if (auto p = DatabaseProblem(db)) return *p;
   const std::string& m = failure.message();
   struct statvfs vfs {};

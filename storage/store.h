@@ -17,6 +17,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "a3p/status.h"
@@ -145,6 +146,21 @@ class Store {
 // Opens (creating if needed) the SQLite database at `path` and migrates it to the current schema.
 StatusOr<std::unique_ptr<Store>> OpenSqliteStore(const std::string& path,
                                                  const StoreOptions& options = {});
+
+// Connects to the PostgreSQL database of a libpq connection string (a postgresql:// URI or
+// key=value pairs; several hosts with target_session_attrs=read-write) and migrates it.
+StatusOr<std::unique_ptr<Store>> OpenPostgresStore(const std::string& conninfo,
+                                                   const StoreOptions& options = {});
+
+// Whether `db` names a PostgreSQL database (a postgresql:// or postgres:// URI, or a libpq
+// key=value connection string) rather than a SQLite file.
+bool IsPostgres(std::string_view db);
+
+// `db` as messages may show it: a PostgreSQL connection string without its password.
+std::string DescribeDatabase(const std::string& db);
+
+// PostgreSQL when `db` is a connection string (IsPostgres), else SQLite.
+StatusOr<std::unique_ptr<Store>> OpenStore(const std::string& db, const StoreOptions& options = {});
 
 // A stable 64-bit hash of a report id (FNV-1a with a final avalanche), the key of idempotency.
 std::uint64_t HashReportId(std::string_view id);

@@ -1,10 +1,32 @@
 #include "storage/token_store.h"
 
+#include "storage/pg_conn.h"
 #include "storage/sqlite_stmt.h"
 
 namespace a3p::storage {
+namespace {
 
-StatusOr<std::unique_ptr<TokenStore>> TokenStore::Open(const std::string& path) {
+class SqliteTokenStore final : public TokenStore {
+ public:
+  explicit SqliteTokenStore(sqlite3* db) : db_(db) {}
+  ~SqliteTokenStore() override { sqlite3_close(db_); }
+  SqliteTokenStore(const SqliteTokenStore&) = delete;
+  SqliteTokenStore& operator=(const SqliteTokenStore&) = delete;
+  Status Insert(const TokenRecord& token) override;
+  StatusOr<std::vector<TokenRecord>> All() override;
+  Status Revoke(const std::string& id, std::int64_t now_ms) override;
+
+ private:
+  sqlite3* db_;
+};
+
+}  // namespace
+
+StatusOr<std::unique_ptr<TokenStore>> TokenStore::Open(const std::string& db) {
+  return IsPostgres(db) ? OpenPostgresTokenStore(db) : OpenSqliteTokenStore(db);
+}
+
+StatusOr<std::unique_ptr<TokenStore>> OpenSqliteTokenStore(const std::string& path) {
   sqlite3* db = nullptr;
   const int rc = sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE, nullptr);
   if (rc != SQLITE_OK) {
@@ -13,12 +35,10 @@ StatusOr<std::unique_ptr<TokenStore>> TokenStore::Open(const std::string& path) 
     return s;
   }
   sqlite3_busy_timeout(db, 5000);
-  return std::unique_ptr<TokenStore>(new TokenStore(db));
+  return std::unique_ptr<TokenStore>(new SqliteTokenStore(db));
 }
 
-TokenStore::~TokenStore() { sqlite3_close(db_); }
-
-Status TokenStore::Insert(const TokenRecord& t) {
+Status SqliteTokenStore::Insert(const TokenRecord& t) {
   Stmt s;
   RETURN_IF_ERROR(s.Prepare(db_,
                             "INSERT INTO tokens(id, hash, role, name, created_ms, revoked_ms) "
@@ -31,7 +51,7 @@ Status TokenStore::Insert(const TokenRecord& t) {
   return s.Run("insert token");
 }
 
-StatusOr<std::vector<TokenRecord>> TokenStore::All() {
+StatusOr<std::vector<TokenRecord>> SqliteTokenStore::All() {
   Stmt s;
   RETURN_IF_ERROR(s.Prepare(
       db_,
@@ -47,7 +67,7 @@ StatusOr<std::vector<TokenRecord>> TokenStore::All() {
   return out;
 }
 
-Status TokenStore::Revoke(const std::string& id, std::int64_t now_ms) {
+Status SqliteTokenStore::Revoke(const std::string& id, std::int64_t now_ms) {
   Stmt s;
   RETURN_IF_ERROR(
       s.Prepare(db_, "UPDATE tokens SET revoked_ms = coalesce(revoked_ms, ?) WHERE id = ?"));

@@ -1,12 +1,10 @@
 // TokenStore: the API tokens of a database (table `tokens`, migration 3). A token's secret is
 // never stored: only its SHA-256 (hex), beside a public id, a role ("admin", "reader",
-// "robot:ID"), a name, and when it was made and revoked. Its own SQLite connection: token
-// changes are rare and must not wait on, or hold up, the outcome writer.
+// "robot:ID"), a name, and when it was made and revoked. Its own connection to the database:
+// token changes are rare and must not wait on, or hold up, the outcome writer.
 //
 // Thread safety: none; the owner (server/service/auth.h) serialises calls.
 #pragma once
-
-#include <sqlite3.h>
 
 #include <cstdint>
 #include <memory>
@@ -29,22 +27,19 @@ struct TokenRecord {
 
 class TokenStore {
  public:
-  // Opens the tokens of the database at `path`. REQUIRES: the database was migrated
-  // (OpenSqliteStore did it).
-  static StatusOr<std::unique_ptr<TokenStore>> Open(const std::string& path);
-  ~TokenStore();
-  TokenStore(const TokenStore&) = delete;
-  TokenStore& operator=(const TokenStore&) = delete;
+  // Opens the tokens of the database `db` (a SQLite path or a PostgreSQL connection string, as
+  // OpenStore). REQUIRES: the database was migrated (OpenStore did it).
+  static StatusOr<std::unique_ptr<TokenStore>> Open(const std::string& db);
+  virtual ~TokenStore() = default;
 
   // AlreadyExists when the id or the hash is taken.
-  Status Insert(const TokenRecord& token);
-  StatusOr<std::vector<TokenRecord>> All();
+  virtual Status Insert(const TokenRecord& token) = 0;
+  virtual StatusOr<std::vector<TokenRecord>> All() = 0;
   // NotFound for an unknown id; revoking twice keeps the first time.
-  Status Revoke(const std::string& id, std::int64_t now_ms);
-
- private:
-  explicit TokenStore(sqlite3* db) : db_(db) {}
-  sqlite3* db_;
+  virtual Status Revoke(const std::string& id, std::int64_t now_ms) = 0;
 };
+
+StatusOr<std::unique_ptr<TokenStore>> OpenSqliteTokenStore(const std::string& path);
+StatusOr<std::unique_ptr<TokenStore>> OpenPostgresTokenStore(const std::string& conninfo);
 
 }  // namespace a3p::storage

@@ -3,9 +3,15 @@ a3p_add_test(corridor_test SOURCES corridor_test.cc domains_test.cc LIBS a3p::ex
 
 # Integration tests: the real a3pd on a temporary database and a free port, over HTTP. Every
 # response they receive is validated against schemas/ by tests/schema/validate.mjs (Ajv).
+# A throw-away PostgreSQL 15 per test process (storage and daemon tests on that engine).
+add_library(a3p_pg_server STATIC pg_server.cc)
+target_include_directories(a3p_pg_server PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(a3p_pg_server PUBLIC PkgConfig::LIBPQ PRIVATE a3p::warnings)
+
 add_library(a3p_daemon_harness STATIC daemon.cc)
 target_link_libraries(a3p_daemon_harness PUBLIC PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
-                      GTest::gtest a3p::base a3p::sim PRIVATE a3p::child_process a3p::warnings)
+                      GTest::gtest a3p::base a3p::sim PRIVATE a3p::child_process a3p_pg_server
+                      a3p::warnings)
 target_compile_definitions(a3p_daemon_harness PUBLIC A3P_DAEMON_PATH="$<TARGET_FILE:a3pd>"
                            A3P_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(a3p_daemon_harness a3pd)
@@ -13,6 +19,11 @@ a3p_add_test(daemon_test SOURCES api_test.cc bad_input_test.cc durability_test.c
              real_logs_test.cc race_test.cc transport_test.cc auth_test.cc
              bounded_work_test.cc metrics_test.cc dashboard_api_test.cc
              LIBS a3p_daemon_harness ZLIB::ZLIB LABELS integration)
+# The daemon's tests that touch storage, again on PostgreSQL (tests/pg_server.h; TempDir::Db).
+gtest_discover_tests(daemon_test TEST_PREFIX "postgres/"
+                     TEST_FILTER "DurabilityTest.*:ImportTest.*:RaceTest.*"
+                     DISCOVERY_TIMEOUT 60 WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                     PROPERTIES LABELS "integration;postgres" ENVIRONMENT "A3P_TEST_ENGINE=postgres")
 add_test(NAME SchemaTest.OpenApiOperationsHaveTheirSchemas
          COMMAND node ${PROJECT_SOURCE_DIR}/tests/schema/validate.mjs --check-spec)
 set_tests_properties(SchemaTest.OpenApiOperationsHaveTheirSchemas PROPERTIES LABELS unit)

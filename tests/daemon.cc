@@ -1,6 +1,7 @@
 #include "tests/daemon.h"
 
 #include "bench/child_process.h"
+#include "tests/pg_server.h"
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -12,6 +13,8 @@
 #include <fstream>
 #include <mutex>
 #include <random>
+#include <stdexcept>
+#include <string_view>
 #include <thread>
 
 namespace a3p::testing {
@@ -64,6 +67,21 @@ TempDir::TempDir() {
 TempDir::~TempDir() {
   std::error_code ec;
   std::filesystem::remove_all(path_, ec);
+}
+
+std::string TempDir::Db(const std::string& name) {
+  const char* engine = std::getenv("A3P_TEST_ENGINE");
+  if (engine == nullptr || std::string_view(engine) != "postgres") {
+    return (path_ / (name + ".db")).string();
+  }
+  auto& schema = schemas_[name];
+  if (schema.empty()) {
+    std::string why;
+    test::PgServer* pg = test::SharedPgServer(&why);
+    if (pg == nullptr) throw std::runtime_error("no PostgreSQL for this test: " + why);
+    schema = pg->NewSchema();
+  }
+  return schema;
 }
 
 Daemon::Daemon(std::string db, std::vector<std::string> extra)

@@ -7,6 +7,7 @@
 #include <sys/types.h>
 
 #include <filesystem>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -19,9 +20,14 @@ class TempDir {
   TempDir();
   ~TempDir();
   const std::filesystem::path& path() const { return path_; }
+  // The test's database `name` for a3pd's --db: a SQLite file here, or, when the test runs on
+  // PostgreSQL (A3P_TEST_ENGINE=postgres: ctest's "postgres/" tests), a new schema of the
+  // process's throw-away server (tests/pg_server.h), the same one for the same name.
+  std::string Db(const std::string& name = "a3p");
 
  private:
   std::filesystem::path path_;
+  std::map<std::string, std::string> schemas_;
 };
 
 class Daemon {

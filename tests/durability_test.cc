@@ -26,7 +26,7 @@ std::string Table(int port, const std::string& robot = "r1", const std::string& 
 
 TEST(DurabilityTest, KillNineUnderConcurrentLoadLosesNoAcknowledgedOutcome) {
   TempDir dir;
-  const std::string db = (dir.path() / "a3p.db").string();
+  const std::string db = dir.Db();
   Daemon d(db, {"--snapshot-every", "2000", "--no-request-log"});
   std::atomic<int> port{d.port()};
   std::atomic<bool> stop{false};
@@ -153,7 +153,7 @@ TEST(DurabilityTest, KillNineUnderConcurrentLoadLosesNoAcknowledgedOutcome) {
 
 TEST(DurabilityTest, TableAfterRestartEqualsTableBeforeAndARebuild) {
   TempDir dir;
-  const std::string db = (dir.path() / "a3p.db").string();
+  const std::string db = dir.Db();
   Daemon d(db, {"--snapshot-every", "700"});
   {
     Api api(d.port());

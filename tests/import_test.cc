@@ -17,7 +17,7 @@ using nlohmann::json;
 
 TEST(ImportTest, CsvImportLearnsTheRowsAndDedupesReportIds) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   std::string csv = "robot,task,state,approach,duration,report_id\n";
   for (int i = 0; i < 3000; ++i) {
@@ -62,8 +62,8 @@ TEST(ImportTest, ALargeImportLearnsWhatSmallOnesDoAndIsRefusedWhole) {
     }
   }
   TempDir dir;
-  Daemon whole((dir.path() / "whole.db").string(), {"--no-request-log"});
-  Daemon pieces((dir.path() / "pieces.db").string(), {"--no-request-log"});
+  Daemon whole(dir.Db("whole"), {"--no-request-log"});
+  Daemon pieces(dir.Db("pieces"), {"--no-request-log"});
   Api a(whole.port()), b(pieces.port());
   std::string all = header;
   for (const std::string& r : rows) all += r;
@@ -92,12 +92,11 @@ TEST(ImportTest, ALargeImportLearnsWhatSmallOnesDoAndIsRefusedWhole) {
   // The same log after a restart (snapshot and tail) gives the same table.
   const json before = a.Get("/v1/robots/r1/tasks/corridor/table").json;
   ASSERT_EQ(whole.Stop(), 0);
-  Daemon again((dir.path() / "whole.db").string(), {"--no-request-log"});
+  Daemon again(dir.Db("whole"), {"--no-request-log"});
   EXPECT_EQ(Api(again.port()).Get("/v1/robots/r1/tasks/corridor/table").json["states"],
             before["states"]);
 
-  Daemon limited((dir.path() / "limited.db").string(),
-                 {"--max-states-per-task", "3", "--no-request-log"});
+  Daemon limited(dir.Db("limited"), {"--max-states-per-task", "3", "--no-request-log"});
   Api c(limited.port());
   std::string late = all;
   late += "r1,corridor,EXTRA,auto,5,late-1,,\n";  // a fourth state, after 12,000 good rows
@@ -111,7 +110,7 @@ TEST(ImportTest, ALargeImportLearnsWhatSmallOnesDoAndIsRefusedWhole) {
 // Excel writes "CSV UTF-8" with a byte order mark; Windows loggers end lines with CRLF.
 TEST(ImportTest, AByteOrderMarkAndCrlfLinesAreRead) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   const Response csv =
       api.Post("/v1/import", "\xEF\xBB\xBFrobot,task,state,approach,duration\r\nr,t,S,a,1.5\r\n",
@@ -132,7 +131,7 @@ TEST(ImportTest, AByteOrderMarkAndCrlfLinesAreRead) {
 
 TEST(ImportTest, SkipModeTakesGoodRowsListsBadOnesByLineAndLeavesTheirEpisodesOut) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   const std::string csv =
       "robot,task,state,approach,duration,episode,seq,at\n"
@@ -172,7 +171,7 @@ TEST(ImportTest, SkipModeTakesGoodRowsListsBadOnesByLineAndLeavesTheirEpisodesOu
 // import of the same file again (it has no report ids) changes nothing.
 TEST(ImportTest, ASkipImportOfABadLogLearnsNoTransitionTheLogDoesNotHave) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   Rng rng(26);
   std::string csv = "Robot_ID,task,state,approach,duration_s,episode,at\r\n";
@@ -242,7 +241,7 @@ TEST(ImportTest, ASkipImportOfABadLogLearnsNoTransitionTheLogDoesNotHave) {
 
 TEST(ImportTest, EpisodesMustBeContiguousAndInSeqOrder) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   // A1 B1 A2 B2: interleaved, refused with the line the episode ended at.
   const std::string interleaved =
@@ -272,7 +271,7 @@ TEST(ImportTest, EpisodesMustBeContiguousAndInSeqOrder) {
 
 TEST(ImportTest, HeadersAreFoundByNameAliasOrMappingAndQuotedWhenWrong) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   // Any order, any case, the usual other names, extra columns ignored and named.
   Response r =
@@ -305,7 +304,7 @@ TEST(ImportTest, HeadersAreFoundByNameAliasOrMappingAndQuotedWhenWrong) {
 
 TEST(ImportTest, NdjsonImportAndStrictModeStoresNothingOnABadLine) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   const std::string good =
       R"({"robot":"r2","task":"t","state":"S","approach":"a","duration":3.5,"next_state":"U"})"

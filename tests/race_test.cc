@@ -32,7 +32,7 @@ std::string Outcome(int client, int i) {
 
 TEST(RaceTest, DeletePutAndImportRacingPostsLeaveTablesEqualToARebuild) {
   TempDir dir;
-  const std::string db = (dir.path() / "a3p.db").string();
+  const std::string db = dir.Db();
   Daemon d(db);
   const std::string task = "/v1/robots/r1/tasks/t";
   std::atomic<int> posters_left{8};
@@ -108,7 +108,7 @@ TEST(RaceTest, DeletePutAndImportRacingPostsLeaveTablesEqualToARebuild) {
 
 TEST(RaceTest, ASlowImportDelaysNoOtherWrite) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   RawConn import(d.port());
   ASSERT_TRUE(import.ok());
   ASSERT_TRUE(
@@ -141,7 +141,7 @@ TEST(RaceTest, ASlowImportDelaysNoOtherWrite) {
 
 TEST(RaceTest, AnImportCutShortStoresNothing) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   {
     RawConn c(d.port());
     const std::string csv = "robot,task,state,approach,duration\nr1,cut,S,a,10\n";

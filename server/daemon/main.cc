@@ -71,7 +71,9 @@ void AdoptFile(a3p::server::Auth& auth, const std::string& role, const std::stri
 std::unique_ptr<a3p::server::Auth> Tokens(const DaemonSettings& s) {
   std::unique_ptr<a3p::storage::TokenStore> store;
   auto opened = a3p::storage::TokenStore::Open(s.db);
-  if (!opened.ok()) Die("cannot open the tokens of " + s.db + ": " + opened.status().ToString());
+  if (!opened.ok())
+    Die("cannot open the tokens of " + a3p::storage::DescribeDatabase(s.db) + ": " +
+        opened.status().ToString());
   if (!s.insecure_no_auth) {
     store = std::move(opened).value();
   } else if (auto all = (*opened)->All(); all.ok()) {
@@ -85,7 +87,9 @@ std::unique_ptr<a3p::server::Auth> Tokens(const DaemonSettings& s) {
     }
   }
   auto auth = a3p::server::Auth::Open(std::move(store));
-  if (!auth.ok()) Die("cannot load the tokens of " + s.db + ": " + auth.status().ToString());
+  if (!auth.ok())
+    Die("cannot load the tokens of " + a3p::storage::DescribeDatabase(s.db) + ": " +
+        auth.status().ToString());
   if (s.admin_token_file) AdoptFile(**auth, "admin", *s.admin_token_file);
   for (const std::string& spec : s.token_files) {
     std::string role, file;
@@ -134,12 +138,18 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   signal(SIGPIPE, SIG_IGN);
 
-  if (auto problem = a3p::storage::DatabaseProblem(settings.db)) Die(*problem);
-  if (!std::filesystem::exists(settings.db)) g_made_db = settings.db;
-  auto lock = a3p::storage::DatabaseLock::Take(settings.db);
-  if (!lock.ok()) Die(lock.status().message());
-  a3p::storage::RemoveStaleCopies(settings.db);
-  auto store = a3p::storage::OpenSqliteStore(settings.db, settings.store);
+  // A SQLite file is this process's alone (the lock); a PostgreSQL server keeps its own.
+  const bool postgres = a3p::storage::IsPostgres(settings.db);
+  std::optional<a3p::storage::DatabaseLock> lock;
+  if (!postgres) {
+    if (auto problem = a3p::storage::DatabaseProblem(settings.db)) Die(*problem);
+    if (!std::filesystem::exists(settings.db)) g_made_db = settings.db;
+    auto taken = a3p::storage::DatabaseLock::Take(settings.db);
+    if (!taken.ok()) Die(taken.status().message());
+    lock.emplace(std::move(taken).value());
+    a3p::storage::RemoveStaleCopies(settings.db);
+  }
+  auto store = a3p::storage::OpenStore(settings.db, settings.store);
   if (!store.ok()) Die(a3p::storage::ExplainOpenFailure(settings.db, store.status()));
   auto service = a3p::server::Service::Open(std::move(store).value(), settings.service);
   if (!service.ok()) Die(a3p::storage::ExplainOpenFailure(settings.db, service.status()));

@@ -41,7 +41,10 @@ std::map<std::string, CLI::Option*> Options(CLI::App& app, DaemonSettings& s) {
       app.add_option("--listen", s.listen, "address to serve; port 0 picks a free one")
           ->capture_default_str();
   by_key["db"] =
-      app.add_option("--db", s.db, "SQLite database (created if missing)")->capture_default_str();
+      app.add_option("--db", s.db,
+                     "SQLite database file (created if missing), or a PostgreSQL connection string "
+                     "(postgresql://…, docs/ops.md \"Storage engines\")")
+          ->capture_default_str();
   app.add_option("--config", s.config,
                  "JSON settings: the long flags' names with _ for - (flags and environment "
                  "win over it)");

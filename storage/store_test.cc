@@ -1,14 +1,18 @@
 #include <gtest/gtest.h>
+#include <libpq-fe.h>
 #include <sqlite3.h>
 
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <map>
 
 #include "storage/faulty_store.h"
 #include "storage/migrations.h"
 #include "storage/store.h"
+#include "storage/token_store.h"
+#include "tests/pg_server.h"
 
 namespace a3p::storage {
 namespace {
@@ -27,6 +31,46 @@ class SqliteStoreTest : public ::testing::Test {
   std::filesystem::path dir_;
   std::string path_;
 };
+
+// The contract, on each engine: a SQLite file in a temporary folder, or a new schema of the
+// process's throw-away PostgreSQL (tests/pg_server.h).
+enum class Engine { kSqlite, kPostgres };
+
+// A database of `engine` for one test, or "" with the reason in *why_not.
+std::string TestDatabase(Engine engine, const std::filesystem::path& dir, std::string* why_not) {
+  if (engine == Engine::kSqlite) return (dir / "a3p.db").string();
+  test::PgServer* pg = test::SharedPgServer(why_not);
+  return pg == nullptr ? "" : pg->NewSchema();
+}
+
+class StoreTest : public ::testing::TestWithParam<Engine> {
+ protected:
+  void SetUp() override {
+    dir_ =
+        std::filesystem::temp_directory_path() / ("a3p_store_" + std::to_string(::getpid()) + "_" +
+                                                  std::to_string(static_cast<int>(GetParam())));
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    std::string why_not;
+    db_ = TestDatabase(GetParam(), dir_, &why_not);
+    // No PostgreSQL: skipped on a developer's machine without it, a failure in CI (CI=true).
+    if (db_.empty() && std::getenv("CI") != nullptr) FAIL() << "CI needs PostgreSQL: " << why_not;
+    if (db_.empty()) GTEST_SKIP() << "no PostgreSQL here: " << why_not;
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::unique_ptr<Store> Open() {
+    auto s = OpenStore(db_);
+    EXPECT_TRUE(s.ok()) << s.status().ToString();
+    return s.ok() ? std::move(s).value() : nullptr;
+  }
+  std::filesystem::path dir_;
+  std::string db_;
+};
+
+INSTANTIATE_TEST_SUITE_P(Engines, StoreTest, ::testing::Values(Engine::kSqlite, Engine::kPostgres),
+                         [](const ::testing::TestParamInfo<Engine>& i) {
+                           return i.param == Engine::kSqlite ? "sqlite" : "postgres";
+                         });
 
 LogRow Row(std::int64_t task, double d, std::optional<std::string> rid = std::nullopt) {
   LogRow r;
@@ -68,8 +112,8 @@ TEST_F(SqliteStoreTest, RefusesDatabaseFromNewerVersion) {
   EXPECT_EQ(s.status().code(), StatusCode::kFailedPrecondition);
 }
 
-TEST_F(SqliteStoreTest, CommittedRowsAreScannedInLogOrder) {
-  auto store = std::move(*OpenSqliteStore(path_));
+TEST_P(StoreTest, CommittedRowsAreScannedInLogOrder) {
+  auto store = Open();
   const TaskRecord t = *store->EnsureTask("r1", "corridor", "robust", 5);
   EXPECT_EQ(store->EnsureTask("r1", "corridor", "paper", 6)->id, t.id);  // exists: unchanged
   ASSERT_TRUE(store->Begin().ok());
@@ -96,8 +140,8 @@ TEST_F(SqliteStoreTest, CommittedRowsAreScannedInLogOrder) {
 }
 
 // Rows appended several to a statement get the ids a scan reads back, in their order.
-TEST_F(SqliteStoreTest, RowsAppendedTogetherGetTheirOwnIdsInOrder) {
-  auto store = std::move(*OpenSqliteStore(path_));
+TEST_P(StoreTest, RowsAppendedTogetherGetTheirOwnIdsInOrder) {
+  auto store = Open();
   const TaskRecord t = *store->EnsureTask("r1", "corridor", "robust", 5);
   const TaskRecord u = *store->EnsureTask("r2", "corridor", "robust", 5);
   ASSERT_TRUE(store->Begin().ok());
@@ -124,14 +168,16 @@ TEST_F(SqliteStoreTest, RowsAppendedTogetherGetTheirOwnIdsInOrder) {
                     .ok());
   }
   ASSERT_EQ(by_id.size(), 71u);
+  std::int64_t before = first.id;  // ascending in their order (SQLite: consecutive too)
   for (std::size_t i = 0; i < rows.size(); ++i) {
-    EXPECT_EQ(rows[i].id, first.id + 1 + static_cast<std::int64_t>(i));
+    EXPECT_GT(rows[i].id, before) << i;
+    before = rows[i].id;
     EXPECT_EQ(by_id[rows[i].id], rows[i].duration) << i;
   }
 }
 
-TEST_F(SqliteStoreTest, RolledBackRowsAreNotStored) {
-  auto store = std::move(*OpenSqliteStore(path_));
+TEST_P(StoreTest, RolledBackRowsAreNotStored) {
+  auto store = Open();
   const TaskRecord t = *store->EnsureTask("r1", "t", "robust", 5);
   ASSERT_TRUE(store->Begin().ok());
   LogRow r = Row(t.id, 3.0);
@@ -140,8 +186,8 @@ TEST_F(SqliteStoreTest, RolledBackRowsAreNotStored) {
   EXPECT_EQ(*store->CountOutcomes(t.id), 0);
 }
 
-TEST_F(SqliteStoreTest, FaultyStoreFailsCommitAndStoresNothing) {
-  FaultyStore store(std::move(*OpenSqliteStore(path_)));
+TEST_P(StoreTest, FaultyStoreFailsCommitAndStoresNothing) {
+  FaultyStore store(Open());
   const TaskRecord t = *store.EnsureTask("r1", "t", "robust", 5);
   store.FailCommits(1);
   ASSERT_TRUE(store.Begin().ok());
@@ -155,8 +201,8 @@ TEST_F(SqliteStoreTest, FaultyStoreFailsCommitAndStoresNothing) {
   EXPECT_EQ(*store.CountOutcomes(t.id), 1);
 }
 
-TEST_F(SqliteStoreTest, SnapshotsAndReportHashesRoundTrip) {
-  auto store = std::move(*OpenSqliteStore(path_));
+TEST_P(StoreTest, SnapshotsAndReportHashesRoundTrip) {
+  auto store = Open();
   const TaskRecord t = *store->EnsureTask("r1", "t", "robust", 5);
   const std::vector<std::uint64_t> a{1, 2, 0xffffffffffffffffULL}, b{42};
   ASSERT_TRUE(store->PutSnapshot({t.id, 10, std::string("abc\0def", 7)}, a).ok());
@@ -177,8 +223,8 @@ TEST_F(SqliteStoreTest, SnapshotsAndReportHashesRoundTrip) {
   EXPECT_FALSE(store->GetSnapshot(t.id)->has_value());
 }
 
-TEST_F(SqliteStoreTest, DeleteTaskDropsItsLog) {
-  auto store = std::move(*OpenSqliteStore(path_));
+TEST_P(StoreTest, DeleteTaskDropsItsLog) {
+  auto store = Open();
   const TaskRecord t = *store->EnsureTask("r1", "t", "robust", 5);
   ASSERT_TRUE(store->Begin().ok());
   LogRow r = Row(t.id, 3.0);
@@ -203,8 +249,8 @@ std::vector<std::uint64_t> Hashes(Store& store, std::int64_t task) {
 // A failure between the two statements of PutSnapshot leaves the previous snapshot and its
 // hashes exactly as they were, outside a transaction and inside one (where the transaction's
 // other writes stay).
-TEST_F(SqliteStoreTest, PutSnapshotIsAtomicWhenItsSecondStatementFails) {
-  FaultyStore store(std::move(*OpenSqliteStore(path_)));
+TEST_P(StoreTest, PutSnapshotIsAtomicWhenItsSecondStatementFails) {
+  FaultyStore store(Open());
   const TaskRecord t = *store.EnsureTask("r1", "t", "robust", 5);
   ASSERT_TRUE(store.PutSnapshot({t.id, 10, "first"}, std::vector<std::uint64_t>{1, 2}).ok());
   store.Fail(FaultyStore::Op::kAppendReportHashes, 1);
@@ -229,8 +275,8 @@ TEST_F(SqliteStoreTest, PutSnapshotIsAtomicWhenItsSecondStatementFails) {
   EXPECT_EQ(Hashes(store, t.id), (std::vector<std::uint64_t>{1, 2, 3}));
 }
 
-TEST_F(SqliteStoreTest, DeleteTaskAndClearDerivedAreAtomicWhenAStatementFails) {
-  FaultyStore store(std::move(*OpenSqliteStore(path_)));
+TEST_P(StoreTest, DeleteTaskAndClearDerivedAreAtomicWhenAStatementFails) {
+  FaultyStore store(Open());
   const TaskRecord t = *store.EnsureTask("r1", "t", "robust", 5);
   ASSERT_TRUE(store.Begin().ok());
   LogRow r = Row(t.id, 3.0, "rid");
@@ -259,6 +305,148 @@ TEST_F(SqliteStoreTest, DeleteTaskAndClearDerivedAreAtomicWhenAStatementFails) {
   }
   ASSERT_TRUE(store.DeleteTask(t.id).ok());
   EXPECT_TRUE(store.Tasks()->empty());
+}
+
+TEST_P(StoreTest, CommittedRowsAndTasksSurviveReopening) {
+  std::int64_t task = 0;
+  {
+    auto store = Open();
+    const TaskRecord t = *store->EnsureTask("r1", "t", "robust", 5);
+    task = t.id;
+    ASSERT_TRUE(store->SetTaskDefinition(t.id, "paper", std::string(R"({"states":[]})")).ok());
+    ASSERT_TRUE(store->Begin().ok());
+    LogRow r = Row(t.id, 2.5, "rid-1");
+    ASSERT_TRUE(store->InsertOutcome(&r).ok());
+    ASSERT_TRUE(store->Commit().ok());
+  }
+  auto store = Open();
+  const auto tasks = *store->Tasks();
+  ASSERT_EQ(tasks.size(), 1u);
+  EXPECT_EQ(tasks[0].id, task);
+  EXPECT_EQ(tasks[0].profile, "paper");
+  EXPECT_EQ(tasks[0].definition, std::optional<std::string>(R"({"states":[]})"));
+  EXPECT_EQ(*store->CountOutcomes(task), 1);
+}
+
+// What is stored is read back bit for bit: doubles at their extremes, text beyond ASCII,
+// absent fields absent, blobs with NUL bytes.
+TEST_P(StoreTest, ValuesRoundTripExactly) {
+  auto store = Open();
+  const TaskRecord t = *store->EnsureTask("robot-ü", "Tür ☃", "robust", -7);
+  EXPECT_EQ(store->EnsureTask("robot-ü", "Tür ☃", "robust", 1)->created_ms, -7);
+  const std::vector<double> ds{0.1 + 0.2, 1e-300, 1.7976931348623157e308, 4.9e-324, 123456.789};
+  ASSERT_TRUE(store->Begin().ok());
+  std::vector<LogRow> rows;
+  for (double d : ds) rows.push_back(Row(t.id, d, "id-" + std::to_string(rows.size())));
+  rows[1].approach.reset();
+  rows[2].episode = "ep-1";
+  rows[2].next_state = "DOOR";
+  rows[2].end = true;
+  rows[3].at = "2026-12-20T10:00:00.5Z";
+  rows[4].received_ms = 1796000000123;
+  rows[4].state = "ÉTAT \"quoted\" 'single'";
+  for (LogRow& r : rows) ASSERT_TRUE(store->InsertOutcome(&r).ok());
+  ASSERT_TRUE(store->Commit().ok());
+  std::vector<LogRow> back;
+  ASSERT_TRUE(store
+                  ->ScanOutcomes(t.id, 0,
+                                 [&](const LogRow& r) {
+                                   back.push_back(r);
+                                   return true;
+                                 })
+                  .ok());
+  ASSERT_EQ(back.size(), rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    SCOPED_TRACE(i);
+    EXPECT_EQ(back[i].id, rows[i].id);
+    EXPECT_EQ(back[i].duration, rows[i].duration);
+    EXPECT_EQ(back[i].state, rows[i].state);
+    EXPECT_EQ(back[i].approach, rows[i].approach);
+    EXPECT_EQ(back[i].episode, rows[i].episode);
+    EXPECT_EQ(back[i].next_state, rows[i].next_state);
+    EXPECT_EQ(back[i].end, rows[i].end);
+    EXPECT_EQ(back[i].report_id, rows[i].report_id);
+    EXPECT_EQ(back[i].report_hash, rows[i].report_hash);
+    EXPECT_EQ(back[i].at, rows[i].at);
+    EXPECT_EQ(back[i].received_ms, rows[i].received_ms);
+  }
+  // A scan from the middle, and one stopped early.
+  int n = 0;
+  ASSERT_TRUE(store->ScanOutcomes(t.id, rows[1].id, [&](const LogRow&) { return ++n < 2; }).ok());
+  EXPECT_EQ(n, 2);
+  const std::string detail("a\0b\xff", 4);
+  const EventRecord e{t.id, rows[0].id, 99, "mode", "NAV", "auto", 0.25, 3, detail};
+  ASSERT_TRUE(store->InsertEvents(std::vector<EventRecord>{e, e}).ok());
+  const auto events = *store->Events(t.id, 10);
+  ASSERT_EQ(events.size(), 2u);
+  EXPECT_EQ(events[1].detail, detail);
+  EXPECT_EQ(events[1].mean, 0.25);
+  EXPECT_EQ(store->Events(t.id, 1)->size(), 1u);
+  ASSERT_TRUE(store->DeleteEventsAfter(t.id, -1).ok());
+  EXPECT_TRUE(store->Events(t.id, 10)->empty());
+}
+
+TEST_P(StoreTest, TokensAreStoredListedAndRevokedOnce) {
+  ASSERT_NE(Open(), nullptr);  // migrates
+  auto tokens = TokenStore::Open(db_);
+  ASSERT_TRUE(tokens.ok()) << tokens.status().ToString();
+  TokenStore& ts = **tokens;
+  ASSERT_TRUE(ts.Insert({"abc", "h1", "admin", "first", 10, std::nullopt}).ok());
+  ASSERT_TRUE(ts.Insert({"def", "h2", "robot:r1", "second", 20, std::nullopt}).ok());
+  EXPECT_EQ(ts.Insert({"abc", "h3", "reader", "same id", 30, std::nullopt}).code(),
+            StatusCode::kAlreadyExists);
+  EXPECT_EQ(ts.Insert({"ghi", "h2", "reader", "same hash", 30, std::nullopt}).code(),
+            StatusCode::kAlreadyExists);
+  ASSERT_TRUE(ts.Revoke("abc", 100).ok());
+  ASSERT_TRUE(ts.Revoke("abc", 200).ok());
+  EXPECT_EQ(ts.Revoke("nope", 100).code(), StatusCode::kNotFound);
+  const auto all = *ts.All();
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_EQ(all[0].id, "abc");
+  EXPECT_EQ(all[0].revoked_ms, std::optional<std::int64_t>(100));
+  EXPECT_EQ(all[1].role, "robot:r1");
+  EXPECT_FALSE(all[1].revoked_ms.has_value());
+}
+
+TEST(PostgresStoreTest, MigratesOnceAndRefusesANewerSchema) {
+  std::string why;
+  test::PgServer* pg = test::SharedPgServer(&why);
+  if (pg == nullptr) {
+    if (std::getenv("CI") != nullptr) FAIL() << why;
+    GTEST_SKIP() << why;
+  }
+  const std::string db = pg->NewSchema();
+  ASSERT_TRUE(OpenStore(db).ok());
+  ASSERT_TRUE(OpenStore(db).ok());  // reopening migrates nothing
+  PGconn* c = PQconnectdb(db.c_str());
+  PGresult* r = PQexec(c, "SELECT version FROM a3p_schema");
+  ASSERT_EQ(PQntuples(r), 1);
+  EXPECT_STREQ(PQgetvalue(r, 0, 0), "1");
+  PQclear(r);
+  PQclear(PQexec(c, "UPDATE a3p_schema SET version = 99"));
+  PQfinish(c);
+  const auto s = OpenStore(db);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(s.status().message().find("newer"), std::string::npos);
+}
+
+TEST(PostgresStoreTest, AnUnreachableServerIsUnavailableAndNamedWithoutItsPassword) {
+  const std::string db = "postgresql://a3p:s3cret@127.0.0.1:1/a3p?connect_timeout=2";
+  const auto s = OpenStore(db);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.status().code(), StatusCode::kUnavailable);
+  EXPECT_EQ(DescribeDatabase(db), "postgresql://a3p@127.0.0.1:1/a3p");
+  EXPECT_EQ(s.status().message().find("s3cret"), std::string::npos);
+}
+
+TEST(DatabaseKindTest, ConnectionStringsArePostgresAndPathsSqlite) {
+  EXPECT_TRUE(IsPostgres("postgresql://u@h/db"));
+  EXPECT_TRUE(IsPostgres("postgres://h"));
+  EXPECT_TRUE(IsPostgres("host=h1,h2 dbname=a3p target_session_attrs=read-write"));
+  EXPECT_FALSE(IsPostgres("/var/lib/a3p/a3p.db"));
+  EXPECT_FALSE(IsPostgres("a3p.db"));
+  EXPECT_EQ(DescribeDatabase("a3p.db"), "a3p.db");
 }
 
 TEST(HashReportIdTest, IsStableAndSpreads) {

@@ -1,0 +1,89 @@
+// The PostgreSQL schema, versioned by the one row of a3p_schema. Migrations run in order inside
+// one transaction at open, under an advisory lock (two daemons starting on one database migrate
+// once); a database newer than this build is refused (FailedPrecondition).
+//
+// Schema (version 1: what the SQLite schema is at its version 3, docs/ops.md "Storage engines"):
+//
+//   robots(id, name UNIQUE)
+//   tasks(id, robot_id -> robots, name, profile, definition?, created_ms; UNIQUE(robot_id, name))
+//   outcomes(id, task_id, state, approach?, duration, episode?, next_state?, is_end, report_id?,
+//            report_hash?, at?, received_ms)      -- the append-only log; ids from an identity
+//                                                  -- column, ascending in insert order
+//   snapshots(task_id PRIMARY KEY, upto, data)     -- derived: table state up to log id `upto`
+//   report_hashes(id, task_id, hashes)             -- derived: report-id hashes per snapshot
+//   events(id, task_id, log_id, at_ms, kind, state, approach, mean, entries, detail?)
+//   tokens(id PRIMARY KEY, hash UNIQUE, role, name, created_ms, revoked_ms?)
+//
+// Unlike SQLite's, the log has an index on (task_id, id): PostgreSQL keeps a heap apart from
+// its indexes, so the index costs inserts little and makes a task's tail (ScanOutcomes) a range
+// scan whatever the other tasks' share of the log.
+#pragma once
+
+#include <string_view>
+#include <vector>
+
+namespace a3p::storage {
+
+// migrations[i] takes the schema from version i to i + 1.
+inline const std::vector<std::string_view>& PgMigrations() {
+  static const std::vector<std::string_view> kMigrations = {
+      R"sql(
+CREATE TABLE robots(
+  id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
+  name TEXT NOT NULL UNIQUE);
+CREATE TABLE tasks(
+  id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
+  robot_id BIGINT NOT NULL REFERENCES robots(id),
+  name TEXT NOT NULL,
+  profile TEXT NOT NULL,
+  definition TEXT,
+  created_ms BIGINT NOT NULL,
+  UNIQUE(robot_id, name));
+CREATE TABLE outcomes(
+  id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
+  task_id BIGINT NOT NULL,
+  state TEXT NOT NULL,
+  approach TEXT,
+  duration DOUBLE PRECISION NOT NULL,
+  episode TEXT,
+  next_state TEXT,
+  is_end BOOLEAN NOT NULL,
+  report_id TEXT,
+  report_hash BIGINT,
+  at TEXT,
+  received_ms BIGINT NOT NULL);
+CREATE INDEX outcomes_by_task ON outcomes(task_id, id);
+CREATE TABLE snapshots(
+  task_id BIGINT PRIMARY KEY,
+  upto BIGINT NOT NULL,
+  data BYTEA NOT NULL);
+CREATE TABLE report_hashes(
+  id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
+  task_id BIGINT NOT NULL,
+  hashes BYTEA NOT NULL);
+CREATE INDEX report_hashes_by_task ON report_hashes(task_id, id);
+CREATE TABLE events(
+  id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
+  task_id BIGINT NOT NULL,
+  log_id BIGINT NOT NULL,
+  at_ms BIGINT NOT NULL,
+  kind TEXT NOT NULL,
+  state TEXT NOT NULL,
+  approach TEXT NOT NULL,
+  mean DOUBLE PRECISION NOT NULL,
+  entries BIGINT NOT NULL,
+  detail BYTEA);
+CREATE INDEX events_by_task ON events(task_id, id);
+CREATE TABLE tokens(
+  id TEXT PRIMARY KEY,
+  hash TEXT NOT NULL UNIQUE,
+  role TEXT NOT NULL,
+  name TEXT NOT NULL,
+  created_ms BIGINT NOT NULL,
+  revoked_ms BIGINT);
+)sql",
+  };
+  return kMigrations;
+}
+
+}  // namespace a3p::storage

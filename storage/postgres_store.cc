@@ -1,0 +1,405 @@
+// The PostgreSQL implementation of Store: one libpq connection (storage/pg_conn.h), prepared
+// statements only, the schema of storage/pg_migrations.h.
+#include <algorithm>
+#include <string>
+
+#include "core/bytes.h"
+#include "storage/pg_conn.h"
+#include "storage/pg_migrations.h"
+#include "storage/store.h"
+
+namespace a3p::storage {
+namespace {
+
+constexpr std::size_t kRowsPerInsert = 32;  // as on SQLite: a statement's fixed cost shared
+constexpr int kScanPage = 10000;            // rows per ScanOutcomes query: bounded memory
+
+// The key of the advisory lock that serialises migrations (any constant: "a3p" in ASCII).
+constexpr const char* kMigrationLock = "SELECT pg_advisory_xact_lock(6370160)";
+
+class PostgresStore final : public Store {
+ public:
+  Status Open(const std::string& conninfo, const StoreOptions& o) {
+    ASSIGN_OR_RETURN(db_, PgConn::Connect(conninfo));
+    // "normal" (killed process loses nothing) is what PostgreSQL gives with any setting, as the
+    // server, not a3pd, holds the data; "full" asks that a commit be durable (and, with
+    // synchronous replication, on the standby) before it is acknowledged.
+    if (o.durability == "full") {
+      RETURN_IF_ERROR(db_->Exec("SET synchronous_commit = on", "durability"));
+    }
+    RETURN_IF_ERROR(Migrate());
+    return PrepareAll();
+  }
+
+  Status Begin() override { return db_->Exec("BEGIN", "begin"); }
+  Status Commit() override {
+    ASSIGN_OR_RETURN(PgResult r, Run("commit", "commit"));
+    // A COMMIT of a transaction that failed earlier answers "ROLLBACK", and no error.
+    if (r.command() == "COMMIT") return OkStatus();
+    return InternalError("postgresql: commit: the transaction had failed and was rolled back");
+  }
+  void Rollback() override { (void)db_->Exec("ROLLBACK", "rollback"); }
+
+  Status InsertOutcome(LogRow* r) override {
+    p_.Clear();
+    AddRow(*r);
+    ASSIGN_OR_RETURN(PgResult res, db_->Run("insert1", p_, "insert outcome"));
+    r->id = res.Int(0, 0);
+    return OkStatus();
+  }
+
+  Status InsertOutcomes(std::span<LogRow* const> rows) override {
+    while (rows.size() >= kRowsPerInsert) {
+      p_.Clear();
+      for (std::size_t k = 0; k < kRowsPerInsert; ++k) AddRow(*rows[k]);
+      ASSIGN_OR_RETURN(PgResult res, db_->Run("insertN", p_, "insert outcomes"));
+      // The identity column hands out ids in the order the rows are inserted: sorted, they are
+      // the rows' in their order (RETURNING itself promises no order).
+      std::vector<std::int64_t> ids(kRowsPerInsert);
+      for (int k = 0; k < res.rows(); ++k) ids[static_cast<std::size_t>(k)] = res.Int(k, 0);
+      if (res.rows() != static_cast<int>(kRowsPerInsert)) {
+        return InternalError("postgresql: insert outcomes returned " + std::to_string(res.rows()) +
+                             " ids");
+      }
+      std::sort(ids.begin(), ids.end());
+      for (std::size_t k = 0; k < kRowsPerInsert; ++k) rows[k]->id = ids[k];
+      rows = rows.subspan(kRowsPerInsert);
+    }
+    for (LogRow* row : rows) RETURN_IF_ERROR(InsertOutcome(row));
+    return OkStatus();
+  }
+
+  Status ScanOutcomes(std::int64_t task_id, std::int64_t after,
+                      const std::function<bool(const LogRow&)>& fn) override {
+    LogRow r;
+    r.task_id = task_id;
+    for (;;) {
+      PgParams p;
+      p.Add(task_id).Add(after).Add(static_cast<std::int64_t>(kScanPage));
+      ASSIGN_OR_RETURN(PgResult q, db_->Run("scan", p, "scan outcomes"));
+      for (int i = 0; i < q.rows(); ++i) {
+        r.id = q.Int(i, 0);
+        r.state = q.Text(i, 1);
+        r.approach = q.OptText(i, 2);
+        r.duration = q.Double(i, 3);
+        r.episode = q.OptText(i, 4);
+        r.next_state = q.OptText(i, 5);
+        r.end = q.Bool(i, 6);
+        r.report_id = q.OptText(i, 7);
+        r.report_hash = q.Null(i, 8) ? 0 : static_cast<std::uint64_t>(q.Int(i, 8));
+        r.at = q.OptText(i, 9);
+        r.received_ms = q.Int(i, 10);
+        if (!fn(r)) return OkStatus();
+        after = r.id;
+      }
+      if (q.rows() < kScanPage) return OkStatus();
+    }
+  }
+
+  StatusOr<std::int64_t> CountOutcomes(std::int64_t task_id) override {
+    PgParams p;
+    p.Add(task_id);
+    ASSIGN_OR_RETURN(PgResult q, db_->Run("count", p, "count outcomes"));
+    return q.Int(0, 0);
+  }
+
+  StatusOr<std::vector<TaskRecord>> Tasks() override {
+    ASSIGN_OR_RETURN(PgResult q, Run("tasks", "list tasks"));
+    std::vector<TaskRecord> out;
+    for (int i = 0; i < q.rows(); ++i) {
+      out.push_back({q.Int(i, 0), std::string(q.Text(i, 1)), std::string(q.Text(i, 2)),
+                     std::string(q.Text(i, 3)), q.OptText(i, 4), q.Int(i, 5)});
+    }
+    return out;
+  }
+
+  StatusOr<TaskRecord> EnsureTask(const std::string& robot, const std::string& task,
+                                  const std::string& profile, std::int64_t now_ms) override {
+    PgParams p;
+    p.Add(std::string_view(robot));
+    RETURN_IF_ERROR(db_->Run("insert_robot", p, "insert robot").status());
+    p.Add(std::string_view(task)).Add(std::string_view(profile)).Add(now_ms);
+    RETURN_IF_ERROR(db_->Run("insert_task", p, "insert task").status());
+    PgParams f;
+    f.Add(std::string_view(robot)).Add(std::string_view(task));
+    ASSIGN_OR_RETURN(PgResult q, db_->Run("find_task", f, "find task"));
+    if (q.rows() != 1) return InternalError("postgresql: the task just ensured is not there");
+    return TaskRecord{q.Int(0, 0),     robot,      task, std::string(q.Text(0, 1)),
+                      q.OptText(0, 2), q.Int(0, 3)};
+  }
+
+  Status SetTaskDefinition(std::int64_t task_id, const std::string& profile,
+                           const std::optional<std::string>& definition) override {
+    PgParams p;
+    p.Add(std::string_view(profile)).Add(definition).Add(task_id);
+    return db_->Run("set_definition", p, "set task definition").status();
+  }
+
+  // A savepoint outside a transaction begins one (as SQLite's do); its release then commits.
+  Status Savepoint() override {
+    const bool begins = !db_->InTransaction();
+    if (begins) RETURN_IF_ERROR(db_->Exec("BEGIN", "savepoint"));
+    if (Status s = db_->Exec("SAVEPOINT a3p_atomic", "savepoint"); !s.ok()) {
+      if (begins) (void)db_->Exec("ROLLBACK", "savepoint");
+      return s;
+    }
+    savepoints_.push_back(begins);
+    return OkStatus();
+  }
+  Status ReleaseSavepoint() override {
+    const bool began = PopSavepoint();
+    RETURN_IF_ERROR(db_->Exec("RELEASE SAVEPOINT a3p_atomic", "release savepoint"));
+    return began ? Commit() : OkStatus();
+  }
+  void RollbackToSavepoint() override {
+    const bool began = PopSavepoint();
+    if (began) {
+      (void)db_->Exec("ROLLBACK", "rollback savepoint");
+      return;
+    }
+    (void)db_->Exec("ROLLBACK TO SAVEPOINT a3p_atomic", "rollback to savepoint");
+    (void)db_->Exec("RELEASE SAVEPOINT a3p_atomic", "release savepoint");
+  }
+
+  Status DeleteRows(Rows rows, std::int64_t task_id) override {
+    const char* name = "delete_outcomes";
+    switch (rows) {
+      case Rows::kOutcomes:
+        break;
+      case Rows::kSnapshot:
+        name = "delete_snapshot";
+        break;
+      case Rows::kReportHashes:
+        name = "delete_hashes";
+        break;
+      case Rows::kEvents:
+        name = "delete_events";
+        break;
+      case Rows::kTask:
+        name = "delete_task";
+        break;
+    }
+    PgParams p;
+    p.Add(task_id);
+    return db_->Run(name, p, "delete rows").status();
+  }
+
+  Status WriteSnapshotRow(const SnapshotRecord& snap) override {
+    PgParams p;
+    p.Add(snap.task_id).Add(snap.upto).AddBytes(snap.data);
+    return db_->Run("put_snapshot", p, "put snapshot").status();
+  }
+
+  Status AppendReportHashes(std::int64_t task_id, std::span<const std::uint64_t> hashes) override {
+    std::string bytes;
+    bytes.reserve(hashes.size() * 8);
+    core::ByteWriter w(&bytes);
+    for (std::uint64_t h : hashes) w.Uint64(h);
+    PgParams p;
+    p.Add(task_id).AddBytes(bytes);
+    return db_->Run("put_hashes", p, "put report hashes").status();
+  }
+
+  StatusOr<std::optional<SnapshotRecord>> GetSnapshot(std::int64_t task_id) override {
+    PgParams p;
+    p.Add(task_id);
+    ASSIGN_OR_RETURN(PgResult q, db_->Run("get_snapshot", p, "get snapshot"));
+    if (q.rows() == 0) return std::optional<SnapshotRecord>();
+    return std::optional<SnapshotRecord>(SnapshotRecord{task_id, q.Int(0, 0), q.Bytes(0, 1)});
+  }
+
+  Status ScanReportHashes(std::int64_t task_id,
+                          const std::function<void(std::span<const std::uint64_t>)>& fn) override {
+    PgParams p;
+    p.Add(task_id);
+    ASSIGN_OR_RETURN(PgResult q, db_->Run("scan_hashes", p, "scan report hashes"));
+    std::vector<std::uint64_t> chunk;
+    for (int i = 0; i < q.rows(); ++i) {
+      const std::string bytes = q.Bytes(i, 0);
+      core::ByteReader r(bytes);
+      chunk.resize(r.remaining() / 8);
+      for (std::uint64_t& h : chunk) (void)r.Uint64(&h);  // the size was checked above
+      fn(chunk);
+    }
+    return OkStatus();
+  }
+
+  Status InsertEvents(std::span<const EventRecord> events) override {
+    for (const EventRecord& e : events) {
+      PgParams p;
+      p.Add(e.task_id)
+          .Add(e.log_id)
+          .Add(e.at_ms)
+          .Add(std::string_view(e.kind))
+          .Add(std::string_view(e.state))
+          .Add(std::string_view(e.approach))
+          .Add(e.mean)
+          .Add(e.entries)
+          .AddBytes(e.detail);
+      RETURN_IF_ERROR(db_->Run("insert_event", p, "insert event").status());
+    }
+    return OkStatus();
+  }
+
+  Status DeleteEventsAfter(std::int64_t task_id, std::int64_t after) override {
+    PgParams p;
+    p.Add(task_id).Add(after);
+    return db_->Run("delete_events_after", p, "delete events").status();
+  }
+
+  StatusOr<std::vector<EventRecord>> Events(std::int64_t task_id, std::int64_t limit) override {
+    PgParams p;
+    p.Add(task_id).Add(limit);
+    ASSIGN_OR_RETURN(PgResult q, db_->Run("events", p, "events"));
+    std::vector<EventRecord> out;
+    for (int i = q.rows() - 1; i >= 0; --i) {  // newest first in the query: oldest first here
+      out.push_back({task_id, q.Int(i, 0), q.Int(i, 1), std::string(q.Text(i, 2)),
+                     std::string(q.Text(i, 3)), std::string(q.Text(i, 4)), q.Double(i, 5),
+                     q.Int(i, 6), q.Bytes(i, 7)});
+    }
+    return out;
+  }
+
+ private:
+  StatusOr<PgResult> Run(const char* name, std::string_view what) {
+    return db_->Run(name, PgParams(), what);
+  }
+
+  bool PopSavepoint() {
+    if (savepoints_.empty()) return false;
+    const bool began = savepoints_.back();
+    savepoints_.pop_back();
+    return began;
+  }
+
+  Status Migrate() {
+    RETURN_IF_ERROR(db_->Exec("BEGIN", "migrate"));
+    Status s = MigrateInTransaction();
+    if (!s.ok()) {
+      Rollback();
+      return s;
+    }
+    return db_->Exec("COMMIT", "migrate");
+  }
+
+  Status MigrateInTransaction() {
+    RETURN_IF_ERROR(db_->Exec(kMigrationLock, "migrate"));
+    RETURN_IF_ERROR(
+        db_->Exec("CREATE TABLE IF NOT EXISTS a3p_schema(version INTEGER NOT NULL); "
+                  "INSERT INTO a3p_schema SELECT 0 WHERE NOT EXISTS "
+                  "(SELECT 1 FROM a3p_schema)",
+                  "migrate"));
+    RETURN_IF_ERROR(db_->Prepare("schema_version", "SELECT version FROM a3p_schema", "migrate"));
+    ASSIGN_OR_RETURN(PgResult v, Run("schema_version", "migrate"));
+    const std::int64_t version = v.Int(0, 0);
+    const auto& migrations = PgMigrations();
+    if (version > static_cast<std::int64_t>(migrations.size())) {
+      return FailedPreconditionError("database schema version " + std::to_string(version) +
+                                     " is newer than this a3pd (" +
+                                     std::to_string(migrations.size()) + ")");
+    }
+    for (std::size_t i = static_cast<std::size_t>(version); i < migrations.size(); ++i) {
+      const std::string sql = std::string(migrations[i]) +
+                              "\nUPDATE a3p_schema SET version = " + std::to_string(i + 1) + ";";
+      RETURN_IF_ERROR(db_->Exec(sql.c_str(), "migrate to version " + std::to_string(i + 1)));
+    }
+    return OkStatus();
+  }
+
+  Status PrepareAll() {
+    // An INSERT of n outcome rows, in AddRow's column order.
+    const auto insert = [](std::size_t n) {
+      std::string sql =
+          "INSERT INTO outcomes(task_id, state, approach, duration, episode, next_state, is_end, "
+          "report_id, report_hash, at, received_ms) VALUES";
+      for (std::size_t k = 0; k < n; ++k) {
+        sql += k == 0 ? "(" : ",(";
+        for (int c = 1; c <= kColumns; ++c) {
+          sql += (c == 1 ? "$" : ",$") + std::to_string(static_cast<int>(k) * kColumns + c);
+        }
+        sql += ")";
+      }
+      return sql + " RETURNING id";
+    };
+    const std::string insert_one = insert(1), insert_many = insert(kRowsPerInsert);
+    const std::pair<const char*, const char*> all[] = {
+        {"commit", "COMMIT"},
+        {"insert1", insert_one.c_str()},
+        {"insertN", insert_many.c_str()},
+        {"scan",
+         "SELECT id, state, approach, duration, episode, next_state, is_end, report_id, "
+         "report_hash, at, received_ms FROM outcomes WHERE task_id = $1 AND id > $2 "
+         "ORDER BY id LIMIT $3"},
+        {"count", "SELECT count(*) FROM outcomes WHERE task_id = $1"},
+        {"tasks",
+         "SELECT t.id, r.name, t.name, t.profile, t.definition, t.created_ms FROM tasks t "
+         "JOIN robots r ON r.id = t.robot_id ORDER BY r.name, t.name"},
+        {"insert_robot", "INSERT INTO robots(name) VALUES($1) ON CONFLICT DO NOTHING"},
+        {"insert_task",
+         "INSERT INTO tasks(robot_id, name, profile, created_ms) "
+         "SELECT id, $2, $3, $4 FROM robots WHERE name = $1 ON CONFLICT DO NOTHING"},
+        {"find_task",
+         "SELECT t.id, t.profile, t.definition, t.created_ms FROM tasks t JOIN robots r "
+         "ON r.id = t.robot_id WHERE r.name = $1 AND t.name = $2"},
+        {"set_definition", "UPDATE tasks SET profile = $1, definition = $2 WHERE id = $3"},
+        {"delete_outcomes", "DELETE FROM outcomes WHERE task_id = $1"},
+        {"delete_snapshot", "DELETE FROM snapshots WHERE task_id = $1"},
+        {"delete_hashes", "DELETE FROM report_hashes WHERE task_id = $1"},
+        {"delete_events", "DELETE FROM events WHERE task_id = $1"},
+        {"delete_task", "DELETE FROM tasks WHERE id = $1"},
+        {"put_snapshot",
+         "INSERT INTO snapshots(task_id, upto, data) VALUES($1, $2, $3) "
+         "ON CONFLICT(task_id) DO UPDATE SET upto = excluded.upto, data = excluded.data"},
+        {"put_hashes", "INSERT INTO report_hashes(task_id, hashes) VALUES($1, $2)"},
+        {"get_snapshot", "SELECT upto, data FROM snapshots WHERE task_id = $1"},
+        {"scan_hashes", "SELECT hashes FROM report_hashes WHERE task_id = $1 ORDER BY id"},
+        {"insert_event",
+         "INSERT INTO events(task_id, log_id, at_ms, kind, state, approach, mean, entries, "
+         "detail) VALUES($1, $2, $3, $4, $5, $6, $7, $8, $9)"},
+        {"delete_events_after",
+         "DELETE FROM events WHERE task_id = $1 AND log_id > $2 AND kind <> 'definition'"},
+        {"events",
+         "SELECT log_id, at_ms, kind, state, approach, mean, entries, detail FROM events "
+         "WHERE task_id = $1 ORDER BY id DESC LIMIT $2"},
+    };
+    for (const auto& [name, sql] : all) RETURN_IF_ERROR(db_->Prepare(name, sql, name));
+    return OkStatus();
+  }
+
+  static constexpr int kColumns = 11;  // of an outcome row, as AddRow adds them
+  void AddRow(const LogRow& r) {
+    p_.Add(r.task_id)
+        .Add(std::string_view(r.state))
+        .Add(r.approach)
+        .Add(r.duration)
+        .Add(r.episode)
+        .Add(r.next_state)
+        .Add(r.end)
+        .Add(r.report_id);
+    if (r.report_id) {
+      p_.Add(static_cast<std::int64_t>(r.report_hash));
+    } else {
+      p_.AddNull();
+    }
+    p_.Add(r.at).Add(r.received_ms);
+  }
+
+  std::unique_ptr<PgConn> db_;
+  PgParams p_;                    // reused by the inserts
+  std::vector<bool> savepoints_;  // open savepoints: whether each began the transaction
+};
+
+}  // namespace
+
+StatusOr<std::unique_ptr<Store>> OpenPostgresStore(const std::string& conninfo,
+                                                   const StoreOptions& options) {
+  auto store = std::make_unique<PostgresStore>();
+  RETURN_IF_ERROR(store->Open(conninfo, options));
+  return std::unique_ptr<Store>(std::move(store));
+}
+
+StatusOr<std::unique_ptr<Store>> OpenStore(const std::string& db, const StoreOptions& options) {
+  return IsPostgres(db) ? OpenPostgresStore(db, options) : OpenSqliteStore(db, options);
+}
+
+}  // namespace a3p::storage

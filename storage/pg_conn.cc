@@ -125,6 +125,16 @@ StatusOr<std::unique_ptr<PgConn>> PgConn::Connect(const std::string& conninfo) {
 
 PgConn::~PgConn() { PQfinish(c_); }
 
+Status PgConn::Reconnect() {
+  PQreset(c_);
+  if (PQstatus(c_) != CONNECTION_OK) {
+    std::string why = PQerrorMessage(c_);
+    while (!why.empty() && (why.back() == '\n' || why.back() == ' ')) why.pop_back();
+    return UnavailableError("postgresql: cannot reconnect: " + why);
+  }
+  return Exec("SET client_min_messages = warning", "session settings");
+}
+
 Status PgConn::Check(PGresult* r, std::string_view what, PgResult* out) {
   PgResult owned(r);
   const ExecStatusType st = r == nullptr ? PGRES_FATAL_ERROR : PQresultStatus(r);

@@ -87,6 +87,11 @@ class PgConn {
   StatusOr<PgResult> Run(const char* name, const PgParams& params, std::string_view what);
   // Inside a transaction block (or one that failed and waits for its ROLLBACK).
   bool InTransaction() const;
+  // Whether the connection is up (as far as libpq knows: a dead peer shows at the next call).
+  bool up() const { return PQstatus(c_) == CONNECTION_OK; }
+  // Connects again with the same parameters (another host of a multi-host string, if that
+  // is where the primary is now). Prepared statements are gone after it.
+  Status Reconnect();
 
  private:
   explicit PgConn(PGconn* c) : c_(c) {}

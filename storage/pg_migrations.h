@@ -13,6 +13,9 @@
 //   report_hashes(id, task_id, hashes)             -- derived: report-id hashes per snapshot
 //   events(id, task_id, log_id, at_ms, kind, state, approach, mean, entries, detail?)
 //   tokens(id PRIMARY KEY, hash UNIQUE, role, name, created_ms, revoked_ms?)
+//   a3p_commits(token PRIMARY KEY, at_ms)        -- (version 2) one random token per commit,
+//                                                  -- written inside it: a commit whose answer
+//                                                  -- was lost is asked for by its token
 //
 // Unlike SQLite's, the log has an index on (task_id, id): PostgreSQL keeps a heap apart from
 // its indexes, so the index costs inserts little and makes a task's tail (ScanOutcomes) a range
@@ -81,6 +84,12 @@ CREATE TABLE tokens(
   name TEXT NOT NULL,
   created_ms BIGINT NOT NULL,
   revoked_ms BIGINT);
+)sql",
+      // 2: commit tokens (postgres_store.cc, "Commits whose answer was lost").
+      R"sql(
+CREATE TABLE a3p_commits(
+  token BYTEA PRIMARY KEY,
+  at_ms BIGINT NOT NULL);
 )sql",
   };
   return kMigrations;

@@ -1,9 +1,14 @@
 // The PostgreSQL implementation of Store: one libpq connection (storage/pg_conn.h), prepared
 // statements only, the schema of storage/pg_migrations.h.
+
+//
+// A lost connection is reconnected at the next Begin; a commit whose answer was lost is
+// resolved by storage/pg_commit.h.
 #include <algorithm>
 #include <string>
 
 #include "core/bytes.h"
+#include "storage/pg_commit.h"
 #include "storage/pg_conn.h"
 #include "storage/pg_migrations.h"
 #include "storage/store.h"
@@ -16,7 +21,6 @@ constexpr int kScanPage = 10000;            // rows per ScanOutcomes query: boun
 
 // The key of the advisory lock that serialises migrations (any constant: "a3p" in ASCII).
 constexpr const char* kMigrationLock = "SELECT pg_advisory_xact_lock(6370160)";
-
 class PostgresStore final : public Store {
  public:
   Status Open(const std::string& conninfo, const StoreOptions& o) {
@@ -28,15 +32,16 @@ class PostgresStore final : public Store {
       RETURN_IF_ERROR(db_->Exec("SET synchronous_commit = on", "durability"));
     }
     RETURN_IF_ERROR(Migrate());
-    return PrepareAll();
+    return Prepared();
   }
 
-  Status Begin() override { return db_->Exec("BEGIN", "begin"); }
+  Status Begin() override {
+    if (!db_->up()) RETURN_IF_ERROR(Reconnect());
+    return db_->Exec("BEGIN", "begin");
+  }
+
   Status Commit() override {
-    ASSIGN_OR_RETURN(PgResult r, Run("commit", "commit"));
-    // A COMMIT of a transaction that failed earlier answers "ROLLBACK", and no error.
-    if (r.command() == "COMMIT") return OkStatus();
-    return InternalError("postgresql: commit: the transaction had failed and was rolled back");
+    return commits_.Commit(*db_, [this] { return Reconnect(); });
   }
   void Rollback() override { (void)db_->Exec("ROLLBACK", "rollback"); }
 
@@ -265,6 +270,12 @@ class PostgresStore final : public Store {
     return db_->Run(name, PgParams(), what);
   }
 
+  Status Reconnect() {
+    RETURN_IF_ERROR(db_->Reconnect());
+    savepoints_.clear();  // the transaction they were in is gone
+    return Prepared();
+  }
+
   bool PopSavepoint() {
     if (savepoints_.empty()) return false;
     const bool began = savepoints_.back();
@@ -306,6 +317,12 @@ class PostgresStore final : public Store {
     return OkStatus();
   }
 
+  // The statements prepared (after every connection).
+  Status Prepared() {
+    RETURN_IF_ERROR(PrepareAll());
+    return commits_.Prepare(*db_);
+  }
+
   Status PrepareAll() {
     // An INSERT of n outcome rows, in AddRow's column order.
     const auto insert = [](std::size_t n) {
@@ -323,7 +340,6 @@ class PostgresStore final : public Store {
     };
     const std::string insert_one = insert(1), insert_many = insert(kRowsPerInsert);
     const std::pair<const char*, const char*> all[] = {
-        {"commit", "COMMIT"},
         {"insert1", insert_one.c_str()},
         {"insertN", insert_many.c_str()},
         {"scan",
@@ -385,6 +401,7 @@ class PostgresStore final : public Store {
   }
 
   std::unique_ptr<PgConn> db_;
+  PgCommits commits_;
   PgParams p_;                    // reused by the inserts
   std::vector<bool> savepoints_;  // open savepoints: whether each began the transaction
 };

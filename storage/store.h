@@ -79,6 +79,9 @@ class Store {
   virtual ~Store() = default;
 
   virtual Status Begin() = 0;
+  // Ok: committed. Any other error: nothing of the transaction is stored (roll back), except
+  // DataLoss: whether it was committed cannot be known (the connection to a database server
+  // failed during COMMIT and it could not be asked again in time; SQLite: the file is damaged).
   virtual Status Commit() = 0;
   virtual void Rollback() = 0;
 

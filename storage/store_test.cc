@@ -11,6 +11,7 @@
 #include "storage/faulty_store.h"
 #include "storage/migrations.h"
 #include "storage/store.h"
+#include "storage/test_rows.h"
 #include "storage/token_store.h"
 #include "tests/pg_server.h"
 
@@ -71,18 +72,6 @@ INSTANTIATE_TEST_SUITE_P(Engines, StoreTest, ::testing::Values(Engine::kSqlite, 
                          [](const ::testing::TestParamInfo<Engine>& i) {
                            return i.param == Engine::kSqlite ? "sqlite" : "postgres";
                          });
-
-LogRow Row(std::int64_t task, double d, std::optional<std::string> rid = std::nullopt) {
-  LogRow r;
-  r.task_id = task;
-  r.state = "NAV";
-  r.approach = "auto";
-  r.duration = d;
-  r.report_id = rid;
-  if (rid) r.report_hash = HashReportId(*rid);
-  r.received_ms = 1;
-  return r;
-}
 
 TEST_F(SqliteStoreTest, OpenCreatesSchemaAndSetsUserVersion) {
   { ASSERT_TRUE(OpenSqliteStore(path_).ok()); }
@@ -406,38 +395,6 @@ TEST_P(StoreTest, TokensAreStoredListedAndRevokedOnce) {
   EXPECT_EQ(all[0].revoked_ms, std::optional<std::int64_t>(100));
   EXPECT_EQ(all[1].role, "robot:r1");
   EXPECT_FALSE(all[1].revoked_ms.has_value());
-}
-
-TEST(PostgresStoreTest, MigratesOnceAndRefusesANewerSchema) {
-  std::string why;
-  test::PgServer* pg = test::SharedPgServer(&why);
-  if (pg == nullptr) {
-    if (std::getenv("CI") != nullptr) FAIL() << why;
-    GTEST_SKIP() << why;
-  }
-  const std::string db = pg->NewSchema();
-  ASSERT_TRUE(OpenStore(db).ok());
-  ASSERT_TRUE(OpenStore(db).ok());  // reopening migrates nothing
-  PGconn* c = PQconnectdb(db.c_str());
-  PGresult* r = PQexec(c, "SELECT version FROM a3p_schema");
-  ASSERT_EQ(PQntuples(r), 1);
-  EXPECT_STREQ(PQgetvalue(r, 0, 0), "1");
-  PQclear(r);
-  PQclear(PQexec(c, "UPDATE a3p_schema SET version = 99"));
-  PQfinish(c);
-  const auto s = OpenStore(db);
-  ASSERT_FALSE(s.ok());
-  EXPECT_EQ(s.status().code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(s.status().message().find("newer"), std::string::npos);
-}
-
-TEST(PostgresStoreTest, AnUnreachableServerIsUnavailableAndNamedWithoutItsPassword) {
-  const std::string db = "postgresql://a3p:s3cret@127.0.0.1:1/a3p?connect_timeout=2";
-  const auto s = OpenStore(db);
-  ASSERT_FALSE(s.ok());
-  EXPECT_EQ(s.status().code(), StatusCode::kUnavailable);
-  EXPECT_EQ(DescribeDatabase(db), "postgresql://a3p@127.0.0.1:1/a3p");
-  EXPECT_EQ(s.status().message().find("s3cret"), std::string::npos);
 }
 
 TEST(DatabaseKindTest, ConnectionStringsArePostgresAndPathsSqlite) {

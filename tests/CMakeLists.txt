@@ -3,8 +3,9 @@ a3p_add_test(corridor_test SOURCES corridor_test.cc domains_test.cc LIBS a3p::ex
 
 # Integration tests: the real a3pd on a temporary database and a free port, over HTTP. Every
 # response they receive is validated against schemas/ by tests/schema/validate.mjs (Ajv).
-# A throw-away PostgreSQL 15 per test process (storage and daemon tests on that engine).
-add_library(a3p_pg_server STATIC pg_server.cc)
+# A throw-away PostgreSQL 15 per test process (storage and daemon tests on that engine), and a
+# proxy that cuts a connection at a chosen point.
+add_library(a3p_pg_server STATIC pg_server.cc cut_proxy.cc)
 target_include_directories(a3p_pg_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(a3p_pg_server PUBLIC PkgConfig::LIBPQ PRIVATE a3p::warnings)
 
@@ -18,7 +19,8 @@ add_dependencies(a3p_daemon_harness a3pd)
 a3p_add_test(daemon_test SOURCES api_test.cc bad_input_test.cc durability_test.cc import_test.cc
              real_logs_test.cc race_test.cc transport_test.cc auth_test.cc
              bounded_work_test.cc metrics_test.cc dashboard_api_test.cc
-             LIBS a3p_daemon_harness ZLIB::ZLIB LABELS integration)
+             postgres_fault_test.cc
+             LIBS a3p_daemon_harness a3p_pg_server ZLIB::ZLIB LABELS integration)
 # The daemon's tests that touch storage, again on PostgreSQL (tests/pg_server.h; TempDir::Db).
 gtest_discover_tests(daemon_test TEST_PREFIX "postgres/"
                      TEST_FILTER "DurabilityTest.*:ImportTest.*:RaceTest.*"

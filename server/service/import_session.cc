@@ -231,7 +231,10 @@ StatusOr<ImportResult> ImportSession::Finish() {
   }
   if (st.ok()) st = Flush();
   if (Status applied = StopApplier(/*cancel=*/!st.ok()); st.ok()) st = applied;
-  if (st.ok()) st = l.store().Commit();
+  if (st.ok()) {
+    st = l.store().Commit();
+    Ledger::StopIfUnknown(st);
+  }
   if (!st.ok()) return st;  // rolled back
   transaction.open = false;
   l.CountCommit(static_cast<std::size_t>(result_.accepted),

@@ -1,6 +1,7 @@
 #include "server/service/ledger.h"
 
 #include <cstdio>
+#include <cstdlib>
 
 #include "server/service/snapshot.h"
 #include "server/service/validate.h"
@@ -167,6 +168,16 @@ void Ledger::SnapshotIfDue(TaskState& t) {
     std::lock_guard<std::mutex> sl(stats_mu_);
     ++stats_.snapshot_failures;
   }
+}
+
+void Ledger::StopIfUnknown(const Status& commit) {
+  if (commit.code() != StatusCode::kDataLoss) return;
+  std::fprintf(stderr,
+               "a3pd: stopping: %s; a restart rebuilds the tables from the log (docs/ops.md, "
+               "\"Storage engines\")\n",
+               commit.message().c_str());
+  std::fflush(stderr);
+  std::_Exit(75);  // EX_TEMPFAIL: a supervisor starts it again
 }
 
 void Ledger::StoreEvents(const std::vector<EventRecord>& events) {

@@ -126,6 +126,11 @@ class Ledger {
 
   // A commit of `rows` new outcomes (a group of posts, or an import).
   void CountCommit(std::size_t rows, double seconds);
+  // After a commit of outcomes: when the store cannot say whether it happened (DataLoss), the
+  // memory can no longer be kept equal to the log, so the daemon stops (exit status 75); a
+  // restart rebuilds it from the log, and clients resend what they were not answered (their
+  // report ids make that safe).
+  static void StopIfUnknown(const Status& commit);
   // The counters; drains the per-commit samples.
   WriteStats TakeStats();
 

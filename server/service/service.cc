@@ -179,7 +179,10 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
   }
   const std::size_t total = append.size();
   if (status.ok()) status = store.InsertOutcomes(append);
-  if (status.ok()) status = store.Commit();
+  if (status.ok()) {
+    status = store.Commit();
+    Ledger::StopIfUnknown(status);
+  }
   if (!status.ok()) {
     store.Rollback();
     for (Job* job : jobs) job->result = status;

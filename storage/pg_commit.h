@@ -1,0 +1,49 @@
+// PgCommits: COMMIT on PostgreSQL that always says whether it happened.
+//
+// A connection can die while COMMIT is on its way or its answer is (the server failed over, the
+// network broke): the commit may have happened or not, and neither "not written" (a retry would
+// store the rows twice) nor "written" (they might be lost) is safe to assume. So every commit
+// writes a random 128-bit token in its own transaction (table a3p_commits), and when COMMIT fails
+// on the connection, Commit reconnects (to the primary wherever it is now), makes sure the old
+// session is gone (terminated if it still runs on the same server: a COMMIT waiting for its
+// synchronous standby is not visible until then), and asks whether the token is there: Ok if it
+// is, Unavailable ("nothing of it is stored") if not. When no server can be asked for
+// kResolveFor, DataLoss: whether the transaction was committed is unknown.
+//
+// Thread safety: none (the store's caller serialises).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <random>
+#include <string>
+
+#include "a3p/status.h"
+#include "storage/pg_conn.h"
+
+namespace a3p::storage {
+
+class PgCommits {
+ public:
+  // Prepares its statements on `db` and notes the session: after every (re)connection.
+  Status Prepare(PgConn& db);
+  // Commits the open transaction of `db`; `reconnect` connects again and calls Prepare.
+  Status Commit(PgConn& db, const std::function<Status()>& reconnect);
+
+ private:
+  // A session: its backend's pid and start, as pg_stat_activity has them.
+  struct Session {
+    std::int64_t pid = 0;
+    std::string started;
+  };
+  Status Resolve(PgConn& db, const std::function<Status()>& reconnect, const std::string& token,
+                 const Session& asked, const Status& failure);
+  // On a fresh session: ends `asked` if this server still runs it, then looks for the token.
+  StatusOr<bool> FindToken(PgConn& db, const std::string& token, const Session& asked);
+
+  Session session_;
+  std::mt19937_64 random_{std::random_device{}()};
+  std::int64_t commits_ = 0;
+};
+
+}  // namespace a3p::storage

@@ -1,0 +1,117 @@
+// What only the PostgreSQL store has to show: its migrations, an unreachable server, and a
+// connection lost at each point of a commit (the contract both engines keep: store_test.cc).
+#include <gtest/gtest.h>
+#include <libpq-fe.h>
+
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "storage/store.h"
+#include "storage/test_rows.h"
+#include "tests/cut_proxy.h"
+#include "tests/pg_server.h"
+
+namespace a3p::storage {
+namespace {
+
+// The server this process's PostgreSQL tests use, or the test skipped (failed in CI).
+#define A3P_PG_OR_SKIP(pg)                              \
+  std::string why_##pg;                                 \
+  test::PgServer* pg = test::SharedPgServer(&why_##pg); \
+  if (pg == nullptr && std::getenv("CI") != nullptr) {  \
+    FAIL() << why_##pg;                                 \
+  }                                                     \
+  if (pg == nullptr) {                                  \
+    GTEST_SKIP() << why_##pg;                           \
+  }                                                     \
+  static_assert(true)
+
+std::int64_t StoredRows(const std::string& db, std::int64_t task) {
+  auto store = OpenStore(db);
+  if (!store.ok()) return -1;
+  const StatusOr<std::int64_t> n = (*store)->CountOutcomes(task);
+  return n.ok() ? *n : -1;
+}
+
+// The connection dies at each point of a commit: before COMMIT is sent (the session ended while
+// its transaction is open), on its way (dropped: the server never gets it), after the server
+// got it (its answer lost). Each time Commit says what happened: Ok exactly when the rows are
+// stored, once; and the store goes on on a new connection.
+TEST(PostgresCommitTest, AConnectionLostAtAnyPointOfACommitIsToldExactly) {
+  A3P_PG_OR_SKIP(pg);
+  for (int point = 0; point < 3; ++point) {
+    SCOPED_TRACE(point == 0 ? "before COMMIT" : point == 1 ? "COMMIT dropped" : "answer lost");
+    const std::string direct = pg->NewSchema();
+    // The prepared COMMIT's Bind message: an unnamed portal, then the statement's name.
+    test::CutProxy proxy(
+        pg->port(), std::string("\0commit\0", 8),
+        point == 2 ? test::CutProxy::Cut::kAfterMarker : test::CutProxy::Cut::kBeforeMarker);
+    std::string via = direct;  // before COMMIT: no proxy (the session is ended from outside)
+    const std::string port = "port=" + std::to_string(pg->port());
+    if (point > 0) via.replace(via.find(port), port.size(), "port=" + std::to_string(proxy.port()));
+    auto opened = OpenStore(via);
+    ASSERT_TRUE(opened.ok()) << opened.status().ToString();
+    Store& store = **opened;
+    const TaskRecord t = *store.EnsureTask("r1", "t", "robust", 5);
+    ASSERT_TRUE(store.Begin().ok());
+    std::vector<LogRow> rows{Row(t.id, 1.0, "a"), Row(t.id, 2.0, "b"), Row(t.id, 3.0)};
+    for (LogRow& r : rows) ASSERT_TRUE(store.InsertOutcome(&r).ok());
+    if (point == 0) {
+      PGconn* c = PQconnectdb(pg->conninfo().c_str());
+      PQclear(PQexec(c,
+                     "SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
+                     "WHERE state = 'idle in transaction' AND application_name = 'a3pd'"));
+      PQfinish(c);
+    }
+    const Status committed = store.Commit();
+    if (!committed.ok()) store.Rollback();
+    if (point > 0) {
+      EXPECT_TRUE(proxy.cut());
+    }
+    const std::int64_t stored = StoredRows(direct, t.id);
+    if (point < 2) {
+      EXPECT_EQ(committed.code(), StatusCode::kUnavailable) << committed.ToString();
+      EXPECT_EQ(stored, 0);
+    } else {
+      EXPECT_TRUE(committed.ok()) << committed.ToString();
+      EXPECT_EQ(stored, 3);
+    }
+    // And on: the next transaction reconnects.
+    ASSERT_TRUE(store.Begin().ok());
+    LogRow more = Row(t.id, 4.0, "c");
+    ASSERT_TRUE(store.InsertOutcome(&more).ok());
+    ASSERT_TRUE(store.Commit().ok());
+    EXPECT_EQ(StoredRows(direct, t.id), stored + 1);
+  }
+}
+
+TEST(PostgresStoreTest, MigratesOnceAndRefusesANewerSchema) {
+  A3P_PG_OR_SKIP(pg);
+  const std::string db = pg->NewSchema();
+  ASSERT_TRUE(OpenStore(db).ok());
+  ASSERT_TRUE(OpenStore(db).ok());  // reopening migrates nothing
+  PGconn* c = PQconnectdb(db.c_str());
+  PGresult* r = PQexec(c, "SELECT version FROM a3p_schema");
+  ASSERT_EQ(PQntuples(r), 1);
+  EXPECT_STREQ(PQgetvalue(r, 0, 0), "2");  // PgMigrations().size()
+  PQclear(r);
+  PQclear(PQexec(c, "UPDATE a3p_schema SET version = 99"));
+  PQfinish(c);
+  const auto s = OpenStore(db);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(s.status().message().find("newer"), std::string::npos);
+}
+
+TEST(PostgresStoreTest, AnUnreachableServerIsUnavailableAndNamedWithoutItsPassword) {
+  const std::string db = "postgresql://a3p:s3cret@127.0.0.1:1/a3p?connect_timeout=2";
+  const auto s = OpenStore(db);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.status().code(), StatusCode::kUnavailable);
+  EXPECT_EQ(DescribeDatabase(db), "postgresql://a3p@127.0.0.1:1/a3p");
+  EXPECT_EQ(s.status().message().find("s3cret"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace a3p::storage

@@ -185,6 +185,7 @@ int main(int argc, char** argv) {
   double seconds = 5;
   long grow_to = 10'000'000, import_rows = 1'000'000, startup_outcomes = 10'000'000;
   bool quick = false;
+  std::string load_db;
   CLI::App app{"http_bench: a3pd against a minimal cpp-httplib server, measured in one run",
                "http_bench"};
   app.add_option("--seconds", seconds, "seconds per load phase")->capture_default_str();
@@ -194,6 +195,10 @@ int main(int argc, char** argv) {
                  "outcomes logged before the start-up phase")
       ->capture_default_str();
   app.add_flag("--quick", quick, "a short run: 2 s, 500,000 / 200,000 / 1,000,000");
+  app.add_option("--db", load_db,
+                 "a3pd's database in the load phases: a PostgreSQL connection string runs them "
+                 "on PostgreSQL (default: a SQLite file in a temporary folder; the import, "
+                 "growth and start-up phases always use SQLite files)");
   a3p::ParseOrExit(app, argc, argv);
   if (quick) seconds = 2, grow_to = 500'000, import_rows = 200'000, startup_outcomes = 1'000'000;
   const fs::path bin = fs::path(argv[0]).parent_path();
@@ -206,8 +211,9 @@ int main(int argc, char** argv) {
   Proc nginx = SpawnNginx(dir.string());
   if (nginx.pid <= 0) std::printf("(nginx not installed: its column is left out)\n");
   // Idle connections must outlive the idle phase: the header deadline is set past it.
-  Proc a3pd = Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db",
-                     (dir / "bench.db").string(), "--no-request-log", "--header-timeout", "600"});
+  if (load_db.empty()) load_db = (dir / "bench.db").string();
+  Proc a3pd = Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db", load_db,
+                     "--no-request-log", "--header-timeout", "600"});
   FeedCorridor(a3pd.port, 5000);
   using Request = std::function<httplib::Result(httplib::Client&, long)>;
   // Each figure in `rounds` rounds, the servers alternated within each: minimal, nginx, a3pd.

@@ -1,5 +1,7 @@
 #include "storage/pg_commit.h"
 
+#include <sys/random.h>
+
 #include <algorithm>
 #include <chrono>
 #include <thread>
@@ -13,6 +15,15 @@ constexpr auto kMaxPause = std::chrono::milliseconds(1000);
 // Tokens older than this are dropped (a commit is resolved within kResolveFor of it).
 constexpr std::int64_t kTokenKeepMs = 3600 * 1000;
 constexpr int kPruneEvery = 1024;  // commits
+
+// 128 random bits from the kernel: unique across every a3pd and every restart.
+StatusOr<std::string> NewToken() {
+  std::string token(16, '\0');
+  if (::getrandom(token.data(), token.size(), 0) != static_cast<ssize_t>(token.size())) {
+    return InternalError("getrandom failed: no token for the commit");
+  }
+  return token;
+}
 
 std::int64_t NowMs() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(
@@ -28,13 +39,16 @@ Status PgCommits::Prepare(PgConn& db) {
       {"commit_token", "INSERT INTO a3p_commits(token, at_ms) VALUES($1, $2)"},
       {"prune_tokens", "DELETE FROM a3p_commits WHERE at_ms < $1"},
       {"find_token", "SELECT 1 FROM a3p_commits WHERE token = $1"},
+      // backend_start as text in this session's fixed DateStyle and TimeZone (pg_conn.h), and
+      // read back as the timestamp it spells.
       {"session",
        "SELECT pid, backend_start::text FROM pg_stat_activity WHERE pid = pg_backend_pid()"},
       {"end_session",
        "SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
-       "WHERE pid = $1 AND backend_start::text = $2"},
+       "WHERE pid = $1 AND backend_start = $2::timestamptz"},
       {"session_alive",
-       "SELECT count(*) FROM pg_stat_activity WHERE pid = $1 AND backend_start::text = $2"},
+       "SELECT count(*) FROM pg_stat_activity WHERE pid = $1 AND backend_start = $2::timestamptz"},
+      {"in_recovery", "SELECT pg_is_in_recovery()"},
   };
   for (const auto& [name, sql] : all) RETURN_IF_ERROR(db.Prepare(name, sql, name));
   ASSIGN_OR_RETURN(PgResult q, db.Run("session", PgParams(), "session"));
@@ -44,11 +58,7 @@ Status PgCommits::Prepare(PgConn& db) {
 }
 
 Status PgCommits::Commit(PgConn& db, const std::function<Status()>& reconnect) {
-  std::string token(16, '\0');
-  for (std::size_t i = 0; i < token.size(); i += 8) {
-    const std::uint64_t r = random_();
-    for (std::size_t k = 0; k < 8; ++k) token[i + k] = static_cast<char>(r >> (8 * k));
-  }
+  ASSIGN_OR_RETURN(const std::string token, NewToken());
   const std::int64_t now = NowMs();
   PgParams p;
   p.AddBytes(token).Add(now);
@@ -76,7 +86,11 @@ Status PgCommits::Resolve(PgConn& db, const std::function<Status()>& reconnect,
   for (auto pause = std::chrono::milliseconds(50);; pause = std::min(pause * 2, kMaxPause)) {
     if (Status s = reconnect(); s.ok()) {
       StatusOr<bool> found = FindToken(db, token, asked);
-      if (found.ok() && *found) return OkStatus();
+      if (found.ok() && *found) {
+        const Status confirmed = Confirm(db);
+        if (confirmed.ok()) return OkStatus();
+        found = confirmed;  // ask again
+      }
       if (found.ok()) {
         return UnavailableError(
             "postgresql: the connection failed during COMMIT, which did not happen: nothing of "
@@ -98,6 +112,9 @@ Status PgCommits::Resolve(PgConn& db, const std::function<Status()>& reconnect,
 }
 
 StatusOr<bool> PgCommits::FindToken(PgConn& db, const std::string& token, const Session& asked) {
+  // A standby may lag behind the primary: only the primary can say the token is not there.
+  ASSIGN_OR_RETURN(PgResult r, db.Run("in_recovery", PgParams(), "ask for the primary"));
+  if (r.Bool(0, 0)) return UnavailableError("postgresql: connected to a standby");
   PgParams s;
   s.Add(asked.pid).Add(std::string_view(asked.started));
   RETURN_IF_ERROR(db.Run("end_session", s, "end the old session").status());
@@ -114,6 +131,18 @@ StatusOr<bool> PgCommits::FindToken(PgConn& db, const std::string& token, const 
   t.AddBytes(token);
   ASSIGN_OR_RETURN(PgResult q, db.Run("find_token", t, "find the commit's token"));
   return q.rows() == 1;
+}
+
+Status PgCommits::Confirm(PgConn& db) {
+  ASSIGN_OR_RETURN(const std::string token, NewToken());
+  RETURN_IF_ERROR(db.Exec("BEGIN", "confirm"));
+  RETURN_IF_ERROR(db.Exec("SET LOCAL synchronous_commit = on", "confirm"));
+  PgParams p;
+  p.AddBytes(token).Add(NowMs());
+  RETURN_IF_ERROR(db.Run("commit_token", p, "confirm").status());
+  ASSIGN_OR_RETURN(PgResult r, db.Run("commit", PgParams(), "confirm"));
+  if (r.command() != "COMMIT") return UnavailableError("postgresql: confirm: rolled back");
+  return OkStatus();
 }
 
 }  // namespace a3p::storage

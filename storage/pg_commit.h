@@ -7,15 +7,17 @@
 // on the connection, Commit reconnects (to the primary wherever it is now), makes sure the old
 // session is gone (terminated if it still runs on the same server: a COMMIT waiting for its
 // synchronous standby is not visible until then), and asks whether the token is there: Ok if it
-// is, Unavailable ("nothing of it is stored") if not. When no server can be asked for
-// kResolveFor, DataLoss: whether the transaction was committed is unknown.
+// is, Unavailable ("nothing of it is stored") if not. Found, it may still be on the primary
+// alone (an ended session's COMMIT that was waiting for its synchronous standby is committed
+// locally, not yet replicated): Ok waits until one more commit, on the new session with
+// synchronous_commit on, has been confirmed, which covers every earlier one. When no server can
+// be asked for kResolveFor, DataLoss: whether the transaction was committed is unknown.
 //
 // Thread safety: none (the store's caller serialises).
 #pragma once
 
 #include <cstdint>
 #include <functional>
-#include <random>
 #include <string>
 
 #include "a3p/status.h"
@@ -40,9 +42,10 @@ class PgCommits {
                  const Session& asked, const Status& failure);
   // On a fresh session: ends `asked` if this server still runs it, then looks for the token.
   StatusOr<bool> FindToken(PgConn& db, const std::string& token, const Session& asked);
+  // Commits one more token with synchronous_commit on: when it is confirmed, so is all before.
+  Status Confirm(PgConn& db);
 
   Session session_;
-  std::mt19937_64 random_{std::random_device{}()};
   std::int64_t commits_ = 0;
 };
 

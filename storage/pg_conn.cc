@@ -7,8 +7,14 @@
 namespace a3p::storage {
 
 bool IsPostgres(std::string_view db) {
-  return db.starts_with("postgresql://") || db.starts_with("postgres://") ||
-         db.find('=') != std::string_view::npos;
+  if (db.starts_with("postgresql://") || db.starts_with("postgres://")) return true;
+  // key=value pairs begin with a keyword: a path ("/data/a=b/a3p.db", "./x=y.db") never does.
+  const std::size_t eq = db.find('=');
+  if (eq == 0 || eq == std::string_view::npos) return false;
+  for (const char c : db.substr(0, eq)) {
+    if (!((c >= 'a' && c <= 'z') || c == '_' || c == ' ')) return false;
+  }
+  return true;
 }
 
 std::string DescribeDatabase(const std::string& db) {
@@ -103,10 +109,18 @@ std::int64_t PgResult::affected() const { return std::strtoll(PQcmdTuples(r_.get
 
 StatusOr<std::unique_ptr<PgConn>> PgConn::Connect(const std::string& conninfo) {
   // Defaults first: what the connection string says (expanded from "dbname", last) wins.
-  const char* keys[] = {"connect_timeout",     "keepalives",       "keepalives_idle",
-                        "keepalives_interval", "keepalives_count", "tcp_user_timeout",
-                        "application_name",    "dbname",           nullptr};
-  const char* values[] = {"10", "1", "5", "2", "3", "10000", "a3pd", conninfo.c_str(), nullptr};
+  const char* keys[] = {"connect_timeout",
+                        "keepalives",
+                        "keepalives_idle",
+                        "keepalives_interval",
+                        "keepalives_count",
+                        "tcp_user_timeout",
+                        "target_session_attrs",
+                        "application_name",
+                        "dbname",
+                        nullptr};
+  const char* values[] = {
+      "10", "1", "5", "2", "3", "10000", "read-write", "a3pd", conninfo.c_str(), nullptr};
   PGconn* c = PQconnectdbParams(keys, values, /*expand_dbname=*/1);
   if (c == nullptr) return UnavailableError("postgresql: out of memory connecting");
   if (PQstatus(c) != CONNECTION_OK) {
@@ -119,7 +133,7 @@ StatusOr<std::unique_ptr<PgConn>> PgConn::Connect(const std::string& conninfo) {
   // Messages in a fixed form and no notices on stderr (the daemon's log is its own).
   PQsetNoticeProcessor(
       c, [](void*, const char*) {}, nullptr);
-  RETURN_IF_ERROR(conn->Exec("SET client_min_messages = warning", "session settings"));
+  RETURN_IF_ERROR(conn->Exec(conn->session_.c_str(), "session settings"));
   return conn;
 }
 
@@ -132,7 +146,14 @@ Status PgConn::Reconnect() {
     while (!why.empty() && (why.back() == '\n' || why.back() == ' ')) why.pop_back();
     return UnavailableError("postgresql: cannot reconnect: " + why);
   }
-  return Exec("SET client_min_messages = warning", "session settings");
+  broken_ = false;
+  return Exec(session_.c_str(), "session settings");
+}
+
+Status PgConn::AddSessionSetting(const std::string& sql) {
+  RETURN_IF_ERROR(Exec(sql.c_str(), "session settings"));
+  session_ += " " + sql + ";";
+  return OkStatus();
 }
 
 Status PgConn::Check(PGresult* r, std::string_view what, PgResult* out) {
@@ -151,9 +172,11 @@ Status PgConn::Check(PGresult* r, std::string_view what, PgResult* out) {
   // Class 08: the connection; 57P0x: the server shutting down; 25006: a read-only transaction
   // (a standby after a failover); 40001/40P01: serialization failure, deadlock.
   if (PQstatus(c_) != CONNECTION_OK || sqlstate.starts_with("08") || sqlstate.starts_with("57P") ||
-      sqlstate == "25006" || sqlstate == "40001" || sqlstate == "40P01") {
+      sqlstate == "25006") {
+    broken_ = true;  // the next transaction connects again (to the primary, wherever it is)
     return UnavailableError(m);
   }
+  if (sqlstate == "40001" || sqlstate == "40P01") return UnavailableError(m);
   if (sqlstate == "23505") return AlreadyExistsError(m);
   return InternalError(m);
 }

@@ -72,8 +72,11 @@ class PgResult {
 
 class PgConn {
  public:
-  // Connects; a connection string without connect_timeout gets 10 s, and keepalives (and
-  // tcp_user_timeout) are set so that a dead host is noticed in seconds, not hours.
+  // Connects; what the connection string leaves unset gets a3pd's defaults: connect_timeout
+  // 10 s, keepalives and tcp_user_timeout (a dead host is noticed in seconds, not hours), and
+  // target_session_attrs=read-write (a standby is never written to). The session's settings
+  // are fixed (client_encoding UTF8, extra_float_digits 3: doubles round-trip whatever the
+  // server's default; DateStyle ISO, TimeZone UTC) and kept across reconnections.
   static StatusOr<std::unique_ptr<PgConn>> Connect(const std::string& conninfo);
   ~PgConn();
   PgConn(const PgConn&) = delete;
@@ -87,8 +90,13 @@ class PgConn {
   StatusOr<PgResult> Run(const char* name, const PgParams& params, std::string_view what);
   // Inside a transaction block (or one that failed and waits for its ROLLBACK).
   bool InTransaction() const;
-  // Whether the connection is up (as far as libpq knows: a dead peer shows at the next call).
-  bool up() const { return PQstatus(c_) == CONNECTION_OK; }
+  // Whether the connection is fit for writing: up as far as libpq knows (a dead peer shows at
+  // the next call), and no call since the last connection found the server read-only,
+  // shutting down or the link broken.
+  bool up() const { return PQstatus(c_) == CONNECTION_OK && !broken_; }
+  void MarkBroken() { broken_ = true; }
+  // A setting of every session from now on (run now, and again after each reconnection).
+  Status AddSessionSetting(const std::string& sql);
   // Connects again with the same parameters (another host of a multi-host string, if that
   // is where the primary is now). Prepared statements are gone after it.
   Status Reconnect();
@@ -97,6 +105,10 @@ class PgConn {
   explicit PgConn(PGconn* c) : c_(c) {}
   Status Check(PGresult* r, std::string_view what, PgResult* out);
   PGconn* c_;
+  bool broken_ = false;
+  std::string session_ =
+      "SET client_min_messages = warning; SET client_encoding = 'UTF8'; "
+      "SET extra_float_digits = 3; SET DateStyle = ISO; SET TimeZone = 'UTC';";
 };
 
 }  // namespace a3p::storage

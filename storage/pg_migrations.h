@@ -90,6 +90,7 @@ CREATE TABLE tokens(
 CREATE TABLE a3p_commits(
   token BYTEA PRIMARY KEY,
   at_ms BIGINT NOT NULL);
+CREATE INDEX a3p_commits_by_age ON a3p_commits(at_ms);
 )sql",
   };
   return kMigrations;

@@ -9,6 +9,15 @@ class PostgresTokenStore final : public TokenStore {
  public:
   explicit PostgresTokenStore(std::unique_ptr<PgConn> db) : db_(std::move(db)) {}
 
+  // After the server restarted or failed over: connected again, statements prepared again.
+  Status Ready() {
+    if (db_->up()) return OkStatus();
+    RETURN_IF_ERROR(db_->Reconnect());
+    Status s = Prepare();
+    if (!s.ok()) db_->MarkBroken();
+    return s;
+  }
+
   Status Prepare() {
     RETURN_IF_ERROR(db_->Prepare("token_insert",
                                  "INSERT INTO tokens(id, hash, role, name, created_ms, revoked_ms) "
@@ -24,6 +33,7 @@ class PostgresTokenStore final : public TokenStore {
   }
 
   Status Insert(const TokenRecord& t) override {
+    RETURN_IF_ERROR(Ready());
     PgParams p;
     p.Add(std::string_view(t.id))
         .Add(std::string_view(t.hash))
@@ -34,6 +44,7 @@ class PostgresTokenStore final : public TokenStore {
   }
 
   StatusOr<std::vector<TokenRecord>> All() override {
+    RETURN_IF_ERROR(Ready());
     ASSIGN_OR_RETURN(PgResult q, db_->Run("token_all", PgParams(), "tokens"));
     std::vector<TokenRecord> out;
     for (int i = 0; i < q.rows(); ++i) {
@@ -50,6 +61,7 @@ class PostgresTokenStore final : public TokenStore {
   }
 
   Status Revoke(const std::string& id, std::int64_t now_ms) override {
+    RETURN_IF_ERROR(Ready());
     PgParams p;
     p.Add(now_ms).Add(std::string_view(id));
     ASSIGN_OR_RETURN(PgResult r, db_->Run("token_revoke", p, "revoke token"));

@@ -29,7 +29,7 @@ class PostgresStore final : public Store {
     // server, not a3pd, holds the data; "full" asks that a commit be durable (and, with
     // synchronous replication, on the standby) before it is acknowledged.
     if (o.durability == "full") {
-      RETURN_IF_ERROR(db_->Exec("SET synchronous_commit = on", "durability"));
+      RETURN_IF_ERROR(db_->AddSessionSetting("SET synchronous_commit = on"));
     }
     RETURN_IF_ERROR(Migrate());
     return Prepared();
@@ -60,12 +60,12 @@ class PostgresStore final : public Store {
       ASSIGN_OR_RETURN(PgResult res, db_->Run("insertN", p_, "insert outcomes"));
       // The identity column hands out ids in the order the rows are inserted: sorted, they are
       // the rows' in their order (RETURNING itself promises no order).
-      std::vector<std::int64_t> ids(kRowsPerInsert);
-      for (int k = 0; k < res.rows(); ++k) ids[static_cast<std::size_t>(k)] = res.Int(k, 0);
       if (res.rows() != static_cast<int>(kRowsPerInsert)) {
         return InternalError("postgresql: insert outcomes returned " + std::to_string(res.rows()) +
                              " ids");
       }
+      std::vector<std::int64_t> ids(kRowsPerInsert);
+      for (int k = 0; k < res.rows(); ++k) ids[static_cast<std::size_t>(k)] = res.Int(k, 0);
       std::sort(ids.begin(), ids.end());
       for (std::size_t k = 0; k < kRowsPerInsert; ++k) rows[k]->id = ids[k];
       rows = rows.subspan(kRowsPerInsert);
@@ -153,8 +153,10 @@ class PostgresStore final : public Store {
   }
   Status ReleaseSavepoint() override {
     const bool began = PopSavepoint();
-    RETURN_IF_ERROR(db_->Exec("RELEASE SAVEPOINT a3p_atomic", "release savepoint"));
-    return began ? Commit() : OkStatus();
+    Status s = db_->Exec("RELEASE SAVEPOINT a3p_atomic", "release savepoint");
+    if (s.ok() && began) s = Commit();
+    if (!s.ok() && began) Rollback();  // the transaction it began ends here, whatever failed
+    return s;
   }
   void RollbackToSavepoint() override {
     const bool began = PopSavepoint();
@@ -273,7 +275,9 @@ class PostgresStore final : public Store {
   Status Reconnect() {
     RETURN_IF_ERROR(db_->Reconnect());
     savepoints_.clear();  // the transaction they were in is gone
-    return Prepared();
+    Status s = Prepared();
+    if (!s.ok()) db_->MarkBroken();  // half connected: the next Begin tries again
+    return s;
   }
 
   bool PopSavepoint() {

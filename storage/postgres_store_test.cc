@@ -36,17 +36,21 @@ std::int64_t StoredRows(const std::string& db, std::int64_t task) {
 
 // The connection dies at each point of a commit: before COMMIT is sent (the session ended while
 // its transaction is open), on its way (dropped: the server never gets it), after the server
-// got it (its answer lost). Each time Commit says what happened: Ok exactly when the rows are
-// stored, once; and the store goes on on a new connection.
+// got it (its answer lost), with the old session ended by the server or still there (Commit
+// then ends it before it asks). Each time Commit says what happened: Ok exactly when the rows
+// are stored, once; and the store goes on on a new connection.
 TEST(PostgresCommitTest, AConnectionLostAtAnyPointOfACommitIsToldExactly) {
   A3P_PG_OR_SKIP(pg);
-  for (int point = 0; point < 3; ++point) {
-    SCOPED_TRACE(point == 0 ? "before COMMIT" : point == 1 ? "COMMIT dropped" : "answer lost");
+  const char* const kPoints[] = {"before COMMIT", "COMMIT dropped", "answer lost",
+                                 "answer lost, the old session still on the server"};
+  for (int point = 0; point < 4; ++point) {
+    SCOPED_TRACE(kPoints[point]);
     const std::string direct = pg->NewSchema();
     // The prepared COMMIT's Bind message: an unnamed portal, then the statement's name.
-    test::CutProxy proxy(
-        pg->port(), std::string("\0commit\0", 8),
-        point == 2 ? test::CutProxy::Cut::kAfterMarker : test::CutProxy::Cut::kBeforeMarker);
+    test::CutProxy proxy(pg->port(), std::string("\0commit\0", 8),
+                         point == 1   ? test::CutProxy::Cut::kBeforeMarker
+                         : point == 2 ? test::CutProxy::Cut::kAfterMarker
+                                      : test::CutProxy::Cut::kAfterMarkerServerKept);
     std::string via = direct;  // before COMMIT: no proxy (the session is ended from outside)
     const std::string port = "port=" + std::to_string(pg->port());
     if (point > 0) via.replace(via.find(port), port.size(), "port=" + std::to_string(proxy.port()));

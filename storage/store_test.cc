@@ -403,6 +403,9 @@ TEST(DatabaseKindTest, ConnectionStringsArePostgresAndPathsSqlite) {
   EXPECT_TRUE(IsPostgres("host=h1,h2 dbname=a3p target_session_attrs=read-write"));
   EXPECT_FALSE(IsPostgres("/var/lib/a3p/a3p.db"));
   EXPECT_FALSE(IsPostgres("a3p.db"));
+  EXPECT_FALSE(IsPostgres("/data/a=b/a3p.db"));
+  EXPECT_FALSE(IsPostgres("./x=y.db"));
+  EXPECT_TRUE(IsPostgres("dbname = a3p"));
   EXPECT_EQ(DescribeDatabase("a3p.db"), "a3p.db");
 }
 

@@ -109,7 +109,7 @@ void CutProxy::Run() {
             done = true;
           } else {
             (void)WriteAll(p.server, chunk.data(), chunk.size());
-            ::shutdown(p.server, SHUT_WR);
+            if (how_ == Cut::kAfterMarker) ::shutdown(p.server, SHUT_WR);
           }
           continue;
         }

@@ -1,7 +1,9 @@
 // CutProxy: a TCP proxy on a loopback port in front of a server, that cuts a connection once at
 // a chosen point of what the client sends: the first time the client's bytes contain `marker`,
-// it either drops that chunk (the server never gets it) or forwards it and then closes both
-// sides before the server's answer comes back. Later connections are forwarded untouched.
+// it either drops that chunk (the server never gets it), or forwards it and then closes the
+// client's side before the server's answer comes back — and the server's side too (the server
+// sees the client gone) or not (the server's session lives on, idle, until the proxy ends).
+// Later connections are forwarded untouched.
 // For tests of what a client does when its connection dies at a point of a protocol (a
 // PostgreSQL COMMIT: store_test.cc).
 //
@@ -16,7 +18,7 @@ namespace a3p::test {
 
 class CutProxy {
  public:
-  enum class Cut { kBeforeMarker, kAfterMarker };
+  enum class Cut { kBeforeMarker, kAfterMarker, kAfterMarkerServerKept };
   CutProxy(int server_port, std::string marker, Cut how);
   ~CutProxy();  // stops the thread, closes every socket
   CutProxy(const CutProxy&) = delete;

@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -91,10 +92,22 @@ Daemon::Daemon(std::string db, std::vector<std::string> extra)
 
 Daemon::~Daemon() {
   if (pid_ > 0) Stop();
+  if (temporary_log_) std::remove(log_.c_str());
 }
 
 void Daemon::Start() {
-  const std::string log = db_ + ".log";
+  // Beside a SQLite file (in the test's folder); for a PostgreSQL connection string, in the
+  // temporary folder (removed with the daemon).
+  if (log_.empty()) {
+    static std::atomic<int> n{0};
+    log_ = db_.find('=') == std::string::npos
+               ? db_ + ".log"
+               : (std::filesystem::temp_directory_path() /
+                  ("a3pd_" + std::to_string(::getpid()) + "_" + std::to_string(++n) + ".log"))
+                     .string();
+    temporary_log_ = db_.find('=') != std::string::npos;
+  }
+  const std::string& log = log_;
   // A3P_DAEMON: another build's a3pd (scripts/check-tsan.sh runs these tests against a
   // ThreadSanitizer build of the daemon alone).
   const char* daemon = std::getenv("A3P_DAEMON");

@@ -51,6 +51,8 @@ class Daemon {
 
  private:
   std::string db_;
+  std::string log_;             // its stderr
+  bool temporary_log_ = false;  // removed with the daemon
   std::vector<std::string> extra_;
   pid_t pid_ = -1;
   int port_ = 0;

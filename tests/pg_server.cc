@@ -44,18 +44,21 @@ pid_t Spawn(const std::vector<std::string>& argv, const std::filesystem::path& l
   std::vector<char*> args;
   for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
+  const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid != 0) return pid;
   if (pw != nullptr &&
       (::setgroups(0, nullptr) != 0 || ::setgid(pw->pw_gid) != 0 || ::setuid(pw->pw_uid) != 0)) {
     ::_exit(126);
   }
-  ::prctl(PR_SET_PDEATHSIG, SIGQUIT);  // after setuid, which clears it
+  ::prctl(PR_SET_PDEATHSIG, SIGQUIT);       // after setuid, which clears it
+  if (::getppid() != parent) ::_exit(125);  // the parent died before it was set
   const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0600);
   if (fd >= 0) {
     ::dup2(fd, 1);
     ::dup2(fd, 2);
   }
+  ::close_range(3, ~0U, 0);  // nothing of the test's (sockets, pipes) lives on in the server
   ::execv(args[0], args.data());
   ::_exit(127);
 }

@@ -300,7 +300,10 @@ Status Service::DeleteTask(const std::string& robot, const std::string& task) {
   // task that is current, once.
   std::shared_ptr<TaskState> t = ledger_.Find(robot, task);
   if (!t) return NotFoundError("no task '" + task + "' of robot '" + robot + "'");
-  if (Status s = ledger_.store().DeleteTask(t->id); !s.ok()) return s;
+  if (Status s = ledger_.store().DeleteTask(t->id); !s.ok()) {
+    Ledger::StopIfUnknown(s);
+    return s;
+  }
   t->retired = true;
   ledger_.Remove(robot, task);
   ledger_.changes().Publish(

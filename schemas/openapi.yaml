@@ -84,7 +84,7 @@ components:
           schema: {$ref: 'problem.json'}
           example: {type: 'urn:a3p:problem:not_found', title: Not Found, status: 404, code: not_found, detail: "no outcomes reported for state 'START'"}
     Conflict:
-      description: The request is well formed but the task refuses it (no outcomes yet, a definition it breaks, a limit reached).
+      description: The request is well formed but the task refuses it (no outcomes yet, a definition it breaks, a limit reached, a report id logged with another outcome).
       content:
         application/problem+json:
           schema: {$ref: 'problem.json'}
@@ -397,8 +397,10 @@ paths:
         One outcome or a batch: the time an approach took in a state. Answered once durable (the
         whole batch committed, or none of it). Give each outcome a report_id and resend the same
         body after a timeout: an outcome already stored is counted as a duplicate, never twice.
-        A report_id names one outcome of the task for ever: an id reused for another outcome is
-        counted as a duplicate too, so make ids unique (robot, episode, step).
+        A report_id names one outcome of the task: an id sent again with another outcome (another
+        state, approach, duration, episode, next state or end) is refused with 409 and nothing of
+        the request is stored, so make ids unique (robot, episode, step). Ids are remembered for
+        the retention window (--report-id-days, 30 by default): docs/ops.md, "Report ids".
       operationId: postV1RobotsRobotTasksTaskOutcomes
       requestBody:
         required: true

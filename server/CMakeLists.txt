@@ -66,10 +66,11 @@ add_executable(a3pd daemon/main.cc daemon/options.cc daemon/config.cc)
 target_link_libraries(a3pd PRIVATE a3p::server CLI11::CLI11 nlohmann_json::nlohmann_json a3p::warnings)
 
 if(A3P_BUILD_TESTS)
+  # report_ids_test runs on both engines: SQLite, and a throw-away PostgreSQL (tests/pg_server.h).
   a3p_add_test(server_test SOURCES service/validate_test.cc service/service_test.cc
-               service/definition_codec_test.cc wire/wire_test.cc http/routes_test.cc
-               http/access_test.cc net/socket_stream_test.cc
-               LIBS a3p::server nlohmann_json::nlohmann_json PkgConfig::HTTPLIB OpenSSL::SSL
-                    LABELS unit)
+               service/report_ids_test.cc service/definition_codec_test.cc wire/wire_test.cc
+               http/routes_test.cc http/access_test.cc net/socket_stream_test.cc
+               LIBS a3p::server a3p_pg_server nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
+                    OpenSSL::SSL LABELS unit)
   target_compile_definitions(server_test PRIVATE A3P_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

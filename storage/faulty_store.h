@@ -17,7 +17,7 @@ class FaultyStore final : public Store {
   explicit FaultyStore(std::unique_ptr<Store> inner) : inner_(std::move(inner)) {}
 
   // The calls that can be made to fail.
-  enum class Op { kCommit, kInsertOutcome, kWriteSnapshotRow, kAppendReportHashes, kDeleteRows };
+  enum class Op { kCommit, kInsertOutcome, kWriteSnapshotRow, kAppendReportKeys, kDeleteRows };
   // After `after` more calls of `op` succeed, the next `n` fail with Unavailable (a commit that
   // fails rolls back); n = 0 turns the fault off.
   void Fail(Op op, int n, int after = 0) {
@@ -58,9 +58,9 @@ class FaultyStore final : public Store {
   StatusOr<std::optional<SnapshotRecord>> GetSnapshot(std::int64_t t) override {
     return inner_->GetSnapshot(t);
   }
-  Status ScanReportHashes(std::int64_t t,
-                          const std::function<void(std::span<const std::uint64_t>)>& fn) override {
-    return inner_->ScanReportHashes(t, fn);
+  Status ScanReportKeys(std::int64_t t,
+                        const std::function<void(std::span<const ReportEntry>)>& fn) override {
+    return inner_->ScanReportKeys(t, fn);
   }
   Status Savepoint() override { return inner_->Savepoint(); }
   Status ReleaseSavepoint() override { return inner_->ReleaseSavepoint(); }
@@ -69,9 +69,9 @@ class FaultyStore final : public Store {
     if (Injected(Op::kWriteSnapshotRow)) return UnavailableError("injected snapshot failure");
     return inner_->WriteSnapshotRow(s);
   }
-  Status AppendReportHashes(std::int64_t t, std::span<const std::uint64_t> h) override {
-    if (Injected(Op::kAppendReportHashes)) return UnavailableError("injected hashes failure");
-    return inner_->AppendReportHashes(t, h);
+  Status AppendReportKeys(std::int64_t t, std::span<const ReportEntry> k) override {
+    if (Injected(Op::kAppendReportKeys)) return UnavailableError("injected report keys failure");
+    return inner_->AppendReportKeys(t, k);
   }
   Status DeleteRows(Rows rows, std::int64_t t) override {
     if (Injected(Op::kDeleteRows)) return UnavailableError("injected delete failure");

@@ -1,26 +1,28 @@
 // The database schema, versioned by PRAGMA user_version. Migrations run in order inside one
 // transaction at open; a database newer than this build is refused (FailedPrecondition).
 //
-// Schema (version 1):
+// Schema (version 4):
 //
 //   robots(id, name UNIQUE)
-//   tasks(id, robot_id -> robots, name, profile, definition JSON?, created_ms; UNIQUE(robot_id,
-//   name)) outcomes(id, task_id, state, approach?, duration, episode?, next_state?, is_end,
-//   report_id?,
-//            report_hash?, at?, received_ms)        -- the append-only log, rowid order
-//                                                    -- (no other index: see below)
-//   snapshots(task_id PRIMARY KEY, upto, data BLOB)  -- derived: table state up to log id `upto`
-//   report_hashes(id, task_id, hashes BLOB)          -- derived: report-id hashes, one chunk per
-//                                                    -- snapshot (8 bytes each, little-endian)
-//   events(id, task_id, log_id, at_ms, kind, state, approach, mean, entries,
-//          detail BLOB? (version 2))                                     -- derived history
+//   tasks(id, robot_id -> robots, name, profile, definition JSON?, created_ms;
+//         UNIQUE(robot_id, name))
+//   outcomes(id, task_id, state, approach?, duration, episode?, next_state?, is_end,
+//            report_id?, at?, received_ms)      -- the append-only log, rowid order
+//                                                -- (no other index: see below)
+//   snapshots(task_id PRIMARY KEY, upto, data)   -- derived: table state up to log id `upto`
+//   report_keys(id, task_id, entries BLOB)       -- derived: the report keys a snapshot covers
+//                                                -- (storage/report_key.h: 24 bytes each)
+//   events(id, task_id, log_id, at_ms, kind, state, approach, mean, entries, detail?)
+//                                                -- derived history
+//   tokens(id, hash UNIQUE, role, name, created_ms, revoked_ms?)
 //
 // Why no UNIQUE index on report ids: random keys dirty index pages all over the file on every
 // commit (batched inserts fell from ~800,000 to ~25,000 rows/s at a million rows). Idempotency is
-// kept in memory instead (a hash set per task, restored from report_hashes and the log tail), and
-// the log has no index but its rowid: a task's tail is read as a rowid range (id > snapshot) with
-// the task filtered on the way, which costs the length of the tail, whatever the log's size. An
-// index on (task_id, id) cost a third of the import rate and would only speed up a rebuild.
+// kept in memory instead (a set of report keys per task, restored from report_keys and the log
+// tail), and the log has no index but its rowid: a task's tail is read as a rowid range
+// (id > snapshot) with the task filtered on the way, which costs the length of the tail, whatever
+// the log's size. An index on (task_id, id) cost a third of the import rate and would only speed
+// up a rebuild.
 #pragma once
 
 #include <string_view>
@@ -90,6 +92,19 @@ CREATE TABLE tokens(
   name TEXT NOT NULL,
   created_ms INTEGER NOT NULL,
   revoked_ms INTEGER);
+)sql",
+      // 4: report keys are 128-bit, with the outcome's fingerprint and time (storage/report_key.h).
+      // The 64-bit hashes go, and with them the snapshots that held them: each task is rebuilt
+      // from its log, which is untouched, at the next start (and snapshotted again).
+      R"sql(
+DROP TABLE report_hashes;
+DELETE FROM snapshots;
+ALTER TABLE outcomes DROP COLUMN report_hash;
+CREATE TABLE report_keys(
+  id INTEGER PRIMARY KEY,
+  task_id INTEGER NOT NULL,
+  entries BLOB NOT NULL);
+CREATE INDEX report_keys_by_task ON report_keys(task_id, id);
 )sql",
   };
   return kMigrations;

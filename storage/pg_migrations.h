@@ -2,15 +2,18 @@
 // one transaction at open, under an advisory lock (two daemons starting on one database migrate
 // once); a database newer than this build is refused (FailedPrecondition).
 //
-// Schema (version 1: what the SQLite schema is at its version 3, docs/ops.md "Storage engines"):
+// Schema (version 3; version 1 was what the SQLite schema is at its version 3, docs/ops.md
+// "Storage engines"):
 //
 //   robots(id, name UNIQUE)
 //   tasks(id, robot_id -> robots, name, profile, definition?, created_ms; UNIQUE(robot_id, name))
 //   outcomes(id, task_id, state, approach?, duration, episode?, next_state?, is_end, report_id?,
-//            report_hash?, at?, received_ms)      -- the append-only log; ids from an identity
-//                                                  -- column, ascending in insert order
+//            at?, received_ms)                    -- the append-only log; ids from an identity
+//                                                  -- column, ascending in insert order;
+//                                                  -- (version 3) UNIQUE (task_id, report_id)
 //   snapshots(task_id PRIMARY KEY, upto, data)     -- derived: table state up to log id `upto`
-//   report_hashes(id, task_id, hashes)             -- derived: report-id hashes per snapshot
+//   report_keys(id, task_id, entries)              -- (version 3) derived: the report keys a
+//                                                  -- snapshot covers (storage/report_key.h)
 //   events(id, task_id, log_id, at_ms, kind, state, approach, mean, entries, detail?)
 //   tokens(id PRIMARY KEY, hash UNIQUE, role, name, created_ms, revoked_ms?)
 //   a3p_commits(token PRIMARY KEY, at_ms)        -- (version 2) one random token per commit,
@@ -19,7 +22,9 @@
 //
 // Unlike SQLite's, the log has an index on (task_id, id): PostgreSQL keeps a heap apart from
 // its indexes, so the index costs inserts little and makes a task's tail (ScanOutcomes) a range
-// scan whatever the other tasks' share of the log.
+// scan whatever the other tasks' share of the log; and a report id is unique in its task's log
+// (a partial unique index, byte-compared), so that even a row the memory has forgotten (the
+// retention window, docs/ops.md "Report ids") or a retried batch is stored at most once.
 #pragma once
 
 #include <string_view>
@@ -91,6 +96,22 @@ CREATE TABLE a3p_commits(
   token BYTEA PRIMARY KEY,
   at_ms BIGINT NOT NULL);
 CREATE INDEX a3p_commits_by_age ON a3p_commits(at_ms);
+)sql",
+      // 3: report keys are 128-bit, with the outcome's fingerprint and time; the 64-bit hashes
+      // go, and with them the snapshots that held them (each task is rebuilt from its untouched
+      // log at the next start). The log keeps report ids unique itself. (The ids a 64-bit hash
+      // told apart are distinct strings, so the index builds on any log an older a3pd wrote.)
+      R"sql(
+DROP TABLE report_hashes;
+DELETE FROM snapshots;
+ALTER TABLE outcomes DROP COLUMN report_hash;
+CREATE TABLE report_keys(
+  id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
+  task_id BIGINT NOT NULL,
+  entries BYTEA NOT NULL);
+CREATE INDEX report_keys_by_task ON report_keys(task_id, id);
+CREATE UNIQUE INDEX outcomes_report_id ON outcomes(task_id, report_id COLLATE "C")
+  WHERE report_id IS NOT NULL;
 )sql",
   };
   return kMigrations;

@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <string>
 
-#include "core/bytes.h"
 #include "storage/pg_commit.h"
 #include "storage/pg_conn.h"
 #include "storage/pg_migrations.h"
@@ -49,7 +48,7 @@ class PostgresStore final : public Store {
     p_.Clear();
     AddRow(*r);
     ASSIGN_OR_RETURN(PgResult res, db_->Run("insert1", p_, "insert outcome"));
-    r->id = res.Int(0, 0);
+    r->id = res.rows() == 0 ? 0 : res.Int(0, 0);  // none: its report id is logged already
     return OkStatus();
   }
 
@@ -58,19 +57,38 @@ class PostgresStore final : public Store {
       p_.Clear();
       for (std::size_t k = 0; k < kRowsPerInsert; ++k) AddRow(*rows[k]);
       ASSIGN_OR_RETURN(PgResult res, db_->Run("insertN", p_, "insert outcomes"));
-      // The identity column hands out ids in the order the rows are inserted: sorted, they are
-      // the rows' in their order (RETURNING itself promises no order).
-      if (res.rows() != static_cast<int>(kRowsPerInsert)) {
-        return InternalError("postgresql: insert outcomes returned " + std::to_string(res.rows()) +
-                             " ids");
-      }
-      std::vector<std::int64_t> ids(kRowsPerInsert);
-      for (int k = 0; k < res.rows(); ++k) ids[static_cast<std::size_t>(k)] = res.Int(k, 0);
-      std::sort(ids.begin(), ids.end());
-      for (std::size_t k = 0; k < kRowsPerInsert; ++k) rows[k]->id = ids[k];
+      RETURN_IF_ERROR(AssignIds(res, rows.first(kRowsPerInsert)));
       rows = rows.subspan(kRowsPerInsert);
     }
     for (LogRow* row : rows) RETURN_IF_ERROR(InsertOutcome(row));
+    return OkStatus();
+  }
+
+  // The ids an insert of `rows` returned, onto the rows. The identity column hands them out in
+  // the order the rows are inserted, so sorted they are the inserted rows' in their order
+  // (RETURNING itself promises no order); a row left out (ON CONFLICT: its report id is in the
+  // log) has a report id, and the next inserted row returned another one (a statement's keyed
+  // rows are distinct, or the later is left out too), which tells the two apart.
+  static Status AssignIds(const PgResult& res, std::span<LogRow* const> rows) {
+    std::vector<std::pair<std::int64_t, std::optional<std::string>>> got(
+        static_cast<std::size_t>(res.rows()));
+    for (int k = 0; k < res.rows(); ++k)
+      got[static_cast<std::size_t>(k)] = {res.Int(k, 0), res.OptText(k, 1)};
+    std::sort(got.begin(), got.end());
+    std::size_t j = 0;
+    for (LogRow* row : rows) {
+      if (j < got.size() && got[j].second == row->report_id) {
+        row->id = got[j++].first;
+      } else if (row->report_id) {
+        row->id = 0;
+      } else {
+        return InternalError("postgresql: an insert of outcomes returned ids that match no row");
+      }
+    }
+    if (j != got.size()) {
+      return InternalError("postgresql: an insert of outcomes returned " +
+                           std::to_string(got.size()) + " ids, " + std::to_string(j) + " matched");
+    }
     return OkStatus();
   }
 
@@ -91,9 +109,9 @@ class PostgresStore final : public Store {
         r.next_state = q.OptText(i, 5);
         r.end = q.Bool(i, 6);
         r.report_id = q.OptText(i, 7);
-        r.report_hash = q.Null(i, 8) ? 0 : static_cast<std::uint64_t>(q.Int(i, 8));
-        r.at = q.OptText(i, 9);
-        r.received_ms = q.Int(i, 10);
+        r.report_key = r.report_id ? KeyOfReportId(*r.report_id) : ReportKey{};
+        r.at = q.OptText(i, 8);
+        r.received_ms = q.Int(i, 9);
         if (!fn(r)) return OkStatus();
         after = r.id;
       }
@@ -176,8 +194,8 @@ class PostgresStore final : public Store {
       case Rows::kSnapshot:
         name = "delete_snapshot";
         break;
-      case Rows::kReportHashes:
-        name = "delete_hashes";
+      case Rows::kReportKeys:
+        name = "delete_keys";
         break;
       case Rows::kEvents:
         name = "delete_events";
@@ -197,14 +215,10 @@ class PostgresStore final : public Store {
     return db_->Run("put_snapshot", p, "put snapshot").status();
   }
 
-  Status AppendReportHashes(std::int64_t task_id, std::span<const std::uint64_t> hashes) override {
-    std::string bytes;
-    bytes.reserve(hashes.size() * 8);
-    core::ByteWriter w(&bytes);
-    for (std::uint64_t h : hashes) w.Uint64(h);
+  Status AppendReportKeys(std::int64_t task_id, std::span<const ReportEntry> keys) override {
     PgParams p;
-    p.Add(task_id).AddBytes(bytes);
-    return db_->Run("put_hashes", p, "put report hashes").status();
+    p.Add(task_id).AddBytes(EncodeReportEntries(keys));
+    return db_->Run("put_keys", p, "put report keys").status();
   }
 
   StatusOr<std::optional<SnapshotRecord>> GetSnapshot(std::int64_t task_id) override {
@@ -215,17 +229,16 @@ class PostgresStore final : public Store {
     return std::optional<SnapshotRecord>(SnapshotRecord{task_id, q.Int(0, 0), q.Bytes(0, 1)});
   }
 
-  Status ScanReportHashes(std::int64_t task_id,
-                          const std::function<void(std::span<const std::uint64_t>)>& fn) override {
+  Status ScanReportKeys(std::int64_t task_id,
+                        const std::function<void(std::span<const ReportEntry>)>& fn) override {
     PgParams p;
     p.Add(task_id);
-    ASSIGN_OR_RETURN(PgResult q, db_->Run("scan_hashes", p, "scan report hashes"));
-    std::vector<std::uint64_t> chunk;
+    ASSIGN_OR_RETURN(PgResult q, db_->Run("scan_keys", p, "scan report keys"));
+    std::vector<ReportEntry> chunk;
     for (int i = 0; i < q.rows(); ++i) {
-      const std::string bytes = q.Bytes(i, 0);
-      core::ByteReader r(bytes);
-      chunk.resize(r.remaining() / 8);
-      for (std::uint64_t& h : chunk) (void)r.Uint64(&h);  // the size was checked above
+      if (!DecodeReportEntries(q.Bytes(i, 0), &chunk)) {
+        return DataLossError("a stored chunk of report keys is damaged");
+      }
       fn(chunk);
     }
     return OkStatus();
@@ -332,7 +345,7 @@ class PostgresStore final : public Store {
     const auto insert = [](std::size_t n) {
       std::string sql =
           "INSERT INTO outcomes(task_id, state, approach, duration, episode, next_state, is_end, "
-          "report_id, report_hash, at, received_ms) VALUES";
+          "report_id, at, received_ms) VALUES";
       for (std::size_t k = 0; k < n; ++k) {
         sql += k == 0 ? "(" : ",(";
         for (int c = 1; c <= kColumns; ++c) {
@@ -340,7 +353,8 @@ class PostgresStore final : public Store {
         }
         sql += ")";
       }
-      return sql + " RETURNING id";
+      // A report id already in the task's log: the row is left out (AssignIds tells which).
+      return sql + " ON CONFLICT DO NOTHING RETURNING id, report_id";
     };
     const std::string insert_one = insert(1), insert_many = insert(kRowsPerInsert);
     const std::pair<const char*, const char*> all[] = {
@@ -348,7 +362,7 @@ class PostgresStore final : public Store {
         {"insertN", insert_many.c_str()},
         {"scan",
          "SELECT id, state, approach, duration, episode, next_state, is_end, report_id, "
-         "report_hash, at, received_ms FROM outcomes WHERE task_id = $1 AND id > $2 "
+         "at, received_ms FROM outcomes WHERE task_id = $1 AND id > $2 "
          "ORDER BY id LIMIT $3"},
         {"count", "SELECT count(*) FROM outcomes WHERE task_id = $1"},
         {"tasks",
@@ -364,15 +378,15 @@ class PostgresStore final : public Store {
         {"set_definition", "UPDATE tasks SET profile = $1, definition = $2 WHERE id = $3"},
         {"delete_outcomes", "DELETE FROM outcomes WHERE task_id = $1"},
         {"delete_snapshot", "DELETE FROM snapshots WHERE task_id = $1"},
-        {"delete_hashes", "DELETE FROM report_hashes WHERE task_id = $1"},
+        {"delete_keys", "DELETE FROM report_keys WHERE task_id = $1"},
         {"delete_events", "DELETE FROM events WHERE task_id = $1"},
         {"delete_task", "DELETE FROM tasks WHERE id = $1"},
         {"put_snapshot",
          "INSERT INTO snapshots(task_id, upto, data) VALUES($1, $2, $3) "
          "ON CONFLICT(task_id) DO UPDATE SET upto = excluded.upto, data = excluded.data"},
-        {"put_hashes", "INSERT INTO report_hashes(task_id, hashes) VALUES($1, $2)"},
+        {"put_keys", "INSERT INTO report_keys(task_id, entries) VALUES($1, $2)"},
         {"get_snapshot", "SELECT upto, data FROM snapshots WHERE task_id = $1"},
-        {"scan_hashes", "SELECT hashes FROM report_hashes WHERE task_id = $1 ORDER BY id"},
+        {"scan_keys", "SELECT entries FROM report_keys WHERE task_id = $1 ORDER BY id"},
         {"insert_event",
          "INSERT INTO events(task_id, log_id, at_ms, kind, state, approach, mean, entries, "
          "detail) VALUES($1, $2, $3, $4, $5, $6, $7, $8, $9)"},
@@ -386,7 +400,7 @@ class PostgresStore final : public Store {
     return OkStatus();
   }
 
-  static constexpr int kColumns = 11;  // of an outcome row, as AddRow adds them
+  static constexpr int kColumns = 10;  // of an outcome row, as AddRow adds them
   void AddRow(const LogRow& r) {
     p_.Add(r.task_id)
         .Add(std::string_view(r.state))
@@ -395,13 +409,9 @@ class PostgresStore final : public Store {
         .Add(r.episode)
         .Add(r.next_state)
         .Add(r.end)
-        .Add(r.report_id);
-    if (r.report_id) {
-      p_.Add(static_cast<std::int64_t>(r.report_hash));
-    } else {
-      p_.AddNull();
-    }
-    p_.Add(r.at).Add(r.received_ms);
+        .Add(r.report_id)
+        .Add(r.at)
+        .Add(r.received_ms);
   }
 
   std::unique_ptr<PgConn> db_;

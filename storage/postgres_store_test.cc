@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "storage/pg_migrations.h"
 #include "storage/store.h"
 #include "storage/test_rows.h"
 #include "tests/cut_proxy.h"
@@ -98,7 +99,7 @@ TEST(PostgresStoreTest, MigratesOnceAndRefusesANewerSchema) {
   PGconn* c = PQconnectdb(db.c_str());
   PGresult* r = PQexec(c, "SELECT version FROM a3p_schema");
   ASSERT_EQ(PQntuples(r), 1);
-  EXPECT_STREQ(PQgetvalue(r, 0, 0), "2");  // PgMigrations().size()
+  EXPECT_EQ(PQgetvalue(r, 0, 0), std::to_string(PgMigrations().size()));
   PQclear(r);
   PQclear(PQexec(c, "UPDATE a3p_schema SET version = 99"));
   PQfinish(c);

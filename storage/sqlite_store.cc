@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cstring>
 
-#include "core/bytes.h"
 #include "storage/migrations.h"
 #include "storage/sqlite_stmt.h"
 #include "storage/store.h"
@@ -83,9 +82,9 @@ class SqliteStore final : public Store {
       q.OptTextInto(5, &r.next_state);
       r.end = q.Int(6) != 0;
       q.OptTextInto(7, &r.report_id);
-      r.report_hash = static_cast<std::uint64_t>(q.Int(8));
-      q.OptTextInto(9, &r.at);
-      r.received_ms = q.Int(10);
+      r.report_key = r.report_id ? KeyOfReportId(*r.report_id) : ReportKey{};
+      q.OptTextInto(8, &r.at);
+      r.received_ms = q.Int(9);
       if (!fn(r)) {
         rc = SQLITE_DONE;
         break;
@@ -162,8 +161,8 @@ class SqliteStore final : public Store {
       case Rows::kSnapshot:
         s = &delete_snapshot_;
         break;
-      case Rows::kReportHashes:
-        s = &delete_hashes_;
+      case Rows::kReportKeys:
+        s = &delete_keys_;
         break;
       case Rows::kEvents:
         s = &delete_events_;
@@ -182,14 +181,11 @@ class SqliteStore final : public Store {
         .Run("put snapshot");
   }
 
-  Status AppendReportHashes(std::int64_t task_id, std::span<const std::uint64_t> hashes) override {
-    std::string bytes;
-    bytes.reserve(hashes.size() * 8);
-    core::ByteWriter w(&bytes);
-    for (std::uint64_t h : hashes) w.Uint64(h);
-    return put_hashes_.Bind(1, task_id)
+  Status AppendReportKeys(std::int64_t task_id, std::span<const ReportEntry> keys) override {
+    const std::string bytes = EncodeReportEntries(keys);
+    return put_keys_.Bind(1, task_id)
         .BindBlob(2, bytes.data(), bytes.size())
-        .Run("put report hashes");
+        .Run("put report keys");
   }
 
   StatusOr<std::optional<SnapshotRecord>> GetSnapshot(std::int64_t task_id) override {
@@ -204,19 +200,20 @@ class SqliteStore final : public Store {
     return out;
   }
 
-  Status ScanReportHashes(std::int64_t task_id,
-                          const std::function<void(std::span<const std::uint64_t>)>& fn) override {
-    scan_hashes_.Bind(1, task_id);
-    std::vector<std::uint64_t> chunk;
+  Status ScanReportKeys(std::int64_t task_id,
+                        const std::function<void(std::span<const ReportEntry>)>& fn) override {
+    scan_keys_.Bind(1, task_id);
+    std::vector<ReportEntry> chunk;
     int rc;
-    while ((rc = scan_hashes_.Step()) == SQLITE_ROW) {
-      core::ByteReader r(scan_hashes_.Blob(0));
-      chunk.resize(r.remaining() / 8);
-      for (std::uint64_t& h : chunk) (void)r.Uint64(&h);  // the size was checked above
+    while ((rc = scan_keys_.Step()) == SQLITE_ROW) {
+      if (!DecodeReportEntries(scan_keys_.Blob(0), &chunk)) {
+        scan_keys_.Reset();
+        return DataLossError("a stored chunk of report keys is damaged");
+      }
       fn(chunk);
     }
-    scan_hashes_.Reset();
-    return FromSqlite(rc, db_, "scan report hashes");
+    scan_keys_.Reset();
+    return FromSqlite(rc, db_, "scan report keys");
   }
 
   Status InsertEvents(std::span<const EventRecord> events) override {
@@ -296,9 +293,9 @@ class SqliteStore final : public Store {
     const auto insert = [](std::size_t n) {
       std::string sql =
           "INSERT INTO outcomes(task_id, state, approach, duration, episode, next_state, is_end, "
-          "report_id, report_hash, at, received_ms) VALUES";
+          "report_id, at, received_ms) VALUES";
       for (std::size_t k = 0; k < n; ++k)
-        sql += k == 0 ? "(?,?,?,?,?,?,?,?,?,?,?)" : ",(?,?,?,?,?,?,?,?,?,?,?)";
+        sql += k == 0 ? "(?,?,?,?,?,?,?,?,?,?)" : ",(?,?,?,?,?,?,?,?,?,?)";
       return sql;
     };
     const std::string insert_one = insert(1), insert_many = insert(kRowsPerInsert);
@@ -313,7 +310,7 @@ class SqliteStore final : public Store {
         {&insert_many_, insert_many.c_str()},
         {&scan_,
          "SELECT id, state, approach, duration, episode, next_state, is_end, report_id, "
-         "report_hash, at, received_ms FROM outcomes WHERE id > ?2 AND task_id = ?1 ORDER BY id"},
+         "at, received_ms FROM outcomes WHERE id > ?2 AND task_id = ?1 ORDER BY id"},
         {&count_, "SELECT count(*) FROM outcomes WHERE task_id = ?"},
         {&tasks_,
          "SELECT t.id, r.name, t.name, t.profile, t.definition, t.created_ms FROM tasks t "
@@ -328,15 +325,15 @@ class SqliteStore final : public Store {
         {&set_definition_, "UPDATE tasks SET profile = ?, definition = ? WHERE id = ?"},
         {&delete_outcomes_, "DELETE FROM outcomes WHERE task_id = ?"},
         {&delete_snapshot_, "DELETE FROM snapshots WHERE task_id = ?"},
-        {&delete_hashes_, "DELETE FROM report_hashes WHERE task_id = ?"},
+        {&delete_keys_, "DELETE FROM report_keys WHERE task_id = ?"},
         {&delete_events_, "DELETE FROM events WHERE task_id = ?"},
         {&delete_task_, "DELETE FROM tasks WHERE id = ?"},
         {&put_snapshot_,
          "INSERT INTO snapshots(task_id, upto, data) VALUES(?,?,?) "
          "ON CONFLICT(task_id) DO UPDATE SET upto = excluded.upto, data = excluded.data"},
-        {&put_hashes_, "INSERT INTO report_hashes(task_id, hashes) VALUES(?,?)"},
+        {&put_keys_, "INSERT INTO report_keys(task_id, entries) VALUES(?,?)"},
         {&get_snapshot_, "SELECT upto, data FROM snapshots WHERE task_id = ?"},
-        {&scan_hashes_, "SELECT hashes FROM report_hashes WHERE task_id = ? ORDER BY id"},
+        {&scan_keys_, "SELECT entries FROM report_keys WHERE task_id = ? ORDER BY id"},
         {&insert_event_,
          "INSERT INTO events(task_id, log_id, at_ms, kind, state, approach, mean, "
          "entries, detail) VALUES(?,?,?,?,?,?,?,?,?)"},
@@ -354,7 +351,7 @@ class SqliteStore final : public Store {
   }
 
   static constexpr std::size_t kRowsPerInsert = 32;
-  static constexpr int kColumns = 11;  // of an outcome row, as BindRow binds them
+  static constexpr int kColumns = 10;  // of an outcome row, as BindRow binds them
   static void BindRow(Stmt& s, std::size_t k, const LogRow& r) {
     const int b = static_cast<int>(k) * kColumns;
     s.Bind(b + 1, r.task_id)
@@ -365,17 +362,16 @@ class SqliteStore final : public Store {
         .Bind(b + 6, r.next_state)
         .Bind(b + 7, static_cast<std::int64_t>(r.end ? 1 : 0))
         .Bind(b + 8, r.report_id)
-        .Bind(b + 10, r.at)
-        .Bind(b + 11, r.received_ms);
-    if (r.report_id) s.Bind(b + 9, static_cast<std::int64_t>(r.report_hash));
+        .Bind(b + 9, r.at)
+        .Bind(b + 10, r.received_ms);
   }
 
   sqlite3* db_ = nullptr;
   std::vector<Stmt*> stmts_;
   Stmt begin_, commit_, rollback_, savepoint_, release_, rollback_to_, insert_, insert_many_, scan_,
       count_, tasks_, insert_robot_, insert_task_, find_task_, set_definition_, delete_outcomes_,
-      delete_snapshot_, delete_hashes_, delete_events_, delete_task_, put_snapshot_, put_hashes_,
-      get_snapshot_, scan_hashes_, insert_event_, delete_events_after_, events_;
+      delete_snapshot_, delete_keys_, delete_events_, delete_task_, put_snapshot_, put_keys_,
+      get_snapshot_, scan_keys_, insert_event_, delete_events_after_, events_;
 };
 
 }  // namespace
@@ -385,20 +381,6 @@ StatusOr<std::unique_ptr<Store>> OpenSqliteStore(const std::string& path,
   auto store = std::make_unique<SqliteStore>();
   if (Status s = store->Open(path, options); !s.ok()) return s;
   return std::unique_ptr<Store>(std::move(store));
-}
-
-std::uint64_t HashReportId(std::string_view id) {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (const char c : id) {
-    h ^= static_cast<unsigned char>(c);
-    h *= 0x100000001b3ULL;
-  }
-  // Final avalanche (SplitMix64's): FNV's low bits alone mix poorly.
-  h ^= h >> 30;
-  h *= 0xbf58476d1ce4e5b9ULL;
-  h ^= h >> 27;
-  h *= 0x94d049bb133111ebULL;
-  return h ^ (h >> 31);
 }
 
 }  // namespace a3p::storage

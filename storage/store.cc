@@ -14,25 +14,26 @@ Status Store::Atomically(const std::function<Status()>& body) {
 Status Store::DeleteTask(std::int64_t task_id) {
   return Atomically([&]() -> Status {
     for (Rows r :
-         {Rows::kOutcomes, Rows::kSnapshot, Rows::kReportHashes, Rows::kEvents, Rows::kTask}) {
+         {Rows::kOutcomes, Rows::kSnapshot, Rows::kReportKeys, Rows::kEvents, Rows::kTask}) {
       RETURN_IF_ERROR(DeleteRows(r, task_id));
     }
     return OkStatus();
   });
 }
 
-Status Store::PutSnapshot(const SnapshotRecord& snapshot,
-                          std::span<const std::uint64_t> new_report_hashes) {
+Status Store::PutSnapshot(const SnapshotRecord& snapshot, std::span<const ReportEntry> report_keys,
+                          bool replace_keys) {
   return Atomically([&]() -> Status {
     RETURN_IF_ERROR(WriteSnapshotRow(snapshot));
-    if (new_report_hashes.empty()) return OkStatus();
-    return AppendReportHashes(snapshot.task_id, new_report_hashes);
+    if (replace_keys) RETURN_IF_ERROR(DeleteRows(Rows::kReportKeys, snapshot.task_id));
+    if (report_keys.empty()) return OkStatus();
+    return AppendReportKeys(snapshot.task_id, report_keys);
   });
 }
 
 Status Store::ClearDerived(std::int64_t task_id) {
   return Atomically([&]() -> Status {
-    for (Rows r : {Rows::kSnapshot, Rows::kReportHashes}) RETURN_IF_ERROR(DeleteRows(r, task_id));
+    for (Rows r : {Rows::kSnapshot, Rows::kReportKeys}) RETURN_IF_ERROR(DeleteRows(r, task_id));
     return DeleteEventsAfter(task_id, -1);  // definitions are not derived: no replay makes them
   });
 }

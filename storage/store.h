@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "a3p/status.h"
+#include "storage/report_key.h"
 
 namespace a3p::storage {
 
@@ -35,7 +36,7 @@ struct LogRow {
   std::optional<std::string> next_state;
   bool end = false;
   std::optional<std::string> report_id;
-  std::uint64_t report_hash = 0;  // of report_id, when present
+  ReportKey report_key;           // KeyOfReportId(report_id), when present
   std::optional<std::string> at;  // RFC 3339, as the client sent it
   std::int64_t received_ms = 0;   // when the daemon took it (Unix ms)
 };
@@ -85,11 +86,15 @@ class Store {
   virtual Status Commit() = 0;
   virtual void Rollback() = 0;
 
-  // Within a transaction: appends one row, sets row->id.
+  // Within a transaction: appends one row, sets row->id. An engine that keeps report ids unique
+  // in the log itself (PostgreSQL: a unique index) leaves a row whose report id the task's log
+  // already holds out, with row->id = 0: the caller counts it as a duplicate. (SQLite appends it:
+  // idempotency is the memory's there; storage/migrations.h says why.)
   virtual Status InsertOutcome(LogRow* row) = 0;
-  // Within a transaction: appends the rows in their order (ids ascending), sets each id; on an
-  // error, which rows were appended is unknown and the caller rolls back. One statement per
-  // several rows where the engine gains by it; by default, one InsertOutcome each.
+  // Within a transaction: appends the rows in their order (ids ascending), sets each id (0: left
+  // out, as above); on an error, which rows were appended is unknown and the caller rolls back.
+  // One statement per several rows where the engine gains by it; by default, one InsertOutcome
+  // each.
   virtual Status InsertOutcomes(std::span<LogRow* const> rows) {
     for (LogRow* row : rows) {
       if (Status s = InsertOutcome(row); !s.ok()) return s;
@@ -110,15 +115,17 @@ class Store {
   // Drops the task with its log, snapshots and events. Atomic.
   Status DeleteTask(std::int64_t task_id);
 
-  // Replaces the task's snapshot and appends the report-id hashes logged since the previous one.
-  // Atomic: a snapshot is never stored without the hashes it covers.
-  Status PutSnapshot(const SnapshotRecord& snapshot,
-                     std::span<const std::uint64_t> new_report_hashes);
+  // Replaces the task's snapshot and appends the report keys logged since the previous one (or,
+  // with `replace_keys`, replaces all the task's stored keys with them: the keys still remembered
+  // after a retention window forgot the others). Atomic: a snapshot is never stored without the
+  // keys it covers.
+  Status PutSnapshot(const SnapshotRecord& snapshot, std::span<const ReportEntry> report_keys,
+                     bool replace_keys = false);
   virtual StatusOr<std::optional<SnapshotRecord>> GetSnapshot(std::int64_t task_id) = 0;
-  // The report-id hashes of the task's snapshots, oldest first.
-  virtual Status ScanReportHashes(
-      std::int64_t task_id, const std::function<void(std::span<const std::uint64_t>)>& fn) = 0;
-  // Forgets everything derived from the log (snapshots, hashes, table events; a definition's
+  // The report keys stored with the task's snapshots, oldest first.
+  virtual Status ScanReportKeys(std::int64_t task_id,
+                                const std::function<void(std::span<const ReportEntry>)>& fn) = 0;
+  // Forgets everything derived from the log (snapshots, report keys, table events; a definition's
   // event is kept: no replay makes it): a rebuild starts here. Atomic.
   Status ClearDerived(std::int64_t task_id);
 
@@ -128,9 +135,8 @@ class Store {
   virtual Status ReleaseSavepoint() = 0;
   virtual void RollbackToSavepoint() = 0;
   virtual Status WriteSnapshotRow(const SnapshotRecord& snapshot) = 0;
-  virtual Status AppendReportHashes(std::int64_t task_id,
-                                    std::span<const std::uint64_t> hashes) = 0;
-  enum class Rows { kOutcomes, kSnapshot, kReportHashes, kEvents, kTask };
+  virtual Status AppendReportKeys(std::int64_t task_id, std::span<const ReportEntry> keys) = 0;
+  enum class Rows { kOutcomes, kSnapshot, kReportKeys, kEvents, kTask };
   // Deletes the task's rows of one kind (kTask: the task itself).
   virtual Status DeleteRows(Rows rows, std::int64_t task_id) = 0;
 
@@ -164,8 +170,5 @@ std::string DescribeDatabase(const std::string& db);
 
 // PostgreSQL when `db` is a connection string (IsPostgres), else SQLite.
 StatusOr<std::unique_ptr<Store>> OpenStore(const std::string& db, const StoreOptions& options = {});
-
-// A stable 64-bit hash of a report id (FNV-1a with a final avalanche), the key of idempotency.
-std::uint64_t HashReportId(std::string_view id);
 
 }  // namespace a3p::storage

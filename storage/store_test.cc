@@ -6,6 +6,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <map>
 
 #include "storage/faulty_store.h"
@@ -73,6 +74,25 @@ INSTANTIATE_TEST_SUITE_P(Engines, StoreTest, ::testing::Values(Engine::kSqlite, 
                            return i.param == Engine::kSqlite ? "sqlite" : "postgres";
                          });
 
+std::vector<ReportEntry> Keys(std::initializer_list<std::uint64_t> values) {
+  std::vector<ReportEntry> out;
+  for (std::uint64_t v : values) {
+    out.push_back({{v, ~v}, static_cast<std::uint32_t>(v * 7), static_cast<std::uint32_t>(v)});
+  }
+  return out;
+}
+
+std::vector<ReportEntry> StoredKeys(Store& store, std::int64_t task) {
+  std::vector<ReportEntry> all;
+  EXPECT_TRUE(store
+                  .ScanReportKeys(task,
+                                  [&](std::span<const ReportEntry> c) {
+                                    all.insert(all.end(), c.begin(), c.end());
+                                  })
+                  .ok());
+  return all;
+}
+
 TEST_F(SqliteStoreTest, OpenCreatesSchemaAndSetsUserVersion) {
   { ASSERT_TRUE(OpenSqliteStore(path_).ok()); }
   sqlite3* db;
@@ -101,6 +121,108 @@ TEST_F(SqliteStoreTest, RefusesDatabaseFromNewerVersion) {
   EXPECT_EQ(s.status().code(), StatusCode::kFailedPrecondition);
 }
 
+// A database an a3pd of schema version 3 wrote (64-bit report hashes, a snapshot holding them)
+// opens with every outcome kept, each row's key made from its report id, and the derived data
+// that held the old hashes gone, so the daemon rebuilds the tasks from their logs.
+TEST_F(SqliteStoreTest, MigratesVersion3LogsTo128BitKeysLosingNoOutcome) {
+  {
+    sqlite3* db;
+    ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+    for (std::size_t v = 0; v < 3; ++v) {
+      ASSERT_EQ(sqlite3_exec(db, std::string(Migrations()[v]).c_str(), nullptr, nullptr, nullptr),
+                SQLITE_OK);
+    }
+    std::string sql =
+        "PRAGMA user_version=3; INSERT INTO robots(name) VALUES('r1');"
+        "INSERT INTO tasks(robot_id, name, profile, created_ms) VALUES(1, 't', 'robust', 5);"
+        "INSERT INTO snapshots VALUES(1, 400, x'00');"
+        "INSERT INTO report_hashes(task_id, hashes) VALUES(1, x'0102030405060708');";
+    for (int i = 1; i <= 500; ++i) {
+      const std::string rid = i % 5 == 0 ? "NULL" : "'id-" + std::to_string(i) + "'";
+      sql +=
+          "INSERT INTO outcomes(task_id, state, approach, duration, is_end, report_id, "
+          "report_hash, received_ms) VALUES(1, 'NAV', 'auto', " +
+          std::to_string(i) + ", 0, " + rid + ", " + (i % 5 == 0 ? "NULL" : "42") + ", 7);";
+    }
+    ASSERT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK)
+        << sqlite3_errmsg(db);
+    sqlite3_close(db);
+  }
+  auto store = OpenSqliteStore(path_);
+  ASSERT_TRUE(store.ok()) << store.status().ToString();
+  int rows = 0, keyed = 0;
+  ASSERT_TRUE((*store)
+                  ->ScanOutcomes(1, 0,
+                                 [&](const LogRow& r) {
+                                   ++rows;
+                                   EXPECT_EQ(r.duration, rows);
+                                   if (r.report_id) {
+                                     ++keyed;
+                                     EXPECT_EQ(*r.report_id, "id-" + std::to_string(rows));
+                                     EXPECT_EQ(r.report_key, KeyOfReportId(*r.report_id));
+                                   }
+                                   return true;
+                                 })
+                  .ok());
+  EXPECT_EQ(rows, 500);
+  EXPECT_EQ(keyed, 400);
+  EXPECT_FALSE((*store)->GetSnapshot(1)->has_value());
+  EXPECT_TRUE(StoredKeys(**store, 1).empty());
+}
+
+// The log keeps report ids unique itself where the engine can afford the index (PostgreSQL): a
+// row whose id the task's log holds is left out (id 0), also when a statement repeats one; the
+// other rows are appended in order. SQLite appends them all (the memory is the guard there).
+TEST_P(StoreTest, AnEngineThatKeepsReportIdsUniqueLeavesRepeatsOut) {
+  auto store = Open();
+  const TaskRecord t = *store->EnsureTask("r1", "t", "robust", 5);
+  const TaskRecord other = *store->EnsureTask("r2", "t", "robust", 5);
+  ASSERT_TRUE(store->Begin().ok());
+  LogRow first = Row(t.id, 1.0, "a");
+  ASSERT_TRUE(store->InsertOutcome(&first).ok());
+  ASSERT_TRUE(store->Commit().ok());
+  const bool unique = GetParam() == Engine::kPostgres;
+  // 40 rows (one statement of 32, then single ones), with "a" again at 3 and "b" twice.
+  std::vector<LogRow> rows;
+  for (int i = 0; i < 40; ++i) {
+    std::optional<std::string> rid;
+    if (i == 3) rid = "a";
+    if (i == 5 || i == 9 || i == 35 || i == 36) rid = "b" + std::to_string(i / 30);
+    if (i % 4 == 1 && !rid) rid = "k" + std::to_string(i);
+    rows.push_back(Row(t.id, 10.0 + i, rid));
+  }
+  LogRow elsewhere = Row(other.id, 99.0, "a");  // another task's "a" is its own
+  std::vector<LogRow*> ptrs;
+  for (LogRow& r : rows) ptrs.push_back(&r);
+  ptrs.push_back(&elsewhere);
+  ASSERT_TRUE(store->Begin().ok());
+  ASSERT_TRUE(store->InsertOutcomes(ptrs).ok());
+  ASSERT_TRUE(store->Commit().ok());
+  std::vector<double> want{1.0};
+  std::int64_t last = first.id;
+  for (int i = 0; i < 40; ++i) {
+    const bool repeat = i == 3 || i == 9 || i == 36;
+    SCOPED_TRACE(i);
+    if (unique && repeat) {
+      EXPECT_EQ(rows[static_cast<std::size_t>(i)].id, 0);
+      continue;
+    }
+    EXPECT_GT(rows[static_cast<std::size_t>(i)].id, last);
+    last = rows[static_cast<std::size_t>(i)].id;
+    want.push_back(10.0 + i);
+  }
+  EXPECT_GT(elsewhere.id, 0);
+  std::vector<double> got;
+  ASSERT_TRUE(store
+                  ->ScanOutcomes(t.id, 0,
+                                 [&](const LogRow& r) {
+                                   got.push_back(r.duration);
+                                   return true;
+                                 })
+                  .ok());
+  EXPECT_EQ(got, want);
+}
+
 TEST_P(StoreTest, CommittedRowsAreScannedInLogOrder) {
   auto store = Open();
   const TaskRecord t = *store->EnsureTask("r1", "corridor", "robust", 5);
@@ -118,7 +240,7 @@ TEST_P(StoreTest, CommittedRowsAreScannedInLogOrder) {
                                  [&](const LogRow& r) {
                                    seen.push_back(r.duration);
                                    if (r.report_id) {
-                                     EXPECT_EQ(r.report_hash, HashReportId(*r.report_id));
+                                     EXPECT_EQ(r.report_key, KeyOfReportId(*r.report_id));
                                    }
                                    return true;
                                  })
@@ -190,25 +312,21 @@ TEST_P(StoreTest, FaultyStoreFailsCommitAndStoresNothing) {
   EXPECT_EQ(*store.CountOutcomes(t.id), 1);
 }
 
-TEST_P(StoreTest, SnapshotsAndReportHashesRoundTrip) {
+TEST_P(StoreTest, SnapshotsAndReportKeysRoundTrip) {
   auto store = Open();
   const TaskRecord t = *store->EnsureTask("r1", "t", "robust", 5);
-  const std::vector<std::uint64_t> a{1, 2, 0xffffffffffffffffULL}, b{42};
-  ASSERT_TRUE(store->PutSnapshot({t.id, 10, std::string("abc\0def", 7)}, a).ok());
-  ASSERT_TRUE(store->PutSnapshot({t.id, 20, "xyz"}, b).ok());
+  ASSERT_TRUE(store->PutSnapshot({t.id, 10, std::string("abc\0def", 7)}, Keys({1, 2, ~0ULL})).ok());
+  ASSERT_TRUE(store->PutSnapshot({t.id, 20, "xyz"}, Keys({42})).ok());
   const auto snap = *store->GetSnapshot(t.id);
   ASSERT_TRUE(snap.has_value());
   EXPECT_EQ(snap->upto, 20);
   EXPECT_EQ(snap->data, "xyz");
-  std::vector<std::uint64_t> all;
-  ASSERT_TRUE(store
-                  ->ScanReportHashes(t.id,
-                                     [&](std::span<const std::uint64_t> c) {
-                                       all.insert(all.end(), c.begin(), c.end());
-                                     })
-                  .ok());
-  EXPECT_EQ(all, (std::vector<std::uint64_t>{1, 2, 0xffffffffffffffffULL, 42}));
+  EXPECT_EQ(StoredKeys(*store, t.id), Keys({1, 2, ~0ULL, 42}));
+  // Replacing them: what a window left, compacted.
+  ASSERT_TRUE(store->PutSnapshot({t.id, 30, "uvw"}, Keys({2, 42}), /*replace_keys=*/true).ok());
+  EXPECT_EQ(StoredKeys(*store, t.id), Keys({2, 42}));
   ASSERT_TRUE(store->ClearDerived(t.id).ok());
+  EXPECT_TRUE(StoredKeys(*store, t.id).empty());
   EXPECT_FALSE(store->GetSnapshot(t.id)->has_value());
 }
 
@@ -224,44 +342,32 @@ TEST_P(StoreTest, DeleteTaskDropsItsLog) {
   EXPECT_TRUE(store->Tasks()->empty());
 }
 
-std::vector<std::uint64_t> Hashes(Store& store, std::int64_t task) {
-  std::vector<std::uint64_t> all;
-  EXPECT_TRUE(store
-                  .ScanReportHashes(task,
-                                    [&](std::span<const std::uint64_t> c) {
-                                      all.insert(all.end(), c.begin(), c.end());
-                                    })
-                  .ok());
-  return all;
-}
-
 // A failure between the two statements of PutSnapshot leaves the previous snapshot and its
 // hashes exactly as they were, outside a transaction and inside one (where the transaction's
 // other writes stay).
 TEST_P(StoreTest, PutSnapshotIsAtomicWhenItsSecondStatementFails) {
   FaultyStore store(Open());
   const TaskRecord t = *store.EnsureTask("r1", "t", "robust", 5);
-  ASSERT_TRUE(store.PutSnapshot({t.id, 10, "first"}, std::vector<std::uint64_t>{1, 2}).ok());
-  store.Fail(FaultyStore::Op::kAppendReportHashes, 1);
-  EXPECT_EQ(store.PutSnapshot({t.id, 20, "second"}, std::vector<std::uint64_t>{3}).code(),
-            StatusCode::kUnavailable);
+  ASSERT_TRUE(store.PutSnapshot({t.id, 10, "first"}, Keys({1, 2})).ok());
+  store.Fail(FaultyStore::Op::kAppendReportKeys, 1);
+  EXPECT_EQ(store.PutSnapshot({t.id, 20, "second"}, Keys({3})).code(), StatusCode::kUnavailable);
   EXPECT_EQ((*store.GetSnapshot(t.id))->upto, 10);
   EXPECT_EQ((*store.GetSnapshot(t.id))->data, "first");
-  EXPECT_EQ(Hashes(store, t.id), (std::vector<std::uint64_t>{1, 2}));
+  EXPECT_EQ(StoredKeys(store, t.id), (Keys({1, 2})));
 
   ASSERT_TRUE(store.Begin().ok());
   LogRow r = Row(t.id, 3.0);
   ASSERT_TRUE(store.InsertOutcome(&r).ok());
-  store.Fail(FaultyStore::Op::kAppendReportHashes, 1);
-  EXPECT_FALSE(store.PutSnapshot({t.id, 30, "third"}, std::vector<std::uint64_t>{4}).ok());
+  store.Fail(FaultyStore::Op::kAppendReportKeys, 1);
+  EXPECT_FALSE(store.PutSnapshot({t.id, 30, "third"}, Keys({4})).ok());
   ASSERT_TRUE(store.Commit().ok());
   EXPECT_EQ(*store.CountOutcomes(t.id), 1);
   EXPECT_EQ((*store.GetSnapshot(t.id))->data, "first");
-  EXPECT_EQ(Hashes(store, t.id), (std::vector<std::uint64_t>{1, 2}));
+  EXPECT_EQ(StoredKeys(store, t.id), (Keys({1, 2})));
 
   // With the fault gone, the same call stores both.
-  ASSERT_TRUE(store.PutSnapshot({t.id, 20, "second"}, std::vector<std::uint64_t>{3}).ok());
-  EXPECT_EQ(Hashes(store, t.id), (std::vector<std::uint64_t>{1, 2, 3}));
+  ASSERT_TRUE(store.PutSnapshot({t.id, 20, "second"}, Keys({3})).ok());
+  EXPECT_EQ(StoredKeys(store, t.id), (Keys({1, 2, 3})));
 }
 
 TEST_P(StoreTest, DeleteTaskAndClearDerivedAreAtomicWhenAStatementFails) {
@@ -271,12 +377,12 @@ TEST_P(StoreTest, DeleteTaskAndClearDerivedAreAtomicWhenAStatementFails) {
   LogRow r = Row(t.id, 3.0, "rid");
   ASSERT_TRUE(store.InsertOutcome(&r).ok());
   ASSERT_TRUE(store.Commit().ok());
-  ASSERT_TRUE(store.PutSnapshot({t.id, r.id, "snap"}, std::vector<std::uint64_t>{7}).ok());
+  ASSERT_TRUE(store.PutSnapshot({t.id, r.id, "snap"}, Keys({7})).ok());
   auto intact = [&] {
     EXPECT_EQ(*store.CountOutcomes(t.id), 1);
     EXPECT_EQ(store.Tasks()->size(), 1u);
     EXPECT_TRUE(store.GetSnapshot(t.id)->has_value());
-    EXPECT_EQ(Hashes(store, t.id), (std::vector<std::uint64_t>{7}));
+    EXPECT_EQ(StoredKeys(store, t.id), (Keys({7})));
   };
   // DeleteTask is five statements, ClearDerived three: fail each one in turn, after the ones
   // before it succeeded.
@@ -355,7 +461,7 @@ TEST_P(StoreTest, ValuesRoundTripExactly) {
     EXPECT_EQ(back[i].next_state, rows[i].next_state);
     EXPECT_EQ(back[i].end, rows[i].end);
     EXPECT_EQ(back[i].report_id, rows[i].report_id);
-    EXPECT_EQ(back[i].report_hash, rows[i].report_hash);
+    EXPECT_EQ(back[i].report_key, rows[i].report_key);
     EXPECT_EQ(back[i].at, rows[i].at);
     EXPECT_EQ(back[i].received_ms, rows[i].received_ms);
   }
@@ -409,11 +515,44 @@ TEST(DatabaseKindTest, ConnectionStringsArePostgresAndPathsSqlite) {
   EXPECT_EQ(DescribeDatabase("a3p.db"), "a3p.db");
 }
 
-TEST(HashReportIdTest, IsStableAndSpreads) {
-  EXPECT_EQ(HashReportId("a"), HashReportId("a"));
-  EXPECT_NE(HashReportId("a"), HashReportId("b"));
-  // Pinned: the hashes are stored in snapshots, so they must never change.
-  EXPECT_EQ(HashReportId("report-1"), 0xaf930cfb2e55578bULL);
+TEST(ReportKeyTest, IsFnv1a128AndPinned) {
+  // The FNV specification's test vector for "a", and one pinned: keys are stored with snapshots,
+  // so they must never change.
+  EXPECT_EQ(KeyOfReportId("a"), (ReportKey{0xd228cb696f1a8cafULL, 0x78912b704e4a8964ULL}));
+  EXPECT_EQ(KeyOfReportId("report-1"), (ReportKey{0x1e8c5c8453659bb2ULL, 0x547c487ea1c06e09ULL}));
+  EXPECT_NE(KeyOfReportId("ab"), KeyOfReportId("ba"));
+}
+
+TEST(ReportKeyTest, FingerprintTellsOutcomesApartButNotTheirTime) {
+  LogRow a = Row(1, 2.5, "r");
+  LogRow b = a;
+  b.at = "2026-01-01T00:00:00Z";
+  b.received_ms = 99'000;
+  EXPECT_EQ(OutcomeFingerprint(a), OutcomeFingerprint(b));
+  for (auto change : std::vector<std::function<void(LogRow&)>>{
+           [](LogRow& r) { r.duration = 2.5000000001; }, [](LogRow& r) { r.state = "NAV2"; },
+           [](LogRow& r) { r.approach = std::nullopt; }, [](LogRow& r) { r.approach = "teleop"; },
+           [](LogRow& r) { r.episode = "e1"; }, [](LogRow& r) { r.next_state = "DOOR"; },
+           [](LogRow& r) { r.end = true; }}) {
+    LogRow c = a;
+    change(c);
+    EXPECT_NE(OutcomeFingerprint(a), OutcomeFingerprint(c));
+  }
+  // Fields end where they end: moving a byte from one to the next is another outcome.
+  LogRow d = a, e = a;
+  d.state = "NA";
+  d.approach = "Vauto";
+  EXPECT_NE(OutcomeFingerprint(d), OutcomeFingerprint(e));
+}
+
+TEST(ReportKeyTest, EntriesRoundTripAndDamageIsRefused) {
+  const std::vector<ReportEntry> in = Keys({0, 1, ~0ULL});
+  std::vector<ReportEntry> out;
+  const std::string bytes = EncodeReportEntries(in);
+  EXPECT_EQ(bytes.size(), 3u * 24);
+  ASSERT_TRUE(DecodeReportEntries(bytes, &out));
+  EXPECT_EQ(out, in);
+  EXPECT_FALSE(DecodeReportEntries(bytes.substr(1), &out));
 }
 
 }  // namespace

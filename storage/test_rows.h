@@ -17,7 +17,7 @@ inline LogRow Row(std::int64_t task, double d, std::optional<std::string> rid = 
   r.approach = "auto";
   r.duration = d;
   r.report_id = rid;
-  if (rid) r.report_hash = HashReportId(*rid);
+  if (rid) r.report_key = KeyOfReportId(*rid);
   r.received_ms = 1;
   return r;
 }

@@ -76,12 +76,61 @@ TEST_F(ApiTest, DuplicateReportIdsAreCountedOnce) {
   const Response again = api.Post("/v1/robots/r/tasks/t/outcomes", one);
   EXPECT_EQ(again.json["accepted"], 0);
   EXPECT_EQ(again.json["duplicates"], 1);
+  // Sent again at another time (`at` may differ): the same outcome.
+  const Response later = api.Post(
+      "/v1/robots/r/tasks/t/outcomes",
+      R"({"state":"S","approach":"a","duration":5,"report_id":"r-1","at":"2026-12-01T10:00:00Z"})");
+  EXPECT_EQ(later.json["duplicates"], 1);
   const Response batch = api.Post(
       "/v1/robots/r/tasks/t/outcomes",
-      R"({"outcomes":[{"state":"S","approach":"a","duration":5,"report_id":"r-2"},{"state":"S","approach":"a","duration":6,"report_id":"r-2"}]})");
+      R"({"outcomes":[{"state":"S","approach":"a","duration":5,"report_id":"r-2"},{"state":"S","approach":"a","duration":5,"report_id":"r-2"}]})");
   EXPECT_EQ(batch.json["accepted"], 1);
   EXPECT_EQ(batch.json["duplicates"], 1);
   EXPECT_EQ(api.Get("/v1/robots/r/tasks/t/table").json["outcomes"], 2);
+}
+
+// A report id names one outcome: sent again with another, the request is refused whole (409,
+// the pointer naming the step's report_id), in each body shape and within one batch.
+TEST_F(ApiTest, AReportIdReusedForAnotherOutcomeIsRefusedWhole) {
+  Daemon d((dir.path() / "a3p.db").string());
+  Api api(d.port());
+  const std::string path = "/v1/robots/r/tasks/t/outcomes";
+  ASSERT_EQ(api.Post(path, R"({"state":"S","approach":"a","duration":5,"report_id":"r-1"})")
+                .json["accepted"],
+            1);
+  const auto expect_conflict = [&](const std::string& route, const std::string& body,
+                                   const std::string& pointer) {
+    SCOPED_TRACE(body);
+    const Response r = api.Post(route, body);
+    EXPECT_EQ(r.status, 409);
+    EXPECT_EQ(r.json["code"], "already_exists");
+    ASSERT_TRUE(r.json["errors"].is_array());
+    EXPECT_EQ(r.json["errors"][0]["pointer"], pointer);
+    EXPECT_NE(r.json["detail"].get<std::string>().find("another outcome"), std::string::npos);
+  };
+  for (const char* other : {R"("duration":6)", R"("duration":5,"end":false,"next_state":"T")",
+                            R"("duration":5,"episode":"e9")"}) {
+    expect_conflict(path,
+                    std::string(R"({"state":"S","approach":"a","report_id":"r-1",)") + other + "}",
+                    "/report_id");
+  }
+  expect_conflict(path,
+                  R"({"outcomes":[{"state":"S","approach":"a","duration":7,"report_id":"r-3"},)"
+                  R"({"state":"S","approach":"b","duration":5,"report_id":"r-1"}]})",
+                  "/outcomes/1/report_id");
+  expect_conflict(path,
+                  R"({"outcomes":[{"state":"S","approach":"a","duration":7,"report_id":"r-4"},)"
+                  R"({"state":"S","approach":"a","duration":8,"report_id":"r-4"}]})",
+                  "/outcomes/1/report_id");
+  expect_conflict("/v1/robots/r/tasks/t/episodes",
+                  R"({"episode":"e1","steps":[{"state":"S","approach":"a","duration":2},)"
+                  R"({"state":"S","approach":"a","duration":3,"report_id":"r-1"}]})",
+                  "/steps/1/report_id");
+  // Nothing of the refused requests was stored; r-3 is still free.
+  EXPECT_EQ(api.Get("/v1/robots/r/tasks/t/table").json["outcomes"], 1);
+  EXPECT_EQ(api.Post(path, R"({"state":"S","approach":"a","duration":7,"report_id":"r-3"})")
+                .json["accepted"],
+            1);
 }
 
 TEST_F(ApiTest, EpisodesApplyStateDelayedRewards) {

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <map>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -32,6 +33,7 @@ TEST(DurabilityTest, KillNineUnderConcurrentLoadLosesNoAcknowledgedOutcome) {
   std::atomic<bool> stop{false};
   std::mutex mu;
   std::set<std::string> acked, sent;
+  std::map<std::string, double> duration_of;  // each id's outcome: a resend repeats it
   std::atomic<long> posts{0};
   std::condition_variable posted;  // with mu: each acknowledged post
 
@@ -45,17 +47,21 @@ TEST(DurabilityTest, KillNineUnderConcurrentLoadLosesNoAcknowledgedOutcome) {
       const int k = 1 + static_cast<int>(rng.Below(5));
       json batch = json::array();
       std::vector<std::string> ids;
+      std::vector<double> durations;
       for (int i = 0; i < k; ++i) {
         ids.push_back("c" + std::to_string(id) + "-" + std::to_string(seq++));
+        durations.push_back(rng.Uniform(55.0, 65.0));
         batch.push_back({{"state", "NAV"},
                          {"approach", "auto"},
-                         {"duration", rng.Uniform(55.0, 65.0)},
+                         {"duration", durations.back()},
                          {"report_id", ids.back()},
                          {"end", true}});
       }
       {
         std::lock_guard<std::mutex> l(mu);
         sent.insert(ids.begin(), ids.end());
+        for (int i = 0; i < k; ++i)
+          duration_of[ids[static_cast<std::size_t>(i)]] = durations[static_cast<std::size_t>(i)];
       }
       const std::string body = json{{"outcomes", batch}}.dump();
       for (int attempt = 0; !stop.load(); ++attempt) {
@@ -114,7 +120,7 @@ TEST(DurabilityTest, KillNineUnderConcurrentLoadLosesNoAcknowledgedOutcome) {
     for (std::size_t k = i; k < std::min(ids.size(), i + 1000); ++k) {
       batch.push_back({{"state", "NAV"},
                        {"approach", "auto"},
-                       {"duration", 60.0},
+                       {"duration", duration_of[ids[k]]},
                        {"report_id", ids[k]},
                        {"end", true}});
     }
@@ -136,7 +142,7 @@ TEST(DurabilityTest, KillNineUnderConcurrentLoadLosesNoAcknowledgedOutcome) {
   for (const std::string& id : rest) {
     batch.push_back({{"state", "NAV"},
                      {"approach", "auto"},
-                     {"duration", 60.0},
+                     {"duration", duration_of[id]},
                      {"report_id", id},
                      {"end", true}});
   }

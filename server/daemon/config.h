@@ -8,6 +8,7 @@
 // --config FILE (a JSON object), then the default.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <optional>
 #include <string>
@@ -36,6 +37,12 @@ struct DaemonSettings {
   ServiceOptions service;
   storage::StoreOptions store;
 };
+
+// --report-id-days: at most a century (the window is kept in seconds, 32-bit), as seconds.
+inline constexpr double kMaxReportIdDays = 36500;
+inline std::uint32_t ReportIdWindow(double days) {
+  return static_cast<std::uint32_t>(days * 86400.0 + 0.5);
+}
 
 // Applies a config file's JSON object to `s` (its keys: the flags' names without dashes, with
 // log_requests the inverse of --no-request-log), skipping the keys for which `given(key)` says a

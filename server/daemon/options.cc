@@ -120,6 +120,14 @@ std::map<std::string, CLI::Option*> Options(CLI::App& app, DaemonSettings& s) {
                                             "rows per task between table snapshots")
                                  ->check(kPositive)
                                  ->capture_default_str();
+  by_key["report_id_days"] =
+      app.add_option_function<double>(
+             "--report-id-days",
+             [&s](double days) { s.service.report_id_window_s = ReportIdWindow(days); },
+             "days a report id is remembered at least (a resend within them counts once); "
+             "0: for ever (memory then grows with the log)")
+          ->check(CLI::Range(0.0, kMaxReportIdDays))
+          ->default_str("30");
   by_key["max_tasks_per_robot"] =
       app.add_option("--max-tasks-per-robot", s.service.max_tasks_per_robot,
                      "tasks one robot may have (a write creating one more: 409)")

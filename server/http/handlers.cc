@@ -207,18 +207,27 @@ void Handlers::DeleteTask(Request& q, Reply& r) {
 void Handlers::PostOutcomes(Request& q, Reply& r) {
   std::vector<StepIn> steps;
   if (auto p = wire::ParseOutcomes(q.body, limits_, &steps)) return r.Problem(*p);
-  Ingest(q, std::move(steps), r);
+  Ingest(q, std::move(steps), /*episode=*/false, r);
 }
 
 void Handlers::PostEpisode(Request& q, Reply& r) {
   std::vector<StepIn> steps;
   if (auto p = wire::ParseEpisode(q.body, limits_, &steps)) return r.Problem(*p);
-  Ingest(q, std::move(steps), r);
+  Ingest(q, std::move(steps), /*episode=*/true, r);
 }
 
-void Handlers::Ingest(Request& q, std::vector<StepIn> steps, Reply& r) {
+void Handlers::Ingest(Request& q, std::vector<StepIn> steps, bool episode, Reply& r) {
   StatusOr<IngestResult> res = service_->Ingest(q.ids[0], q.ids[1], std::move(steps));
   if (!res.ok()) return r.Error(res.status());
+  if (res->conflict) {
+    const std::string at = wire::StepPointer(q.body, episode, *res->conflict, "report_id");
+    const char* why = "was logged before with another outcome";
+    return r.Problem(MakeProblem(http_errors::kAlreadyExists,
+                                 at + " " + why +
+                                     ": nothing of this request was stored (a resend repeats its "
+                                     "outcome; another outcome needs another report id)",
+                                 {{at, why}}));
+  }
   r.body = wire::EncodeIngest(*res);
 }
 

@@ -63,7 +63,7 @@ class Handlers {
   void Backup(Request& q, Reply& r);
 
  private:
-  void Ingest(Request& q, std::vector<StepIn> steps, Reply& r);
+  void Ingest(Request& q, std::vector<StepIn> steps, bool episode, Reply& r);
   static std::string RunId();
   Service* service_;
   Metrics* metrics_;

@@ -1,60 +1,130 @@
-// IdSet: the report-id hashes of one task, for idempotency. An open-addressing hash set of
-// 64-bit values (linear probing, load <= 0.6): 8 bytes per slot, so ten million ids take about
-// 130 MB instead of the ~500 MB of a node-based set.
+// IdSet: the report keys of one task's log (storage/report_key.h), for idempotency: whether a
+// report id was logged, and with the same outcome. An open-addressing hash set of 24-byte entries
+// (linear probing; any table size, a slot picked by multiply-shift; load 0.4 after a rebuild, at
+// most 0.6): 40-60 bytes per id remembered.
+//
+// Retention: with a window of W seconds, an id is remembered at least W seconds after it was
+// received (by the newest entry's time, not the clock: what the set holds depends on its inputs
+// alone); older ones are forgotten when the set would otherwise grow, so its size follows the ids
+// of the last W seconds (at most 1.5 times as many: a rebuild leaves room for half as many again),
+// not of the whole log (docs/ops.md, "Report ids"). W = 0: never forgotten.
 //
 // Thread safety: not safe for concurrent use; the owner serialises access.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
+
+#include "storage/report_key.h"
 
 namespace a3p::server {
 
 class IdSet {
  public:
-  // Inserts h; false if it was already there.
-  bool Insert(std::uint64_t h) {
-    if (h == 0) h = 1;  // 0 marks an empty slot
-    if ((size_ + 1) * 10 > slots_.size() * 6) Grow();
-    const std::size_t mask = slots_.size() - 1;
-    for (std::size_t i = Mix(h) & mask;; i = (i + 1) & mask) {
-      if (slots_[i] == h) return false;
-      if (slots_[i] == 0) {
-        slots_[i] = h;
+  enum class Found {
+    kNo,
+    kSame,       // the id, with the same outcome
+    kDifferent,  // the id, logged with another outcome
+  };
+
+  // What the set holds of e's id (kNo when it holds nothing).
+  Found Find(const storage::ReportEntry& e) const {
+    if (slots_.empty()) return Found::kNo;
+    const storage::ReportKey k = Stored(e.key);
+    for (std::size_t i = Slot(k);; i = Next(i)) {
+      if (slots_[i].key == k) return Compare(slots_[i], e);
+      if (Empty(slots_[i])) return Found::kNo;
+    }
+  }
+
+  // Inserts e unless its id is there; returns what was there (kNo: inserted). `window_s`: the
+  // retention window (0: none), applied when the set would grow.
+  Found Insert(const storage::ReportEntry& e, std::uint32_t window_s = 0) {
+    if ((size_ + 1) * 10 > slots_.size() * 6) {
+      if (const Found f = Find(e); f != Found::kNo) return f;
+      Rebuild(window_s, e.stamp_s);
+    }
+    const storage::ReportKey k = Stored(e.key);
+    for (std::size_t i = Slot(k);; i = Next(i)) {
+      if (slots_[i].key == k) return Compare(slots_[i], e);
+      if (Empty(slots_[i])) {
+        slots_[i] = {k, e.outcome, e.stamp_s};
         ++size_;
-        return true;
+        newest_ = std::max(newest_, e.stamp_s);
+        return Found::kNo;
       }
     }
   }
-  bool Contains(std::uint64_t h) const {
-    if (h == 0) h = 1;
-    if (slots_.empty()) return false;
-    const std::size_t mask = slots_.size() - 1;
-    for (std::size_t i = Mix(h) & mask;; i = (i + 1) & mask) {
-      if (slots_[i] == h) return true;
-      if (slots_[i] == 0) return false;
-    }
-  }
+
   std::size_t size() const { return size_; }
-  // Room for n values in all without growing.
+  std::size_t bytes() const { return slots_.size() * sizeof(storage::ReportEntry); }
+
+  // Room for n entries in all without growing (nothing is forgotten).
   void Reserve(std::size_t n) {
-    std::size_t slots = slots_.empty() ? 64 : slots_.size();
-    while (n * 10 > slots * 6) slots *= 2;
-    if (slots == slots_.size()) return;
-    std::vector<std::uint64_t> old;
-    old.swap(slots_);
-    slots_.assign(slots, 0);
-    size_ = 0;
-    for (std::uint64_t h : old) {
-      if (h != 0) Insert(h);
+    if (n * 10 > slots_.size() * 6) Rehash(std::max(kMinSlots, n * 10 / 6 + 1), 0);
+  }
+
+  // Every entry held, in no particular order.
+  template <class F>
+  void ForEach(F&& f) const {
+    for (const storage::ReportEntry& e : slots_) {
+      if (!Empty(e)) f(e);
     }
   }
 
  private:
-  static std::size_t Mix(std::uint64_t h) { return static_cast<std::size_t>(h ^ (h >> 29)); }
-  void Grow() { Reserve(size_ + 1); }
-  std::vector<std::uint64_t> slots_;
+  static constexpr std::size_t kMinSlots = 64;
+
+  static Found Compare(const storage::ReportEntry& held, const storage::ReportEntry& e) {
+    return held.outcome == e.outcome ? Found::kSame : Found::kDifferent;
+  }
+  // The all-zero key marks an empty slot: an id whose key it is is held as {0, 1} (and shares
+  // that key with the ids that hash to it: p = 2^-127).
+  static storage::ReportKey Stored(storage::ReportKey k) {
+    return k == storage::ReportKey{} ? storage::ReportKey{0, 1} : k;
+  }
+  static bool Empty(const storage::ReportEntry& e) { return e.key == storage::ReportKey{}; }
+  // SplitMix64's finaliser (FNV's bits alone cluster), mapped onto [0, slots) by multiply-shift.
+  std::size_t Slot(const storage::ReportKey& k) const {
+    std::uint64_t h = k.hi ^ k.lo;
+    h ^= h >> 30;
+    h *= 0xbf58476d1ce4e5b9ULL;
+    h ^= h >> 27;
+    h *= 0x94d049bb133111ebULL;
+    h ^= h >> 31;
+    __extension__ typedef unsigned __int128 U128;
+    return static_cast<std::size_t>((static_cast<U128>(h) * slots_.size()) >> 64);
+  }
+  std::size_t Next(std::size_t i) const { return i + 1 == slots_.size() ? 0 : i + 1; }
+
+  // Before growing: forgets the entries older than the window (by the newest time seen, or
+  // `incoming`'s), then sizes the table so that what is left fills 0.4 of it (the next rebuild
+  // is half as many inserts away as there are entries), and never below kMinSlots.
+  void Rebuild(std::uint32_t window_s, std::uint32_t incoming) {
+    const std::uint32_t newest = std::max(incoming, newest_);
+    const std::uint32_t keep_from = window_s > 0 && newest > window_s ? newest - window_s : 0;
+    std::size_t kept = 0;
+    ForEach([&](const storage::ReportEntry& e) { kept += e.stamp_s >= keep_from ? 1 : 0; });
+    Rehash(std::max(kMinSlots, (kept + 1) * 10 / 4 + 1), keep_from);
+  }
+
+  void Rehash(std::size_t slots, std::uint32_t keep_from) {
+    std::vector<storage::ReportEntry> old(slots);
+    old.swap(slots_);
+    size_ = 0;
+    for (const storage::ReportEntry& e : old) {
+      if (Empty(e) || e.stamp_s < keep_from) continue;
+      std::size_t i = Slot(e.key);
+      while (!Empty(slots_[i])) i = Next(i);
+      slots_[i] = e;
+      ++size_;
+    }
+  }
+
+  std::vector<storage::ReportEntry> slots_;
   std::size_t size_ = 0;
+  std::uint32_t newest_ = 0;  // the newest entry's stamp_s
 };
 
 }  // namespace a3p::server

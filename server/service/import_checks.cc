@@ -147,7 +147,7 @@ void ImportChecks::NameRow(ImportRow& row) {
   // The k-th row of this content in the import (k from 0): identical rows stay apart, and a
   // line removed or fixed elsewhere changes no other row's key.
   std::uint32_t k = 0;
-  if (!contents_.Insert(content)) k = ++repeats_[content];
+  if (contents_.Insert({{content, 0}, 0, 0}) != IdSet::Found::kNo) k = ++repeats_[content];
   char id[24];
   std::snprintf(id, sizeof id, "row:%016llx",
                 static_cast<unsigned long long>(Mix(content + 0x9e3779b97f4a7c15ULL * (k + 1ULL))));

@@ -55,16 +55,17 @@ StatusOr<ImportSession::Task*> ImportSession::TaskOf(const std::string& robot,
 
 ImportSession::~ImportSession() { (void)StopApplier(/*cancel=*/true); }
 
-// Whether the row's report id is known: in the live task, or earlier in this import. A new one
+// What is known of the row's report id: in the live task, or earlier in this import. A new one
 // goes into the staged memory's set at once (on this thread: Apply, on the applier's, touches
 // no report id), so the rows held back or not yet applied count too.
-bool ImportSession::Seen(Task& task, const storage::LogRow& row) {
-  if (!row.report_id) return false;
+IdSet::Found ImportSession::Seen(Task& task, const storage::LogRow& row) {
+  if (!row.report_id) return IdSet::Found::kNo;
   if (task.live) {
     std::lock_guard<std::mutex> tl(task.live->mu);
-    if (task.live->ids.Contains(row.report_hash)) return true;
+    const IdSet::Found f = task.live->ids.Find(storage::EntryOf(row));
+    if (f != IdSet::Found::kNo) return f;
   }
-  return !Ledger::NoteReportId(*task.staged, row);
+  return ledger_->NoteReportId(*task.staged, row);
 }
 
 Status ImportSession::Append(ImportRow in) {
@@ -76,9 +77,15 @@ Status ImportSession::Append(ImportRow in) {
   // One clock read per 1024 rows: a row's received_ms is the import's, not the row's own time.
   if (result_.accepted % 1024 == 0) now_ms_ = ledger_->Now();
   storage::LogRow r = ToLogRow(std::move(in.step), task->id, now_ms_);
-  if (Seen(*task, r)) {
-    ++result_.duplicates;
-    return OkStatus();
+  switch (Seen(*task, r)) {
+    case IdSet::Found::kNo:
+      break;
+    case IdSet::Found::kSame:
+      ++result_.duplicates;
+      return OkStatus();
+    case IdSet::Found::kDifferent:
+      ++result_.conflicts;
+      return OkStatus();
   }
   if (!r.report_id) ++result_.unkeyed;
   if (task->held) {
@@ -106,6 +113,13 @@ Status ImportSession::Flush() {
   rows.reserve(pending_.size());
   for (auto& [task, row] : pending_) rows.push_back(&row);
   RETURN_IF_ERROR(ledger_->store().InsertOutcomes(rows));
+  // A row the store left out: its report id is in the log, past what the memory remembers.
+  std::erase_if(pending_, [this](const std::pair<Task*, storage::LogRow>& p) {
+    if (p.second.id != 0) return false;
+    --result_.accepted;
+    ++result_.duplicates;
+    return true;
+  });
   if (!applier_.joinable()) {
     for (auto& [task, row] : pending_) RETURN_IF_ERROR(Apply(*task, row));
     pending_.clear();
@@ -261,7 +275,9 @@ void ImportSession::SwapIn() {
     if (t->ids.size() == 0) {
       t->ids = std::move(staged.ids);  // the common case, a first import: no rehashing
     } else {
-      for (std::uint64_t h : staged.new_ids) t->ids.Insert(h);
+      for (const storage::ReportEntry& e : staged.new_ids) {
+        t->ids.Insert(e, l.options().report_id_window_s);
+      }
     }
     t->new_ids.insert(t->new_ids.end(), staged.new_ids.begin(), staged.new_ids.end());
     t->version = l.NextVersion();

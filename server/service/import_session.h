@@ -61,7 +61,7 @@ class ImportSession {
   // The steps of Finish, under the store lock and inside its transaction.
   Status Append(ImportRow in);
   StatusOr<Task*> TaskOf(const std::string& robot, const std::string& task);
-  bool Seen(Task& task, const storage::LogRow& row);
+  IdSet::Found Seen(Task& task, const storage::LogRow& row);
   // Queues the row; every kPendingRows rows, Flush appends them and applies them to the staged
   // memories (Apply: the limits on states and approaches are checked there).
   Status Insert(Task& task, storage::LogRow& row);

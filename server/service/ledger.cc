@@ -80,10 +80,12 @@ std::vector<std::shared_ptr<TaskState>> Ledger::All(const std::optional<std::str
 // ---------------------------------------------------------------------------------------------
 // Applying the log
 
-bool Ledger::NoteReportId(TaskState& t, const LogRow& row) {
-  if (!row.report_id || !t.ids.Insert(row.report_hash)) return false;
-  t.new_ids.push_back(row.report_hash);
-  return true;
+IdSet::Found Ledger::NoteReportId(TaskState& t, const LogRow& row) const {
+  if (!row.report_id) return IdSet::Found::kNo;
+  const storage::ReportEntry e = storage::EntryOf(row);
+  const IdSet::Found f = t.ids.Insert(e, options_.report_id_window_s);
+  if (f == IdSet::Found::kNo) t.new_ids.push_back(e);
+  return f;
 }
 
 void Ledger::ApplyStep(TaskState& t, const LogRow& row, std::vector<EventRecord>* events) {
@@ -154,7 +156,18 @@ void Ledger::PublishOutcomes(const TaskState& t, const std::vector<EventRecord>&
 Status Ledger::Snapshot(TaskState& t) {
   if (t.since_snapshot == 0) return OkStatus();
   const storage::SnapshotRecord snap{t.id, t.applied_upto, EncodeSnapshot(t)};
-  RETURN_IF_ERROR(store_->PutSnapshot(snap, t.new_ids));
+  // The stored keys grow with the log; once they are twice what the memory still remembers (the
+  // window forgot the rest), they are replaced by it, so a start reads the window, not the log.
+  if (t.stored_ids + t.new_ids.size() > 2 * t.ids.size() + 4096) {
+    std::vector<storage::ReportEntry> all;
+    all.reserve(t.ids.size());
+    t.ids.ForEach([&](const storage::ReportEntry& e) { all.push_back(e); });
+    RETURN_IF_ERROR(store_->PutSnapshot(snap, all, /*replace_keys=*/true));
+    t.stored_ids = all.size();
+  } else {
+    RETURN_IF_ERROR(store_->PutSnapshot(snap, t.new_ids));
+    t.stored_ids += t.new_ids.size();
+  }
   t.new_ids.clear();
   t.since_snapshot = 0;
   return OkStatus();

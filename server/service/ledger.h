@@ -44,7 +44,10 @@ struct ServiceOptions {
   std::size_t max_approaches_per_state = 256;
   std::uint64_t explore_seed = 0;  // 0: seeded from the clock
   std::string database;            // the file GET /v1/backup copies (empty: none)
-  Clock clock = SystemNowMs;       // what received_ms and created_at are stamped with
+  // How long a report id is remembered at least (idempotency; 0: for ever): longer than a robot
+  // may hold a report before it resends it (docs/ops.md, "Report ids").
+  std::uint32_t report_id_window_s = 30 * 24 * 3600;
+  Clock clock = SystemNowMs;  // what received_ms and created_at are stamped with
 };
 
 // Counters for /metrics.
@@ -99,8 +102,9 @@ class Ledger {
     NoteReportId(t, row);
     ApplyStep(t, row, events);
   }
-  // The row's report id, if any, into the task's set (and its new ids); false if it was there.
-  static bool NoteReportId(TaskState& t, const storage::LogRow& row);
+  // The row's report id, if any, into the task's set (and its new ids), under the retention
+  // window; what the set held of it before (kNo for a row without one).
+  IdSet::Found NoteReportId(TaskState& t, const storage::LogRow& row) const;
   // The rest of ApplyRow: the table, episodes, history, version, events. Touches no report id.
   void ApplyStep(TaskState& t, const storage::LogRow& row,
                  std::vector<storage::EventRecord>* events);

@@ -156,28 +156,42 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
   std::vector<IngestResult> results(jobs.size());
   std::vector<std::vector<char>> keep(jobs.size());
   Status status = store.Begin();
-  std::map<std::int64_t, IdSet> seen;  // report ids within this group, per task
-  std::vector<LogRow*> append;         // the rows kept, in log order
+  std::map<std::int64_t, IdSet> seen;                      // report ids within this group, per task
+  std::vector<LogRow*> append;                             // the rows kept, in log order
+  std::vector<std::pair<std::size_t, std::size_t>> where;  // append[k] is jobs[j]->rows[i]
   for (std::size_t j = 0; j < jobs.size(); ++j) {
     Job& job = *jobs[j];
-    keep[j].assign(job.rows.size(), 1);
+    keep[j].assign(job.rows.size(), 0);
     IdSet& group = seen[job.task->id];
-    group.Reserve(group.size() + job.rows.size());
     std::lock_guard<std::mutex> tl(job.task->mu);  // its ids: read here, written by writers only
+    // What the log (and this group) hold of each report id, checked before anything of the job
+    // is kept: a request with one id reused for another outcome is refused whole.
+    std::vector<IdSet::Found> found(job.rows.size(), IdSet::Found::kNo);
+    IdSet mine;  // the job's own ids, when it has several rows
+    for (std::size_t i = 0; i < job.rows.size() && !results[j].conflict; ++i) {
+      const LogRow& row = job.rows[i];
+      if (!row.report_id) continue;
+      const storage::ReportEntry e = storage::EntryOf(row);
+      IdSet::Found f = job.task->ids.Find(e);
+      if (f == IdSet::Found::kNo) f = group.Find(e);
+      if (f == IdSet::Found::kNo && job.rows.size() > 1) f = mine.Insert(e);
+      if (f == IdSet::Found::kDifferent) results[j].conflict = i;
+      found[i] = f;
+    }
+    if (results[j].conflict) continue;
     for (std::size_t i = 0; i < job.rows.size(); ++i) {
       LogRow& row = job.rows[i];
-      if (row.report_id) {
-        if (job.task->ids.Contains(row.report_hash) || !group.Insert(row.report_hash)) {
-          keep[j][i] = 0;
-          ++results[j].duplicates;
-          continue;
-        }
+      if (found[i] != IdSet::Found::kNo) {
+        ++results[j].duplicates;
+        continue;
       }
+      if (row.report_id) group.Insert(storage::EntryOf(row));
+      keep[j][i] = 1;
       append.push_back(&row);
+      where.emplace_back(j, i);
       ++results[j].accepted;
     }
   }
-  const std::size_t total = append.size();
   if (status.ok()) status = store.InsertOutcomes(append);
   if (status.ok()) {
     status = store.Commit();
@@ -187,6 +201,18 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
     store.Rollback();
     for (Job* job : jobs) job->result = status;
     return;
+  }
+  // A row the store left out: its report id is in the log, past what the memory remembers.
+  std::size_t total = 0;
+  for (std::size_t k = 0; k < append.size(); ++k) {
+    if (append[k]->id != 0) {
+      ++total;
+      continue;
+    }
+    const auto [j, i] = where[k];
+    keep[j][i] = 0;
+    --results[j].accepted;
+    ++results[j].duplicates;
   }
   const double commit_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

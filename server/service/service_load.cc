@@ -36,6 +36,7 @@ Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
   }
   t->ids = IdSet();
   t->new_ids.clear();
+  t->stored_ids = 0;
   if (rebuild) {
     RETURN_IF_ERROR(ledger_.store().ClearDerived(t->id));
   } else {
@@ -58,9 +59,12 @@ Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
     }
   }
   if (!rebuild) {
-    RETURN_IF_ERROR(ledger_.store().ScanReportHashes(t->id, [&](std::span<const std::uint64_t> c) {
-      for (std::uint64_t h : c) t->ids.Insert(h);
-    }));
+    const std::uint32_t window = ledger_.options().report_id_window_s;
+    RETURN_IF_ERROR(
+        ledger_.store().ScanReportKeys(t->id, [&](std::span<const storage::ReportEntry> c) {
+          for (const storage::ReportEntry& e : c) t->ids.Insert(e, window);
+          t->stored_ids += c.size();
+        }));
     RETURN_IF_ERROR(ledger_.store().DeleteEventsAfter(t->id, t->applied_upto));
   }
   // The stored events up to the memory's position go into its history now; the later ones (only
@@ -86,6 +90,8 @@ Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
   if (rebuild) {
     t->since_snapshot = std::max<std::int64_t>(t->since_snapshot, 1);
     RETURN_IF_ERROR(ledger_.Snapshot(*t));
+  } else {
+    ledger_.SnapshotIfDue(*t);  // a long tail (a migration drops the snapshots) is read once
   }
   ledger_.Publish(t);
   return OkStatus();

@@ -34,7 +34,7 @@ std::vector<StepIn> Steps(int n, int first_id) {
     StepIn x;
     x.state = "NAV";
     x.approach = "auto";
-    x.duration = 60.0 + 0.1 * (i % 7);
+    x.duration = 60.0 + 0.1 * ((first_id + i) % 7);  // an id names one outcome
     x.report_id = "id-" + std::to_string(first_id + i);
     x.end = true;
     s.push_back(x);
@@ -108,8 +108,8 @@ TEST_F(ServiceTest, FailedSnapshotIsRetriedAndForgetsNoReportId) {
     ServiceOptions o;
     o.snapshot_every = 10;
     auto service = std::move(*Service::Open(std::move(faulty), o));
-    f->Fail(storage::FaultyStore::Op::kAppendReportHashes, 1000);  // for the service's life
-    ASSERT_TRUE(service->Ingest("r", "t", Steps(12, 0)).ok());     // its snapshot fails
+    f->Fail(storage::FaultyStore::Op::kAppendReportKeys, 1000);  // for the service's life
+    ASSERT_TRUE(service->Ingest("r", "t", Steps(12, 0)).ok());   // its snapshot fails
     EXPECT_EQ(service->TakeStats().snapshot_failures, 1);
     ASSERT_TRUE(service->Ingest("r", "t", Steps(3, 12)).ok());  // and is tried again
     EXPECT_EQ(service->TakeStats().snapshot_failures, 2);

@@ -65,7 +65,7 @@ storage::LogRow ToLogRow(StepIn s, std::int64_t task_id, std::int64_t received_m
   r.episode = std::move(s.episode);
   r.next_state = std::move(s.next_state);
   r.end = s.end;
-  if (s.report_id) r.report_hash = storage::HashReportId(*s.report_id);
+  if (s.report_id) r.report_key = storage::KeyOfReportId(*s.report_id);
   r.report_id = std::move(s.report_id);
   r.at = std::move(s.at);
   r.received_ms = received_ms;

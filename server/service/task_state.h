@@ -43,8 +43,9 @@ struct TaskState : TaskMemory {
   std::string task;
   std::int64_t created_ms = 0;
   std::optional<TaskDefinition> definition;
-  IdSet ids;                           // report-id hashes of the whole log
-  std::vector<std::uint64_t> new_ids;  // ... of rows since the last snapshot
+  IdSet ids;  // the report keys of the log (those of the retention window, at least)
+  std::vector<storage::ReportEntry> new_ids;  // ... of rows since the last snapshot
+  std::size_t stored_ids = 0;  // entries in the store's report keys (Ledger::Snapshot compacts)
   // Changes whenever the task's memory does (unique across tasks and their re-creations): what
   // answer caches key on. A history point's policies, filled in by the background search, change
   // only `history_version` (drawn from the same counter), so that the answers that do not show

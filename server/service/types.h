@@ -60,11 +60,14 @@ struct IngestResult {
   std::int64_t accepted = 0;
   std::int64_t duplicates = 0;
   std::vector<core::Event> events;
+  // A step whose report id the log holds with another outcome: nothing of the request is stored.
+  std::optional<std::size_t> conflict;
 };
 
 struct ImportResult {
   std::int64_t accepted = 0;    // steps stored
   std::int64_t duplicates = 0;  // steps already known (their report id, or their row's key)
+  std::int64_t conflicts = 0;   // steps left out: their report id was logged with another outcome
   std::int64_t tasks = 0;
   std::int64_t episodes_refused = 0;      // episodes left out whole for a refused row
   std::int64_t episode_rows_refused = 0;  // their rows that were fine in themselves

@@ -29,6 +29,9 @@ std::optional<Problem> ParseOutcomes(std::string_view body, const Limits& limits
 // POST .../episodes: {"episode": id, "steps": [...]}; the last step ends the episode.
 std::optional<Problem> ParseEpisode(std::string_view body, const Limits& limits,
                                     std::vector<StepIn>* out);
+// The JSON pointer of `field` of step i of a body ParseEpisode (`episode`) or ParseOutcomes read
+// (an error's, so it may parse the body again).
+std::string StepPointer(std::string_view body, bool episode, std::size_t i, std::string_view field);
 // PUT .../tasks/{t}: the definition (the service stores it in its own form:
 // server/service/definition_codec.h).
 std::optional<Problem> ParseDefinition(std::string_view body, const Limits& limits,

@@ -314,6 +314,7 @@ std::string EncodeImport(const ImportAnswer& a) {
   j["rows"] = a.rows;
   j["accepted"] = a.stored.accepted;
   j["duplicates"] = a.stored.duplicates;
+  j["conflicts"] = a.stored.conflicts;
   j["rejected_count"] = a.rejected_count;
   j["tasks"] = a.stored.tasks;
   j["episodes_refused"] = a.stored.episodes_refused;

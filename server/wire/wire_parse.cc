@@ -104,6 +104,18 @@ std::optional<Problem> ReadOutcomes(std::string_view body, const Limits& limits,
   return errors.empty() ? std::nullopt : std::optional<Problem>(InvalidFields(std::move(errors)));
 }
 
+std::string StepPointer(std::string_view body, bool episode, std::size_t i,
+                        std::string_view field) {
+  std::string at;
+  if (episode) {
+    at = "/steps/" + std::to_string(i);
+  } else if (const json j = json::parse(body, nullptr, /*allow_exceptions=*/false);
+             j.is_object() && j.contains("outcomes")) {
+    at = "/outcomes/" + std::to_string(i);
+  }
+  return at + "/" + std::string(field);
+}
+
 std::optional<Problem> ParseEpisode(std::string_view body, const Limits& limits,
                                     std::vector<StepIn>* out) {
   json j;

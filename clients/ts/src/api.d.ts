@@ -231,7 +231,7 @@ export interface paths {
         put?: never;
         /**
          * Report outcomes
-         * @description One outcome or a batch: the time an approach took in a state. Answered once durable (the whole batch committed, or none of it). Give each outcome a report_id and resend the same body after a timeout: an outcome already stored is counted as a duplicate, never twice. A report_id names one outcome of the task for ever: an id reused for another outcome is counted as a duplicate too, so make ids unique (robot, episode, step).
+         * @description One outcome or a batch: the time an approach took in a state. Answered once durable (the whole batch committed, or none of it). Give each outcome a report_id and resend the same body after a timeout: an outcome already stored is counted as a duplicate, never twice. A report_id names one outcome of the task: an id sent again with another outcome (another state, approach, duration, episode, next state or end) is refused with 409 and nothing of the request is stored, so make ids unique (robot, episode, step). Ids are remembered for the retention window (--report-id-days, 30 by default): docs/ops.md, "Report ids".
          */
         post: operations["postV1RobotsRobotTasksTaskOutcomes"];
         delete?: never;
@@ -789,6 +789,8 @@ export interface components {
             accepted: number;
             /** @description steps already known: the same report id, or without one the same row of the same source (an import again changes nothing) */
             duplicates: number;
+            /** @description steps left out because their report id was logged before with another outcome (a resend must repeat its outcome) */
+            conflicts: number;
             rejected_count: number;
             tasks: number;
             /** @description mode=skip: episodes left out whole because one of their rows was refused (without it their steps would be joined into transitions no robot made) */
@@ -1122,7 +1124,7 @@ export interface components {
                 "application/problem+json": components["schemas"]["Problem"];
             };
         };
-        /** @description The request is well formed but the task refuses it (no outcomes yet, a definition it breaks, a limit reached). */
+        /** @description The request is well formed but the task refuses it (no outcomes yet, a definition it breaks, a limit reached, a report id logged with another outcome). */
         Conflict: {
             headers: {
                 [name: string]: unknown;

@@ -327,6 +327,7 @@ class ImportResult(TypedDict, total=False):
     rows: int
     accepted: int  # steps stored
     duplicates: int  # steps already known (their report id, or their row's key from the source)
+    conflicts: int  # steps left out: their report id was logged before with another outcome
     rejected_count: int
     tasks: int
     episodes_refused: int  # episodes left out whole for a rejected row (mode=skip)

@@ -1,0 +1,179 @@
+// Report ids: the set that remembers them (server/service/id_set.h), and the service's idempotency
+// on both engines — a resend counts once, an id reused for another outcome is refused, the
+// retention window bounds memory, and a restart remembers what it must (docs/ops.md "Report ids").
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+
+#include "server/service/id_set.h"
+#include "server/service/service.h"
+#include "tests/pg_server.h"
+
+namespace a3p::server {
+namespace {
+
+using storage::ReportEntry;
+
+ReportEntry Entry(std::uint64_t id, std::uint32_t outcome, std::uint32_t stamp_s) {
+  return {storage::KeyOfReportId("id-" + std::to_string(id)), outcome, stamp_s};
+}
+
+TEST(IdSetTest, TellsNewSameAndDifferentOutcomesApart) {
+  IdSet s;
+  EXPECT_EQ(s.Find(Entry(1, 7, 0)), IdSet::Found::kNo);
+  EXPECT_EQ(s.Insert(Entry(1, 7, 0)), IdSet::Found::kNo);
+  EXPECT_EQ(s.Insert(Entry(1, 7, 5)), IdSet::Found::kSame);  // the time plays no part
+  EXPECT_EQ(s.Insert(Entry(1, 8, 0)), IdSet::Found::kDifferent);
+  EXPECT_EQ(s.Find(Entry(1, 8, 0)), IdSet::Found::kDifferent);
+  EXPECT_EQ(s.size(), 1u);
+  // The all-zero key (the empty slot's mark) is an id like any other.
+  const ReportEntry zero{{0, 0}, 3, 0};
+  EXPECT_EQ(s.Insert(zero), IdSet::Found::kNo);
+  EXPECT_EQ(s.Find(zero), IdSet::Found::kSame);
+  for (std::uint64_t i = 2; i < 10'000; ++i) ASSERT_EQ(s.Insert(Entry(i, 1, 0)), IdSet::Found::kNo);
+  for (std::uint64_t i = 2; i < 10'000; ++i) ASSERT_EQ(s.Find(Entry(i, 1, 0)), IdSet::Found::kSame);
+  EXPECT_EQ(s.Find(zero), IdSet::Found::kSame);
+}
+
+// 10 M ids received over 10,000 s through a window of 1,000 s: the set never holds more than
+// 1.5 windows' worth (a rebuild leaves room for half as many again), in at most 60 bytes each,
+// and everything within the window is still there; without a window it holds all.
+TEST(IdSetTest, AWindowBoundsTheSetByTheIdsItCovers) {
+  constexpr std::uint32_t kWindow = 1000, kPerSecond = 1000, kSeconds = 10'000;
+  IdSet s;
+  std::size_t most = 0, most_bytes = 0;
+  for (std::uint32_t t = 0; t < kSeconds; ++t) {
+    for (std::uint32_t k = 0; k < kPerSecond; ++k) {
+      s.Insert(Entry(std::uint64_t{t} * kPerSecond + k, 1, t), kWindow);
+    }
+    most = std::max(most, s.size());
+    most_bytes = std::max(most_bytes, s.bytes());
+  }
+  EXPECT_LE(most, std::size_t{kWindow} * kPerSecond * 3 / 2 + 2 * kPerSecond);
+  EXPECT_GE(s.size(), std::size_t{kWindow} * kPerSecond);
+  EXPECT_LE(most_bytes, most * 60);  // all 10 M would take 240-360 MB
+  for (std::uint32_t t = kSeconds - kWindow; t < kSeconds; t += 97) {
+    EXPECT_EQ(s.Find(Entry(std::uint64_t{t} * kPerSecond + 5, 1, t)), IdSet::Found::kSame);
+  }
+  EXPECT_EQ(s.Find(Entry(5, 1, 0)), IdSet::Found::kNo);  // from the first second: forgotten
+
+  IdSet all;
+  for (std::uint64_t i = 0; i < 300'000; ++i)
+    all.Insert(Entry(i, 1, static_cast<std::uint32_t>(i)));
+  EXPECT_EQ(all.size(), 300'000u);
+}
+
+// --- The service, on each engine ---
+
+enum class Engine { kSqlite, kPostgres };
+
+class ReportIdsTest : public ::testing::TestWithParam<Engine> {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("a3p_report_ids_" + std::to_string(::getpid()) + "_" +
+            std::to_string(static_cast<int>(GetParam())));
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    if (GetParam() == Engine::kSqlite) {
+      db_ = (dir_ / "a3p.db").string();
+      return;
+    }
+    std::string why;
+    test::PgServer* pg = test::SharedPgServer(&why);
+    if (pg == nullptr && std::getenv("CI") != nullptr) FAIL() << "CI needs PostgreSQL: " << why;
+    if (pg == nullptr) GTEST_SKIP() << "no PostgreSQL here: " << why;
+    db_ = pg->NewSchema();
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  std::unique_ptr<Service> Open() {
+    ServiceOptions o;
+    o.clock = [this] { return now_ms_; };
+    o.snapshot_every = 50;
+    o.report_id_window_s = 24 * 3600;
+    auto store = storage::OpenStore(db_);
+    EXPECT_TRUE(store.ok()) << store.status().ToString();
+    auto s = Service::Open(std::move(store).value(), o);
+    EXPECT_TRUE(s.ok()) << s.status().ToString();
+    return std::move(s).value();
+  }
+  static std::vector<StepIn> Ids(int from, int n, double duration = 60.0) {
+    std::vector<StepIn> out;
+    for (int i = from; i < from + n; ++i) {
+      StepIn x;
+      x.state = "NAV";
+      x.approach = "auto";
+      x.duration = duration;
+      x.report_id = "id-" + std::to_string(i);
+      x.end = true;
+      out.push_back(x);
+    }
+    return out;
+  }
+
+  std::filesystem::path dir_;
+  std::string db_;
+  std::int64_t now_ms_ = 1'700'000'000'000;
+};
+
+INSTANTIATE_TEST_SUITE_P(Engines, ReportIdsTest,
+                         ::testing::Values(Engine::kSqlite, Engine::kPostgres),
+                         [](const ::testing::TestParamInfo<Engine>& i) {
+                           return i.param == Engine::kSqlite ? "sqlite" : "postgres";
+                         });
+
+// Within the window, across restarts (the keys come back from the snapshots and the log's tail):
+// a resend is a duplicate, another outcome under the id is refused and stores nothing.
+TEST_P(ReportIdsTest, AResendCountsOnceAndAnotherOutcomeIsRefusedAcrossRestarts) {
+  {
+    auto s = Open();
+    ASSERT_EQ(s->Ingest("r", "t", Ids(0, 120))->accepted, 120);  // two snapshots and a tail
+  }
+  auto s = Open();
+  const StatusOr<IngestResult> again = s->Ingest("r", "t", Ids(0, 120));
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->duplicates, 120);
+  EXPECT_FALSE(again->conflict);
+  std::vector<StepIn> mixed = Ids(200, 3);
+  mixed.push_back(Ids(7, 1, 61.0)[0]);
+  const StatusOr<IngestResult> refused = s->Ingest("r", "t", mixed);
+  ASSERT_TRUE(refused.ok());
+  ASSERT_TRUE(refused->conflict);
+  EXPECT_EQ(*refused->conflict, 3u);
+  EXPECT_EQ(refused->accepted, 0);
+  EXPECT_EQ(s->Tasks()[0].outcomes, 120);
+  EXPECT_EQ(s->Ingest("r", "t", Ids(200, 3))->accepted, 3);  // the request's other ids are free
+}
+
+// Past the window an id is forgotten once the set has grown past it: SQLite then counts a
+// resend again; PostgreSQL's log still holds the id (a unique index), so it counts once there.
+// Memory and log agree either way: a restart gives the same table.
+TEST_P(ReportIdsTest, PastTheWindowTheMemoryForgetsAndEachEngineSaysWhatItDoes) {
+  auto s = Open();
+  ASSERT_EQ(s->Ingest("r", "t", Ids(0, 10))->accepted, 10);
+  now_ms_ += 2 * 24 * 3600 * 1000LL;  // two days on: past the one-day window
+  for (int i = 0; i < 20; ++i)
+    ASSERT_EQ(s->Ingest("r", "t", Ids(1000 + 500 * i, 500))->accepted, 500);
+  const StatusOr<IngestResult> old = s->Ingest("r", "t", Ids(0, 10));
+  ASSERT_TRUE(old.ok());
+  if (GetParam() == Engine::kSqlite) {
+    EXPECT_EQ(old->accepted, 10);
+  } else {
+    EXPECT_EQ(old->accepted, 0);
+    EXPECT_EQ(old->duplicates, 10);
+  }
+  const std::int64_t outcomes = s->Tasks()[0].outcomes;
+  EXPECT_EQ(outcomes, GetParam() == Engine::kSqlite ? 10'020 : 10'010);
+  s.reset();
+  auto back = Open();
+  EXPECT_EQ(back->Tasks()[0].outcomes, outcomes);
+  // The ids of the window are remembered after the restart too.
+  EXPECT_EQ(back->Ingest("r", "t", Ids(10'000, 500))->duplicates, 500);
+}
+
+}  // namespace
+}  // namespace a3p::server

@@ -7,7 +7,8 @@
 //   tasks(id, robot_id -> robots, name, profile, definition JSON?, created_ms;
 //         UNIQUE(robot_id, name))
 //   outcomes(id, task_id, state, approach?, duration, episode?, next_state?, is_end,
-//            report_id?, at?, received_ms)      -- the append-only log, rowid order
+//            report_id?, report_hash? (unused since version 4), at?, received_ms)
+//                                                -- the append-only log, rowid order
 //                                                -- (no other index: see below)
 //   snapshots(task_id PRIMARY KEY, upto, data)   -- derived: table state up to log id `upto`
 //   report_keys(id, task_id, entries BLOB)       -- derived: the report keys a snapshot covers
@@ -95,11 +96,11 @@ CREATE TABLE tokens(
 )sql",
       // 4: report keys are 128-bit, with the outcome's fingerprint and time (storage/report_key.h).
       // The 64-bit hashes go, and with them the snapshots that held them: each task is rebuilt
-      // from its log, which is untouched, at the next start (and snapshotted again).
+      // from its log at the next start (and snapshotted again). The log is not touched: its
+      // report_hash column stays, unread (dropping it would rewrite the whole table).
       R"sql(
 DROP TABLE report_hashes;
 DELETE FROM snapshots;
-ALTER TABLE outcomes DROP COLUMN report_hash;
 CREATE TABLE report_keys(
   id INTEGER PRIMARY KEY,
   task_id INTEGER NOT NULL,

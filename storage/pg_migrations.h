@@ -98,13 +98,19 @@ CREATE TABLE a3p_commits(
 CREATE INDEX a3p_commits_by_age ON a3p_commits(at_ms);
 )sql",
       // 3: report keys are 128-bit, with the outcome's fingerprint and time; the 64-bit hashes
-      // go, and with them the snapshots that held them (each task is rebuilt from its untouched
-      // log at the next start). The log keeps report ids unique itself. (The ids a 64-bit hash
-      // told apart are distinct strings, so the index builds on any log an older a3pd wrote.)
+      // go, and with them the snapshots that held them (each task is rebuilt from its log at the
+      // next start). The log keeps report ids unique itself. An older a3pd logged an id once per
+      // task, but for a 64-bit collision or two daemons once writing one database: a later row
+      // that repeats an id keeps its outcome and loses the id, so the index builds and no
+      // outcome is lost. (DROP COLUMN is PostgreSQL's catalogue change, not a rewrite.)
       R"sql(
 DROP TABLE report_hashes;
 DELETE FROM snapshots;
 ALTER TABLE outcomes DROP COLUMN report_hash;
+UPDATE outcomes o SET report_id = NULL
+  WHERE o.report_id IS NOT NULL AND EXISTS (
+    SELECT 1 FROM outcomes p
+    WHERE p.task_id = o.task_id AND p.report_id = o.report_id AND p.id < o.id);
 CREATE TABLE report_keys(
   id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
   task_id BIGINT NOT NULL,

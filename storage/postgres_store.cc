@@ -66,19 +66,24 @@ class PostgresStore final : public Store {
 
   // The ids an insert of `rows` returned, onto the rows. The identity column hands them out in
   // the order the rows are inserted, so sorted they are the inserted rows' in their order
-  // (RETURNING itself promises no order); a row left out (ON CONFLICT: its report id is in the
-  // log) has a report id, and the next inserted row returned another one (a statement's keyed
-  // rows are distinct, or the later is left out too), which tells the two apart.
+  // (RETURNING itself promises no order); a row left out (ON CONFLICT: its report id is in its
+  // task's log) has a report id, and the next inserted row returned another (task, report id)
+  // (a statement's keyed rows of one task are distinct, or the later is left out too; rows of
+  // several tasks may share an id), which tells the two apart.
   static Status AssignIds(const PgResult& res, std::span<LogRow* const> rows) {
-    std::vector<std::pair<std::int64_t, std::optional<std::string>>> got(
-        static_cast<std::size_t>(res.rows()));
-    for (int k = 0; k < res.rows(); ++k)
-      got[static_cast<std::size_t>(k)] = {res.Int(k, 0), res.OptText(k, 1)};
-    std::sort(got.begin(), got.end());
+    struct Got {
+      std::int64_t id, task_id;
+      std::optional<std::string> report_id;
+    };
+    std::vector<Got> got(static_cast<std::size_t>(res.rows()));
+    for (int k = 0; k < res.rows(); ++k) {
+      got[static_cast<std::size_t>(k)] = {res.Int(k, 0), res.Int(k, 1), res.OptText(k, 2)};
+    }
+    std::sort(got.begin(), got.end(), [](const Got& a, const Got& b) { return a.id < b.id; });
     std::size_t j = 0;
     for (LogRow* row : rows) {
-      if (j < got.size() && got[j].second == row->report_id) {
-        row->id = got[j++].first;
+      if (j < got.size() && got[j].task_id == row->task_id && got[j].report_id == row->report_id) {
+        row->id = got[j++].id;
       } else if (row->report_id) {
         row->id = 0;
       } else {
@@ -354,7 +359,7 @@ class PostgresStore final : public Store {
         sql += ")";
       }
       // A report id already in the task's log: the row is left out (AssignIds tells which).
-      return sql + " ON CONFLICT DO NOTHING RETURNING id, report_id";
+      return sql + " ON CONFLICT DO NOTHING RETURNING id, task_id, report_id";
     };
     const std::string insert_one = insert(1), insert_many = insert(kRowsPerInsert);
     const std::pair<const char*, const char*> all[] = {

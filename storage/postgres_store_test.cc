@@ -91,6 +91,65 @@ TEST(PostgresCommitTest, AConnectionLostAtAnyPointOfACommitIsToldExactly) {
   }
 }
 
+// A log an a3pd of schema version 2 wrote (64-bit hashes) migrates keeping every outcome; a row
+// that repeats a report id in its task (a hash collision, two daemons once on one database)
+// keeps its outcome and loses the id, so that the log's unique index can be built.
+TEST(PostgresStoreTest, MigratesVersion2LogsLosingNoOutcome) {
+  A3P_PG_OR_SKIP(pg);
+  const std::string db = pg->NewSchema();
+  PGconn* c = PQconnectdb(db.c_str());
+  ASSERT_EQ(PQstatus(c), CONNECTION_OK);
+  std::string sql = "BEGIN; CREATE TABLE a3p_schema(version INTEGER NOT NULL);";
+  for (std::size_t v = 0; v < 2; ++v) sql += std::string(PgMigrations()[v]);
+  sql +=
+      "INSERT INTO a3p_schema VALUES(2); INSERT INTO robots(name) VALUES('r1');"
+      "INSERT INTO tasks(robot_id, name, profile, created_ms) VALUES(1, 't', 'robust', 5);"
+      "INSERT INTO tasks(robot_id, name, profile, created_ms) VALUES(1, 'u', 'robust', 5);"
+      "INSERT INTO snapshots VALUES(1, 3, '\\x00');"
+      "INSERT INTO report_hashes(task_id, hashes) VALUES(1, '\\x0102030405060708');";
+  for (int i = 1; i <= 300; ++i) {
+    // Task 1: ids id-1..id-299 but every 50th repeats the previous row's; task 2: id-7 too.
+    const int task = i == 300 ? 2 : 1;
+    const std::string rid = i % 50 == 0 ? "id-" + std::to_string(i - 1)
+                            : i == 300  ? "id-7"
+                                        : "id-" + std::to_string(i);
+    sql +=
+        "INSERT INTO outcomes(task_id, state, approach, duration, is_end, report_id, "
+        "report_hash, received_ms) VALUES(" +
+        std::to_string(task) + ", 'NAV', 'auto', " + std::to_string(i) + ", false, '" + rid +
+        "', 42, 7);";
+  }
+  sql += "COMMIT;";
+  PGresult* r = PQexec(c, sql.c_str());
+  ASSERT_EQ(PQresultStatus(r), PGRES_COMMAND_OK) << PQerrorMessage(c);
+  PQclear(r);
+  PQfinish(c);
+
+  auto store = OpenStore(db);
+  ASSERT_TRUE(store.ok()) << store.status().ToString();
+  int rows = 0, keyed = 0;
+  ASSERT_TRUE((*store)
+                  ->ScanOutcomes(1, 0,
+                                 [&](const LogRow& row) {
+                                   ++rows;
+                                   EXPECT_EQ(row.duration, rows);
+                                   keyed += row.report_id ? 1 : 0;
+                                   EXPECT_EQ(row.report_id.has_value(), rows % 50 != 0) << rows;
+                                   return true;
+                                 })
+                  .ok());
+  EXPECT_EQ(rows, 299);
+  EXPECT_EQ(keyed, 294);
+  EXPECT_EQ(*(*store)->CountOutcomes(2), 1);
+  EXPECT_FALSE((*store)->GetSnapshot(1)->has_value());
+  // The index holds from now on: a repeat is left out.
+  ASSERT_TRUE((*store)->Begin().ok());
+  LogRow again = Row(1, 1.0, "id-1");
+  ASSERT_TRUE((*store)->InsertOutcome(&again).ok());
+  ASSERT_TRUE((*store)->Commit().ok());
+  EXPECT_EQ(again.id, 0);
+}
+
 TEST(PostgresStoreTest, MigratesOnceAndRefusesANewerSchema) {
   A3P_PG_OR_SKIP(pg);
   const std::string db = pg->NewSchema();

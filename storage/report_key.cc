@@ -69,7 +69,6 @@ std::uint32_t OutcomeFingerprint(const LogRow& row) {
   f.Uint64(std::bit_cast<std::uint64_t>(row.duration));
   f.Optional(row.episode);
   f.Optional(row.next_state);
-  f.Uint64(row.end ? 1 : 0);
   return f.Fold();
 }
 

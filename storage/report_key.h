@@ -34,8 +34,9 @@ struct ReportEntry {
 ReportKey KeyOfReportId(std::string_view id);
 
 // A 32-bit hash of what makes an outcome the same outcome: state, approach, duration (its bits),
-// episode, next state and end. Not the report's `at` (a client may stamp each attempt) nor when
-// it was received.
+// episode and next state. Not the report's `at` (a client may stamp each attempt), nor when it was
+// received, nor `end` (an import marks the last row of an episode as it finds it, after the row's
+// id was looked up).
 std::uint32_t OutcomeFingerprint(const LogRow& row);
 
 // The entry of a row that has a report id (its report_key set).

@@ -191,10 +191,13 @@ TEST_P(StoreTest, AnEngineThatKeepsReportIdsUniqueLeavesRepeatsOut) {
     if (i % 4 == 1 && !rid) rid = "k" + std::to_string(i);
     rows.push_back(Row(t.id, 10.0 + i, rid));
   }
-  LogRow elsewhere = Row(other.id, 99.0, "a");  // another task's "a" is its own
+  // Another task's "a" is its own: right after the left-out "a" in the same statement (the ids
+  // returned are told apart by task), and once more alone at the end.
+  LogRow elsewhere = Row(other.id, 99.0, "a"), elsewhere_too = Row(other.id, 98.0, "k1");
   std::vector<LogRow*> ptrs;
   for (LogRow& r : rows) ptrs.push_back(&r);
-  ptrs.push_back(&elsewhere);
+  ptrs.insert(ptrs.begin() + 4, &elsewhere);
+  ptrs.push_back(&elsewhere_too);
   ASSERT_TRUE(store->Begin().ok());
   ASSERT_TRUE(store->InsertOutcomes(ptrs).ok());
   ASSERT_TRUE(store->Commit().ok());
@@ -211,7 +214,8 @@ TEST_P(StoreTest, AnEngineThatKeepsReportIdsUniqueLeavesRepeatsOut) {
     last = rows[static_cast<std::size_t>(i)].id;
     want.push_back(10.0 + i);
   }
-  EXPECT_GT(elsewhere.id, 0);
+  EXPECT_GT(elsewhere.id, rows[2].id);
+  EXPECT_GT(elsewhere_too.id, 0);
   std::vector<double> got;
   ASSERT_TRUE(store
                   ->ScanOutcomes(t.id, 0,
@@ -523,17 +527,17 @@ TEST(ReportKeyTest, IsFnv1a128AndPinned) {
   EXPECT_NE(KeyOfReportId("ab"), KeyOfReportId("ba"));
 }
 
-TEST(ReportKeyTest, FingerprintTellsOutcomesApartButNotTheirTime) {
+TEST(ReportKeyTest, FingerprintTellsOutcomesApartButNotTheirTimeOrEnd) {
   LogRow a = Row(1, 2.5, "r");
   LogRow b = a;
   b.at = "2026-01-01T00:00:00Z";
   b.received_ms = 99'000;
+  b.end = true;  // marked by an import once it sees the episode's next row
   EXPECT_EQ(OutcomeFingerprint(a), OutcomeFingerprint(b));
   for (auto change : std::vector<std::function<void(LogRow&)>>{
            [](LogRow& r) { r.duration = 2.5000000001; }, [](LogRow& r) { r.state = "NAV2"; },
            [](LogRow& r) { r.approach = std::nullopt; }, [](LogRow& r) { r.approach = "teleop"; },
-           [](LogRow& r) { r.episode = "e1"; }, [](LogRow& r) { r.next_state = "DOOR"; },
-           [](LogRow& r) { r.end = true; }}) {
+           [](LogRow& r) { r.episode = "e1"; }, [](LogRow& r) { r.next_state = "DOOR"; }}) {
     LogRow c = a;
     change(c);
     EXPECT_NE(OutcomeFingerprint(a), OutcomeFingerprint(c));

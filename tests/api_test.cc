@@ -28,7 +28,7 @@ class ApiTest : public ::testing::Test {
 };
 
 TEST_F(ApiTest, CorridorFedOverHttpLearnsSeventeenEntriesAndBothPolicies) {
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   FeedUniformEpisodes(api, "pr2", "corridor", 20000, 7);
   const Response table = api.Get("/v1/robots/pr2/tasks/corridor/table");
@@ -69,7 +69,7 @@ TEST_F(ApiTest, CorridorFedOverHttpLearnsSeventeenEntriesAndBothPolicies) {
 }
 
 TEST_F(ApiTest, DuplicateReportIdsAreCountedOnce) {
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   const std::string one = R"({"state":"S","approach":"a","duration":5,"report_id":"r-1"})";
   EXPECT_EQ(api.Post("/v1/robots/r/tasks/t/outcomes", one).json["accepted"], 1);
@@ -92,7 +92,7 @@ TEST_F(ApiTest, DuplicateReportIdsAreCountedOnce) {
 // A report id names one outcome: sent again with another, the request is refused whole (409,
 // the pointer naming the step's report_id), in each body shape and within one batch.
 TEST_F(ApiTest, AReportIdReusedForAnotherOutcomeIsRefusedWhole) {
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   const std::string path = "/v1/robots/r/tasks/t/outcomes";
   ASSERT_EQ(api.Post(path, R"({"state":"S","approach":"a","duration":5,"report_id":"r-1"})")
@@ -134,7 +134,7 @@ TEST_F(ApiTest, AReportIdReusedForAnotherOutcomeIsRefusedWhole) {
 }
 
 TEST_F(ApiTest, EpisodesApplyStateDelayedRewards) {
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   const Response r = api.Post("/v1/robots/r/tasks/t/episodes", R"({"episode":"e1","steps":[
       {"state":"NAV","approach":"auto","duration":60},
@@ -154,7 +154,7 @@ TEST_F(ApiTest, EpisodesApplyStateDelayedRewards) {
 }
 
 TEST_F(ApiTest, EpisodeSpreadOverRequestsKeepsItsPendingRewardAcrossARestart) {
-  const std::string db = (dir.path() / "a3p.db").string();
+  const std::string db = dir.Db();
   {
     Daemon d(db, {"--snapshot-every", "1"});
     Api api(d.port());
@@ -181,7 +181,7 @@ TEST_F(ApiTest, EpisodeSpreadOverRequestsKeepsItsPendingRewardAcrossARestart) {
 }
 
 TEST_F(ApiTest, TaskDefinitionIsStoredAndChangesTheProfile) {
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   FeedUniformEpisodes(api, "r", "corridor", 300, 3);
   const Response put = api.Put("/v1/robots/r/tasks/corridor", R"({"profile":"paper","start":"START",
@@ -233,7 +233,7 @@ TEST_F(ApiTest, TaskDefinitionIsStoredAndChangesTheProfile) {
 }
 
 TEST_F(ApiTest, ListingsSummaryHistoryHealthAndMetrics) {
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   FeedUniformEpisodes(api, "r1", "corridor", 2000, 5);
   FeedUniformEpisodes(api, "r2", "corridor", 100, 6);
@@ -263,7 +263,7 @@ TEST_F(ApiTest, ListingsSummaryHistoryHealthAndMetrics) {
 TEST_F(ApiTest, ConfigFileFlagsAndEnvironmentAreHonouredAndCheckedAtStart) {
   const std::string cfg = (dir.path() / "a3pd.json").string();
   std::ofstream(cfg) << R"({"threads": 4, "log_requests": false, "snapshot_every": 10})";
-  Daemon d((dir.path() / "a3p.db").string(), {"--config", cfg});
+  Daemon d(dir.Db(), {"--config", cfg});
   Api api(d.port());
   EXPECT_EQ(api.Get("/readyz").status, 200);
   const std::string bad = (dir.path() / "bad.json").string();
@@ -281,7 +281,7 @@ TEST_F(ApiTest, ConfigFileFlagsAndEnvironmentAreHonouredAndCheckedAtStart) {
 }
 
 TEST_F(ApiTest, SigtermStopsCleanly) {
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   FeedUniformEpisodes(api, "r", "t", 100, 1);
   EXPECT_EQ(d.Stop(), 0);
@@ -292,7 +292,7 @@ TEST_F(ApiTest, SigtermStopsCleanly) {
 // the exploration rule gives it urgency 0 and draws it by epsilon only, whatever its sample count.
 TEST(ExploreApiTest, AnApproachClearlyWorseAtTheRiskAskedIsExploredByEpsilonOnly) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(), {"--no-request-log"});
+  Daemon d(dir.Db(), {"--no-request-log"});
   Api api(d.port());
   Rng rng(5);
   json batch = json::array();

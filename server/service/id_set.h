@@ -57,6 +57,29 @@ class IdSet {
     }
   }
 
+  // Forgets e's id, if held (backward-shift deletion: the entries after it that could sit in its
+  // slot move up, so no probe sequence is cut).
+  void Erase(const storage::ReportKey& key) {
+    if (slots_.empty()) return;
+    const storage::ReportKey k = Stored(key);
+    std::size_t i = Slot(k);
+    while (!(slots_[i].key == k)) {
+      if (Empty(slots_[i])) return;
+      i = Next(i);
+    }
+    for (std::size_t j = Next(i);; j = Next(j)) {
+      if (Empty(slots_[j])) break;
+      const std::size_t home = Slot(slots_[j].key);
+      // j's entry may move to i unless its home lies cyclically in (i, j].
+      const bool stays = i <= j ? (home > i && home <= j) : (home > i || home <= j);
+      if (stays) continue;
+      slots_[i] = slots_[j];
+      i = j;
+    }
+    slots_[i] = {};
+    --size_;
+  }
+
   std::size_t size() const { return size_; }
   std::size_t bytes() const { return slots_.size() * sizeof(storage::ReportEntry); }
 

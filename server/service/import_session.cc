@@ -1,7 +1,10 @@
 #include "server/service/import_session.h"
 
+#include <algorithm>
 #include <chrono>
+#include <map>
 #include <system_error>
+#include <tuple>
 
 namespace a3p::server {
 
@@ -113,13 +116,27 @@ Status ImportSession::Flush() {
   rows.reserve(pending_.size());
   for (auto& [task, row] : pending_) rows.push_back(&row);
   RETURN_IF_ERROR(ledger_->store().InsertOutcomes(rows));
-  // A row the store left out: its report id is in the log, past what the memory remembers.
-  std::erase_if(pending_, [this](const std::pair<Task*, storage::LogRow>& p) {
+  // A row the store left out: its report id is in the log, past what the memory remembers. Seen
+  // noted it with this row's outcome, which the log may not have: forgotten again.
+  std::map<Task*, std::vector<storage::ReportKey>> left_out;
+  std::erase_if(pending_, [&](const std::pair<Task*, storage::LogRow>& p) {
     if (p.second.id != 0) return false;
+    left_out[p.first].push_back(p.second.report_key);
     --result_.accepted;
     ++result_.duplicates;
     return true;
   });
+  const auto before = [](const storage::ReportKey& a, const storage::ReportKey& b) {
+    return std::tie(a.hi, a.lo) < std::tie(b.hi, b.lo);
+  };
+  for (auto& [task, keys] : left_out) {
+    TaskState& staged = *task->staged;
+    for (const storage::ReportKey& k : keys) staged.ids.Erase(k);
+    std::sort(keys.begin(), keys.end(), before);
+    std::erase_if(staged.new_ids, [&](const storage::ReportEntry& e) {
+      return std::binary_search(keys.begin(), keys.end(), e.key, before);
+    });
+  }
   if (!applier_.joinable()) {
     for (auto& [task, row] : pending_) RETURN_IF_ERROR(Apply(*task, row));
     pending_.clear();
@@ -272,14 +289,20 @@ void ImportSession::SwapIn() {
     }
     std::lock_guard<std::mutex> tl(t->mu);
     static_cast<TaskMemory&>(*t) = std::move(static_cast<TaskMemory&>(staged));
+    const std::uint32_t window = l.options().report_id_window_s;
     if (t->ids.size() == 0) {
       t->ids = std::move(staged.ids);  // the common case, a first import: no rehashing
+    } else if (staged.ids_rewrite) {
+      staged.ids.ForEach([&](const storage::ReportEntry& e) { t->ids.Insert(e, window); });
     } else {
-      for (const storage::ReportEntry& e : staged.new_ids) {
-        t->ids.Insert(e, l.options().report_id_window_s);
-      }
+      for (const storage::ReportEntry& e : staged.new_ids) t->ids.Insert(e, window);
     }
-    t->new_ids.insert(t->new_ids.end(), staged.new_ids.begin(), staged.new_ids.end());
+    if (staged.ids_rewrite) {
+      t->new_ids = {};
+      t->ids_rewrite = true;
+    } else if (!t->ids_rewrite) {
+      t->new_ids.insert(t->new_ids.end(), staged.new_ids.begin(), staged.new_ids.end());
+    }
     t->version = l.NextVersion();
     l.PublishOutcomes(*t, {}, 0);
     l.SnapshotIfDue(*t);

@@ -84,7 +84,15 @@ IdSet::Found Ledger::NoteReportId(TaskState& t, const LogRow& row) const {
   if (!row.report_id) return IdSet::Found::kNo;
   const storage::ReportEntry e = storage::EntryOf(row);
   const IdSet::Found f = t.ids.Insert(e, options_.report_id_window_s);
-  if (f == IdSet::Found::kNo) t.new_ids.push_back(e);
+  if (f != IdSet::Found::kNo) return f;
+  if (t.ids_rewrite) return f;
+  t.new_ids.push_back(e);
+  // Kept for the next snapshot, but never more than twice what the set holds: the first start
+  // after a migration replays the whole log, and a window forgets ids.
+  if (t.new_ids.size() > 2 * t.ids.size() + 4096) {
+    t.new_ids = {};
+    t.ids_rewrite = true;
+  }
   return f;
 }
 
@@ -158,12 +166,13 @@ Status Ledger::Snapshot(TaskState& t) {
   const storage::SnapshotRecord snap{t.id, t.applied_upto, EncodeSnapshot(t)};
   // The stored keys grow with the log; once they are twice what the memory still remembers (the
   // window forgot the rest), they are replaced by it, so a start reads the window, not the log.
-  if (t.stored_ids + t.new_ids.size() > 2 * t.ids.size() + 4096) {
+  if (t.ids_rewrite || t.stored_ids + t.new_ids.size() > 2 * t.ids.size() + 4096) {
     std::vector<storage::ReportEntry> all;
     all.reserve(t.ids.size());
     t.ids.ForEach([&](const storage::ReportEntry& e) { all.push_back(e); });
     RETURN_IF_ERROR(store_->PutSnapshot(snap, all, /*replace_keys=*/true));
     t.stored_ids = all.size();
+    t.ids_rewrite = false;
   } else {
     RETURN_IF_ERROR(store_->PutSnapshot(snap, t.new_ids));
     t.stored_ids += t.new_ids.size();

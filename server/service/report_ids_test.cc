@@ -9,6 +9,7 @@
 #include <filesystem>
 
 #include "server/service/id_set.h"
+#include "server/service/import_session.h"
 #include "server/service/service.h"
 #include "tests/pg_server.h"
 
@@ -36,6 +37,18 @@ TEST(IdSetTest, TellsNewSameAndDifferentOutcomesApart) {
   for (std::uint64_t i = 2; i < 10'000; ++i) ASSERT_EQ(s.Insert(Entry(i, 1, 0)), IdSet::Found::kNo);
   for (std::uint64_t i = 2; i < 10'000; ++i) ASSERT_EQ(s.Find(Entry(i, 1, 0)), IdSet::Found::kSame);
   EXPECT_EQ(s.Find(zero), IdSet::Found::kSame);
+}
+
+// Erasing keeps every other entry reachable (no probe sequence cut), whichever slots they share.
+TEST(IdSetTest, EraseLeavesTheOthersFindable) {
+  IdSet s;
+  for (std::uint64_t i = 0; i < 5000; ++i) s.Insert(Entry(i, 1, 0));
+  for (std::uint64_t i = 0; i < 5000; i += 3) s.Erase(Entry(i, 1, 0).key);
+  s.Erase(Entry(99'999, 1, 0).key);  // not there: nothing happens
+  for (std::uint64_t i = 0; i < 5000; ++i) {
+    ASSERT_EQ(s.Find(Entry(i, 1, 0)), i % 3 == 0 ? IdSet::Found::kNo : IdSet::Found::kSame) << i;
+  }
+  EXPECT_EQ(s.size(), 5000u - 1667u);
 }
 
 // 10 M ids received over 10,000 s through a window of 1,000 s: the set never holds more than
@@ -154,25 +167,56 @@ TEST_P(ReportIdsTest, AResendCountsOnceAndAnotherOutcomeIsRefusedAcrossRestarts)
 // Memory and log agree either way: a restart gives the same table.
 TEST_P(ReportIdsTest, PastTheWindowTheMemoryForgetsAndEachEngineSaysWhatItDoes) {
   auto s = Open();
-  ASSERT_EQ(s->Ingest("r", "t", Ids(0, 10))->accepted, 10);
+  ASSERT_EQ(s->Ingest("r", "t", Ids(0, 40))->accepted,
+            40);                      // a statement of 32 rows, and single ones
   now_ms_ += 2 * 24 * 3600 * 1000LL;  // two days on: past the one-day window
   for (int i = 0; i < 20; ++i)
     ASSERT_EQ(s->Ingest("r", "t", Ids(1000 + 500 * i, 500))->accepted, 500);
-  const StatusOr<IngestResult> old = s->Ingest("r", "t", Ids(0, 10));
+  // Resent, with another task's rows of the same ids in the same group commit.
+  const StatusOr<IngestResult> old = s->Ingest("r", "t", Ids(0, 40));
   ASSERT_TRUE(old.ok());
+  ASSERT_EQ(s->Ingest("r", "u", Ids(0, 40))->accepted, 40);
   if (GetParam() == Engine::kSqlite) {
-    EXPECT_EQ(old->accepted, 10);
+    EXPECT_EQ(old->accepted, 40);
   } else {
     EXPECT_EQ(old->accepted, 0);
-    EXPECT_EQ(old->duplicates, 10);
+    EXPECT_EQ(old->duplicates, 40);
+  }
+  // An import of the same ids, some with another outcome: left out on PostgreSQL (the log has
+  // them), as new on SQLite; either way the memory holds what the log holds.
+  now_ms_ += 2 * 24 * 3600 * 1000LL;
+  for (int i = 0; i < 20; ++i)
+    ASSERT_EQ(s->Ingest("r", "t", Ids(20'000 + 500 * i, 500))->accepted, 500);
+  {
+    std::unique_ptr<ImportSession> imp = s->BeginImport();
+    for (const StepIn& step : Ids(0, 40, 60.0)) {
+      ImportRow row{"r", "t", step, 1, false};
+      if (step.report_id == "id-5") row.step.duration = 61.0;
+      ASSERT_TRUE(imp->Add(std::move(row)).ok());
+    }
+    const StatusOr<ImportResult> got = imp->Finish();
+    ASSERT_TRUE(got.ok()) << got.status().ToString();
+    EXPECT_EQ(got->accepted, GetParam() == Engine::kSqlite ? 40 : 0);
+  }
+  if (GetParam() == Engine::kSqlite) {
+    // The import's outcomes are the ids' now: id-5's is 61 s.
+    const StatusOr<IngestResult> a = s->Ingest("r", "t", Ids(0, 40));
+    ASSERT_TRUE(a->conflict);
+    EXPECT_EQ(*a->conflict, 5u);
+    EXPECT_EQ(s->Ingest("r", "t", Ids(6, 34))->duplicates, 34);
+  } else {
+    // The log's outcomes, which memory does not hold past the window: left out, whatever sent.
+    EXPECT_EQ(s->Ingest("r", "t", Ids(0, 40))->duplicates, 40);
+    EXPECT_EQ(s->Ingest("r", "t", Ids(3, 1, 59.0))->duplicates, 1);
   }
   const std::int64_t outcomes = s->Tasks()[0].outcomes;
-  EXPECT_EQ(outcomes, GetParam() == Engine::kSqlite ? 10'020 : 10'010);
+  EXPECT_EQ(outcomes,
+            GetParam() == Engine::kSqlite ? 40 + 10'000 + 40 + 10'000 + 40 : 40 + 10'000 + 10'000);
   s.reset();
   auto back = Open();
   EXPECT_EQ(back->Tasks()[0].outcomes, outcomes);
   // The ids of the window are remembered after the restart too.
-  EXPECT_EQ(back->Ingest("r", "t", Ids(10'000, 500))->duplicates, 500);
+  EXPECT_EQ(back->Ingest("r", "t", Ids(20'000, 500))->duplicates, 500);
 }
 
 }  // namespace

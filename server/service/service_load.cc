@@ -37,6 +37,7 @@ Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
   t->ids = IdSet();
   t->new_ids.clear();
   t->stored_ids = 0;
+  t->ids_rewrite = false;
   if (rebuild) {
     RETURN_IF_ERROR(ledger_.store().ClearDerived(t->id));
   } else {

@@ -46,6 +46,9 @@ struct TaskState : TaskMemory {
   IdSet ids;  // the report keys of the log (those of the retention window, at least)
   std::vector<storage::ReportEntry> new_ids;  // ... of rows since the last snapshot
   std::size_t stored_ids = 0;  // entries in the store's report keys (Ledger::Snapshot compacts)
+  // new_ids was given up (it outgrew what `ids` holds: a long replay, a window that forgot):
+  // the next snapshot writes `ids` whole instead.
+  bool ids_rewrite = false;
   // Changes whenever the task's memory does (unique across tasks and their re-creations): what
   // answer caches key on. A history point's policies, filled in by the background search, change
   // only `history_version` (drawn from the same counter), so that the answers that do not show

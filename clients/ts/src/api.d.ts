@@ -231,7 +231,7 @@ export interface paths {
         put?: never;
         /**
          * Report outcomes
-         * @description One outcome or a batch: the time an approach took in a state. Answered once durable (the whole batch committed, or none of it). Give each outcome a report_id and resend the same body after a timeout: an outcome already stored is counted as a duplicate, never twice. A report_id names one outcome of the task: an id sent again with another outcome (another state, approach, duration, episode, next state or end) is refused with 409 and nothing of the request is stored, so make ids unique (robot, episode, step). Ids are remembered for the retention window (--report-id-days, 30 by default): docs/ops.md, "Report ids".
+         * @description One outcome or a batch: the time an approach took in a state. Answered once durable (the whole batch committed, or none of it). Give each outcome a report_id and resend the same body after a timeout: an outcome already stored is counted as a duplicate, never twice. A report_id names one outcome of the task: an id sent again with another outcome (another state, approach, duration, episode or next state) is refused with 409 and nothing of the request is stored, so make ids unique (robot, episode, step). Ids are remembered for the retention window (--report-id-days, 30 by default): docs/ops.md, "Report ids".
          */
         post: operations["postV1RobotsRobotTasksTaskOutcomes"];
         delete?: never;

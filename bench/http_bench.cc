@@ -11,6 +11,9 @@
 //   idle         the post figures again while 10,000 connections from 200 addresses sit idle
 //   post-100     100 outcomes per request, each with a report id, until the log holds --grow-to
 //                outcomes; outcomes/s per million logged
+//   report ids   --grow-to ids streamed in batches of 100 into a daemon whose --report-id-days
+//                window holds ~1 M of them at the rate just measured, and into one that keeps
+//                every id: a3pd's RSS per million ids sent, side by side
 //   decision     GET decision (corridor, r = 0), 16 and 64 connections  vs minimal GET
 //   policy       GET policy (corridor, r = 0)
 //   import       a CSV file of --import-rows rows, streamed; rows/s and a3pd's peak RSS, vs raw
@@ -36,6 +39,7 @@
 
 #include "a3p/command_line.h"
 #include "bench/load.h"
+#include "bench/pg_baseline.h"
 #include "clients/sim/sampler.h"
 
 namespace {
@@ -200,7 +204,18 @@ int main(int argc, char** argv) {
                  "on PostgreSQL (default: a SQLite file in a temporary folder; the import, "
                  "growth and start-up phases always use SQLite files)");
   a3p::ParseOrExit(app, argc, argv);
-  if (quick) seconds = 2, grow_to = 500'000, import_rows = 200'000, startup_outcomes = 1'000'000;
+  if (quick) {  // what --quick shortens, unless given
+    const auto unless_given = [&](const char* flag, auto* value, auto quick_value) {
+      if (app.get_option(flag)->count() == 0) *value = quick_value;
+    };
+    unless_given("--seconds", &seconds, 2.0);
+    unless_given("--grow-to", &grow_to, 500'000L);
+    unless_given("--import-rows", &import_rows, 200'000L);
+    unless_given("--startup-outcomes", &startup_outcomes, 1'000'000L);
+  }
+  // The harness's test of a connection string (storage/store.h's IsPostgres, simplified).
+  const bool on_postgres =
+      load_db.rfind("postgres", 0) == 0 || load_db.find('=') != std::string::npos;
   const fs::path bin = fs::path(argv[0]).parent_path();
   const fs::path dir = fs::temp_directory_path() / ("a3p_bench_" + std::to_string(::getpid()));
   fs::create_directories(dir);
@@ -245,6 +260,7 @@ int main(int argc, char** argv) {
   };
   const Load* with_nginx = nullptr;
   Trio post16;
+  double batch_rate = 0;  // outcomes/s at the end of the growth phase
 
   std::printf("\nIngestion (POST, keep-alive; %d rounds, the range of their rates in brackets):\n",
               kRounds);
@@ -368,12 +384,87 @@ int main(int argc, char** argv) {
                       "application/json");
       });
       logged += l.requests * 100;
+      batch_rate = l.rate() * 100.0;
       char name[64];
       std::snprintf(name, sizeof name, "log at %.1fM outcomes", static_cast<double>(logged) / 1e6);
       Row(name, l, nullptr, "outcomes/s", 100.0);
     }
   }
   Stop(a3pd);
+
+  if (on_postgres) {
+    std::printf(
+        "\nPostgreSQL: batches of 100 with report ids, 16 conns, against raw libpq inserts of the "
+        "same rows (100 per statement and transaction, the log's table and indexes):\n");
+    for (const std::string sync : {"on", "off"}) {
+      const double raw = RawPgRowsPerSecond(load_db, 16, seconds, sync);
+      const std::string option = "-csynchronous_commit%3D" + sync;
+      const std::string db =
+          load_db.rfind("postgres", 0) == 0
+              ? load_db + (load_db.find('?') == std::string::npos ? "?" : "&") + "options=" + option
+              : load_db + " options='-c synchronous_commit=" + sync + "'";
+      Proc p = Spawn(
+          {(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db", db, "--no-request-log"});
+      std::atomic<long> next{0};
+      const Load l = Run(p.port, 16, seconds, [&](httplib::Client& c, long) {
+        return c.Post(("/v1/robots/pr2/tasks/sync-" + sync + "/outcomes").c_str(),
+                      HundredOutcomes(next++), "application/json");
+      });
+      Stop(p);
+      const std::string name = "a3pd, synchronous_commit " + sync;
+      Row(name.c_str(), l, nullptr, "outcomes/s", 100.0);
+      std::printf("    raw libpq inserts %.0f rows/s: a3pd at %.0f%% of them\n", raw,
+                  raw > 0 ? 100.0 * l.rate() * 100.0 / raw : 0.0);
+    }
+  }
+
+  {
+    // A window of whole seconds that holds ~1 M ids at the rate the growth phase ended with.
+    const long window_s = std::max(1L, std::lround(1e6 / std::max(batch_rate, 1.0)));
+    std::printf(
+        "\nReport ids through a window: %ld ids in batches of 100, 16 conns; a3pd's RSS with "
+        "--report-id-days = %ld s (~1 M ids), and with every id kept (ids sent: MB):\n",
+        grow_to, window_s);
+    // (ids sent, RSS in KiB) after each chunk of load; the log grows by what was sent.
+    const auto stream = [&](const std::string& days, const std::string& db) {
+      Proc p = Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db", db,
+                      "--no-request-log", "--report-id-days", days});
+      std::vector<std::pair<long, long>> samples;
+      std::atomic<long> next{0};
+      for (long sent = 0; sent < grow_to;) {
+        const Load l = Run(p.port, 16, std::min(seconds, 2.0), [&](httplib::Client& c, long) {
+          return c.Post("/v1/robots/pr2/tasks/window/outcomes", HundredOutcomes(next++),
+                        "application/json");
+        });
+        if (l.requests == 0) break;  // the daemon stopped answering: the figures say so
+        sent += l.requests * 100;
+        samples.emplace_back(sent, RssKb(p.pid));
+      }
+      Stop(p);
+      return samples;
+    };
+    const auto print = [](const char* what, const std::vector<std::pair<long, long>>& samples) {
+      std::printf("  %-22s", what);
+      long mark = 1'000'000;  // a figure per million ids sent, and the last
+      for (std::size_t k = 0; k < samples.size(); ++k) {
+        const auto [sent, rss] = samples[k];
+        if (sent < mark && k + 1 < samples.size()) continue;
+        std::printf(" %.1fM:%.0f", static_cast<double>(sent) / 1e6, rss / 1024.0);
+        while (mark <= sent) mark += 1'000'000;
+      }
+      if (samples.size() >= 2) {
+        const auto [s0, r0] = samples.front();
+        const auto [s1, r1] = samples.back();
+        std::printf("  (%+.1f MB per M ids after the first sample)",
+                    static_cast<double>(r1 - r0) / 1024.0 / (static_cast<double>(s1 - s0) / 1e6));
+      }
+      std::printf("\n");
+    };
+    char days[32];
+    std::snprintf(days, sizeof days, "%.9f", static_cast<double>(window_s) / 86400.0);
+    print("window", stream(days, (dir / "window.db").string()));
+    print("every id kept", stream("0", (dir / "all.db").string()));
+  }
   Stop(minimal);
   if (nginx.pid > 0) Stop(nginx);
 

@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -38,14 +39,22 @@ void Stop(Proc& p) {
   p.pid = -1;
 }
 
-long PeakRssKb(pid_t pid) {
+namespace {
+
+long StatusKb(pid_t pid, const char* field) {
   std::ifstream in("/proc/" + std::to_string(pid) + "/status");
   std::string line;
+  const std::size_t n = std::strlen(field);
   while (std::getline(in, line)) {
-    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+    if (line.compare(0, n, field) == 0) return std::stol(line.substr(n));
   }
   return -1;
 }
+
+}  // namespace
+
+long PeakRssKb(pid_t pid) { return StatusKb(pid, "VmHWM:"); }
+long RssKb(pid_t pid) { return StatusKb(pid, "VmRSS:"); }
 
 namespace {
 

@@ -23,6 +23,8 @@ Proc Spawn(std::vector<std::string> args);
 void Stop(Proc& p);
 // The process's peak resident set (VmHWM) in KiB; -1 when unknown.
 long PeakRssKb(pid_t pid);
+// Its resident set now, in KiB (-1 when unknown).
+long RssKb(pid_t pid);
 
 struct Load {
   double seconds = 0;

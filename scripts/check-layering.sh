@@ -55,7 +55,7 @@ wall_files() {
     nlohmann) echo "server/wire/* server/service/definition_codec.cc server/daemon/config.cc" ;;
     httplib|net) echo "server/net/* server/http/http_server.* server/daemon/*" ;;
     simdjson) echo "server/wire/simd_outcomes.cc" ;;
-    libpq) echo "storage/pg_conn.* tests/pg_server.cc" ;;
+    libpq) echo "storage/pg_conn.* tests/pg_server.cc bench/pg_baseline.cc" ;;
   esac
 }
 

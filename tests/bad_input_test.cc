@@ -198,7 +198,7 @@ std::vector<Bad> Cases() {
 
 TEST(BadInputTest, EveryMalformedRequestGetsProblemJsonAndChangesNothing) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   FeedUniformEpisodes(api, "r1", "corridor", 500, 2);
   const std::string table_before = api.Get(kTask + "/table").body;
@@ -240,7 +240,7 @@ TEST(BadInputTest, EveryMalformedRequestGetsProblemJsonAndChangesNothing) {
 // (include/a3p/errors.h); 405 names the allowed methods; 204 has no body and no body type.
 TEST(BadInputTest, RefusalsFollowTheErrorTable) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   FeedUniformEpisodes(api, "r1", "corridor", 20, 2);
   auto expect_row = [](const Response& r, const HttpError& row) {
@@ -275,7 +275,7 @@ TEST(BadInputTest, RefusalsFollowTheErrorTable) {
 // A refusal quotes what it refused: the caller need not guess which value was wrong.
 TEST(BadInputTest, ARefusalQuotesTheValueItRefused) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(), {"--no-request-log"});
+  Daemon d(dir.Db(), {"--no-request-log"});
   Api api(d.port());
   Response r =
       api.Post("/v1/robots/r/tasks/t/outcomes", R"({"state":"S","approach":"a","duration":-5})");

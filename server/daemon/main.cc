@@ -1,5 +1,6 @@
 // a3pd: the a3p daemon. `a3pd --help` lists the options with their defaults (server/daemon/config.h
 // defines them); docs/ops.md explains them.
+#include <malloc.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -127,6 +128,11 @@ int Restore(const DaemonSettings& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Blocks of 1 MiB and more (the report-id sets' tables, as they are rebuilt) come from mmap and
+  // go back to the system when freed. glibc's default raises this bound as large blocks are freed,
+  // until such tables come from the heap, which fragments: with ids streaming through a retention
+  // window, RSS grew ~17 MB per million ids where it now stays flat (docs/ops.md "Report ids").
+  mallopt(M_MMAP_THRESHOLD, 1 << 20);
   DaemonSettings settings = a3p::server::ParseSettings(argc, argv);
   if (settings.restore) return Restore(settings);
 

@@ -129,8 +129,9 @@ Status ImportSession::Flush() {
   const auto before = [](const storage::ReportKey& a, const storage::ReportKey& b) {
     return std::tie(a.hi, a.lo) < std::tie(b.hi, b.lo);
   };
-  for (auto& [task, keys] : left_out) {
-    TaskState& staged = *task->staged;
+  for (auto& entry : left_out) {
+    TaskState& staged = *entry.first->staged;
+    std::vector<storage::ReportKey>& keys = entry.second;
     for (const storage::ReportKey& k : keys) staged.ids.Erase(k);
     std::sort(keys.begin(), keys.end(), before);
     std::erase_if(staged.new_ids, [&](const storage::ReportEntry& e) {

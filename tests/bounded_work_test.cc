@@ -257,9 +257,13 @@ TEST(BoundedWorkTest, AFleetImportLeavesOtherPostsAnsweredAndSearchesHistoryInTh
     const Response gone = api.Delete("/v1/robots/robot-" + std::to_string(r) + "/tasks/big");
     ASSERT_LT(gone.status, 300) << gone.body;
   }
-  const auto give_up = Clock::now() + std::chrono::seconds(120);
+  // The searches run at a niceness of 10, behind everything else on the machine: polled every
+  // 100 ms (a tight poll took the CPU they need), and given up on only after 5 minutes, as CI runs
+  // a compiler or a sanitizer build beside this test on its two cores.
+  const auto give_up = Clock::now() + std::chrono::seconds(300);
   while (MetricValue(api.Get("/metrics").body, "a3p_history_policies_pending") != 0) {
     ASSERT_LT(Clock::now(), give_up) << "the searches never finished";
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   const Response h = api.Get("/v1/robots/robot-0/tasks/big/history");
   ASSERT_EQ(h.json["policies_pending"], 0);

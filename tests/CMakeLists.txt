@@ -21,10 +21,10 @@ a3p_add_test(daemon_test SOURCES api_test.cc bad_input_test.cc durability_test.c
              bounded_work_test.cc metrics_test.cc dashboard_api_test.cc
              postgres_fault_test.cc
              LIBS a3p_daemon_harness a3p_pg_server ZLIB::ZLIB LABELS integration)
-# The daemon's tests that touch storage, and those of bad input (the same status and problem on
-# both engines), again on PostgreSQL (tests/pg_server.h; TempDir::Db).
+# The whole daemon suite again on PostgreSQL (tests/pg_server.h; TempDir::Db): the same answers,
+# statuses and problems on both engines. (The fault test runs on PostgreSQL in either list.)
 gtest_discover_tests(daemon_test TEST_PREFIX "postgres/"
-                     TEST_FILTER "DurabilityTest.*:ImportTest.*:RaceTest.*:ApiTest.*:ExploreApiTest.*:BadInputTest.*"
+                     TEST_FILTER "*-PostgresFaultTest.*"
                      DISCOVERY_TIMEOUT 60 WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
                      PROPERTIES LABELS "integration;postgres" ENVIRONMENT "A3P_TEST_ENGINE=postgres")
 add_test(NAME SchemaTest.OpenApiOperationsHaveTheirSchemas

@@ -38,14 +38,14 @@ class AuthTest : public ::testing::Test {
     return secrets_.back();
   }
   std::string Log() const {
-    std::ifstream in(db_ + ".log");
+    std::ifstream in(d_->log_path());
     std::stringstream s;
     s << in.rdbuf();
     return s.str();
   }
 
   TempDir dir_;
-  std::string db_ = (dir_.path() / "a3p.db").string();
+  std::string db_ = dir_.Db();
   std::unique_ptr<Daemon> d_;
   std::vector<std::string> secrets_;
 };
@@ -146,7 +146,7 @@ TEST(TlsTest, ServesHttpsWithACertificateTheClientVerifies) {
       "-addext subjectAltName=IP:127.0.0.1 -keyout " +
       key + " -out " + cert + " >/dev/null 2>&1";
   ASSERT_EQ(std::system(make.c_str()), 0) << "openssl could not make a certificate";
-  Daemon d((dir.path() / "a3p.db").string(), {"--tls-cert", cert, "--tls-key", key});
+  Daemon d(dir.Db(), {"--tls-cert", cert, "--tls-key", key});
   httplib::SSLClient verified("127.0.0.1", d.port());
   verified.set_ca_cert_path(cert.c_str());
   verified.enable_server_certificate_verification(true);
@@ -169,7 +169,7 @@ TEST(TlsTest, ServesHttpsWithACertificateTheClientVerifies) {
 // would lock out every admin route (token list, summary, backup) until a restart.
 TEST(AuthFirstTokenTest, TheFirstTokenOfAnOpenDaemonMustBeAnAdminsAndNamesMayHaveSpaces) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   Response r =
       api.Post("/v1/tokens", json{{"role", "robot:pr2"}, {"name", "pr2 in the lab"}}.dump());

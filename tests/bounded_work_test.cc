@@ -56,7 +56,7 @@ double Seconds(Clock::time_point t0) {
 
 TEST(BoundedWorkTest, ACyclicTaskOf200StatesIsAnsweredOrRefusedWithinItsBudget) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(), {"--query-budget", "2", "--no-request-log"});
+  Daemon d(dir.Db(), {"--query-budget", "2", "--no-request-log"});
   Api api(d.port());
   FeedCycle(api, 200);
   auto t0 = Clock::now();
@@ -81,7 +81,7 @@ TEST(BoundedWorkTest, ACyclicTaskOf200StatesIsAnsweredOrRefusedWithinItsBudget) 
 // every query route; the daemon used to read past an empty policy and crash.
 TEST(BoundedWorkTest, AQueryWhoseBudgetIsSpentAtOnceAnswers503) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(), {"--query-budget", "0.000001", "--no-request-log"});
+  Daemon d(dir.Db(), {"--query-budget", "0.000001", "--no-request-log"});
   Api api(d.port());
   FeedUniformEpisodes(api, "r", "corridor", 300, 4, 300);
   const std::string t = "/v1/robots/r/tasks/corridor";
@@ -103,7 +103,7 @@ TEST(BoundedWorkTest, AQueryWhoseBudgetIsSpentAtOnceAnswers503) {
 
 TEST(BoundedWorkTest, SigtermStopsTheDaemonWhileQueriesRun) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(), {"--query-budget", "60", "--no-request-log"});
+  Daemon d(dir.Db(), {"--query-budget", "60", "--no-request-log"});
   {
     Api api(d.port());
     FeedCycle(api, 200);
@@ -139,7 +139,7 @@ namespace {
 // nothing.
 TEST(BoundedWorkTest, ListingsArePagedAndSizesAreLimited) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(),
+  Daemon d(dir.Db(),
            {"--max-tasks-per-robot", "5", "--max-states-per-task", "3", "--no-request-log"});
   Api api(d.port());
   const std::string outcome = R"({"state":"S","approach":"a","duration":3})";
@@ -225,7 +225,7 @@ std::string FleetLog() {
 
 TEST(BoundedWorkTest, AFleetImportLeavesOtherPostsAnsweredAndSearchesHistoryInTheBackground) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(), {"--no-request-log"});
+  Daemon d(dir.Db(), {"--no-request-log"});
   const std::string log = FleetLog();
   std::atomic<bool> importing{true};
   std::vector<double> waits;  // seconds per post made while the import ran

@@ -47,6 +47,8 @@ class Daemon {
   bool running() const { return pid_ > 0; }
   int port() const { return port_; }
   pid_t pid() const { return pid_; }
+  // Its stderr (the access log and messages), a file that lives as long as the daemon.
+  const std::string& log_path() const { return log_; }
   std::string url() const { return "http://127.0.0.1:" + std::to_string(port_); }
 
  private:

@@ -23,7 +23,7 @@ constexpr const char* kHistory = "/v1/robots/r1/tasks/corridor/history";
 class DashboardApiTest : public ::testing::Test {
  protected:
   TempDir dir;
-  std::string Db() const { return (dir.path() / "a3p.db").string(); }
+  std::string Db() { return dir.Db(); }
 };
 
 // Sampled every `stride` outcomes, at most 128 points, evenly spaced; the last point is the

@@ -42,7 +42,7 @@ std::string Csv(int robot_tasks) {
 
 TEST(MetricsTest, ImportsAndPostsAreCountedAndEverySeriesIsWellFormed) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(), {"--metrics-tasks", "3"});
+  Daemon d(dir.Db(), {"--metrics-tasks", "3"});
   Api api(d.port());
   // Five tasks of 1..5 outcomes (15 rows) in one import: one commit.
   ASSERT_EQ(api.Post("/v1/import", Csv(5), "text/csv").status, 200);
@@ -105,7 +105,7 @@ TEST(MetricsTest, ImportsAndPostsAreCountedAndEverySeriesIsWellFormed) {
 // or chunked.
 TEST(MetricsTest, TheAccessLogCountsEveryBodyByte) {
   TempDir dir;
-  const std::string db = (dir.path() / "a3p.db").string();
+  const std::string db = dir.Db();
   Daemon d(db);
   Api api(d.port());
   const std::string post = R"({"state":"S","approach":"a","duration":2.5})";
@@ -128,7 +128,7 @@ TEST(MetricsTest, TheAccessLogCountsEveryBodyByte) {
   for (int i = 0; i < 100 && lines.size() < 2; ++i) {  // the line follows the answer
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     lines.clear();
-    std::ifstream log(db + ".log");
+    std::ifstream log(d.log_path());
     for (std::string l; std::getline(log, l);) {
       const nlohmann::json j = nlohmann::json::parse(l, nullptr, false);
       if (j.is_object() && j.value("method", "") == "POST") lines.push_back(j);
@@ -142,7 +142,7 @@ TEST(MetricsTest, TheAccessLogCountsEveryBodyByte) {
 
 TEST(MetricsTest, NoPerTaskSeriesWithMetricsTasksZero) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(), {"--metrics-tasks", "0"});
+  Daemon d(dir.Db(), {"--metrics-tasks", "0"});
   Api api(d.port());
   ASSERT_EQ(api.Post("/v1/import", Csv(2), "text/csv").status, 200);
   const Response m = api.Get("/metrics");

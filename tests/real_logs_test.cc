@@ -46,7 +46,7 @@ std::vector<double> Gaussian(Rng& rng, int n, double m, double s) {
 }
 
 TEST_F(RealLogsApiTest, AFailureSeenOnceCountsAndSaysHowSureItIs) {
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   Rng rng(5);
   std::vector<double> xs = Gaussian(rng, 29, 30, 2);
@@ -75,7 +75,7 @@ TEST_F(RealLogsApiTest, AFailureSeenOnceCountsAndSaysHowSureItIs) {
 }
 
 TEST_F(RealLogsApiTest, TheDefinitionSetsResolutionAndDriftAndRefusesBadValues) {
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   Api api(d.port());
   const Response bad = api.Put("/v1/robots/r/tasks/t", R"({"drift":"sometimes"})");
   EXPECT_EQ(bad.status, 400);
@@ -95,7 +95,7 @@ TEST_F(RealLogsApiTest, TheDefinitionSetsResolutionAndDriftAndRefusesBadValues) 
 }
 
 TEST_F(RealLogsApiTest, DriftIsReportedFollowedCountedAndKeptOverARestart) {
-  const std::string db = (dir.path() / "a3p.db").string();
+  const std::string db = dir.Db();
   Rng rng(9);
   {
     Daemon d(db);

@@ -77,7 +77,7 @@ std::pair<std::vector<double>, std::vector<double>> HealthAndPostSeconds(int por
 
 TEST(TransportTest, SlowHeadersFromOneAddressStarveNoOther) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(), {"--header-timeout", "3", "--no-request-log"});
+  Daemon d(dir.Db(), {"--header-timeout", "3", "--no-request-log"});
   // 200 connections from 127.0.0.1 trickling header bytes (the per-read timeout never fires).
   std::vector<std::unique_ptr<RawConn>> slow;
   for (int i = 0; i < 200; ++i) {
@@ -120,7 +120,7 @@ TEST(TransportTest, SlowHeadersFromOneAddressStarveNoOther) {
 
 TEST(TransportTest, HeadersOverTheirLimitsAre431AndCostNoMemory) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(), {"--no-request-log"});
+  Daemon d(dir.Db(), {"--no-request-log"});
   {
     std::string req = "GET /healthz HTTP/1.1\r\nHost: x\r\n";
     for (int i = 0; i < 150; ++i) req += "X-" + std::to_string(i) + ": y\r\n";
@@ -151,7 +151,7 @@ TEST(TransportTest, HeadersOverTheirLimitsAre431AndCostNoMemory) {
 
 TEST(TransportTest, FramingAProxyCouldReadOtherwiseIsRefused) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(), {"--no-request-log"});
+  Daemon d(dir.Db(), {"--no-request-log"});
   const std::string chunked =
       "2a\r\n" + std::string(R"({"state":"S","approach":"a","duration":3}  )").substr(0, 42) +
       "\r\n0\r\n\r\n";
@@ -169,7 +169,7 @@ TEST(TransportTest, FramingAProxyCouldReadOtherwiseIsRefused) {
 
 TEST(TransportTest, ABodyShorterThanItsLengthIsNeverStored) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(), {"--body-timeout", "2", "--no-request-log"});
+  Daemon d(dir.Db(), {"--body-timeout", "2", "--no-request-log"});
   const std::string head = kPost + "Content-Length: 100\r\n\r\n" + kOutcome;
   {  // the client closes its side: 400 at once
     RawConn c(d.port());
@@ -192,7 +192,7 @@ TEST(TransportTest, ABodyShorterThanItsLengthIsNeverStored) {
 
 TEST(TransportTest, AClientThatSendsItsWholeOversizedBodyReads413) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(), {"--max-body", "1000000", "--no-request-log"});
+  Daemon d(dir.Db(), {"--max-body", "1000000", "--no-request-log"});
   const std::string body(3 << 20, ' ');
   // As urllib and requests do: send everything, then read. 80 MiB too: the lingering close
   // drains for as long as the client keeps sending (up to 30 s), not up to a byte count.
@@ -245,7 +245,7 @@ const std::string kHangingPost = kPost + "Content-Length: 100\r\n\r\n";
 
 TEST(TransportTest, AClientThatAsksToContinueIsToldBeforeItSendsTheBody) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(), {"--no-request-log"});
+  Daemon d(dir.Db(), {"--no-request-log"});
   RawConn c(d.port(), "127.0.0.2");
   ASSERT_TRUE(c.Send(kPost + "Expect: 100-continue\r\nContent-Length: " +
                      std::to_string(kOutcome.size()) + "\r\n\r\n"));
@@ -258,7 +258,7 @@ TEST(TransportTest, AClientThatAsksToContinueIsToldBeforeItSendsTheBody) {
 
 TEST(TransportTest, AFullPoolStillAnswersAndStopsInSeconds) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(),
+  Daemon d(dir.Db(),
            {"--threads", "2", "--max-workers", "12", "--body-timeout", "30", "--no-request-log"});
   std::vector<std::unique_ptr<RawConn>> held;
   for (int i = 0; i < 8; ++i) {  // from several addresses, past the 2 kept workers
@@ -297,8 +297,7 @@ TEST(TransportTest, AFullPoolStillAnswersAndStopsInSeconds) {
 
 TEST(TransportTest, AtTheConnectionCapTheLongestSilentMakesRoomNeverOneSending) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(),
-           {"--max-connections", "20", "--header-timeout", "30", "--no-request-log"});
+  Daemon d(dir.Db(), {"--max-connections", "20", "--header-timeout", "30", "--no-request-log"});
   std::vector<std::unique_ptr<RawConn>> sending, silent;
   for (int i = 0; i < 12; ++i) {
     sending.push_back(std::make_unique<RawConn>(d.port(), "127.0.0.3"));
@@ -347,7 +346,7 @@ TEST(TransportTest, TenThousandIdleConnectionsLeaveOthersAnsweredAtOnce) {
   constexpr int kAddresses = 200, kEach = 50;  // under the per-address cap of 64
   if (lim.rlim_cur < kAddresses * kEach + 512) GTEST_SKIP() << "open-file limit too low";
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string(), {"--header-timeout", "60", "--no-request-log"});
+  Daemon d(dir.Db(), {"--header-timeout", "60", "--no-request-log"});
   const long rss0 = RssKb(d.pid());
   std::vector<std::unique_ptr<RawConn>> idle;
   for (int i = 0; i < kAddresses * kEach; ++i) {

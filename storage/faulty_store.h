@@ -73,6 +73,11 @@ class FaultyStore final : public Store {
     if (Injected(Op::kAppendReportKeys)) return UnavailableError("injected report keys failure");
     return inner_->AppendReportKeys(t, k);
   }
+  StatusOr<std::int64_t> DropLogPrefix(std::int64_t t, std::int64_t after, std::int64_t upto,
+                                       std::int64_t before_ms) override {  // a delete too
+    if (Injected(Op::kDeleteRows)) return UnavailableError("injected delete failure");
+    return inner_->DropLogPrefix(t, after, upto, before_ms);
+  }
   Status DeleteRows(Rows rows, std::int64_t t) override {
     if (Injected(Op::kDeleteRows)) return UnavailableError("injected delete failure");
     return inner_->DeleteRows(rows, t);

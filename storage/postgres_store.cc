@@ -191,6 +191,19 @@ class PostgresStore final : public Store {
     (void)db_->Exec("RELEASE SAVEPOINT a3p_atomic", "release savepoint");
   }
 
+  StatusOr<std::int64_t> DropLogPrefix(std::int64_t task_id, std::int64_t after, std::int64_t upto,
+                                       std::int64_t received_before_ms) override {
+    PgParams p;
+    p.Add(task_id).Add(after).Add(upto).Add(received_before_ms).Add(kMaxDroppedRows);
+    ASSIGN_OR_RETURN(PgResult q, db_->Run("last_dropped", p, "log compaction"));
+    if (q.rows() == 0 || q.Null(0, 0)) return after;
+    const std::int64_t m = q.Int(0, 0);
+    PgParams d;
+    d.Add(task_id).Add(after).Add(m);
+    RETURN_IF_ERROR(db_->Run("drop_prefix", d, "log compaction").status());
+    return m;
+  }
+
   Status DeleteRows(Rows rows, std::int64_t task_id) override {
     const char* name = "delete_outcomes";
     switch (rows) {
@@ -382,6 +395,10 @@ class PostgresStore final : public Store {
          "ON r.id = t.robot_id WHERE r.name = $1 AND t.name = $2"},
         {"set_definition", "UPDATE tasks SET profile = $1, definition = $2 WHERE id = $3"},
         {"delete_outcomes", "DELETE FROM outcomes WHERE task_id = $1"},
+        {"last_dropped",
+         "SELECT max(id) FROM (SELECT id FROM outcomes WHERE task_id = $1 AND id > $2 AND "
+         "id <= $3 AND received_ms < $4 ORDER BY id LIMIT $5) AS prefix"},
+        {"drop_prefix", "DELETE FROM outcomes WHERE task_id = $1 AND id > $2 AND id <= $3"},
         {"delete_snapshot", "DELETE FROM snapshots WHERE task_id = $1"},
         {"delete_keys", "DELETE FROM report_keys WHERE task_id = $1"},
         {"delete_events", "DELETE FROM events WHERE task_id = $1"},

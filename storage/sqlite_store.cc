@@ -152,6 +152,20 @@ class SqliteStore final : public Store {
     (void)release_.Run("release savepoint");
   }
 
+  StatusOr<std::int64_t> DropLogPrefix(std::int64_t task_id, std::int64_t after, std::int64_t upto,
+                                       std::int64_t received_before_ms) override {
+    last_dropped_.Bind(1, task_id).Bind(2, after).Bind(3, upto).Bind(4, received_before_ms);
+    last_dropped_.Bind(5, kMaxDroppedRows);
+    const int rc = last_dropped_.Step();
+    const std::int64_t m =
+        rc == SQLITE_ROW && !last_dropped_.Null(0) ? last_dropped_.Int(0) : after;
+    last_dropped_.Reset();
+    if (rc != SQLITE_ROW) return FromSqlite(rc, db_, "log compaction");
+    if (m == after) return after;
+    RETURN_IF_ERROR(drop_prefix_.Bind(1, task_id).Bind(2, after).Bind(3, m).Run("log compaction"));
+    return m;
+  }
+
   Status DeleteRows(Rows rows, std::int64_t task_id) override {
     Stmt* s = nullptr;
     switch (rows) {
@@ -324,6 +338,10 @@ class SqliteStore final : public Store {
          "ON r.id = t.robot_id WHERE r.name = ? AND t.name = ?"},
         {&set_definition_, "UPDATE tasks SET profile = ?, definition = ? WHERE id = ?"},
         {&delete_outcomes_, "DELETE FROM outcomes WHERE task_id = ?"},
+        {&last_dropped_,
+         "SELECT max(id) FROM (SELECT id FROM outcomes WHERE id > ?2 AND id <= ?3 AND "
+         "task_id = ?1 AND received_ms < ?4 ORDER BY id LIMIT ?5)"},
+        {&drop_prefix_, "DELETE FROM outcomes WHERE id > ?2 AND id <= ?3 AND task_id = ?1"},
         {&delete_snapshot_, "DELETE FROM snapshots WHERE task_id = ?"},
         {&delete_keys_, "DELETE FROM report_keys WHERE task_id = ?"},
         {&delete_events_, "DELETE FROM events WHERE task_id = ?"},
@@ -371,7 +389,8 @@ class SqliteStore final : public Store {
   Stmt begin_, commit_, rollback_, savepoint_, release_, rollback_to_, insert_, insert_many_, scan_,
       count_, tasks_, insert_robot_, insert_task_, find_task_, set_definition_, delete_outcomes_,
       delete_snapshot_, delete_keys_, delete_events_, delete_task_, put_snapshot_, put_keys_,
-      get_snapshot_, scan_keys_, insert_event_, delete_events_after_, events_;
+      get_snapshot_, scan_keys_, insert_event_, delete_events_after_, events_, last_dropped_,
+      drop_prefix_;
 };
 
 }  // namespace

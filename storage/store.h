@@ -105,6 +105,15 @@ class Store {
   virtual Status ScanOutcomes(std::int64_t task_id, std::int64_t after,
                               const std::function<bool(const LogRow&)>& fn) = 0;
   virtual StatusOr<std::int64_t> CountOutcomes(std::int64_t task_id) = 0;
+  // Log compaction (docs/ops.md, "Log retention"): deletes the task's rows in (after, m], m being
+  // the last of its rows <= upto received before `received_before_ms`, and at most
+  // kMaxDroppedRows of them (the next call goes on); returns m, or `after` when none is. Rows in
+  // that range received later (a clock that stepped back) go too: the caller's snapshot covers
+  // them all. One statement of the engine's each; the caller holds a transaction.
+  static constexpr std::int64_t kMaxDroppedRows = 200000;
+  virtual StatusOr<std::int64_t> DropLogPrefix(std::int64_t task_id, std::int64_t after,
+                                               std::int64_t upto,
+                                               std::int64_t received_before_ms) = 0;
 
   virtual StatusOr<std::vector<TaskRecord>> Tasks() = 0;
   // Creates the task if it does not exist (with `profile`); returns it either way.

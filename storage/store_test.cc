@@ -291,6 +291,58 @@ TEST_P(StoreTest, RowsAppendedTogetherGetTheirOwnIdsInOrder) {
   }
 }
 
+// Log compaction drops a task's prefix up to its last row received before the cutoff, no other
+// task's rows, and nothing when the transaction rolls back.
+TEST_P(StoreTest, DropLogPrefixDropsTheOldPrefixOfOneTaskOnly) {
+  auto store = Open();
+  const TaskRecord t = *store->EnsureTask("r1", "t", "robust", 5);
+  const TaskRecord u = *store->EnsureTask("r2", "t", "robust", 5);
+  ASSERT_TRUE(store->Begin().ok());
+  std::vector<LogRow> rows;
+  for (int i = 0; i < 60; ++i) {
+    rows.push_back(Row(i % 3 ? t.id : u.id, 1.0 + i));
+    rows.back().received_ms = i < 40 ? 1000 + i : 5000 + i;  // 40 old rows, then 20 young
+  }
+  rows[10].received_ms = 9000;  // a clock that stepped back: inside the old prefix, dropped too
+  std::vector<LogRow*> ptrs;
+  for (LogRow& r : rows) ptrs.push_back(&r);
+  ASSERT_TRUE(store->InsertOutcomes(ptrs).ok());
+  ASSERT_TRUE(store->Commit().ok());
+  const auto ids_of = [&](std::int64_t task) {
+    std::vector<std::int64_t> ids;
+    EXPECT_TRUE(store
+                    ->ScanOutcomes(task, 0,
+                                   [&](const LogRow& r) {
+                                     ids.push_back(r.id);
+                                     return true;
+                                   })
+                    .ok());
+    return ids;
+  };
+  const std::int64_t last_old = rows[38].id;  // t's last row received before 5000 (39 is u's)
+  // Rolled back: nothing goes.
+  ASSERT_TRUE(store->Begin().ok());
+  EXPECT_EQ(*store->DropLogPrefix(t.id, 0, rows[59].id, 5000), last_old);
+  store->Rollback();
+  EXPECT_EQ(ids_of(t.id).size(), 40u);
+  // Up to a snapshot's position inside the old rows, then past them.
+  ASSERT_TRUE(store->Begin().ok());
+  EXPECT_EQ(*store->DropLogPrefix(t.id, 0, rows[20].id, 5000), rows[20].id);
+  ASSERT_TRUE(store->Commit().ok());
+  EXPECT_EQ(ids_of(t.id).front(), rows[22].id);
+  ASSERT_TRUE(store->Begin().ok());
+  EXPECT_EQ(*store->DropLogPrefix(t.id, rows[20].id, rows[59].id, 5000), last_old);
+  EXPECT_EQ(*store->DropLogPrefix(t.id, last_old, rows[59].id, 5000), last_old);  // none left
+  ASSERT_TRUE(store->Commit().ok());
+  std::vector<std::int64_t> young;
+  for (int i = 40; i < 60; ++i) {
+    if (i % 3) young.push_back(rows[static_cast<std::size_t>(i)].id);
+  }
+  EXPECT_EQ(ids_of(t.id), young);
+  EXPECT_EQ(ids_of(u.id).size(), 20u);  // the other task's rows stay
+  EXPECT_EQ(*store->CountOutcomes(t.id), static_cast<std::int64_t>(young.size()));
+}
+
 TEST_P(StoreTest, RolledBackRowsAreNotStored) {
   auto store = Open();
   const TaskRecord t = *store->EnsureTask("r1", "t", "robust", 5);

@@ -68,7 +68,8 @@ target_link_libraries(a3pd PRIVATE a3p::server CLI11::CLI11 nlohmann_json::nlohm
 if(A3P_BUILD_TESTS)
   # report_ids_test runs on both engines: SQLite, and a throw-away PostgreSQL (tests/pg_server.h).
   a3p_add_test(server_test SOURCES service/validate_test.cc service/service_test.cc
-               service/report_ids_test.cc service/definition_codec_test.cc wire/wire_test.cc
+               service/report_ids_test.cc service/log_retention_test.cc
+               service/definition_codec_test.cc wire/wire_test.cc
                http/routes_test.cc http/access_test.cc net/socket_stream_test.cc
                LIBS a3p::server a3p_pg_server nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
                     OpenSSL::SSL LABELS unit)

@@ -68,11 +68,12 @@ std::optional<std::string> ApplyConfigFile(std::string_view text,
       e = str(&s->http.transport.tls_key);
     } else if (k == "max_body") {
       e = positive(&s->http.limits.max_body);
-    } else if (k == "report_id_days") {
-      if (!v.is_number() || v.get<double>() < 0 || v.get<double>() > kMaxReportIdDays)
-        return at + " must be a number of days in [0, " + std::to_string(int(kMaxReportIdDays)) +
-               "]";
-      if (!given(k)) s->service.report_id_window_s = ReportIdWindow(v.get<double>());
+    } else if (k == "report_id_days" || k == "log_retention") {
+      if (!v.is_number() || v.get<double>() < 0 || v.get<double>() > kMaxDays)
+        return at + " must be a number of days in [0, " + std::to_string(int(kMaxDays)) + "]";
+      if (!given(k))
+        (k == "log_retention" ? s->service.log_retention_s : s->service.report_id_window_s) =
+            DaysInSeconds(v.get<double>());
     } else if (k == "snapshot_every") {
       e = positive(&s->service.snapshot_every);
     } else if (k == "max_tasks_per_robot") {

@@ -38,9 +38,9 @@ struct DaemonSettings {
   storage::StoreOptions store;
 };
 
-// --report-id-days: at most a century (the window is kept in seconds, 32-bit), as seconds.
-inline constexpr double kMaxReportIdDays = 36500;
-inline std::uint32_t ReportIdWindow(double days) {
+// --report-id-days and --log-retention: at most a century (kept in seconds, 32-bit), as seconds.
+inline constexpr double kMaxDays = 36500;
+inline std::uint32_t DaysInSeconds(double days) {
   return static_cast<std::uint32_t>(days * 86400.0 + 0.5);
 }
 

@@ -123,11 +123,19 @@ std::map<std::string, CLI::Option*> Options(CLI::App& app, DaemonSettings& s) {
   by_key["report_id_days"] =
       app.add_option_function<double>(
              "--report-id-days",
-             [&s](double days) { s.service.report_id_window_s = ReportIdWindow(days); },
+             [&s](double days) { s.service.report_id_window_s = DaysInSeconds(days); },
              "days a report id is remembered at least (a resend within them counts once); "
              "0: for ever (memory then grows with the log)")
-          ->check(CLI::Range(0.0, kMaxReportIdDays))
+          ->check(CLI::Range(0.0, kMaxDays))
           ->default_str("30");
+  by_key["log_retention"] =
+      app.add_option_function<double>(
+             "--log-retention",
+             [&s](double days) { s.service.log_retention_s = DaysInSeconds(days); },
+             "days after which outcomes a snapshot covers are dropped from the log (rebuilds "
+             "then start from the snapshot); 0: keep the whole log")
+          ->check(CLI::Range(0.0, kMaxDays))
+          ->default_str("0");
   by_key["max_tasks_per_robot"] =
       app.add_option("--max-tasks-per-robot", s.service.max_tasks_per_robot,
                      "tasks one robot may have (a write creating one more: 409)")

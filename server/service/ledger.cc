@@ -163,20 +163,44 @@ void Ledger::PublishOutcomes(const TaskState& t, const std::vector<EventRecord>&
 
 Status Ledger::Snapshot(TaskState& t) {
   if (t.since_snapshot == 0) return OkStatus();
+  // With a log retention, the rows the snapshot covers that are older than it go in the same
+  // transaction: the log is never shorter than what its snapshot says (docs/ops.md).
+  const bool compact = options_.log_retention_s > 0;
+  const std::int64_t compacted_before = t.compacted_upto;
+  if (compact) {
+    RETURN_IF_ERROR(store_->Begin());
+    const std::int64_t before_ms = options_.clock() - std::int64_t{options_.log_retention_s} * 1000;
+    const StatusOr<std::int64_t> upto =
+        store_->DropLogPrefix(t.id, t.compacted_upto, t.applied_upto, before_ms);
+    if (!upto.ok()) {
+      store_->Rollback();
+      return upto.status();
+    }
+    t.compacted_upto = *upto;
+  }
   const storage::SnapshotRecord snap{t.id, t.applied_upto, EncodeSnapshot(t)};
   // The stored keys grow with the log; once they are twice what the memory still remembers (the
   // window forgot the rest), they are replaced by it, so a start reads the window, not the log.
-  if (t.ids_rewrite || t.stored_ids + t.new_ids.size() > 2 * t.ids.size() + 4096) {
-    std::vector<storage::ReportEntry> all;
+  const bool replace = t.ids_rewrite || t.stored_ids + t.new_ids.size() > 2 * t.ids.size() + 4096;
+  std::vector<storage::ReportEntry> all;
+  if (replace) {
     all.reserve(t.ids.size());
     t.ids.ForEach([&](const storage::ReportEntry& e) { all.push_back(e); });
-    RETURN_IF_ERROR(store_->PutSnapshot(snap, all, /*replace_keys=*/true));
-    t.stored_ids = all.size();
-    t.ids_rewrite = false;
-  } else {
-    RETURN_IF_ERROR(store_->PutSnapshot(snap, t.new_ids));
-    t.stored_ids += t.new_ids.size();
   }
+  Status s = store_->PutSnapshot(snap, replace ? all : t.new_ids, replace);
+  if (compact) {
+    if (s.ok()) {
+      s = store_->Commit();
+      StopIfUnknown(s);
+    }
+    if (!s.ok()) store_->Rollback();
+  }
+  if (!s.ok()) {
+    t.compacted_upto = compacted_before;
+    return s;
+  }
+  t.stored_ids = replace ? all.size() : t.stored_ids + t.new_ids.size();
+  t.ids_rewrite = false;
   t.new_ids.clear();
   t.since_snapshot = 0;
   return OkStatus();

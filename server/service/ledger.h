@@ -47,6 +47,9 @@ struct ServiceOptions {
   // How long a report id is remembered at least (idempotency; 0: for ever): longer than a robot
   // may hold a report before it resends it (docs/ops.md, "Report ids").
   std::uint32_t report_id_window_s = 30 * 24 * 3600;
+  // Log retention (0: the whole log is kept): a snapshot drops the rows it covers received longer
+  // ago than this. Rebuilds then start from the snapshot (docs/ops.md, "Log retention").
+  std::uint32_t log_retention_s = 0;
   Clock clock = SystemNowMs;  // what received_ms and created_at are stamped with
 };
 
@@ -117,7 +120,8 @@ class Ledger {
 
   // --- Derived data: snapshots, events (a replay of the log makes them again) ---
 
-  // Writes the task's snapshot if rows came since the last one. REQUIRES: mu() and t.mu held.
+  // Writes the task's snapshot if rows came since the last one, and with a log retention drops
+  // the old rows it covers, atomically. REQUIRES: mu() and t.mu held, no transaction open.
   Status Snapshot(TaskState& t);
   // Snapshot() when the task is due for one; a failure is counted and retried at the next
   // chance (the rows since the last one stay counted): nothing is lost. REQUIRES: as Snapshot.

@@ -3,15 +3,9 @@
 // retention window bounds memory, and a restart remembers what it must (docs/ops.md "Report ids").
 #include <gtest/gtest.h>
 
-#include <unistd.h>
-
-#include <cstdlib>
-#include <filesystem>
-
+#include "server/service/engine_test_base.h"
 #include "server/service/id_set.h"
 #include "server/service/import_session.h"
-#include "server/service/service.h"
-#include "tests/pg_server.h"
 
 namespace a3p::server {
 namespace {
@@ -81,38 +75,13 @@ TEST(IdSetTest, AWindowBoundsTheSetByTheIdsItCovers) {
 
 // --- The service, on each engine ---
 
-enum class Engine { kSqlite, kPostgres };
-
-class ReportIdsTest : public ::testing::TestWithParam<Engine> {
+class ReportIdsTest : public EngineTest {
  protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("a3p_report_ids_" + std::to_string(::getpid()) + "_" +
-            std::to_string(static_cast<int>(GetParam())));
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
-    if (GetParam() == Engine::kSqlite) {
-      db_ = (dir_ / "a3p.db").string();
-      return;
-    }
-    std::string why;
-    test::PgServer* pg = test::SharedPgServer(&why);
-    if (pg == nullptr && std::getenv("CI") != nullptr) FAIL() << "CI needs PostgreSQL: " << why;
-    if (pg == nullptr) GTEST_SKIP() << "no PostgreSQL here: " << why;
-    db_ = pg->NewSchema();
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-
   std::unique_ptr<Service> Open() {
     ServiceOptions o;
-    o.clock = [this] { return now_ms_; };
     o.snapshot_every = 50;
     o.report_id_window_s = 24 * 3600;
-    auto store = storage::OpenStore(db_);
-    EXPECT_TRUE(store.ok()) << store.status().ToString();
-    auto s = Service::Open(std::move(store).value(), o);
-    EXPECT_TRUE(s.ok()) << s.status().ToString();
-    return std::move(s).value();
+    return EngineTest::Open(o);
   }
   static std::vector<StepIn> Ids(int from, int n, double duration = 60.0) {
     std::vector<StepIn> out;
@@ -127,17 +96,10 @@ class ReportIdsTest : public ::testing::TestWithParam<Engine> {
     }
     return out;
   }
-
-  std::filesystem::path dir_;
-  std::string db_;
-  std::int64_t now_ms_ = 1'700'000'000'000;
 };
 
 INSTANTIATE_TEST_SUITE_P(Engines, ReportIdsTest,
-                         ::testing::Values(Engine::kSqlite, Engine::kPostgres),
-                         [](const ::testing::TestParamInfo<Engine>& i) {
-                           return i.param == Engine::kSqlite ? "sqlite" : "postgres";
-                         });
+                         ::testing::Values(Engine::kSqlite, Engine::kPostgres), EngineName);
 
 // Within the window, across restarts (the keys come back from the snapshots and the log's tail):
 // a resend is a duplicate, another outcome under the id is refused and stores nothing.

@@ -288,7 +288,6 @@ Status Service::PutDefinition(const std::string& robot, const std::string& task,
   std::lock_guard<std::mutex> l(ledger_.mu());
   ASSIGN_OR_RETURN(const std::shared_ptr<TaskState> t, ledger_.FindOrCreate(robot, task));
   const std::string profile(core::ProfileName(def.profile));
-  RETURN_IF_ERROR(ledger_.store().SetTaskDefinition(t->id, profile, EncodeStoredDefinition(def)));
   bool rebuild;
   {
     std::lock_guard<std::mutex> tl(t->mu);
@@ -297,6 +296,17 @@ Status Service::PutDefinition(const std::string& robot, const std::string& task,
     rebuild = t->table->profile() != def.profile ||
               now.learner.resolution != asked.learner.resolution ||
               now.learner.drift.mode != asked.learner.drift.mode;
+    if (rebuild && t->compacted_upto > 0) {
+      return FailedPreconditionError(
+          "the log of task " + robot + "/" + task + " was compacted up to row " +
+          std::to_string(t->compacted_upto) +
+          " (--log-retention): a new profile, resolution or drift mode re-learns the table from "
+          "the whole log, which it no longer has (docs/ops.md, \"Log retention\")");
+    }
+  }
+  RETURN_IF_ERROR(ledger_.store().SetTaskDefinition(t->id, profile, EncodeStoredDefinition(def)));
+  {
+    std::lock_guard<std::mutex> tl(t->mu);
     t->definition = std::move(def);
     t->version = ledger_.NextVersion();
   }

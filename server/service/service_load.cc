@@ -38,25 +38,34 @@ Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
   t->new_ids.clear();
   t->stored_ids = 0;
   t->ids_rewrite = false;
+  ASSIGN_OR_RETURN(const std::optional<storage::SnapshotRecord> snap,
+                   ledger_.store().GetSnapshot(t->id));
+  const std::int64_t compacted = snap ? SnapshotCompactedUpto(snap->data) : 0;
+  // A compacted log cannot make the rows it dropped again: its rebuild starts from the snapshot
+  // (the derived data past it is made again, and the snapshot written anew).
+  const bool from_snapshot = rebuild && compacted > 0;
+  if (from_snapshot) rebuild = false;
   if (rebuild) {
     RETURN_IF_ERROR(ledger_.store().ClearDerived(t->id));
-  } else {
-    ASSIGN_OR_RETURN(const std::optional<storage::SnapshotRecord> snap,
-                     ledger_.store().GetSnapshot(t->id));
-    if (snap) {
-      const Status s = DecodeSnapshot(snap->data, t.get());
-      if (s.code() == StatusCode::kFailedPrecondition) {
-        // A snapshot written by another version of a3p: rebuild this task from its log.
-        std::fprintf(stderr, "a3pd: task %s/%s: %s; rebuilding it from its log\n",
-                     rec.robot.c_str(), rec.task.c_str(), s.message().c_str());
-        std::unique_ptr<TaskState> fresh = NewTaskState(rec);
-        static_cast<TaskMemory&>(*t) = std::move(static_cast<TaskMemory&>(*fresh));
-        rebuild = true;
-        RETURN_IF_ERROR(ledger_.store().ClearDerived(t->id));
-      } else {
-        RETURN_IF_ERROR(s);
-        if (snap->upto != t->applied_upto) return DataLossError("snapshot position mismatch");
-      }
+  } else if (snap) {
+    const Status s = DecodeSnapshot(snap->data, t.get());
+    if (s.code() == StatusCode::kFailedPrecondition && compacted > 0) {
+      return DataLossError("task " + rec.robot + "/" + rec.task + ": " + s.message() +
+                           ", and its log was compacted up to row " + std::to_string(compacted) +
+                           " (--log-retention), so this a3pd cannot rebuild it: run the version "
+                           "that wrote it (docs/ops.md, \"Log retention\")");
+    }
+    if (s.code() == StatusCode::kFailedPrecondition) {
+      // A snapshot written by another version of a3p: rebuild this task from its log.
+      std::fprintf(stderr, "a3pd: task %s/%s: %s; rebuilding it from its log\n", rec.robot.c_str(),
+                   rec.task.c_str(), s.message().c_str());
+      std::unique_ptr<TaskState> fresh = NewTaskState(rec);
+      static_cast<TaskMemory&>(*t) = std::move(static_cast<TaskMemory&>(*fresh));
+      rebuild = true;
+      RETURN_IF_ERROR(ledger_.store().ClearDerived(t->id));
+    } else {
+      RETURN_IF_ERROR(s);
+      if (snap->upto != t->applied_upto) return DataLossError("snapshot position mismatch");
     }
   }
   if (!rebuild) {
@@ -88,7 +97,7 @@ Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
   }
   RETURN_IF_ERROR(ReplayLog(*t, t->applied_upto, later));
   t->version = ledger_.NextVersion();
-  if (rebuild) {
+  if (rebuild || from_snapshot) {
     t->since_snapshot = std::max<std::int64_t>(t->since_snapshot, 1);
     RETURN_IF_ERROR(ledger_.Snapshot(*t));
   } else {

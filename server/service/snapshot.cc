@@ -10,7 +10,10 @@ constexpr std::int64_t kSnapshotMagic = 0x53505333;  // "3SPS"
 // dated by event time with the arrival beside; 5: a point keeps the model its policies are still
 // to be searched from, and the history which entries its last policies were for. A snapshot of
 // another version is not read: the task is rebuilt from its log (server/service/service_load.cc).
-constexpr std::int64_t kSnapshotVersion = 5;
+// 6: the header says how far the log was compacted (magic, version, compacted_upto: kept so
+// by every later version).
+constexpr std::int64_t kSnapshotVersion = 6;
+constexpr std::int64_t kFirstWithCompaction = 6;
 }  // namespace
 
 std::string EncodeSnapshot(const TaskState& t) {
@@ -18,6 +21,7 @@ std::string EncodeSnapshot(const TaskState& t) {
   core::ByteWriter w(&out);
   w.Int(kSnapshotMagic);
   w.Int(kSnapshotVersion);
+  w.Int(t.compacted_upto);
   w.String(t.table->Encode());
   w.Int(t.applied_upto);
   w.Int(t.log_rows);
@@ -48,7 +52,7 @@ Status DecodeSnapshot(std::string_view bytes, TaskState* t) {
     return FailedPreconditionError("snapshot format " + std::to_string(version) + ", not " +
                                    std::to_string(kSnapshotVersion));
   }
-  if (!r.String(&table)) return bad;
+  if (!r.Int(&t->compacted_upto) || t->compacted_upto < 0 || !r.String(&table)) return bad;
   StatusOr<core::Table> decoded = core::Table::Decode(table);
   if (!decoded.ok()) return decoded.status();
   t->table = std::make_unique<core::Table>(std::move(decoded).value());
@@ -69,6 +73,15 @@ Status DecodeSnapshot(std::string_view bytes, TaskState* t) {
   std::string history;
   if (!r.String(&history) || !t->history.Decode(history)) return bad;
   return r.done() ? OkStatus() : bad;
+}
+
+std::int64_t SnapshotCompactedUpto(std::string_view bytes) {
+  core::ByteReader r(bytes);
+  std::int64_t magic, version, upto;
+  if (!r.Int(&magic) || magic != kSnapshotMagic || !r.Int(&version) ||
+      version < kFirstWithCompaction || !r.Int(&upto) || upto < 0)
+    return 0;
+  return upto;
 }
 
 }  // namespace a3p::server

@@ -14,6 +14,7 @@ TaskMemory TaskMemory::Clone() const {
   m.applied_upto = applied_upto;
   m.log_rows = log_rows;
   m.since_snapshot = since_snapshot;
+  m.compacted_upto = compacted_upto;
   return m;
 }
 

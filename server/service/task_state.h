@@ -32,6 +32,9 @@ struct TaskMemory {
   std::int64_t applied_upto = 0;    // last log id applied
   std::int64_t log_rows = 0;        // rows of the log applied (steps, plain ones included)
   std::int64_t since_snapshot = 0;  // rows applied since the last snapshot
+  // Log rows up to this id may be gone (--log-retention: docs/ops.md, "Log retention"); 0: the
+  // whole log is there. A rebuild of such a task starts from its snapshot.
+  std::int64_t compacted_upto = 0;
 
   TaskMemory Clone() const;
 };

@@ -64,9 +64,9 @@ check_tree() {  # the tracked files of the work tree; prints violations, returns
   for room in $rooms; do
     ok=$(allowed "$room")
     while IFS=: read -r file line text; do
-      [[ "$file" == *_test.cc ]] && [[ "$room" == server/* ]] && continue  # tests see the whole layer
+      [[ "$file" == *_test.cc || "$file" == *_test.h ]] && [[ "$room" == server/* ]] && continue  # tests see the whole layer
       inc=$(sed -E 's/.*#include "([^"]+)".*/\1/' <<<"$text")
-      [[ "$file" == *_test.cc ]] && [[ "$inc" == tests/* ]] && continue  # and the test harnesses
+      [[ "$file" == *_test.cc || "$file" == *_test.h ]] && [[ "$inc" == tests/* ]] && continue  # and the test harnesses
       pass=0
       for p in $ok; do [[ "$inc" == "$p"* ]] && pass=1; done
       if [ "$pass" -eq 0 ]; then
@@ -78,7 +78,7 @@ check_tree() {  # the tracked files of the work tree; prints violations, returns
   local wall pattern
   for wall in $walls; do
     while IFS=: read -r file line text; do
-      [[ "$file" == *_test.cc ]] && continue
+      [[ "$file" == *_test.cc || "$file" == *_test.h ]] && continue
       pass=0
       for pattern in $(wall_files "$wall"); do
         # shellcheck disable=SC2053  # the pattern is a glob on purpose

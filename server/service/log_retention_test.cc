@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "core/bytes.h"
-#include "server/service/engine_test_base.h"
+#include "server/service/engines_test.h"
 
 namespace a3p::server {
 namespace {

@@ -3,7 +3,7 @@
 // retention window bounds memory, and a restart remembers what it must (docs/ops.md "Report ids").
 #include <gtest/gtest.h>
 
-#include "server/service/engine_test_base.h"
+#include "server/service/engines_test.h"
 #include "server/service/id_set.h"
 #include "server/service/import_session.h"
 

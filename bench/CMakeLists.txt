@@ -39,8 +39,9 @@ endif()
 find_package(SQLite3 REQUIRED)
 add_executable(minimal_server minimal_server.cc)
 target_link_libraries(minimal_server PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
-# libpq: the raw-insert baseline of the PostgreSQL figures (pg_baseline.h).
-add_executable(http_bench http_bench.cc load.cc pg_baseline.cc)
+# libpq: the raw-insert baseline of the PostgreSQL figures (pg_baseline.h); a3p::storage for
+# IsPostgres, the daemon's own test of a connection string.
+add_executable(http_bench http_bench.cc load.cc storage_phases.cc pg_baseline.cc)
 target_link_libraries(http_bench PRIVATE a3p::child_process PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
-                      SQLite::SQLite3 PkgConfig::LIBPQ a3p::sim Threads::Threads CLI11::CLI11)
+                      SQLite::SQLite3 PkgConfig::LIBPQ a3p::sim a3p::storage Threads::Threads CLI11::CLI11)
 add_dependencies(http_bench a3pd minimal_server)

@@ -3,6 +3,7 @@
 // measured in the same run, alternated over rounds (client and servers share the machine).
 //
 //   http_bench [--seconds S] [--grow-to N] [--import-rows N] [--startup-outcomes N] [--quick]
+//              [--db POSTGRES-CONNECTION-STRING]
 //
 // Scenarios (keep-alive clients, one thread per connection):
 //   post-1       one outcome per request, 16 and 64 connections     vs minimal POST, nginx
@@ -17,11 +18,13 @@
 //   decision     GET decision (corridor, r = 0), 16 and 64 connections  vs minimal GET
 //   policy       GET policy (corridor, r = 0)
 //   import       a CSV file of --import-rows rows, streamed; rows/s and a3pd's peak RSS, vs raw
-//                batched SQLite inserts (1000 rows per transaction) of the same rows
+//                batched inserts of the same rows (SQLite: 1000 per transaction; PostgreSQL:
+//                1000 per statement, one transaction)
+//   postgres     with --db: batches of 100 vs raw libpq inserts, synchronous_commit on and off
+//   (the storage phases are bench/storage_phases.h's)
 //   startup      a3pd start-up time with --startup-outcomes logged outcomes
 //   tokens       decision and post with bearer tokens enforced, vs the same daemon build without
 #include <httplib.h>
-#include <sqlite3.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -29,18 +32,17 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
-#include <random>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "a3p/command_line.h"
 #include "bench/load.h"
-#include "bench/pg_baseline.h"
+#include "bench/storage_phases.h"
 #include "clients/sim/sampler.h"
+#include "storage/store.h"
 
 namespace {
 
@@ -51,17 +53,6 @@ namespace fs = std::filesystem;
 std::string OneOutcome(long i) {
   return R"({"state":"NAV_PACKED","approach":"auto","duration":)" +
          std::to_string(60.0 + (i % 97) * 0.01) + R"(,"next_state":"TASK"})";
-}
-
-std::string HundredOutcomes(long i) {
-  std::string s = R"({"outcomes":[)";
-  for (int k = 0; k < 100; ++k) {
-    s += (k ? "," : "");
-    s += R"({"state":"NAV_PACKED","approach":"auto","duration":)" +
-         std::to_string(60.0 + ((i + k) % 97) * 0.01) + R"(,"next_state":"TASK","report_id":"b)" +
-         std::to_string(i) + "-" + std::to_string(k) + "\"}";
-  }
-  return s + "]}";
 }
 
 void FeedCorridor(int port, int episodes, const std::string& token = "") {
@@ -98,98 +89,13 @@ void FeedCorridor(int port, int episodes, const std::string& token = "") {
   }
 }
 
-// Writes a CSV of `rows` corridor rows (with report ids when `ids`).
-void WriteCsv(const std::string& path, long rows, bool ids) {
-  std::ofstream out(path);
-  out << "robot,task,state,approach,duration" << (ids ? ",report_id" : "") << "\n";
-  std::mt19937_64 rng(5);
-  static const char* kStates[] = {"START", "NAV_PACKED", "TASK"};
-  static const char* kApproaches[] = {"tuck", "auto", "auto"};
-  char buf[160];
-  for (long i = 0; i < rows; ++i) {
-    const int k = static_cast<int>(i % 3);
-    const double d = (k == 0   ? 20.0
-                      : k == 1 ? 60.0
-                               : 30.0) +
-                     static_cast<double>(rng() % 1000) * 0.004;
-    const int n = ids ? std::snprintf(buf, sizeof buf, "robot-%ld,corridor,%s,%s,%.3f,imp-%ld\n",
-                                      i % 4, kStates[k], kApproaches[k], d, i)
-                      : std::snprintf(buf, sizeof buf, "robot-%ld,corridor,%s,%s,%.3f\n", i % 4,
-                                      kStates[k], kApproaches[k], d);
-    out.write(buf, n);
-  }
-}
-
-// Streams a file as the body of POST /v1/import.
-httplib::Result PostFile(httplib::Client& cli, const std::string& path,
-                         const std::string& query = "") {
-  auto in = std::make_shared<std::ifstream>(path, std::ios::binary);
-  const auto size = static_cast<std::size_t>(fs::file_size(path));
-  return cli.Post(("/v1/import" + query).c_str(), size,
-                  [in](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
-                    std::vector<char> buf(std::min<std::size_t>(length, 1 << 16));
-                    in->seekg(static_cast<std::streamoff>(offset));
-                    in->read(buf.data(), static_cast<std::streamsize>(buf.size()));
-                    sink.write(buf.data(), static_cast<std::size_t>(in->gcount()));
-                    return true;
-                  },
-                  "text/csv");
-}
-
-// Raw batched SQLite inserts of the CSV's rows into a table of the log's shape: the baseline.
-double RawSqliteRowsPerSecond(const std::string& csv, const std::string& db) {
-  sqlite3* h;
-  sqlite3_open(db.c_str(), &h);
-  sqlite3_exec(
-      h,
-      "PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL;"
-      "CREATE TABLE outcomes(id INTEGER PRIMARY KEY, task_id INTEGER, state TEXT, approach TEXT,"
-      " duration REAL, report_id TEXT, received_ms INTEGER);",
-      nullptr, nullptr, nullptr);
-  sqlite3_stmt* st;
-  sqlite3_prepare_v2(h,
-                     "INSERT INTO outcomes(task_id, state, approach, duration, report_id, "
-                     "received_ms) VALUES(?,?,?,?,?,?)",
-                     -1, &st, nullptr);
-  std::ifstream in(csv);
-  std::string line;
-  std::getline(in, line);
-  const auto t0 = Clock::now();
-  long n = 0;
-  sqlite3_exec(h, "BEGIN", nullptr, nullptr, nullptr);
-  std::vector<std::string> f;
-  while (std::getline(in, line)) {
-    f.clear();
-    std::size_t a = 0;
-    for (std::size_t b; (b = line.find(',', a)) != std::string::npos; a = b + 1)
-      f.push_back(line.substr(a, b - a));
-    f.push_back(line.substr(a));
-    sqlite3_bind_int64(st, 1, f[0].back() - '0');
-    sqlite3_bind_text(st, 2, f[2].c_str(), -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(st, 3, f[3].c_str(), -1, SQLITE_TRANSIENT);
-    sqlite3_bind_double(st, 4, std::stod(f[4]));
-    if (f.size() > 5) sqlite3_bind_text(st, 5, f[5].c_str(), -1, SQLITE_TRANSIENT);
-    sqlite3_bind_int64(st, 6, 1);
-    sqlite3_step(st);
-    sqlite3_reset(st);
-    if (++n % 1000 == 0) {
-      sqlite3_exec(h, "COMMIT; BEGIN", nullptr, nullptr, nullptr);
-    }
-  }
-  sqlite3_exec(h, "COMMIT", nullptr, nullptr, nullptr);
-  const double s = std::chrono::duration<double>(Clock::now() - t0).count();
-  sqlite3_finalize(st);
-  sqlite3_close(h);
-  return static_cast<double>(n) / s;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
   double seconds = 5;
   long grow_to = 10'000'000, import_rows = 1'000'000, startup_outcomes = 10'000'000;
   bool quick = false;
-  std::string load_db;
+  std::string load_db;  // --db: PostgreSQL, or empty
   CLI::App app{"http_bench: a3pd against a minimal cpp-httplib server, measured in one run",
                "http_bench"};
   app.add_option("--seconds", seconds, "seconds per load phase")->capture_default_str();
@@ -200,9 +106,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--quick", quick, "a short run: 2 s, 500,000 / 200,000 / 1,000,000");
   app.add_option("--db", load_db,
-                 "a3pd's database in the load phases: a PostgreSQL connection string runs them "
-                 "on PostgreSQL (default: a SQLite file in a temporary folder; the import, "
-                 "growth and start-up phases always use SQLite files)");
+                 "a PostgreSQL connection string: every phase runs there, each in a schema of "
+                 "its own (bench_*, made anew); default: SQLite files in a temporary folder");
   a3p::ParseOrExit(app, argc, argv);
   if (quick) {  // what --quick shortens, unless given
     const auto unless_given = [&](const char* flag, auto* value, auto quick_value) {
@@ -213,12 +118,16 @@ int main(int argc, char** argv) {
     unless_given("--import-rows", &import_rows, 200'000L);
     unless_given("--startup-outcomes", &startup_outcomes, 1'000'000L);
   }
-  // The harness's test of a connection string (storage/store.h's IsPostgres, simplified).
-  const bool on_postgres =
-      load_db.rfind("postgres", 0) == 0 || load_db.find('=') != std::string::npos;
+  const bool on_postgres = !load_db.empty() && a3p::storage::IsPostgres(load_db);
+  if (!load_db.empty() && !on_postgres) {
+    std::fprintf(stderr, "http_bench: --db takes a PostgreSQL connection string, not '%s'\n",
+                 load_db.c_str());
+    return 2;
+  }
   const fs::path bin = fs::path(argv[0]).parent_path();
   const fs::path dir = fs::temp_directory_path() / ("a3p_bench_" + std::to_string(::getpid()));
   fs::create_directories(dir);
+  const StorageBench storage{bin, dir, on_postgres ? load_db : std::string(), seconds};
   std::printf("http_bench: %u cores, %.0f s per scenario; client and servers share the machine\n",
               std::thread::hardware_concurrency(), seconds);
 
@@ -226,8 +135,8 @@ int main(int argc, char** argv) {
   Proc nginx = SpawnNginx(dir.string());
   if (nginx.pid <= 0) std::printf("(nginx not installed: its column is left out)\n");
   // Idle connections must outlive the idle phase: the header deadline is set past it.
-  if (load_db.empty()) load_db = (dir / "bench.db").string();
-  Proc a3pd = Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db", load_db,
+  // A database of its own, as every phase's: a run never meets the ids of an earlier one.
+  Proc a3pd = Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db", storage.Db("load"),
                      "--no-request-log", "--header-timeout", "600"});
   FeedCorridor(a3pd.port, 5000);
   using Request = std::function<httplib::Result(httplib::Client&, long)>;
@@ -340,9 +249,9 @@ int main(int argc, char** argv) {
     std::FILE* f = std::fopen((dir / "admin.token").c_str(), "w");
     std::fprintf(f, "%s\n", token.c_str());
     std::fclose(f);
-    Proc secured = Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db",
-                          (dir / "secured.db").string(), "--no-request-log", "--admin-token-file",
-                          (dir / "admin.token").string()});
+    Proc secured =
+        Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db", storage.Db("secured"),
+               "--no-request-log", "--admin-token-file", (dir / "admin.token").string()});
     FeedCorridor(secured.port, 5000, token);
     const auto decision = [](httplib::Client& c, long) {
       return c.Get("/v1/robots/pr2/tasks/corridor/decision?state=START&risk=0");
@@ -392,129 +301,13 @@ int main(int argc, char** argv) {
   }
   Stop(a3pd);
 
-  if (on_postgres) {
-    std::printf(
-        "\nPostgreSQL: batches of 100 with report ids, 16 conns, against raw libpq inserts of the "
-        "same rows (100 per statement and transaction, the log's table and indexes):\n");
-    for (const std::string sync : {"on", "off"}) {
-      const double raw = RawPgRowsPerSecond(load_db, 16, seconds, sync);
-      const std::string option = "-csynchronous_commit%3D" + sync;
-      const std::string db =
-          load_db.rfind("postgres", 0) == 0
-              ? load_db + (load_db.find('?') == std::string::npos ? "?" : "&") + "options=" + option
-              : load_db + " options='-c synchronous_commit=" + sync + "'";
-      Proc p = Spawn(
-          {(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db", db, "--no-request-log"});
-      std::atomic<long> next{0};
-      const Load l = Run(p.port, 16, seconds, [&](httplib::Client& c, long) {
-        return c.Post(("/v1/robots/pr2/tasks/sync-" + sync + "/outcomes").c_str(),
-                      HundredOutcomes(next++), "application/json");
-      });
-      Stop(p);
-      const std::string name = "a3pd, synchronous_commit " + sync;
-      Row(name.c_str(), l, nullptr, "outcomes/s", 100.0);
-      std::printf("    raw libpq inserts %.0f rows/s: a3pd at %.0f%% of them\n", raw,
-                  raw > 0 ? 100.0 * l.rate() * 100.0 / raw : 0.0);
-    }
-  }
-
-  {
-    // A window of whole seconds that holds ~1 M ids at the rate the growth phase ended with.
-    const long window_s = std::max(1L, std::lround(1e6 / std::max(batch_rate, 1.0)));
-    std::printf(
-        "\nReport ids through a window: %ld ids in batches of 100, 16 conns; a3pd's RSS with "
-        "--report-id-days = %ld s (~1 M ids), and with every id kept (ids sent: MB):\n",
-        grow_to, window_s);
-    // (ids sent, RSS in KiB) after each chunk of load; the log grows by what was sent.
-    const auto stream = [&](const std::string& days, const std::string& db) {
-      Proc p = Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db", db,
-                      "--no-request-log", "--report-id-days", days});
-      std::vector<std::pair<long, long>> samples;
-      std::atomic<long> next{0};
-      for (long sent = 0; sent < grow_to;) {
-        const Load l = Run(p.port, 16, std::min(seconds, 2.0), [&](httplib::Client& c, long) {
-          return c.Post("/v1/robots/pr2/tasks/window/outcomes", HundredOutcomes(next++),
-                        "application/json");
-        });
-        if (l.requests == 0) break;  // the daemon stopped answering: the figures say so
-        sent += l.requests * 100;
-        samples.emplace_back(sent, RssKb(p.pid));
-      }
-      Stop(p);
-      return samples;
-    };
-    const auto print = [](const char* what, const std::vector<std::pair<long, long>>& samples) {
-      std::printf("  %-22s", what);
-      long mark = 1'000'000;  // a figure per million ids sent, and the last
-      for (std::size_t k = 0; k < samples.size(); ++k) {
-        const auto [sent, rss] = samples[k];
-        if (sent < mark && k + 1 < samples.size()) continue;
-        std::printf(" %.1fM:%.0f", static_cast<double>(sent) / 1e6, rss / 1024.0);
-        while (mark <= sent) mark += 1'000'000;
-      }
-      if (samples.size() >= 2) {
-        const auto [s0, r0] = samples.front();
-        const auto [s1, r1] = samples.back();
-        std::printf("  (%+.1f MB per M ids after the first sample)",
-                    static_cast<double>(r1 - r0) / 1024.0 / (static_cast<double>(s1 - s0) / 1e6));
-      }
-      std::printf("\n");
-    };
-    char days[32];
-    std::snprintf(days, sizeof days, "%.9f", static_cast<double>(window_s) / 86400.0);
-    print("window", stream(days, (dir / "window.db").string()));
-    print("every id kept", stream("0", (dir / "all.db").string()));
-  }
+  if (on_postgres) PostgresBatchPhase(storage);
+  ReportIdWindowPhase(storage, grow_to, batch_rate);
   Stop(minimal);
   if (nginx.pid > 0) Stop(nginx);
 
-  std::printf("\nCSV import of %ld rows (report ids), streamed:\n", import_rows);
-  {
-    const std::string csv = (dir / "import.csv").string();
-    WriteCsv(csv, import_rows, true);
-    const double raw = RawSqliteRowsPerSecond(csv, (dir / "raw.db").string());
-    Proc p = Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db",
-                    (dir / "import.db").string(), "--no-request-log"});
-    httplib::Client cli("127.0.0.1", p.port);
-    cli.set_read_timeout(600, 0);
-    const long rss_before = PeakRssKb(p.pid);
-    const auto t0 = Clock::now();
-    auto r = PostFile(cli, csv);
-    const double s = std::chrono::duration<double>(Clock::now() - t0).count();
-    const long rss = PeakRssKb(p.pid);
-    std::printf(
-        "  file %.0f MB; a3pd %s in %.2f s: %.0f rows/s; raw batched SQLite inserts %.0f rows/s; "
-        "ratio %.0f%%\n",
-        static_cast<double>(fs::file_size(csv)) / 1e6,
-        r && r->status == 200 ? "imported" : "FAILED", s, import_rows / s, raw,
-        100.0 * (import_rows / s) / raw);
-    std::printf("  a3pd peak RSS %.0f MB (%.0f MB before the import)\n", rss / 1024.0,
-                rss_before / 1024.0);
-    Stop(p);
-  }
-
-  std::printf("\nStart-up with %ld logged outcomes:\n", startup_outcomes);
-  {
-    const std::string csv = (dir / "startup.csv").string();
-    WriteCsv(csv, startup_outcomes, false);
-    const std::string db = (dir / "startup.db").string();
-    Proc p =
-        Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db", db, "--no-request-log"});
-    httplib::Client cli("127.0.0.1", p.port);
-    cli.set_read_timeout(3600, 0);
-    auto r = PostFile(cli, csv);
-    if (!r || r->status != 200) std::printf("  import for start-up FAILED\n");
-    Stop(p);
-    fs::remove(csv);
-    for (int run = 0; run < 3; ++run) {
-      const auto t0 = Clock::now();
-      Proc q = Spawn(
-          {(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db", db, "--no-request-log"});
-      const double s = std::chrono::duration<double>(Clock::now() - t0).count();
-      std::printf("  run %d: listening after %.3f s (tables loaded, ready)\n", run + 1, s);
-      Stop(q);
-    }
-  }
+  ImportPhase(storage, import_rows);
+  StartupPhase(storage, startup_outcomes);
   fs::remove_all(dir);
   return 0;
 }

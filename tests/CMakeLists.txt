@@ -37,6 +37,10 @@ a3p_add_test(clients_test SOURCES clients_test.cc cli_test.cc ops_test.cc
 target_compile_definitions(clients_test PRIVATE A3P_CORRIDOR_PATH="$<TARGET_FILE:a3p-corridor>"
                            A3P_CLI_PATH="$<TARGET_FILE:a3p>")
 add_dependencies(clients_test a3p-corridor a3p)
+# The clients and the CLI against a3pd on PostgreSQL too (OpsTest is about SQLite files: not).
+gtest_discover_tests(clients_test TEST_PREFIX "postgres/" TEST_FILTER "ClientsTest.*:CliTest.*"
+                     DISCOVERY_TIMEOUT 60 WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                     PROPERTIES LABELS "e2e;postgres" ENVIRONMENT "A3P_TEST_ENGINE=postgres")
 if(TARGET reproduce)  # A3P_BUILD_BENCH
   target_compile_definitions(clients_test PRIVATE A3P_REPRODUCE_PATH="$<TARGET_FILE:reproduce>")
   add_dependencies(clients_test reproduce)

@@ -82,7 +82,7 @@ TEST_F(CliTest, AnUnreachableDaemonIsNamedAndItsExitCodeIsItsOwn) {
 }
 
 TEST_F(CliTest, ImportsListEveryErrorFindTheirFormatAndReadStdin) {
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   const std::string cli = kCli + " --server " + d.url();
   std::string bad = "robot,task,state,approach,duration\n";
   for (int i = 0; i < 6; ++i) bad += "r,t,S,a,-" + std::to_string(i + 1) + "\n";
@@ -129,7 +129,7 @@ TEST_F(CliTest, ImportsListEveryErrorFindTheirFormatAndReadStdin) {
 }
 
 TEST_F(CliTest, EveryPartOfTheApiHasACommand) {
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   const std::string cli = kCli + " --server " + d.url();
   const std::string task = " --robot pr2 --task pick";
   const std::string definition = File(

@@ -27,7 +27,7 @@ int RunSimulator(int port, const std::string& args) {
 
 TEST(ClientsTest, SimulatorAgainstDaemonLearnsThePapersPolicies) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   ASSERT_EQ(RunSimulator(d.port(), "--episodes 3000 --seed 3 --robots 2 --robot pr2"), 0);
   Api api(d.port());
   for (const char* robot : {"pr2-1", "pr2-2"}) {
@@ -48,7 +48,7 @@ TEST(ClientsTest, SimulatorAgainstDaemonLearnsThePapersPolicies) {
 
 TEST(ClientsTest, OverHttpTheSameSeedLearnsTheSameTableAsInProcess) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   ASSERT_EQ(RunSimulator(d.port(), "--episodes 2000 --seed 5 --robot r --task same"), 0);
   bench::ExperimentOptions o;
   o.seed = 5;
@@ -84,7 +84,7 @@ TEST(ClientsTest, ReproductionOverHttpWritesTheSameResultsAsInProcess) {
   GTEST_SKIP() << "bench/reproduce is not built (A3P_BUILD_BENCH=OFF)";
 #else
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   const std::string http = (dir.path() / "http").string(), local = (dir.path() / "local").string();
   const std::string args = " --seeds 2 --episodes 1500 --policy-episodes 1000 --profile both";
   ASSERT_EQ(RunSimulator(d.port(), "--reproduce --out " + http + args), 0);
@@ -109,7 +109,7 @@ TEST(ClientsTest, ReproductionOverHttpWritesTheSameResultsAsInProcess) {
 
 TEST(ClientsTest, MachineKeepsRunningWhileTheDaemonIsDownAndDeliversEveryStepOnce) {
   TempDir dir;
-  Daemon d((dir.path() / "a3p.db").string());
+  Daemon d(dir.Db());
   client::ClientOptions co;
   co.server = d.url();
   co.timeout_seconds = 1.0;
@@ -190,8 +190,7 @@ TEST(ClientsTest, ReportsRefusedForTheirTokenWaitForAWorkingOne) {
   TempDir dir;
   const std::string admin = "clients-test-admin-token-0123456789abcdef";
   std::ofstream(dir.path() / "admin.token") << admin << "\n";
-  Daemon d((dir.path() / "a3p.db").string(),
-           {"--admin-token-file", (dir.path() / "admin.token").string()});
+  Daemon d(dir.Db(), {"--admin-token-file", (dir.path() / "admin.token").string()});
   client::ClientOptions co;
   co.server = d.url();
   co.retries = 0;
@@ -233,9 +232,8 @@ TEST(ClientsTest, TokensAndTlsFromTheCliAndTheSimulator) {
                          key + " -out " + cert + " >/dev/null 2>&1")
                             .c_str()),
             0);
-  Daemon d((dir.path() / "a3p.db").string(),
-           {"--admin-token-file", (dir.path() / "admin.token").string(), "--tls-cert", cert,
-            "--tls-key", key});
+  Daemon d(dir.Db(), {"--admin-token-file", (dir.path() / "admin.token").string(), "--tls-cert",
+                      cert, "--tls-key", key});
   const std::string server =
       " --server https://127.0.0.1:" + std::to_string(d.port()) + " --ca-file " + cert;
   const std::string cli = std::string(A3P_CLI_PATH) + server;

@@ -4,10 +4,11 @@
 // most 0.6): 40-60 bytes per id remembered.
 //
 // Retention: with a window of W seconds, an id is remembered at least W seconds after it was
-// received (by the newest entry's time, not the clock: what the set holds depends on its inputs
-// alone); older ones are forgotten when the set would otherwise grow, so its size follows the ids
-// of the last W seconds (at most 1.5 times as many: a rebuild leaves room for half as many again),
-// not of the whole log (docs/ops.md, "Report ids"). W = 0: never forgotten.
+// received, by the newest entry's time (or the clock's, when that is earlier: a clock that was
+// ahead and stepped back makes it forget nothing of the present); older ones are forgotten when
+// the set would otherwise grow, so its size follows the ids of the last W seconds (at most 1.5
+// times as many: a rebuild leaves room for half as many again), not of the whole log
+// (docs/ops.md, "Report ids"). W = 0: never forgotten.
 //
 // Thread safety: not safe for concurrent use; the owner serialises access.
 #pragma once
@@ -39,11 +40,14 @@ class IdSet {
   }
 
   // Inserts e unless its id is there; returns what was there (kNo: inserted). `window_s`: the
-  // retention window (0: none), applied when the set would grow.
-  Found Insert(const storage::ReportEntry& e, std::uint32_t window_s = 0) {
+  // retention window (0: none), applied when the set would grow. `now_s`: the clock; the window
+  // ends there at the latest, so that entries stamped in the future (received while the clock
+  // was ahead, before it stepped back) do not make the set forget the present's.
+  Found Insert(const storage::ReportEntry& e, std::uint32_t window_s = 0,
+               std::uint32_t now_s = UINT32_MAX) {
     if ((size_ + 1) * 10 > slots_.size() * 6) {
       if (const Found f = Find(e); f != Found::kNo) return f;
-      Rebuild(window_s, e.stamp_s);
+      Rebuild(window_s, std::min(std::max(e.stamp_s, newest_), now_s));
     }
     const storage::ReportKey k = Stored(e.key);
     for (std::size_t i = Slot(k);; i = Next(i)) {
@@ -121,11 +125,10 @@ class IdSet {
   }
   std::size_t Next(std::size_t i) const { return i + 1 == slots_.size() ? 0 : i + 1; }
 
-  // Before growing: forgets the entries older than the window (by the newest time seen, or
-  // `incoming`'s), then sizes the table so that what is left fills 0.4 of it (the next rebuild
-  // is half as many inserts away as there are entries), and never below kMinSlots.
-  void Rebuild(std::uint32_t window_s, std::uint32_t incoming) {
-    const std::uint32_t newest = std::max(incoming, newest_);
+  // Before growing: forgets the entries older than the window ending at `newest`, then sizes the
+  // table so that what is left fills 0.4 of it (the next rebuild is half as many inserts away as
+  // there are entries), and never below kMinSlots.
+  void Rebuild(std::uint32_t window_s, std::uint32_t newest) {
     const std::uint32_t keep_from = window_s > 0 && newest > window_s ? newest - window_s : 0;
     std::size_t kept = 0;
     ForEach([&](const storage::ReportEntry& e) { kept += e.stamp_s >= keep_from ? 1 : 0; });

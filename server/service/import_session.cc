@@ -290,13 +290,13 @@ void ImportSession::SwapIn() {
     }
     std::lock_guard<std::mutex> tl(t->mu);
     static_cast<TaskMemory&>(*t) = std::move(static_cast<TaskMemory&>(staged));
-    const std::uint32_t window = l.options().report_id_window_s;
+    const std::uint32_t window = l.options().report_id_window_s, now_s = l.NowS();
     if (t->ids.size() == 0) {
       t->ids = std::move(staged.ids);  // the common case, a first import: no rehashing
     } else if (staged.ids_rewrite) {
-      staged.ids.ForEach([&](const storage::ReportEntry& e) { t->ids.Insert(e, window); });
+      staged.ids.ForEach([&](const storage::ReportEntry& e) { t->ids.Insert(e, window, now_s); });
     } else {
-      for (const storage::ReportEntry& e : staged.new_ids) t->ids.Insert(e, window);
+      for (const storage::ReportEntry& e : staged.new_ids) t->ids.Insert(e, window, now_s);
     }
     if (staged.ids_rewrite) {
       t->new_ids = {};

@@ -83,7 +83,7 @@ std::vector<std::shared_ptr<TaskState>> Ledger::All(const std::optional<std::str
 IdSet::Found Ledger::NoteReportId(TaskState& t, const LogRow& row) const {
   if (!row.report_id) return IdSet::Found::kNo;
   const storage::ReportEntry e = storage::EntryOf(row);
-  const IdSet::Found f = t.ids.Insert(e, options_.report_id_window_s);
+  const IdSet::Found f = t.ids.Insert(e, options_.report_id_window_s, NowS());
   if (f != IdSet::Found::kNo) return f;
   if (t.ids_rewrite) return f;
   t.new_ids.push_back(e);

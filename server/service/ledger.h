@@ -74,6 +74,8 @@ class Ledger {
   storage::Store& store() { return *store_; }
   const ServiceOptions& options() const { return options_; }
   std::int64_t Now() const { return options_.clock(); }
+  // The clock in whole seconds, as report keys are stamped (storage::EntryOf).
+  std::uint32_t NowS() const { return static_cast<std::uint32_t>(options_.clock() / 1000); }
 
   // --- Which state is current for a task ---
 

@@ -73,6 +73,29 @@ TEST(IdSetTest, AWindowBoundsTheSetByTheIdsItCovers) {
   EXPECT_EQ(all.size(), 300'000u);
 }
 
+// A clock that was ahead and stepped back: what was received meanwhile is stamped in the future.
+// Those entries do not make the set forget the present's (it is told the clock); without the
+// clock, their time would end the window far ahead and forget every id of the present.
+TEST(IdSetTest, EntriesFromAClockThatWasAheadForgetNothingOfThePresent) {
+  constexpr std::uint32_t kWindow = 1000, kNow = 1'000'000, kAhead = kNow + 50 * kWindow;
+  const auto fill = [&](IdSet& s, bool told) {
+    const auto insert = [&](std::uint64_t id, std::uint32_t stamp, std::uint32_t now) {
+      s.Insert(Entry(id, 1, stamp), kWindow, told ? now : UINT32_MAX);
+    };
+    for (std::uint64_t i = 0; i < 20'000; ++i) insert(i, kNow, kNow);
+    for (std::uint64_t i = 0; i < 20'000; ++i) insert(100'000 + i, kAhead, kNow);
+    for (std::uint64_t i = 0; i < 60'000; ++i) insert(200'000 + i, kNow + 1, kNow + 1);  // grows
+  };
+  IdSet told, blind;
+  fill(told, true);
+  fill(blind, false);
+  for (std::uint64_t i = 0; i < 20'000; i += 7) {
+    ASSERT_EQ(told.Find(Entry(i, 1, kNow)), IdSet::Found::kSame) << i;
+  }
+  EXPECT_EQ(told.Find(Entry(100'000, 1, kAhead)), IdSet::Found::kSame);  // kept, as any other
+  EXPECT_EQ(blind.Find(Entry(0, 1, kNow)), IdSet::Found::kNo);           // what the clock prevents
+}
+
 // --- The service, on each engine ---
 
 class ReportIdsTest : public EngineTest {

@@ -19,7 +19,7 @@
 //   policy       GET policy (corridor, r = 0)
 //   import       a CSV file of --import-rows rows, streamed; rows/s and a3pd's peak RSS, vs raw
 //                batched inserts of the same rows (SQLite: 1000 per transaction; PostgreSQL:
-//                1000 per statement, one transaction)
+//                100 per prepared statement, one transaction)
 //   postgres     with --db: batches of 100 vs raw libpq inserts, synchronous_commit on and off
 //   (the storage phases are bench/storage_phases.h's)
 //   startup      a3pd start-up time with --startup-outcomes logged outcomes

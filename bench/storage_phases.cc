@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <memory>
 #include <random>
@@ -130,7 +131,12 @@ std::string HundredOutcomes(long i) {
 
 std::string StorageBench::Db(const std::string& name) const {
   if (postgres.empty()) return (dir / (name + ".db")).string();
-  return PgSchema(postgres, "bench_" + name);
+  std::string db = PgSchema(postgres, "bench_" + name);
+  if (db.empty()) {  // the reason is on stderr; no figure would mean anything
+    std::fprintf(stderr, "http_bench: no schema for the %s phase: stopping\n", name.c_str());
+    std::exit(1);
+  }
+  return db;
 }
 
 void ReportIdWindowPhase(const StorageBench& b, long ids, double batch_rate) {

@@ -9,6 +9,6 @@ target_link_libraries(a3p_storage PUBLIC a3p::base a3p::core PRIVATE SQLite::SQL
 
 if(A3P_BUILD_TESTS)
   # On both engines: SQLite, and a throw-away PostgreSQL (a3p_pg_server, tests/pg_server.h).
-  a3p_add_test(storage_test SOURCES store_test.cc postgres_store_test.cc LIBS a3p::storage a3p_pg_server PkgConfig::LIBPQ
+  a3p_add_test(storage_test SOURCES store_test.cc postgres_store_test.cc pg_lease_test.cc LIBS a3p::storage a3p_pg_server PkgConfig::LIBPQ
                LABELS unit)
 endif()

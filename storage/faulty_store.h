@@ -78,6 +78,20 @@ class FaultyStore final : public Store {
     if (Injected(Op::kDeleteRows)) return UnavailableError("injected delete failure");
     return inner_->DropLogPrefix(t, after, upto, before_ms);
   }
+  StatusOr<Lease> TakeLease(std::int64_t t, const std::string& owner, const std::string& url,
+                            std::int64_t ttl_ms) override {
+    return inner_->TakeLease(t, owner, url, ttl_ms);
+  }
+  StatusOr<std::vector<std::pair<std::int64_t, std::int64_t>>> RenewLeases(
+      const std::string& owner, std::int64_t ttl_ms) override {
+    return inner_->RenewLeases(owner, ttl_ms);
+  }
+  StatusOr<std::vector<std::int64_t>> LostLeases(
+      const std::string& owner,
+      std::span<const std::pair<std::int64_t, std::int64_t>> held) override {
+    return inner_->LostLeases(owner, held);
+  }
+  Status ReleaseLeases(const std::string& owner) override { return inner_->ReleaseLeases(owner); }
   Status DeleteRows(Rows rows, std::int64_t t) override {
     if (Injected(Op::kDeleteRows)) return UnavailableError("injected delete failure");
     return inner_->DeleteRows(rows, t);

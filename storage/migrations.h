@@ -107,6 +107,10 @@ CREATE TABLE report_keys(
   entries BLOB NOT NULL);
 CREATE INDEX report_keys_by_task ON report_keys(task_id, id);
 )sql",
+      // 5: how far each task's log was compacted (--log-retention: Store::DropLogPrefix).
+      R"sql(
+ALTER TABLE tasks ADD COLUMN compacted_upto INTEGER NOT NULL DEFAULT 0;
+)sql",
   };
   return kMigrations;
 }

@@ -2,20 +2,26 @@
 // one transaction at open, under an advisory lock (two daemons starting on one database migrate
 // once); a database newer than this build is refused (FailedPrecondition).
 //
-// Schema (version 3; version 1 was what the SQLite schema is at its version 3, docs/ops.md
+// Schema (version 4; version 1 was what the SQLite schema is at its version 3, docs/ops.md
 // "Storage engines"):
 //
 //   robots(id, name UNIQUE)
-//   tasks(id, robot_id -> robots, name, profile, definition?, created_ms; UNIQUE(robot_id, name))
+//   tasks(id, robot_id -> robots, name, profile, definition?, created_ms, compacted_upto;
+//         UNIQUE(robot_id, name))                 -- (version 4) compacted_upto: log ids up to it
+//                                                  -- may be gone (--log-retention)
 //   outcomes(id, task_id, state, approach?, duration, episode?, next_state?, is_end, report_id?,
-//            at?, received_ms)                    -- the append-only log; ids from an identity
+//            at?, received_ms, epoch?)            -- the append-only log; ids from an identity
 //                                                  -- column, ascending in insert order;
-//                                                  -- (version 3) UNIQUE (task_id, report_id)
+//                                                  -- (version 3) UNIQUE (task_id, report_id);
+//                                                  -- (version 4) the writer's lease epoch
 //   snapshots(task_id PRIMARY KEY, upto, data)     -- derived: table state up to log id `upto`
+//                                                  -- (of a compacted log: its only record)
 //   report_keys(id, task_id, entries)              -- (version 3) derived: the report keys a
 //                                                  -- snapshot covers (storage/report_key.h)
 //   events(id, task_id, log_id, at_ms, kind, state, approach, mean, entries, detail?)
 //   tokens(id PRIMARY KEY, hash UNIQUE, role, name, created_ms, revoked_ms?)
+//   task_leases(task_id PRIMARY KEY -> tasks, owner, url, epoch, expires_at)
+//                                                  -- (version 4) which node owns a task
 //   a3p_commits(token PRIMARY KEY, at_ms)        -- (version 2) one random token per commit,
 //                                                  -- written inside it: a commit whose answer
 //                                                  -- was lost is asked for by its token
@@ -118,6 +124,19 @@ CREATE TABLE report_keys(
 CREATE INDEX report_keys_by_task ON report_keys(task_id, id);
 CREATE UNIQUE INDEX outcomes_report_id ON outcomes(task_id, report_id COLLATE "C")
   WHERE report_id IS NOT NULL;
+)sql",
+      // 4: a cluster's task leases (Store::TakeLease), and the epoch each row was written under;
+      // how far each task's log was compacted (--log-retention: Store::DropLogPrefix).
+      R"sql(
+CREATE TABLE task_leases(
+  task_id BIGINT PRIMARY KEY REFERENCES tasks(id) ON DELETE CASCADE,
+  owner TEXT NOT NULL,
+  url TEXT NOT NULL,
+  epoch BIGINT NOT NULL,
+  expires_at TIMESTAMPTZ NOT NULL);
+CREATE INDEX task_leases_by_owner ON task_leases(owner);
+ALTER TABLE outcomes ADD COLUMN epoch BIGINT;
+ALTER TABLE tasks ADD COLUMN compacted_upto BIGINT NOT NULL DEFAULT 0;
 )sql",
   };
   return kMigrations;

@@ -5,7 +5,10 @@
 // A lost connection is reconnected at the next Begin; a commit whose answer was lost is
 // resolved by storage/pg_commit.h.
 #include <algorithm>
+#include <map>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "storage/pg_commit.h"
 #include "storage/pg_conn.h"
@@ -136,7 +139,7 @@ class PostgresStore final : public Store {
     std::vector<TaskRecord> out;
     for (int i = 0; i < q.rows(); ++i) {
       out.push_back({q.Int(i, 0), std::string(q.Text(i, 1)), std::string(q.Text(i, 2)),
-                     std::string(q.Text(i, 3)), q.OptText(i, 4), q.Int(i, 5)});
+                     std::string(q.Text(i, 3)), q.OptText(i, 4), q.Int(i, 5), q.Int(i, 6)});
     }
     return out;
   }
@@ -152,8 +155,8 @@ class PostgresStore final : public Store {
     f.Add(std::string_view(robot)).Add(std::string_view(task));
     ASSIGN_OR_RETURN(PgResult q, db_->Run("find_task", f, "find task"));
     if (q.rows() != 1) return InternalError("postgresql: the task just ensured is not there");
-    return TaskRecord{q.Int(0, 0),     robot,      task, std::string(q.Text(0, 1)),
-                      q.OptText(0, 2), q.Int(0, 3)};
+    return TaskRecord{q.Int(0, 0),     robot,       task,       std::string(q.Text(0, 1)),
+                      q.OptText(0, 2), q.Int(0, 3), q.Int(0, 4)};
   }
 
   Status SetTaskDefinition(std::int64_t task_id, const std::string& profile,
@@ -201,7 +204,59 @@ class PostgresStore final : public Store {
     PgParams d;
     d.Add(task_id).Add(after).Add(m);
     RETURN_IF_ERROR(db_->Run("drop_prefix", d, "log compaction").status());
+    PgParams n;
+    n.Add(task_id).Add(m);
+    RETURN_IF_ERROR(db_->Run("note_compacted", n, "log compaction").status());
     return m;
+  }
+
+  StatusOr<Lease> TakeLease(std::int64_t task_id, const std::string& owner, const std::string& url,
+                            std::int64_t ttl_ms) override {
+    PgParams p;
+    p.Add(task_id).Add(std::string_view(owner)).Add(std::string_view(url)).Add(ttl_ms);
+    ASSIGN_OR_RETURN(PgResult q, db_->Run("take_lease", p, "take a lease"));
+    if (q.rows() == 0) {  // another node's, unexpired
+      PgParams g;
+      g.Add(task_id);
+      ASSIGN_OR_RETURN(q, db_->Run("get_lease", g, "read a lease"));
+      if (q.rows() == 0) return NotFoundError("no task " + std::to_string(task_id));
+    }
+    return Lease{std::string(q.Text(0, 0)), std::string(q.Text(0, 1)), q.Int(0, 2), q.Int(0, 3)};
+  }
+
+  StatusOr<std::vector<std::pair<std::int64_t, std::int64_t>>> RenewLeases(
+      const std::string& owner, std::int64_t ttl_ms) override {
+    PgParams p;
+    p.Add(std::string_view(owner)).Add(ttl_ms);
+    ASSIGN_OR_RETURN(PgResult q, db_->Run("renew_leases", p, "renew leases"));
+    std::vector<std::pair<std::int64_t, std::int64_t>> out;
+    for (int i = 0; i < q.rows(); ++i) out.emplace_back(q.Int(i, 0), q.Int(i, 1));
+    return out;
+  }
+
+  StatusOr<std::vector<std::int64_t>> LostLeases(
+      const std::string& owner,
+      std::span<const std::pair<std::int64_t, std::int64_t>> held) override {
+    std::string ids = "{";  // an array literal of integers: no text of anyone's
+    for (const auto& h : held) ids += (ids.size() > 1 ? "," : "") + std::to_string(h.first);
+    ids += "}";
+    PgParams p;
+    p.Add(std::string_view(ids)).Add(std::string_view(owner));
+    ASSIGN_OR_RETURN(PgResult q, db_->Run("check_leases", p, "check leases"));
+    std::map<std::int64_t, std::int64_t> current;
+    for (int i = 0; i < q.rows(); ++i) current[q.Int(i, 0)] = q.Int(i, 1);
+    std::vector<std::int64_t> lost;
+    for (const auto& [task, epoch] : held) {
+      const auto it = current.find(task);
+      if (it == current.end() || it->second != epoch) lost.push_back(task);
+    }
+    return lost;
+  }
+
+  Status ReleaseLeases(const std::string& owner) override {
+    PgParams p;
+    p.Add(std::string_view(owner));
+    return db_->Run("release_leases", p, "release leases").status();
   }
 
   Status DeleteRows(Rows rows, std::int64_t task_id) override {
@@ -363,7 +418,7 @@ class PostgresStore final : public Store {
     const auto insert = [](std::size_t n) {
       std::string sql =
           "INSERT INTO outcomes(task_id, state, approach, duration, episode, next_state, is_end, "
-          "report_id, at, received_ms) VALUES";
+          "report_id, at, received_ms, epoch) VALUES";
       for (std::size_t k = 0; k < n; ++k) {
         sql += k == 0 ? "(" : ",(";
         for (int c = 1; c <= kColumns; ++c) {
@@ -384,21 +439,22 @@ class PostgresStore final : public Store {
          "ORDER BY id LIMIT $3"},
         {"count", "SELECT count(*) FROM outcomes WHERE task_id = $1"},
         {"tasks",
-         "SELECT t.id, r.name, t.name, t.profile, t.definition, t.created_ms FROM tasks t "
-         "JOIN robots r ON r.id = t.robot_id ORDER BY r.name, t.name"},
+         "SELECT t.id, r.name, t.name, t.profile, t.definition, t.created_ms, t.compacted_upto "
+         "FROM tasks t JOIN robots r ON r.id = t.robot_id ORDER BY r.name, t.name"},
         {"insert_robot", "INSERT INTO robots(name) VALUES($1) ON CONFLICT DO NOTHING"},
         {"insert_task",
          "INSERT INTO tasks(robot_id, name, profile, created_ms) "
          "SELECT id, $2, $3, $4 FROM robots WHERE name = $1 ON CONFLICT DO NOTHING"},
         {"find_task",
-         "SELECT t.id, t.profile, t.definition, t.created_ms FROM tasks t JOIN robots r "
-         "ON r.id = t.robot_id WHERE r.name = $1 AND t.name = $2"},
+         "SELECT t.id, t.profile, t.definition, t.created_ms, t.compacted_upto FROM tasks t "
+         "JOIN robots r ON r.id = t.robot_id WHERE r.name = $1 AND t.name = $2"},
         {"set_definition", "UPDATE tasks SET profile = $1, definition = $2 WHERE id = $3"},
         {"delete_outcomes", "DELETE FROM outcomes WHERE task_id = $1"},
         {"last_dropped",
          "SELECT max(id) FROM (SELECT id FROM outcomes WHERE task_id = $1 AND id > $2 AND "
          "id <= $3 AND received_ms < $4 ORDER BY id LIMIT $5) AS prefix"},
         {"drop_prefix", "DELETE FROM outcomes WHERE task_id = $1 AND id > $2 AND id <= $3"},
+        {"note_compacted", "UPDATE tasks SET compacted_upto = $2 WHERE id = $1"},
         {"delete_snapshot", "DELETE FROM snapshots WHERE task_id = $1"},
         {"delete_keys", "DELETE FROM report_keys WHERE task_id = $1"},
         {"delete_events", "DELETE FROM events WHERE task_id = $1"},
@@ -417,12 +473,35 @@ class PostgresStore final : public Store {
         {"events",
          "SELECT log_id, at_ms, kind, state, approach, mean, entries, detail FROM events "
          "WHERE task_id = $1 ORDER BY id DESC LIMIT $2"},
+        // A take: a first lease, or one that expired or is the taker's own, with a new epoch.
+        {"take_lease",
+         "INSERT INTO task_leases(task_id, owner, url, epoch, expires_at) "
+         "SELECT $1::bigint, $2::text, $3::text, 1, "
+         "clock_timestamp() + $4::bigint * interval '1 millisecond' "
+         "WHERE EXISTS (SELECT 1 FROM tasks WHERE id = $1::bigint) "
+         "ON CONFLICT(task_id) DO UPDATE SET owner = excluded.owner, url = excluded.url, "
+         "epoch = task_leases.epoch + 1, expires_at = excluded.expires_at "
+         "WHERE task_leases.expires_at <= clock_timestamp() OR task_leases.owner = excluded.owner "
+         "RETURNING owner, url, epoch, "
+         "(extract(epoch FROM expires_at - clock_timestamp()) * 1000)::bigint"},
+        {"get_lease",
+         "SELECT owner, url, epoch, "
+         "(extract(epoch FROM expires_at - clock_timestamp()) * 1000)::bigint "
+         "FROM task_leases WHERE task_id = $1"},
+        {"renew_leases",
+         "UPDATE task_leases SET expires_at = clock_timestamp() + $2 * interval '1 millisecond' "
+         "WHERE owner = $1 AND expires_at > clock_timestamp() RETURNING task_id, epoch"},
+        {"check_leases",
+         "SELECT task_id, epoch FROM task_leases WHERE task_id = ANY($1::bigint[]) AND "
+         "owner = $2 AND expires_at > clock_timestamp() FOR SHARE"},
+        {"release_leases",
+         "UPDATE task_leases SET expires_at = clock_timestamp() WHERE owner = $1"},
     };
     for (const auto& [name, sql] : all) RETURN_IF_ERROR(db_->Prepare(name, sql, name));
     return OkStatus();
   }
 
-  static constexpr int kColumns = 10;  // of an outcome row, as AddRow adds them
+  static constexpr int kColumns = 11;  // of an outcome row, as AddRow adds them
   void AddRow(const LogRow& r) {
     p_.Add(r.task_id)
         .Add(std::string_view(r.state))
@@ -434,6 +513,11 @@ class PostgresStore final : public Store {
         .Add(r.report_id)
         .Add(r.at)
         .Add(r.received_ms);
+    if (r.epoch > 0) {
+      p_.Add(r.epoch);
+    } else {
+      p_.AddNull();
+    }
   }
 
   std::unique_ptr<PgConn> db_;

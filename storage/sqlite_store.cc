@@ -108,7 +108,7 @@ class SqliteStore final : public Store {
     int rc;
     while ((rc = tasks_.Step()) == SQLITE_ROW) {
       out.push_back({tasks_.Int(0), tasks_.Text(1), tasks_.Text(2), tasks_.Text(3),
-                     tasks_.OptText(4), tasks_.Int(5)});
+                     tasks_.OptText(4), tasks_.Int(5), tasks_.Int(6)});
     }
     tasks_.Reset();
     if (rc != SQLITE_DONE) return FromSqlite(rc, db_, "list tasks");
@@ -128,8 +128,13 @@ class SqliteStore final : public Store {
     const int rc = find_task_.Step();
     std::optional<TaskRecord> t;
     if (rc == SQLITE_ROW) {
-      t = TaskRecord{find_task_.Int(0), robot, task, find_task_.Text(1), find_task_.OptText(2),
-                     find_task_.Int(3)};
+      t = TaskRecord{find_task_.Int(0),
+                     robot,
+                     task,
+                     find_task_.Text(1),
+                     find_task_.OptText(2),
+                     find_task_.Int(3),
+                     find_task_.Int(4)};
     }
     find_task_.Reset();
     if (!t) return FromSqlite(rc == SQLITE_DONE ? SQLITE_INTERNAL : rc, db_, "find task");
@@ -163,6 +168,7 @@ class SqliteStore final : public Store {
     if (rc != SQLITE_ROW) return FromSqlite(rc, db_, "log compaction");
     if (m == after) return after;
     RETURN_IF_ERROR(drop_prefix_.Bind(1, task_id).Bind(2, after).Bind(3, m).Run("log compaction"));
+    RETURN_IF_ERROR(note_compacted_.Bind(1, task_id).Bind(2, m).Run("log compaction"));
     return m;
   }
 
@@ -327,21 +333,22 @@ class SqliteStore final : public Store {
          "at, received_ms FROM outcomes WHERE id > ?2 AND task_id = ?1 ORDER BY id"},
         {&count_, "SELECT count(*) FROM outcomes WHERE task_id = ?"},
         {&tasks_,
-         "SELECT t.id, r.name, t.name, t.profile, t.definition, t.created_ms FROM tasks t "
-         "JOIN robots r ON r.id = t.robot_id ORDER BY r.name, t.name"},
+         "SELECT t.id, r.name, t.name, t.profile, t.definition, t.created_ms, t.compacted_upto "
+         "FROM tasks t JOIN robots r ON r.id = t.robot_id ORDER BY r.name, t.name"},
         {&insert_robot_, "INSERT OR IGNORE INTO robots(name) VALUES(?)"},
         {&insert_task_,
          "INSERT OR IGNORE INTO tasks(robot_id, name, profile, created_ms) "
          "SELECT id, ?2, ?3, ?4 FROM robots WHERE name = ?1"},
         {&find_task_,
-         "SELECT t.id, t.profile, t.definition, t.created_ms FROM tasks t JOIN robots r "
-         "ON r.id = t.robot_id WHERE r.name = ? AND t.name = ?"},
+         "SELECT t.id, t.profile, t.definition, t.created_ms, t.compacted_upto FROM tasks t "
+         "JOIN robots r ON r.id = t.robot_id WHERE r.name = ? AND t.name = ?"},
         {&set_definition_, "UPDATE tasks SET profile = ?, definition = ? WHERE id = ?"},
         {&delete_outcomes_, "DELETE FROM outcomes WHERE task_id = ?"},
         {&last_dropped_,
          "SELECT max(id) FROM (SELECT id FROM outcomes WHERE id > ?2 AND id <= ?3 AND "
          "task_id = ?1 AND received_ms < ?4 ORDER BY id LIMIT ?5)"},
         {&drop_prefix_, "DELETE FROM outcomes WHERE id > ?2 AND id <= ?3 AND task_id = ?1"},
+        {&note_compacted_, "UPDATE tasks SET compacted_upto = ?2 WHERE id = ?1"},
         {&delete_snapshot_, "DELETE FROM snapshots WHERE task_id = ?"},
         {&delete_keys_, "DELETE FROM report_keys WHERE task_id = ?"},
         {&delete_events_, "DELETE FROM events WHERE task_id = ?"},
@@ -390,7 +397,7 @@ class SqliteStore final : public Store {
       count_, tasks_, insert_robot_, insert_task_, find_task_, set_definition_, delete_outcomes_,
       delete_snapshot_, delete_keys_, delete_events_, delete_task_, put_snapshot_, put_keys_,
       get_snapshot_, scan_keys_, insert_event_, delete_events_after_, events_, last_dropped_,
-      drop_prefix_;
+      drop_prefix_, note_compacted_;
 };
 
 }  // namespace

@@ -38,4 +38,24 @@ Status Store::ClearDerived(std::int64_t task_id) {
   });
 }
 
+namespace {
+Status NoLeases() {
+  return FailedPreconditionError("task leases (a cluster) need PostgreSQL, not a SQLite file");
+}
+}  // namespace
+
+StatusOr<Lease> Store::TakeLease(std::int64_t, const std::string&, const std::string&,
+                                 std::int64_t) {
+  return NoLeases();
+}
+StatusOr<std::vector<std::pair<std::int64_t, std::int64_t>>> Store::RenewLeases(const std::string&,
+                                                                                std::int64_t) {
+  return NoLeases();
+}
+StatusOr<std::vector<std::int64_t>> Store::LostLeases(
+    const std::string&, std::span<const std::pair<std::int64_t, std::int64_t>>) {
+  return NoLeases();
+}
+Status Store::ReleaseLeases(const std::string&) { return NoLeases(); }
+
 }  // namespace a3p::storage

@@ -18,6 +18,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "a3p/status.h"
@@ -39,6 +40,7 @@ struct LogRow {
   ReportKey report_key;           // KeyOfReportId(report_id), when present
   std::optional<std::string> at;  // RFC 3339, as the client sent it
   std::int64_t received_ms = 0;   // when the daemon took it (Unix ms)
+  std::int64_t epoch = 0;  // the writer's task lease epoch in a cluster (0: none; not read back)
 };
 
 struct TaskRecord {
@@ -48,6 +50,10 @@ struct TaskRecord {
   std::string profile;                    // "paper" or "robust"
   std::optional<std::string> definition;  // JSON text, as validated by the server
   std::int64_t created_ms = 0;
+  // Log rows up to this id may be gone (DropLogPrefix); 0: the whole log is there. Kept with the
+  // task, not only in its snapshot, so that a lost snapshot is never replaced by a replay of
+  // what is left of the log.
+  std::int64_t compacted_upto = 0;
 };
 
 struct SnapshotRecord {
@@ -66,6 +72,14 @@ struct EventRecord {
   double mean = 0.0;
   std::int64_t entries = 0;
   std::string detail;  // opaque bytes (a drift's before/after: core::EncodeDriftInfo); may be empty
+};
+
+// A task's lease: which node of a cluster owns the task (docs/ops.md, "Running a cluster").
+struct Lease {
+  std::string owner;               // the node that holds it
+  std::string url;                 // where that node answers
+  std::int64_t epoch = 0;          // bumped by every take; a write checks its own
+  std::int64_t expires_in_ms = 0;  // by the database's clock; <= 0: expired
 };
 
 struct StoreOptions {
@@ -107,9 +121,10 @@ class Store {
   virtual StatusOr<std::int64_t> CountOutcomes(std::int64_t task_id) = 0;
   // Log compaction (docs/ops.md, "Log retention"): deletes the task's rows in (after, m], m being
   // the last of its rows <= upto received before `received_before_ms`, and at most
-  // kMaxDroppedRows of them (the next call goes on); returns m, or `after` when none is. Rows in
-  // that range received later (a clock that stepped back) go too: the caller's snapshot covers
-  // them all. One statement of the engine's each; the caller holds a transaction.
+  // kMaxDroppedRows of them (the next call goes on), and records m as the task's compacted_upto;
+  // returns m, or `after` when none is. Rows in that range received later (a clock that stepped
+  // back) go too: the caller's snapshot covers them all. Three statements (find m, delete, note
+  // it); the caller holds the transaction that also writes the snapshot.
   static constexpr std::int64_t kMaxDroppedRows = 200000;
   virtual StatusOr<std::int64_t> DropLogPrefix(std::int64_t task_id, std::int64_t after,
                                                std::int64_t upto,
@@ -148,6 +163,27 @@ class Store {
   enum class Rows { kOutcomes, kSnapshot, kReportKeys, kEvents, kTask };
   // Deletes the task's rows of one kind (kTask: the task itself).
   virtual Status DeleteRows(Rows rows, std::int64_t task_id) = 0;
+
+  // --- Task leases (a cluster's ownership, fenced in the data). PostgreSQL's; the defaults
+  // answer FailedPrecondition: one SQLite file has one daemon. Times are the database's clock,
+  // so that the nodes' clocks play no part.
+  //
+  // Takes the task's lease for `owner`, with a new epoch, when nobody holds it, it expired, or
+  // `owner` holds it already (a restarted node: its earlier incarnation is fenced off); else
+  // leaves it. The lease as it stands after. Outside a transaction.
+  virtual StatusOr<Lease> TakeLease(std::int64_t task_id, const std::string& owner,
+                                    const std::string& url, std::int64_t ttl_ms);
+  // Extends the unexpired leases `owner` holds; the (task, epoch) of each.
+  virtual StatusOr<std::vector<std::pair<std::int64_t, std::int64_t>>> RenewLeases(
+      const std::string& owner, std::int64_t ttl_ms);
+  // Within a transaction, before its writes: the tasks of `held` (task, epoch) whose lease `owner`
+  // no longer holds at that epoch unexpired (empty: every one still held). The held ones' lease
+  // rows stay locked until the transaction ends, so that no takeover commits before it does: a
+  // write that passed the check is never overtaken.
+  virtual StatusOr<std::vector<std::int64_t>> LostLeases(
+      const std::string& owner, std::span<const std::pair<std::int64_t, std::int64_t>> held);
+  // Lets every lease of `owner` expire now (a node stopping): other nodes take them at once.
+  virtual Status ReleaseLeases(const std::string& owner);
 
   virtual Status InsertEvents(std::span<const EventRecord> events) = 0;
   // Drops the task's events caused by log ids > after (a replay of the tail makes them again),

@@ -6,6 +6,7 @@
 
 #include "core/bytes.h"
 #include "server/service/engines_test.h"
+#include "storage/faulty_store.h"
 
 namespace a3p::server {
 namespace {
@@ -61,6 +62,14 @@ class LogRetentionTest : public EngineTest {
                    }
                  }).ok());
     return out;
+  }
+  // 60 outcomes, two days, 50 more: the first 60 dropped at the snapshot at 100; then stopped.
+  void CompactAndStop() {
+    auto s = Open();
+    Post(*s, 0, 60);
+    now_ms_ += 2 * kDayMs;
+    Post(*s, 60, 50);
+    ASSERT_GT(Compacted(*s), 0);
   }
   static std::int64_t Compacted(const Service& s) {
     std::int64_t upto = -1;
@@ -122,11 +131,18 @@ TEST_P(LogRetentionTest, ADefinitionThatReLearnsIsRefusedOnceTheLogIsCompacted) 
   EXPECT_EQ(refused.code(), StatusCode::kFailedPrecondition) << refused.ToString();
   EXPECT_NE(refused.message().find("--log-retention"), std::string::npos) << refused.message();
   EXPECT_EQ(Memory(*s), before);
+  {
+    auto store = std::move(storage::OpenStore(db_)).value();  // nothing of it was stored
+    const auto tasks = store->Tasks();
+    ASSERT_TRUE(tasks.ok() && tasks->size() == 1);
+    EXPECT_EQ(tasks->front().profile, "robust");
+    EXPECT_GT(tasks->front().compacted_upto, 0);
+  }
   def.profile = core::Profile::kRobust;
   def.states = {{"NAV", {"auto", "tele", "shared"}, false}};
   EXPECT_TRUE(s->PutDefinition("r", "t", def).ok());
   s.reset();
-  s = Open();  // the refused definition was not stored either
+  s = Open();
   EXPECT_TRUE(s->WithTask("r", "t", [](const TaskState& t) {
                  ASSERT_TRUE(t.definition);
                  EXPECT_EQ(t.definition->profile, core::Profile::kRobust);
@@ -137,13 +153,7 @@ TEST_P(LogRetentionTest, ADefinitionThatReLearnsIsRefusedOnceTheLogIsCompacted) 
 // A snapshot this a3pd cannot read over a compacted log: it refuses to start rather than answer
 // from the rows that are left.
 TEST_P(LogRetentionTest, AnUnreadableSnapshotOverACompactedLogStopsTheStart) {
-  {
-    auto s = Open();
-    Post(*s, 0, 60);
-    now_ms_ += 2 * kDayMs;
-    Post(*s, 60, 50);
-    ASSERT_GT(Compacted(*s), 0);
-  }
+  ASSERT_NO_FATAL_FAILURE(CompactAndStop());
   {
     auto store = std::move(storage::OpenStore(db_)).value();
     const std::int64_t task = store->Tasks()->front().id;
@@ -168,6 +178,45 @@ TEST_P(LogRetentionTest, AnUnreadableSnapshotOverACompactedLogStopsTheStart) {
   ASSERT_FALSE(s.ok());
   EXPECT_EQ(s.status().code(), StatusCode::kDataLoss);
   EXPECT_NE(s.status().message().find("compacted"), std::string::npos) << s.status().message();
+}
+
+// A snapshot that cannot be written takes its compaction with it (one transaction): the old rows
+// stay until a snapshot that covers them is stored, and the memory says the log is whole.
+TEST_P(LogRetentionTest, AFailedSnapshotDropsNoRow) {
+  auto faulty = std::make_unique<storage::FaultyStore>(std::move(storage::OpenStore(db_)).value());
+  storage::FaultyStore* f = faulty.get();
+  ServiceOptions o;
+  o.snapshot_every = 50;
+  o.log_retention_s = 24 * 3600;
+  o.clock = [this] { return now_ms_; };
+  auto s = std::move(Service::Open(std::move(faulty), o)).value();
+  Post(*s, 0, 60);
+  now_ms_ += 2 * kDayMs;
+  f->Fail(storage::FaultyStore::Op::kWriteSnapshotRow, 1);
+  Post(*s, 60, 40);  // the snapshot at 100 fails, and its delete with it
+  EXPECT_EQ(s->TakeStats().snapshot_failures, 1);
+  EXPECT_EQ(LogRows(), 100);
+  EXPECT_EQ(Compacted(*s), 0);
+  Post(*s, 100, 10);  // tried again: stored, and the old rows go
+  EXPECT_GT(Compacted(*s), 0);
+  EXPECT_EQ(LogRows(), 50);
+}
+
+// The task itself records how far its log was compacted: a snapshot that went missing (a
+// migration, a hand) stops the start rather than let a replay of what is left answer.
+TEST_P(LogRetentionTest, ALostSnapshotOverACompactedLogStopsTheStart) {
+  ASSERT_NO_FATAL_FAILURE(CompactAndStop());
+  {
+    auto store = std::move(storage::OpenStore(db_)).value();
+    ASSERT_TRUE(
+        store->DeleteRows(storage::Store::Rows::kSnapshot, store->Tasks()->front().id).ok());
+  }
+  auto store = storage::OpenStore(db_);
+  ASSERT_TRUE(store.ok());
+  const auto s = Service::Open(std::move(store).value(), ServiceOptions{});
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.status().code(), StatusCode::kDataLoss);
+  EXPECT_NE(s.status().message().find("snapshot"), std::string::npos) << s.status().message();
 }
 
 }  // namespace

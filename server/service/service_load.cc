@@ -40,7 +40,14 @@ Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
   t->ids_rewrite = false;
   ASSIGN_OR_RETURN(const std::optional<storage::SnapshotRecord> snap,
                    ledger_.store().GetSnapshot(t->id));
-  const std::int64_t compacted = snap ? SnapshotCompactedUpto(snap->data) : 0;
+  const std::int64_t compacted =
+      std::max(rec.compacted_upto, snap ? SnapshotCompactedUpto(snap->data) : 0);
+  if (compacted > 0 && !snap) {
+    return DataLossError("task " + rec.robot + "/" + rec.task +
+                         ": its log was compacted up to row " + std::to_string(compacted) +
+                         " (--log-retention) and its snapshot, which holds what those rows "
+                         "taught, is gone; restore a backup (docs/ops.md, \"Log retention\")");
+  }
   // A compacted log cannot make the rows it dropped again: its rebuild starts from the snapshot
   // (the derived data past it is made again, and the snapshot written anew).
   const bool from_snapshot = rebuild && compacted > 0;
@@ -66,13 +73,15 @@ Status Service::LoadTask(const storage::TaskRecord& rec, bool rebuild) {
     } else {
       RETURN_IF_ERROR(s);
       if (snap->upto != t->applied_upto) return DataLossError("snapshot position mismatch");
+      t->compacted_upto = compacted;
     }
   }
   if (!rebuild) {
     const std::uint32_t window = ledger_.options().report_id_window_s;
+    const std::uint32_t now_s = ledger_.NowS();
     RETURN_IF_ERROR(
         ledger_.store().ScanReportKeys(t->id, [&](std::span<const storage::ReportEntry> c) {
-          for (const storage::ReportEntry& e : c) t->ids.Insert(e, window);
+          for (const storage::ReportEntry& e : c) t->ids.Insert(e, window, now_s);
           t->stored_ids += c.size();
         }));
     RETURN_IF_ERROR(ledger_.store().DeleteEventsAfter(t->id, t->applied_upto));

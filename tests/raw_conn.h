@@ -29,6 +29,7 @@ class RawConn {
     a.sin_port = htons(static_cast<std::uint16_t>(port));
     ::inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
     ok_ = ::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+    if (!ok_) error_ = errno;
   }
   ~RawConn() {
     if (fd_ >= 0) ::close(fd_);
@@ -37,6 +38,7 @@ class RawConn {
   RawConn& operator=(const RawConn&) = delete;
 
   bool ok() const { return ok_; }
+  int error() const { return error_; }  // connect's errno when !ok()
   bool Send(const std::string& s) {
     return ::send(fd_, s.data(), s.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(s.size());
   }
@@ -57,6 +59,33 @@ class RawConn {
       out.append(buf, static_cast<std::size_t>(n));
     }
     return out;
+  }
+  // One answer (its head and Content-Length bytes of body), the connection left open; what came
+  // by `timeout` when it is not whole.
+  std::string ReadAnswer(std::chrono::milliseconds timeout) {
+    std::string out;
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      const std::size_t head = out.find("\r\n\r\n");
+      if (head != std::string::npos) {
+        const std::size_t at = out.find("Content-Length: ");
+        const std::size_t body = at < head ? std::stoul(out.substr(at + 16)) : 0;
+        if (out.size() >= head + 4 + body) return out;
+      }
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          end - std::chrono::steady_clock::now());
+      pollfd p{fd_, POLLIN, 0};
+      if (::poll(&p, 1, static_cast<int>(std::max<long long>(left.count(), 0))) <= 0) return out;
+      char buf[8192];
+      const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
+      if (n <= 0) return out;
+      out.append(buf, static_cast<std::size_t>(n));
+    }
+  }
+  // Whether bytes (or the peer's end) can be read within `timeout`; nothing is read.
+  bool ReadableWithin(std::chrono::milliseconds timeout) {
+    pollfd p{fd_, POLLIN, 0};
+    return ::poll(&p, 1, static_cast<int>(timeout.count())) > 0;
   }
   // Whether the peer closed the connection within `timeout` (a read returns 0 or an error);
   // what it sends before closing (an answer) is read and dropped.
@@ -87,6 +116,7 @@ class RawConn {
  private:
   int fd_ = -1;
   bool ok_ = false;
+  int error_ = 0;
 };
 
 }  // namespace a3p::testing

@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <memory>
 #include <thread>
@@ -101,10 +102,10 @@ TEST(TransportTest, SlowHeadersFromOneAddressStarveNoOther) {
               P99(health) * 1e3, P99(post) * 1e3);
   EXPECT_LT(P99(health), bound) << "healthz p99";
   EXPECT_LT(P99(post), bound) << "post p99";
-  // Past the per-address cap (64) the flood was refused at once; the rest are cut at the header
-  // deadline (3 s) however they trickle.
+  // Past the per-address cap (64) the flood was answered 429 at once (and closed after a short
+  // lingering close); the rest are cut at the header deadline (3 s) however they trickle.
   int refused = 0;
-  for (auto& c : slow) refused += c->ClosedWithin(milliseconds(0)) ? 1 : 0;
+  for (auto& c : slow) refused += RawConn::Status(c->ReadAnswer(milliseconds(1))) == 429 ? 1 : 0;
   EXPECT_GE(refused, 200 - 64);
   // Each is closed by the header deadline (3 s) plus a generous second; waited for one by one.
   const auto cut_by = Clock::now() + milliseconds(4500);
@@ -243,6 +244,17 @@ bool MetricReaches(int port, const std::string& name, double want, double second
 // The head of a post whose body never comes: it holds a worker until the body deadline.
 const std::string kHangingPost = kPost + "Content-Length: 100\r\n\r\n";
 
+// Whether the metric falls to `want` or below within `seconds`.
+bool MetricFallsTo(int port, const std::string& name, double want, double seconds) {
+  const auto end = Clock::now() + std::chrono::duration<double>(seconds);
+  while (Clock::now() < end) {
+    const double v = Metric(port, name);
+    if (v >= 0 && v <= want) return true;
+    std::this_thread::yield();
+  }
+  return false;
+}
+
 TEST(TransportTest, AClientThatAsksToContinueIsToldBeforeItSendsTheBody) {
   TempDir dir;
   Daemon d(dir.Db(), {"--no-request-log"});
@@ -320,21 +332,73 @@ TEST(TransportTest, AtTheConnectionCapTheLongestSilentMakesRoomNeverOneSending) 
   EXPECT_EQ(h.first, 200);
   // Every place held by a client sending a request: a newcomer gets 503, nobody is cut.
   silent.clear();
-  while (Metric(d.port(), "a3p_connections_open") > 13) std::this_thread::yield();
-  std::vector<std::unique_ptr<RawConn>> late;  // one may find a place not yet freed: 503
-  for (int i = 0; i < 8; ++i) {
-    late.push_back(std::make_unique<RawConn>(d.port(), "127.0.0.5"));
-    ASSERT_TRUE(late.back()->Send("GET /healthz HTTP/1.1\r\n"));
+  ASSERT_TRUE(MetricFallsTo(d.port(), "a3p_connections_open", 13, 10));
+  // Each of 8 more is served a request first, so that it is surely counted before the next
+  // connects (the daemon admits connections that arrive together in no set order), then sends
+  // part of its next. One may find a place not yet freed (503): it tries again.
+  std::vector<std::unique_ptr<RawConn>> late;
+  for (int tries = 0; late.size() < 8 && tries < 100; ++tries) {
+    auto c = std::make_unique<RawConn>(d.port(), "127.0.0.5");
+    ASSERT_TRUE(c->Send("GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n"));
+    if (RawConn::Status(c->ReadAnswer(milliseconds(5000))) != 200) continue;
+    ASSERT_TRUE(c->Send("GET /healthz HTTP/1.1\r\n"));
+    late.push_back(std::move(c));
   }
-  // Once the daemon took all 8: 503 at once.
-  const auto give_up = Clock::now() + std::chrono::seconds(10);
-  std::pair<int, double> refused;
-  do {
-    refused = Timed(d.port(), "127.0.0.2", "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
-  } while (refused.first == 200 && Clock::now() < give_up);
-  EXPECT_EQ(refused.first, 503);
+  ASSERT_EQ(late.size(), 8u);
+  // All 20 places are held by clients sending a request: 503 at once.
+  const auto refused = Timed(d.port(), "127.0.0.2", "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
+  EXPECT_EQ(refused.first, 503) << "answered in " << refused.second << " s";
   EXPECT_LT(refused.second, 1.0);
   for (auto& c : sending) EXPECT_FALSE(c->ClosedWithin(milliseconds(0)));
+}
+
+// A refused newcomer reads why even when its request arrives after the answer went out (a slow
+// link, a loaded client): the daemon closes it lingering, never with its request unread, which
+// would reset the connection and could destroy the answer. Refusals hold no place.
+TEST(TransportTest, ARefusedClientReadsWhyWhenItsRequestComesAfterTheAnswer) {
+  TempDir dir;
+  Daemon d(dir.Db(), {"--max-connections", "4", "--max-connections-per-client", "2",
+                      "--header-timeout", "30", "--no-request-log"});
+  std::vector<std::unique_ptr<RawConn>> held;
+  // A client served once (so surely counted before the next connects: the daemon admits
+  // connections that arrive together in no set order), now sending part of its next request.
+  const auto hold = [&](const char* from) {
+    held.push_back(std::make_unique<RawConn>(d.port(), from));
+    RawConn& c = *held.back();
+    return c.Send("GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n") &&
+           RawConn::Status(c.ReadAnswer(milliseconds(5000))) == 200 &&
+           c.Send("GET /healthz HTTP/1.1\r\n");
+  };
+  const auto late = [&](const char* from) {
+    RawConn c(d.port(), from);
+    if (!c.ok()) return "no connection: " + std::string(std::strerror(c.error()));
+    if (!c.ReadableWithin(milliseconds(5000))) return std::string("no answer");
+    // The client's kernel holds the answer; the request follows, then a pause.
+    if (!c.Send("GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")) return std::string("reset");
+    std::this_thread::sleep_for(milliseconds(50));  // the client's pace, not a wait on the daemon
+    return c.ReadAll(milliseconds(5000));
+  };
+  ASSERT_TRUE(hold("127.0.0.6"));
+  ASSERT_TRUE(hold("127.0.0.6"));
+  for (int i = 0; i < 2; ++i) {
+    const std::string answer = late("127.0.0.6");
+    EXPECT_EQ(RawConn::Status(answer), 429) << answer;
+  }
+  ASSERT_TRUE(hold("127.0.0.7"));
+  ASSERT_TRUE(hold("127.0.0.7"));
+  // Four open, each sending a request: a newcomer is refused, and no sender is cut.
+  for (int i = 0; i < 2; ++i) {
+    const std::string answer = late("127.0.0.8");
+    EXPECT_EQ(RawConn::Status(answer), 503) << answer;
+    EXPECT_NE(answer.find("connection limit"), std::string::npos) << answer;
+  }
+  for (auto& c : held) EXPECT_FALSE(c->ClosedWithin(milliseconds(0)));
+  // Once the senders finish, the refused ones held no place: a newcomer is served.
+  for (auto& c : held) ASSERT_TRUE(c->Send("Host: x\r\nConnection: close\r\n\r\n"));
+  for (auto& c : held) EXPECT_EQ(RawConn::Status(c->ReadAll(milliseconds(5000))), 200);
+  held.clear();
+  ASSERT_TRUE(MetricFallsTo(d.port(), "a3p_connections_open", 1, 10));
+  EXPECT_EQ(Timed(d.port(), "127.0.0.8", "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n").first, 200);
 }
 
 TEST(TransportTest, TenThousandIdleConnectionsLeaveOthersAnsweredAtOnce) {

@@ -30,6 +30,9 @@ struct Conn {
   // comes a byte at a time) never extends it.
   std::chrono::steady_clock::time_point idle_until{};
   int served = 0;  // requests answered on it
+  // Holds a place in the transport's counts (open, per address). A refused newcomer does not:
+  // it only lingers until its answer is read.
+  bool counted = true;
 };
 
 // Whether `in` holds a request's whole head (up to its empty line), or more than a head may be

@@ -27,7 +27,8 @@ struct IdleLoop::Entry {
   Clock::time_point give_up;  // a lingering close's end
   std::multimap<Clock::time_point, std::uint64_t>::iterator deadline;
   std::list<std::uint64_t>::iterator silent_at;   // when silent
-  std::list<std::uint64_t>::iterator closing_at;  // when lingering
+  std::list<std::uint64_t>::iterator closing_at;  // when lingering and holding a place
+  bool holds_place = false;                       // in closing_: ending it makes room
 };
 
 IdleLoop::IdleLoop(IdleOptions options, Handler ready, Handler finish)
@@ -70,14 +71,14 @@ void IdleLoop::FinishAll() {
   for (auto& c : all) finish_(std::move(c));
 }
 
-void IdleLoop::Park(std::unique_ptr<Conn> c) { Add(std::move(c), false); }
+void IdleLoop::Park(std::unique_ptr<Conn> c) { Add(std::move(c), -1); }
 
-void IdleLoop::Linger(std::unique_ptr<Conn> c) {
+void IdleLoop::Linger(std::unique_ptr<Conn> c, double total) {
   ::shutdown(c->fd, SHUT_WR);
-  Add(std::move(c), true);
+  Add(std::move(c), total < 0 ? options_.linger_total : total);
 }
 
-void IdleLoop::Add(std::unique_ptr<Conn> c, bool linger) {
+void IdleLoop::Add(std::unique_ptr<Conn> c, double linger_for) {
   const Clock::time_point now = Clock::now();
   {
     std::lock_guard<std::mutex> l(mu_);
@@ -91,9 +92,9 @@ void IdleLoop::Add(std::unique_ptr<Conn> c, bool linger) {
       ev.data.u64 = e.id;
       if (::epoll_ctl(epoll_, EPOLL_CTL_ADD, e.conn->fd, &ev) == 0) {
         e.deadline = deadlines_.end();
-        if (linger) {
+        if (linger_for >= 0) {
           e.silent = false;
-          StartLinger(e, now);
+          StartLinger(e, now, linger_for);
         } else {
           e.silent_at = silent_.insert(silent_.end(), e.id);
           const Clock::time_point idle_end =
@@ -141,10 +142,12 @@ IdleLoop::Shed IdleLoop::ShedOne() {
   return what;
 }
 
-void IdleLoop::StartLinger(Entry& e, Clock::time_point now) {
+void IdleLoop::StartLinger(Entry& e, Clock::time_point now, double total) {
   e.linger = true;
-  e.give_up = now + Secs(options_.linger_total);
-  e.closing_at = closing_.insert(closing_.end(), e.id);
+  e.give_up = now + Secs(total);
+  // An uncounted one (a refused newcomer) holds no place: ending it early would make no room.
+  e.holds_place = e.conn->counted;
+  if (e.holds_place) e.closing_at = closing_.insert(closing_.end(), e.id);
   SetDeadline(e, std::min(e.give_up, now + Secs(options_.linger)));
 }
 
@@ -157,7 +160,7 @@ void IdleLoop::Release(Entry& e, std::vector<std::unique_ptr<Conn>>& out) {
   ::epoll_ctl(epoll_, EPOLL_CTL_DEL, e.conn->fd, nullptr);
   if (e.deadline != deadlines_.end()) deadlines_.erase(e.deadline);
   if (e.silent) silent_.erase(e.silent_at);
-  if (e.linger) closing_.erase(e.closing_at);
+  if (e.holds_place) closing_.erase(e.closing_at);
   out.push_back(std::move(e.conn));
   held_.fetch_sub(1, std::memory_order_relaxed);
   entries_.erase(e.id);  // destroys e
@@ -273,7 +276,7 @@ void IdleLoop::Expire(Clock::time_point now) {
     (void)::send(e.conn->fd, options_.late_answer.data(), options_.late_answer.size(),
                  MSG_DONTWAIT | MSG_NOSIGNAL);
     ::shutdown(e.conn->fd, SHUT_WR);
-    StartLinger(e, now);
+    StartLinger(e, now, options_.linger_total);
   }
 }
 

@@ -15,7 +15,8 @@
 //  - a lingering close (Linger) drops what the peer still sends while it keeps sending (a pause of
 //    `linger` ends it) for at most `linger_total`, so a client still sending a refused body reads
 //    the answer instead of a reset;
-//  - ShedOne makes room: it ends a lingering close early (the client has its answer), else
+//  - ShedOne makes room: it ends a lingering close early (the client has its answer; one that
+//    holds no place, Conn::counted, is left alone), else
 //    closes the connection that has waited longest without sending a byte (one idle between
 //    requests counts); never one that is sending a request.
 //
@@ -65,8 +66,9 @@ class IdleLoop {
   void Stop();
 
   void Park(std::unique_ptr<Conn> c);
+  // Closes `c` lingering, for at most `total` seconds (`linger_total` when negative).
   // REQUIRES: the write side of `c` may still be open; it is shut here.
-  void Linger(std::unique_ptr<Conn> c);
+  void Linger(std::unique_ptr<Conn> c, double total = -1);
   enum class Shed { kNone, kClosing, kSilent };
   Shed ShedOne();
 
@@ -78,14 +80,15 @@ class IdleLoop {
   void Run();
   // Closes everything held; later connections are finished at once. Idempotent.
   void FinishAll();
-  void Add(std::unique_ptr<Conn> c, bool linger);
+  // `linger_for` < 0: parked; else a lingering close of at most that many seconds.
+  void Add(std::unique_ptr<Conn> c, double linger_for);
   void OnEvent(Entry& e, std::uint32_t events, Clock::time_point now);
   void ReadHead(Entry& e, Clock::time_point now);
   // `e` got its first byte: no longer silent, under the header deadline.
   void Heard(Entry& e);
   void Drop(Entry& e, Clock::time_point now);
   // `e` is closing from now: its input is dropped until the lingering close ends.
-  void StartLinger(Entry& e, Clock::time_point now);
+  void StartLinger(Entry& e, Clock::time_point now, double total);
   void SetDeadline(Entry& e, Clock::time_point t);
   // Takes `e` out of the loop; its connection goes to `out`. REQUIRES: mu_ held.
   void Release(Entry& e, std::vector<std::unique_ptr<Conn>>& out);

@@ -40,31 +40,21 @@ std::string RefusalText(const HttpError& e, const std::string& detail) {
          "Content-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body;
 }
 
-// Reads what has arrived, waiting up to `wait_ms` for a first byte, so that closing does not
-// reset the connection while the client's request is unread or on its way (a reset can destroy
-// the answer before the client reads it). A client sends its request as it connects: a new
-// connection refused at once is given a few milliseconds for it; one whose request was read
-// already, none.
-void Drain(int fd, int wait_ms) {
+// A refused connection is closed lingering, for at most this long: closing while its request is
+// unread or still on its way would reset the connection, and a reset can destroy the answer
+// before the client reads it. Long enough for a request over a slow link; short, because a flood
+// of refusals holds these descriptors outside the connection cap.
+constexpr double kRefusedLingerSeconds = 1.0;
+// Refused connections lingering at once, at most (Init's reserve of descriptors holds them);
+// past it, one is closed at once after reading what has arrived.
+constexpr int kMaxRefusedLingering = 256;
+
+// Reads and drops what has arrived, without waiting.
+void Drain(int fd) {
   char buf[4096];
-  pollfd p{fd, POLLIN, 0};
   for (int i = 0; i < 64; ++i) {
-    if (::poll(&p, 1, i == 0 ? wait_ms : 0) <= 0) return;
     if (::recv(fd, buf, sizeof buf, MSG_DONTWAIT) <= 0) return;
   }
-}
-
-// How long a refused new connection is given for its request to arrive (a LAN's round trip and
-// more; a worker, never the event loop, waits it).
-constexpr int kRefusedWaitMs = 5;
-
-// An answer written at once, without waiting for the client, then the connection closed.
-void RefuseAndClose(int fd, const HttpError& e, const std::string& detail, int wait_ms = 0) {
-  const std::string text = RefusalText(e, detail);
-  (void)::send(fd, text.data(), text.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
-  ::shutdown(fd, SHUT_WR);
-  Drain(fd, wait_ms);
-  ::close(fd);
 }
 
 }  // namespace
@@ -116,7 +106,7 @@ Transport::~Transport() {
 Status Transport::Init() {
   // Each connection is a descriptor; the rest (database, logs, imports' staging files, the
   // listener) fit in the reserve.
-  constexpr rlim_t kReserve = 256;
+  constexpr rlim_t kReserve = 256 + kMaxRefusedLingering;
   rlimit lim{};
   if (::getrlimit(RLIMIT_NOFILE, &lim) == 0) {
     const rlim_t want = static_cast<rlim_t>(options_.max_connections) + kReserve;
@@ -205,7 +195,7 @@ bool Transport::process_and_close_socket(socket_t sock) {
 
 std::unique_ptr<Conn> Transport::Admit(int fd) {
   if (WorkerPool::Shedding()) {
-    RefuseAndClose(fd, http_errors::kUnavailable, "the daemon is at its request limit");
+    Refuse(fd, http_errors::kUnavailable, "the daemon is at its request limit");
     return nullptr;
   }
   Endpoints ends = EndpointsOf(fd);
@@ -218,10 +208,9 @@ std::unique_ptr<Conn> Transport::Admit(int fd) {
     if (!too_many) ++n;
   }
   if (too_many) {  // refused with the lock let go: the wait is this connection's alone
-    RefuseAndClose(fd, http_errors::kTooManyRequests,
-                   "too many connections from this address (at most " +
-                       std::to_string(options_.max_per_client) + ")",
-                   kRefusedWaitMs);
+    Refuse(fd, http_errors::kTooManyRequests,
+           "too many connections from this address (at most " +
+               std::to_string(options_.max_per_client) + ")");
     return nullptr;
   }
   auto c = std::make_unique<Conn>();
@@ -234,9 +223,8 @@ std::unique_ptr<Conn> Transport::Admit(int fd) {
     if (shed == IdleLoop::Shed::kSilent) shed_.fetch_add(1, std::memory_order_relaxed);
     if (shed == IdleLoop::Shed::kNone) {
       c->fd = -1;
-      Finish(std::move(c));  // uncounted first: while it waits it holds no place
-      RefuseAndClose(fd, http_errors::kUnavailable, "the daemon is at its connection limit",
-                     kRefusedWaitMs);
+      Finish(std::move(c));  // uncounted first: while it lingers it holds no place
+      Refuse(fd, http_errors::kUnavailable, "the daemon is at its connection limit");
       return nullptr;
     }
   }
@@ -299,9 +287,28 @@ Transport::Gathered Transport::Gather(Conn& c, double hold) {
   return Gathered::kMore;
 }
 
+void Transport::Refuse(int fd, const HttpError& e, const std::string& detail) {
+  const std::string text = RefusalText(e, detail);
+  (void)::send(fd, text.data(), text.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
+  if (refused_.fetch_add(1, std::memory_order_relaxed) < kMaxRefusedLingering) {
+    auto c = std::make_unique<Conn>();
+    c->fd = fd;
+    c->counted = false;
+    return loop_->Linger(std::move(c), kRefusedLingerSeconds);
+  }
+  refused_.fetch_sub(1, std::memory_order_relaxed);
+  ::shutdown(fd, SHUT_WR);
+  Drain(fd);
+  ::close(fd);
+}
+
 void Transport::Finish(std::unique_ptr<Conn> c) {
   if (c->ssl != nullptr) SSL_free(c->ssl);
   if (c->fd >= 0) ::close(c->fd);
+  if (!c->counted) {
+    refused_.fetch_sub(1, std::memory_order_relaxed);
+    return;
+  }
   open_.fetch_sub(1, std::memory_order_relaxed);
   std::lock_guard<std::mutex> l(clients_->mu);
   if (--clients_->open[c->ends.remote_ip] == 0) clients_->open.erase(c->ends.remote_ip);
@@ -310,11 +317,11 @@ void Transport::Finish(std::unique_ptr<Conn> c) {
 void Transport::Serve(std::unique_ptr<Conn> c) {
   if (WorkerPool::Shedding()) {  // every worker is busy: this one runs on the loop's thread
     // (A TLS session is closed without a word: a plain 503 would read as a broken record.)
-    if (c->ssl == nullptr) {
-      RefuseAndClose(c->fd, http_errors::kUnavailable, "the daemon is at its request limit");
-      c->fd = -1;
-    }
-    return Finish(std::move(c));
+    if (c->ssl != nullptr) return Finish(std::move(c));
+    const std::string text =
+        RefusalText(http_errors::kUnavailable, "the daemon is at its request limit");
+    (void)::send(c->fd, text.data(), text.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
+    return loop_->Linger(std::move(c), kRefusedLingerSeconds);
   }
   // How long a worker keeps a connection after an answer, for a next request that follows at
   // once (a client's loop of requests): a round trip on a LAN, far below a robot's think time.

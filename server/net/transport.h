@@ -17,6 +17,8 @@
 //  - at most `max_per_client` connections per client address: more are answered 429 at once;
 //  - at most `max_connections` open: past it, the one idle longest without sending a byte is
 //    closed to make room (counted as shed); when every one is sending a request, 503 at once;
+//    a refused connection lingers (below) for a second at most, uncounted, so that its request
+//    arriving after the answer cannot reset the connection and destroy the answer;
 //  - a connection the daemon closes first is closed lingering: its write side shut, unread
 //    input read and dropped while the client keeps sending (a pause of `linger` ends it), for at
 //    most `linger_total` (a client still sending a refused body, of any size, reads the
@@ -114,6 +116,9 @@ class Transport : public httplib::Server {
   Gathered Gather(Conn& c, double hold);
   // Serves requests on `c` while whole ones come; then parks it or closes it.
   void Serve(std::unique_ptr<Conn> c);
+  // Answers a new connection `fd` that is refused (uncounted) at once, without waiting for it,
+  // then closes it lingering.
+  void Refuse(int fd, const HttpError& e, const std::string& detail);
   // Closes `c` for good and releases its counts.
   void Finish(std::unique_ptr<Conn> c);
 
@@ -124,6 +129,7 @@ class Transport : public httplib::Server {
   WorkerPool* pool_ = nullptr;  // cpp-httplib's, alive while it listens
   std::atomic<int> open_{0};
   std::atomic<std::int64_t> shed_{0};
+  std::atomic<int> refused_{0};  // refused connections lingering
 };
 
 }  // namespace a3p::server

@@ -8,6 +8,7 @@
 #include "storage/migrations.h"
 #include "storage/sqlite_stmt.h"
 #include "storage/store.h"
+#include "storage/wal_checkpointer.h"
 
 namespace a3p::storage {
 namespace {
@@ -15,6 +16,7 @@ namespace {
 class SqliteStore final : public Store {
  public:
   ~SqliteStore() override {
+    checkpointer_.reset();
     stmts_.clear();
     if (db_ != nullptr) sqlite3_close_v2(db_);
   }
@@ -32,7 +34,10 @@ class SqliteStore final : public Store {
                                 std::to_string(o.cache_mb * 1024) + "; PRAGMA temp_store=MEMORY;";
     if (Status s = Exec(pragmas.c_str(), "pragmas"); !s.ok()) return s;
     if (Status s = Migrate(); !s.ok()) return s;
-    return PrepareAll();
+    if (Status s = PrepareAll(); !s.ok()) return s;
+    // Checkpoints off the writer (storage/wal_checkpointer.h); without them, SQLite's own.
+    if (auto c = WalCheckpointer::Start(db_); c.ok()) checkpointer_ = std::move(*c);
+    return OkStatus();
   }
 
   Status Begin() override { return begin_.Run("begin"); }
@@ -392,6 +397,7 @@ class SqliteStore final : public Store {
   }
 
   sqlite3* db_ = nullptr;
+  std::unique_ptr<WalCheckpointer> checkpointer_;  // null: SQLite's own checkpoints
   std::vector<Stmt*> stmts_;
   Stmt begin_, commit_, rollback_, savepoint_, release_, rollback_to_, insert_, insert_many_, scan_,
       count_, tasks_, insert_robot_, insert_task_, find_task_, set_definition_, delete_outcomes_,

@@ -1,0 +1,59 @@
+// WalCheckpointer: a SQLite database's WAL checkpoints (copying the log's pages into the database
+// file, so that the log can start over) on a thread and connection of their own. SQLite's own
+// runs in the connection that committed, once the log passes 1,000 pages: the writer then copies
+// them (and syncs) before its answer, a pause of tens of milliseconds, or of seconds after a
+// large import. Here the writer only says, as it commits, how long the log is.
+//
+// What holds:
+//  - a commit past kDuePages pages wakes the thread, which checkpoints what it can without
+//    waiting for anyone (PASSIVE: the writer never waits for it);
+//  - past kMaxPages (the writer outran it for long, or a reader kept old pages), it waits its turn
+//    and restarts the log (RESTART: the writer waits while it runs), so the log's size is
+//    bounded;
+//  - durability is SQLite's: a checkpoint moves committed pages, it never decides what is
+//    committed. The last connection's close checkpoints what is left.
+//
+// Thread safety: created and destroyed by the writer's owner; OnCommit runs on the writer's
+// thread.
+#pragma once
+
+#include <sqlite3.h>
+
+#include <condition_variable>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "a3p/status.h"
+
+namespace a3p::storage {
+
+class WalCheckpointer {
+ public:
+  static constexpr int kDuePages = 1000;     // SQLite's own threshold: the log stays as short
+  static constexpr int kMaxPages = 250'000;  // ~1 GB of 4 KiB pages
+
+  // Takes over the checkpoints of `writer` (a connection in WAL mode to a database file). An
+  // error (a database in memory, a connection that cannot be opened) leaves SQLite's own.
+  static StatusOr<std::unique_ptr<WalCheckpointer>> Start(sqlite3* writer);
+  // Stops the thread and gives the writer its own checkpoints back. REQUIRES: the writer is open.
+  ~WalCheckpointer();
+  WalCheckpointer(const WalCheckpointer&) = delete;
+  WalCheckpointer& operator=(const WalCheckpointer&) = delete;
+
+ private:
+  explicit WalCheckpointer(sqlite3* writer, sqlite3* own) : writer_(writer), db_(own) {}
+  static int OnCommit(void* self, sqlite3* db, const char* name, int pages);
+  void Run();
+
+  sqlite3* const writer_;
+  sqlite3* const db_;  // the thread's own connection
+  std::mutex mu_;
+  std::condition_variable cv_;
+  int pages_ = 0;  // the log's length at the last commit
+  bool stop_ = false;
+  std::thread thread_;
+};
+
+}  // namespace a3p::storage

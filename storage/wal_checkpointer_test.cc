@@ -1,0 +1,91 @@
+// WAL checkpoints off the writer (storage/wal_checkpointer.h): the database file takes the
+// committed pages without the writer copying them, and a reopen sees every row.
+#include "storage/wal_checkpointer.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <thread>
+#include <vector>
+
+#include "storage/store.h"
+#include "storage/test_rows.h"
+
+namespace a3p::storage {
+namespace {
+
+namespace fs = std::filesystem;
+
+class WalCheckpointerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("a3p_wal_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    path_ = (dir_ / "a3p.db").string();
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // Commits `n` rows of a new task in transactions of `per` rows; the task's id.
+  static std::int64_t Write(Store& s, int n, int per) {
+    auto t = s.EnsureTask("r1", "t", "robust", 1);
+    EXPECT_TRUE(t.ok()) << t.status().message();
+    std::vector<LogRow> rows;
+    for (int i = 0; i < n; ++i) rows.push_back(Row(t->id, 1.0 + i % 7, "id-" + std::to_string(i)));
+    for (int i = 0; i < n; i += per) {
+      EXPECT_TRUE(s.Begin().ok());
+      std::vector<LogRow*> some;
+      for (int k = i; k < std::min(n, i + per); ++k) some.push_back(&rows[k]);
+      EXPECT_TRUE(s.InsertOutcomes(some).ok());
+      EXPECT_TRUE(s.Commit().ok());
+    }
+    return t->id;
+  }
+
+  fs::path dir_;
+  std::string path_;
+};
+
+// Waits at most `seconds` for `done`.
+template <class F>
+bool Within(double seconds, F done) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > end) return false;
+    std::this_thread::yield();
+  }
+  return true;
+}
+
+TEST_F(WalCheckpointerTest, APastDueLogIsCopiedIntoTheFileWhileTheStoreStaysOpen) {
+  auto store = OpenStore(path_, {});
+  ASSERT_TRUE(store.ok()) << store.status().message();
+  const auto before = fs::file_size(path_);
+  // 120,000 rows (some 6 MB): past 1,000 pages of log, in one large transaction, then small ones.
+  const std::int64_t task = Write(**store, 100'000, 100'000);
+  Write(**store, 20'000, 100);
+  // The database file grows as the checkpoints copy the log into it, with the store open (its
+  // close would checkpoint anyway).
+  EXPECT_TRUE(Within(10, [&] { return fs::file_size(path_) > before + (2u << 20); }))
+      << "no checkpoint: the file stayed at " << fs::file_size(path_) << " bytes";
+  store->reset();
+  auto again = OpenStore(path_, {});
+  ASSERT_TRUE(again.ok());
+  std::int64_t n = 0;
+  ASSERT_TRUE((*again)->ScanOutcomes(task, 0, [&](const LogRow&) { return ++n, true; }).ok());
+  EXPECT_EQ(n, 120'000);
+}
+
+TEST_F(WalCheckpointerTest, ADatabaseInMemoryKeepsSqlitesOwn) {
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(":memory:", &db), SQLITE_OK);
+  EXPECT_FALSE(WalCheckpointer::Start(db).ok());
+  sqlite3_close(db);
+}
+
+}  // namespace
+}  // namespace a3p::storage

@@ -39,7 +39,7 @@ add_library(a3p_server
   # service: the daemon's memory and its writes, no HTTP, no JSON but a definition's stored form.
   service/history.cc service/history_worker.cc service/task_state.cc service/snapshot.cc service/definition_codec.cc
   service/change_feed.cc service/ledger.cc service/service.cc service/service_load.cc
-  service/import_spool.cc service/import_checks.cc service/import_session.cc service/queries.cc service/validate.cc
+  service/import_spool.cc service/import_reader.cc service/import_checks.cc service/import_session.cc service/queries.cc service/validate.cc
   service/auth.cc service/backup_copy.cc
   # wire: the JSON and CSV codecs, problems, query parameters.
   wire/csv.cc wire/simd_outcomes.cc wire/wire_parse.cc wire/wire_encode.cc wire/wire_dashboard.cc wire/wire_tokens.cc

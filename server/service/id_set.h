@@ -84,6 +84,12 @@ class IdSet {
     --size_;
   }
 
+  // Asks the processor for the memory a lookup of `key` starts at, so that a batch's lookups
+  // overlap their cache misses (an import's: one per row otherwise).
+  void Prefetch(const storage::ReportKey& key) const {
+    if (!slots_.empty()) __builtin_prefetch(&slots_[Slot(Stored(key))]);
+  }
+
   std::size_t size() const { return size_; }
   std::size_t bytes() const { return slots_.size() * sizeof(storage::ReportEntry); }
 

@@ -49,6 +49,7 @@ StatusOr<ImportSession::Task*> ImportSession::TaskOf(const std::string& robot,
     // is not kept: SwapIn adds its new ids to the live one.)
     if (const auto n = keyed_.find(key); !t.live && n != keyed_.end()) {
       t.staged->ids.Reserve(t.staged->ids.size() + static_cast<std::size_t>(n->second));
+      t.staged->new_ids.reserve(static_cast<std::size_t>(n->second));
     }
     it = tasks_.emplace(std::move(key), std::move(t)).first;
   }
@@ -71,15 +72,28 @@ IdSet::Found ImportSession::Seen(Task& task, const storage::LogRow& row) {
   return ledger_->NoteReportId(*task.staged, row);
 }
 
-Status ImportSession::Append(ImportRow in) {
-  if (checks_.EpisodeRefused(in)) {
+void ImportSession::Prefetch(const ReadyRow& in) const {
+  if (in.refused || !in.row.report_id) return;
+  const Task* t = last_;  // rows come in runs of one task, or interleaved (a fleet's merged log)
+  if (t == nullptr || t->staged->task != in.task || t->staged->robot != in.robot) {
+    const auto it = tasks_.find(std::make_pair(in.robot, in.task));  // a task met already
+    if (it == tasks_.end()) return;
+    t = &it->second;
+  }
+  t->staged->ids.Prefetch(in.row.report_key);
+}
+
+Status ImportSession::Append(ReadyRow in) {
+  if (in.refused) {
     ++result_.episode_rows_refused;
     return OkStatus();
   }
   ASSIGN_OR_RETURN(Task* const task, TaskOf(in.robot, in.task));
   // One clock read per 1024 rows: a row's received_ms is the import's, not the row's own time.
   if (result_.accepted % 1024 == 0) now_ms_ = ledger_->Now();
-  storage::LogRow r = ToLogRow(std::move(in.step), task->id, now_ms_);
+  storage::LogRow r = std::move(in.row);
+  r.task_id = task->id;
+  r.received_ms = now_ms_;
   switch (Seen(*task, r)) {
     case IdSet::Found::kNo:
       break;
@@ -246,13 +260,26 @@ StatusOr<ImportResult> ImportSession::Finish() {
     }
   }
   Status st = OkStatus();
-  for (ImportRow row; st.ok();) {
-    StatusOr<bool> more = spool_.Next(&row);
-    if (!more.ok() || !*more) {
-      st = more.status();
-      break;
+  {
+    ImportReader reader(
+        &spool_, [this](const ImportRow& row) { return checks_.EpisodeRefused(row); },
+        spool_.rows() >= kPipelineRows);
+    // How many rows ahead a report id's slot is fetched: enough to hide a cache miss behind the
+    // rows' own work.
+    constexpr std::size_t kAhead = 8;
+    while (st.ok()) {
+      StatusOr<std::vector<ReadyRow>> chunk = reader.Next();
+      if (!chunk.ok() || chunk->empty()) {
+        st = chunk.status();
+        break;
+      }
+      std::vector<ReadyRow>& rows = *chunk;
+      for (std::size_t i = 0; i < std::min(kAhead, rows.size()); ++i) Prefetch(rows[i]);
+      for (std::size_t i = 0; i < rows.size() && st.ok(); ++i) {
+        if (i + kAhead < rows.size()) Prefetch(rows[i + kAhead]);
+        st = Append(std::move(rows[i]));
+      }
     }
-    st = Append(std::move(row));
   }
   for (auto it = tasks_.begin(); it != tasks_.end() && st.ok(); ++it) {
     Task& task = it->second;

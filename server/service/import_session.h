@@ -4,7 +4,8 @@
 // store lock once: it appends the staged rows in one transaction, applying them to a copy of each
 // task's memory as they go (server/service/task_state.h: TaskMemory::Clone; a large import's on a
 // second thread, a few hundred rows behind), so nothing is read back from the log; commits; and
-// swaps the copies in. Other writes wait for that one commit only.
+// swaps the copies in. Other writes wait for that one commit only. A large import's staged rows
+// are read back ahead of the inserts, on a third thread (server/service/import_reader.h).
 // The rows of an episode must be contiguous and in order: an episode ends where the next row of its
 // task names another episode, or at the end of the import (its last row is held back one row to
 // mark it so).
@@ -25,6 +26,7 @@
 
 #include "a3p/status.h"
 #include "server/service/import_checks.h"
+#include "server/service/import_reader.h"
 #include "server/service/import_spool.h"
 #include "server/service/ledger.h"
 #include "server/service/task_state.h"
@@ -59,7 +61,9 @@ class ImportSession {
     std::optional<storage::LogRow> held;  // the last row of an episode still open
   };
   // The steps of Finish, under the store lock and inside its transaction.
-  Status Append(ImportRow in);
+  Status Append(ReadyRow in);
+  // Starts fetching what Append will look up for `in` (its report id's slot), if cheaply known.
+  void Prefetch(const ReadyRow& in) const;
   StatusOr<Task*> TaskOf(const std::string& robot, const std::string& task);
   IdSet::Found Seen(Task& task, const storage::LogRow& row);
   // Queues the row; every kPendingRows rows, Flush appends them and applies them to the staged

@@ -3,7 +3,7 @@
 // measured in the same run, alternated over rounds (client and servers share the machine).
 //
 //   http_bench [--seconds S] [--grow-to N] [--import-rows N] [--startup-outcomes N] [--quick]
-//              [--db POSTGRES-CONNECTION-STRING]
+//              [--db POSTGRES-CONNECTION-STRING] [--only batches|import]
 //
 // Scenarios (keep-alive clients, one thread per connection):
 //   post-1       one outcome per request, 16 and 64 connections     vs minimal POST, nginx
@@ -89,6 +89,30 @@ void FeedCorridor(int port, int episodes, const std::string& token = "") {
   }
 }
 
+// Batches of 100 outcomes with report ids from 16 connections until a3pd's log holds `grow_to`:
+// a row per chunk; the rate of the last.
+double BatchGrowth(int port, long grow_to, double seconds) {
+  std::printf("\nBatches of 100 outcomes with report ids, 16 conns, until the log holds %ld:\n",
+              grow_to);
+  std::atomic<long> next_batch{0};
+  long logged = 0;
+  double rate = 0;
+  while (logged < grow_to) {
+    const double chunk = std::min(seconds, std::max(0.5, (grow_to - logged) / 150000.0));
+    const Load l = Run(port, 16, chunk, [&](httplib::Client& c, long) {
+      return c.Post("/v1/robots/pr2/tasks/batch/outcomes", HundredOutcomes(next_batch++),
+                    "application/json");
+    });
+    if (l.requests == 0) break;  // the daemon stopped answering: the rows say so
+    logged += l.requests * 100;
+    rate = l.rate() * 100.0;
+    char name[64];
+    std::snprintf(name, sizeof name, "log at %.1fM outcomes", static_cast<double>(logged) / 1e6);
+    Row(name, l, nullptr, "outcomes/s", 100.0);
+  }
+  return rate;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -96,6 +120,7 @@ int main(int argc, char** argv) {
   long grow_to = 10'000'000, import_rows = 1'000'000, startup_outcomes = 10'000'000;
   bool quick = false;
   std::string load_db;  // --db: PostgreSQL, or empty
+  std::string only;     // --only: one phase
   CLI::App app{"http_bench: a3pd against a minimal cpp-httplib server, measured in one run",
                "http_bench"};
   app.add_option("--seconds", seconds, "seconds per load phase")->capture_default_str();
@@ -108,6 +133,8 @@ int main(int argc, char** argv) {
   app.add_option("--db", load_db,
                  "a PostgreSQL connection string: every phase runs there, each in a schema of "
                  "its own (bench_*, made anew); default: SQLite files in a temporary folder");
+  app.add_option("--only", only, "run one phase: batches (the growth phase) or import")
+      ->check(CLI::IsMember({"batches", "import"}));
   a3p::ParseOrExit(app, argc, argv);
   if (quick) {  // what --quick shortens, unless given
     const auto unless_given = [&](const char* flag, auto* value, auto quick_value) {
@@ -130,6 +157,19 @@ int main(int argc, char** argv) {
   const StorageBench storage{bin, dir, on_postgres ? load_db : std::string(), seconds};
   std::printf("http_bench: %u cores, %.0f s per scenario; client and servers share the machine\n",
               std::thread::hardware_concurrency(), seconds);
+  if (only == "import") {
+    ImportPhase(storage, import_rows);
+    fs::remove_all(dir);
+    return 0;
+  }
+  if (only == "batches") {
+    Proc a3pd = Spawn({(bin / "a3pd").string(), "--listen", "127.0.0.1:0", "--db",
+                       storage.Db("load"), "--no-request-log"});
+    BatchGrowth(a3pd.port, grow_to, seconds);
+    Stop(a3pd);
+    fs::remove_all(dir);
+    return 0;
+  }
 
   Proc minimal = Spawn({(bin / "minimal_server").string()});
   Proc nginx = SpawnNginx(dir.string());
@@ -281,24 +321,7 @@ int main(int argc, char** argv) {
     Stop(secured);
   }
 
-  std::printf("\nBatches of 100 outcomes with report ids, 16 conns, until the log holds %ld:\n",
-              grow_to);
-  {
-    std::atomic<long> next_batch{0};
-    long logged = 0;
-    while (logged < grow_to) {
-      const double chunk = std::min(seconds, std::max(0.5, (grow_to - logged) / 150000.0));
-      const Load l = Run(a3pd.port, 16, chunk, [&](httplib::Client& c, long) {
-        return c.Post("/v1/robots/pr2/tasks/batch/outcomes", HundredOutcomes(next_batch++),
-                      "application/json");
-      });
-      logged += l.requests * 100;
-      batch_rate = l.rate() * 100.0;
-      char name[64];
-      std::snprintf(name, sizeof name, "log at %.1fM outcomes", static_cast<double>(logged) / 1e6);
-      Row(name, l, nullptr, "outcomes/s", 100.0);
-    }
-  }
+  batch_rate = BatchGrowth(a3pd.port, grow_to, seconds);
   Stop(a3pd);
 
   if (on_postgres) PostgresBatchPhase(storage);

@@ -3,6 +3,7 @@
 #include <sqlite3.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
 
 #include "storage/migrations.h"
@@ -36,7 +37,12 @@ class SqliteStore final : public Store {
     if (Status s = Migrate(); !s.ok()) return s;
     if (Status s = PrepareAll(); !s.ok()) return s;
     // Checkpoints off the writer (storage/wal_checkpointer.h); without them, SQLite's own.
-    if (auto c = WalCheckpointer::Start(db_); c.ok()) checkpointer_ = std::move(*c);
+    if (auto c = WalCheckpointer::Start(db_); c.ok()) {
+      checkpointer_ = std::move(*c);
+    } else if (c.status().code() != StatusCode::kFailedPrecondition) {  // (not: in memory)
+      std::fprintf(stderr, "a3pd: SQLite's checkpoints stay in the writer: %s\n",
+                   c.status().message().c_str());
+    }
     return OkStatus();
   }
 

@@ -15,8 +15,6 @@ StatusOr<std::unique_ptr<WalCheckpointer>> WalCheckpointer::Start(sqlite3* write
     sqlite3_close_v2(own);
     return UnavailableError("a second connection for checkpoints: " + why);
   }
-  // A RESTART waits for the writer's transaction at most this long, then tries again later.
-  sqlite3_busy_timeout(own, 5000);
   // A connection learns the journal mode as it first reads; a checkpoint before that does
   // nothing (it takes the database for one without a log).
   if (sqlite3_exec(own, "PRAGMA journal_mode=WAL", nullptr, nullptr, nullptr) != SQLITE_OK) {
@@ -47,9 +45,13 @@ WalCheckpointer::~WalCheckpointer() {
   sqlite3_close_v2(db_);
 }
 
-int WalCheckpointer::OnCommit(void* self, sqlite3*, const char*, int pages) {
+int WalCheckpointer::OnCommit(void* self, sqlite3* db, const char* name, int pages) {
   auto* c = static_cast<WalCheckpointer*>(self);
   if (pages < kDuePages) return SQLITE_OK;
+  if (pages >= kMaxPages) {  // the thread fell behind for long: bounded here, as SQLite would
+    (void)sqlite3_wal_checkpoint_v2(db, name, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
+    return SQLITE_OK;
+  }
   {
     std::lock_guard<std::mutex> l(c->mu_);
     c->pages_ = pages;
@@ -63,13 +65,12 @@ void WalCheckpointer::Run() {
   for (;;) {
     cv_.wait(l, [&] { return stop_ || pages_ >= kDuePages; });
     if (stop_) return;
-    const int pages = pages_;
     pages_ = 0;
     l.unlock();
-    const int mode = pages >= kMaxPages ? SQLITE_CHECKPOINT_RESTART : SQLITE_CHECKPOINT_PASSIVE;
-    const int rc = sqlite3_wal_checkpoint_v2(db_, nullptr, mode, nullptr, nullptr);
-    // SQLITE_BUSY: a RESTART that waited its time out; the next commit asks again. Anything
-    // else is said once per checkpoint that failed, and the next commit asks again too.
+    const int rc =
+        sqlite3_wal_checkpoint_v2(db_, nullptr, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
+    // SQLITE_BUSY: another checkpoint was running; the next commit asks again. Anything else is
+    // said, and the next commit asks again too.
     if (rc != SQLITE_OK && rc != SQLITE_BUSY) {
       std::fprintf(stderr, "a3pd: a WAL checkpoint failed (%s); the next commit tries again\n",
                    sqlite3_errmsg(db_));

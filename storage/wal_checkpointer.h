@@ -6,10 +6,11 @@
 //
 // What holds:
 //  - a commit past kDuePages pages wakes the thread, which checkpoints what it can without
-//    waiting for anyone (PASSIVE: the writer never waits for it);
-//  - past kMaxPages (the writer outran it for long, or a reader kept old pages), it waits its turn
-//    and restarts the log (RESTART: the writer waits while it runs), so the log's size is
-//    bounded;
+//    waiting for anyone (PASSIVE: the writer never waits for it, and it never waits for a lock);
+//  - the log starts over only when a checkpoint finished before the next write began, which
+//    under sustained writes the thread may rarely manage: past kMaxPages the committing writer
+//    checkpoints itself, PASSIVE, as SQLite's own would (most pages are copied already, so it
+//    copies little), and its next write starts the log over. The log stays bounded;
 //  - durability is SQLite's: a checkpoint moves committed pages, it never decides what is
 //    committed. The last connection's close checkpoints what is left.
 //
@@ -31,8 +32,8 @@ namespace a3p::storage {
 
 class WalCheckpointer {
  public:
-  static constexpr int kDuePages = 1000;     // SQLite's own threshold: the log stays as short
-  static constexpr int kMaxPages = 250'000;  // ~1 GB of 4 KiB pages
+  static constexpr int kDuePages = 1000;    // SQLite's own threshold: the log stays as short
+  static constexpr int kMaxPages = 16'000;  // ~64 MB of 4 KiB pages
 
   // Takes over the checkpoints of `writer` (a connection in WAL mode to a database file). An
   // error (a database in memory, a connection that cannot be opened) leaves SQLite's own.

@@ -80,6 +80,31 @@ TEST_F(WalCheckpointerTest, APastDueLogIsCopiedIntoTheFileWhileTheStoreStaysOpen
   EXPECT_EQ(n, 120'000);
 }
 
+// With a checkpointer, SQLite's own checkpoints are off (its hook replaced): the file can only
+// grow by the thread's work, below the bound at which the writer would checkpoint itself.
+TEST_F(WalCheckpointerTest, TheThreadAloneCopiesTheLogBelowTheBound) {
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "PRAGMA journal_mode=WAL; CREATE TABLE t(x BLOB)", nullptr, nullptr,
+                         nullptr),
+            SQLITE_OK);
+  auto c = WalCheckpointer::Start(db);
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  const auto before = fs::file_size(path_);
+  // 4,000 pages of log (16 MB), in 40 commits: past kDuePages, far below kMaxPages.
+  for (int i = 0; i < 40; ++i) {
+    ASSERT_EQ(sqlite3_exec(db,
+                           "BEGIN; WITH RECURSIVE n(k) AS (SELECT 1 UNION ALL SELECT k + 1 FROM n "
+                           "WHERE k < 100) INSERT INTO t SELECT randomblob(4000) FROM n; COMMIT",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK);
+  }
+  EXPECT_TRUE(Within(10, [&] { return fs::file_size(path_) > before + (8u << 20); }))
+      << "the thread copied nothing: the file stayed at " << fs::file_size(path_) << " bytes";
+  c->reset();  // the writer's own checkpoints again
+  sqlite3_close(db);
+}
+
 TEST_F(WalCheckpointerTest, ADatabaseInMemoryKeepsSqlitesOwn) {
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open(":memory:", &db), SQLITE_OK);

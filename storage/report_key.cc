@@ -39,8 +39,10 @@ class Fingerprint {
   std::uint64_t h_ = 0xcbf29ce484222325ULL;
 };
 
-void PutLe(std::uint64_t v, int bytes, std::string* out) {
-  for (int i = 0; i < bytes; ++i) out->push_back(static_cast<char>(v >> (8 * i)));
+// Writes v's low `bytes` bytes at p, little-endian whatever the machine's order; p past them.
+char* PutLe(std::uint64_t v, int bytes, char* p) {
+  for (int i = 0; i < bytes; ++i) *p++ = static_cast<char>(v >> (8 * i));
+  return p;
 }
 
 std::uint64_t GetLe(const char* p, int bytes) {
@@ -81,13 +83,14 @@ ReportEntry EntryOf(const LogRow& row) {
 }
 
 std::string EncodeReportEntries(std::span<const ReportEntry> entries) {
-  std::string out;
-  out.reserve(entries.size() * kEntryBytes);
+  // Sized once and written in place: a snapshot of a large import encodes millions of entries.
+  std::string out(entries.size() * kEntryBytes, '\0');
+  char* p = out.data();
   for (const ReportEntry& e : entries) {
-    PutLe(e.key.hi, 8, &out);
-    PutLe(e.key.lo, 8, &out);
-    PutLe(e.outcome, 4, &out);
-    PutLe(e.stamp_s, 4, &out);
+    p = PutLe(e.key.hi, 8, p);
+    p = PutLe(e.key.lo, 8, p);
+    p = PutLe(e.outcome, 4, p);
+    p = PutLe(e.stamp_s, 4, p);
   }
   return out;
 }

@@ -369,13 +369,17 @@ TEST(TransportTest, ARefusedClientReadsWhyWhenItsRequestComesAfterTheAnswer) {
            RawConn::Status(c.ReadAnswer(milliseconds(5000))) == 200 &&
            c.Send("GET /healthz HTTP/1.1\r\n");
   };
+  // Each refused client stays open (its connection lingering in the daemon, holding no place)
+  // while the next one comes: ending one early would make no room.
+  std::vector<std::unique_ptr<RawConn>> refused;
   const auto late = [&](const char* from) {
-    RawConn c(d.port(), from);
+    refused.push_back(std::make_unique<RawConn>(d.port(), from));
+    RawConn& c = *refused.back();
     if (!c.ok()) return "no connection: " + std::string(std::strerror(c.error()));
     if (!c.ReadableWithin(milliseconds(5000))) return std::string("no answer");
     // The client's kernel holds the answer; the request follows, then a pause.
-    if (!c.Send("GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")) return std::string("reset");
     std::this_thread::sleep_for(milliseconds(50));  // the client's pace, not a wait on the daemon
+    if (!c.Send("GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")) return std::string("reset");
     return c.ReadAll(milliseconds(5000));
   };
   ASSERT_TRUE(hold("127.0.0.6"));

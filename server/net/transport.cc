@@ -184,7 +184,9 @@ const HttpError* Transport::TransportRefusal() {
 }
 
 Transport::Counts Transport::counts() const {
-  return {open_.load(std::memory_order_relaxed), static_cast<int>(loop_->held()),
+  // The loop also holds refused connections while they linger: they are neither open nor idle.
+  const int idle = static_cast<int>(loop_->held()) - refused_.load(std::memory_order_relaxed);
+  return {open_.load(std::memory_order_relaxed), std::max(idle, 0),
           shed_.load(std::memory_order_relaxed), options_.max_connections};
 }
 

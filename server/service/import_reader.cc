@@ -55,6 +55,8 @@ void ImportReader::Run() {
     }
     const bool last = !chunk.ok() || chunk->empty();
     std::unique_lock<std::mutex> l(mu_);
+    // (A deque's push_back can throw only for want of memory, as the chunk itself: then the
+    // process is out of memory, whatever this thread does.)
     cv_.wait(l, [&] { return stop_ || ready_.size() < kChunksAhead; });
     if (stop_) return;
     ready_.push_back(std::move(chunk));

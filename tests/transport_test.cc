@@ -378,7 +378,6 @@ TEST(TransportTest, ARefusedClientReadsWhyWhenItsRequestComesAfterTheAnswer) {
     if (!c.ok()) return "no connection: " + std::string(std::strerror(c.error()));
     if (!c.ReadableWithin(milliseconds(5000))) return std::string("no answer");
     // The client's kernel holds the answer; the request follows, then a pause.
-    std::this_thread::sleep_for(milliseconds(50));  // the client's pace, not a wait on the daemon
     if (!c.Send("GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")) return std::string("reset");
     return c.ReadAll(milliseconds(5000));
   };

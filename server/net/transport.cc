@@ -49,6 +49,12 @@ constexpr double kRefusedLingerSeconds = 1.0;
 // past it, one is closed at once after reading what has arrived.
 constexpr int kMaxRefusedLingering = 256;
 
+// A refusal's answer, written at once without waiting for the client.
+void SendRefusal(int fd, const HttpError& e, const std::string& detail) {
+  const std::string text = RefusalText(e, detail);
+  (void)::send(fd, text.data(), text.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
+}
+
 // Reads and drops what has arrived, without waiting.
 void Drain(int fd) {
   char buf[4096];
@@ -290,8 +296,7 @@ Transport::Gathered Transport::Gather(Conn& c, double hold) {
 }
 
 void Transport::Refuse(int fd, const HttpError& e, const std::string& detail) {
-  const std::string text = RefusalText(e, detail);
-  (void)::send(fd, text.data(), text.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
+  SendRefusal(fd, e, detail);
   if (refused_.fetch_add(1, std::memory_order_relaxed) < kMaxRefusedLingering) {
     auto c = std::make_unique<Conn>();
     c->fd = fd;
@@ -320,9 +325,7 @@ void Transport::Serve(std::unique_ptr<Conn> c) {
   if (WorkerPool::Shedding()) {  // every worker is busy: this one runs on the loop's thread
     // (A TLS session is closed without a word: a plain 503 would read as a broken record.)
     if (c->ssl != nullptr) return Finish(std::move(c));
-    const std::string text =
-        RefusalText(http_errors::kUnavailable, "the daemon is at its request limit");
-    (void)::send(c->fd, text.data(), text.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
+    SendRefusal(c->fd, http_errors::kUnavailable, "the daemon is at its request limit");
     return loop_->Linger(std::move(c), kRefusedLingerSeconds);
   }
   // How long a worker keeps a connection after an answer, for a next request that follows at

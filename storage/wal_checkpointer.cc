@@ -47,28 +47,42 @@ WalCheckpointer::~WalCheckpointer() {
 
 int WalCheckpointer::OnCommit(void* self, sqlite3* db, const char* name, int pages) {
   auto* c = static_cast<WalCheckpointer*>(self);
-  if (pages < kDuePages) return SQLITE_OK;
-  if (pages >= kMaxPages) {  // the thread fell behind for long: bounded here, as SQLite would
-    (void)sqlite3_wal_checkpoint_v2(db, name, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
-    return SQLITE_OK;
-  }
   {
     std::lock_guard<std::mutex> l(c->mu_);
-    c->pages_ = pages;
+    if (pages < c->copied_) c->copied_ = 0;  // the log started over
+    if (pages < kMaxPages) {
+      if (pages - c->copied_ >= kDuePages) {
+        c->due_ = true;
+        c->cv_.notify_one();
+      }
+      return SQLITE_OK;
+    }
   }
-  c->cv_.notify_one();
+  // The thread fell behind for long (or the log cannot start over): bounded here, as SQLite
+  // would.
+  (void)c->Checkpoint(db, name);
   return SQLITE_OK;
+}
+
+int WalCheckpointer::Checkpoint(sqlite3* db, const char* name) {
+  int log = 0, copied = 0;
+  const int rc = sqlite3_wal_checkpoint_v2(db, name, SQLITE_CHECKPOINT_PASSIVE, &log, &copied);
+  checkpoints_.fetch_add(1, std::memory_order_relaxed);
+  if (rc == SQLITE_OK) {
+    std::lock_guard<std::mutex> l(mu_);
+    copied_ = copied;
+  }
+  return rc;
 }
 
 void WalCheckpointer::Run() {
   std::unique_lock<std::mutex> l(mu_);
   for (;;) {
-    cv_.wait(l, [&] { return stop_ || pages_ >= kDuePages; });
+    cv_.wait(l, [&] { return stop_ || due_; });
     if (stop_) return;
-    pages_ = 0;
+    due_ = false;
     l.unlock();
-    const int rc =
-        sqlite3_wal_checkpoint_v2(db_, nullptr, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
+    const int rc = Checkpoint(db_, nullptr);
     // SQLITE_BUSY: another checkpoint was running; the next commit asks again. Anything else is
     // said, and the next commit asks again too.
     if (rc != SQLITE_OK && rc != SQLITE_BUSY) {

@@ -5,8 +5,11 @@
 // large import. Here the writer only says, as it commits, how long the log is.
 //
 // What holds:
-//  - a commit past kDuePages pages wakes the thread, which checkpoints what it can without
-//    waiting for anyone (PASSIVE: the writer never waits for it, and it never waits for a lock);
+//  - a commit that leaves kDuePages pages of log not yet copied wakes the thread, which
+//    checkpoints what it can without waiting for anyone (PASSIVE: the writer never waits for it,
+//    and it never waits for a lock). Counted from what was copied, not from the log's start: under
+//    sustained writes the log does not start over, and a checkpoint per commit would sync the
+//    files a hundred times a second, stalling the writer's own writes on this file system;
 //  - the log starts over only when a checkpoint finished before the next write began, which
 //    under sustained writes the thread may rarely manage: past kMaxPages the committing writer
 //    checkpoints itself, PASSIVE, as SQLite's own would (most pages are copied already, so it
@@ -20,7 +23,9 @@
 
 #include <sqlite3.h>
 
+#include <atomic>
 #include <condition_variable>
+#include <cstdint>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -43,17 +48,24 @@ class WalCheckpointer {
   WalCheckpointer(const WalCheckpointer&) = delete;
   WalCheckpointer& operator=(const WalCheckpointer&) = delete;
 
+  // Checkpoints run so far, by the thread or by the writer past kMaxPages.
+  std::int64_t checkpoints() const { return checkpoints_.load(std::memory_order_relaxed); }
+
  private:
   explicit WalCheckpointer(sqlite3* writer, sqlite3* own) : writer_(writer), db_(own) {}
   static int OnCommit(void* self, sqlite3* db, const char* name, int pages);
   void Run();
+  // Runs one PASSIVE checkpoint on `db`; notes what it copied. Not under mu_.
+  int Checkpoint(sqlite3* db, const char* name);
 
   sqlite3* const writer_;
   sqlite3* const db_;  // the thread's own connection
   std::mutex mu_;
   std::condition_variable cv_;
-  int pages_ = 0;  // the log's length at the last commit
+  int copied_ = 0;    // of the log's pages, how many the last checkpoint copied
+  bool due_ = false;  // a commit left kDuePages uncopied
   bool stop_ = false;
+  std::atomic<std::int64_t> checkpoints_{0};
   std::thread thread_;
 };
 

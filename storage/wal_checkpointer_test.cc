@@ -105,6 +105,29 @@ TEST_F(WalCheckpointerTest, TheThreadAloneCopiesTheLogBelowTheBound) {
   sqlite3_close(db);
 }
 
+// Under a stream of small commits the log never starts over, so it stays past kDuePages: a
+// checkpoint is due per kDuePages pages written since the last one, not per commit (each one
+// syncs both files: a hundred a second stalled the writer's own writes).
+TEST_F(WalCheckpointerTest, SmallCommitsCheckpointOncePerDuePagesNotOncePerCommit) {
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "PRAGMA journal_mode=WAL; CREATE TABLE t(x BLOB)", nullptr, nullptr,
+                         nullptr),
+            SQLITE_OK);
+  auto c = WalCheckpointer::Start(db);
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  // 6,000 commits of one small row: 1-3 pages each, at most 18,000 pages, so at most 18 due.
+  constexpr int kCommits = 6000;
+  for (int i = 0; i < kCommits; ++i) {
+    ASSERT_EQ(sqlite3_exec(db, "INSERT INTO t VALUES (randomblob(100))", nullptr, nullptr, nullptr),
+              SQLITE_OK);
+  }
+  EXPECT_TRUE(Within(10, [&] { return (*c)->checkpoints() >= 1; })) << "no checkpoint ran";
+  EXPECT_LE((*c)->checkpoints(), 3 * kCommits / WalCheckpointer::kDuePages + 4);
+  c->reset();
+  sqlite3_close(db);
+}
+
 TEST_F(WalCheckpointerTest, ADatabaseInMemoryKeepsSqlitesOwn) {
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open(":memory:", &db), SQLITE_OK);

@@ -18,6 +18,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <latch>
 #include <thread>
 
 namespace a3p::bench {
@@ -76,6 +77,17 @@ Load Summary(Clock::time_point t0, const std::vector<std::vector<float>>& lat,
   return out;
 }
 
+// A connection's first request, before the clock starts: connecting is not what is measured (a
+// server whose listen backlog is short drops a burst of SYNs, and each costs a second's
+// retransmit), and the connections start together.
+void Connect(httplib::Client& cli,
+             const std::function<httplib::Result(httplib::Client&, long)>& request, long i,
+             std::latch& connected, std::latch& go) {
+  (void)request(cli, i);
+  connected.count_down();
+  go.wait();
+}
+
 }  // namespace
 
 Load Run(int port, int conns, double seconds,
@@ -85,7 +97,7 @@ Load Run(int port, int conns, double seconds,
   std::vector<std::vector<float>> lat(static_cast<std::size_t>(conns));
   std::vector<long> errs(static_cast<std::size_t>(conns), 0);
   std::vector<std::thread> ts;
-  const auto t0 = Clock::now();
+  std::latch connected(conns), go(1);
   for (int c = 0; c < conns; ++c) {
     ts.emplace_back([&, c] {
       httplib::Client cli("127.0.0.1", port);
@@ -94,6 +106,7 @@ Load Run(int port, int conns, double seconds,
       cli.set_read_timeout(30, 0);
       if (!token.empty()) cli.set_bearer_token_auth(token.c_str());
       long i = static_cast<long>(c) << 32;
+      Connect(cli, request, i++, connected, go);
       auto& l = lat[static_cast<std::size_t>(c)];
       l.reserve(1 << 20);
       while (!stop.load(std::memory_order_relaxed)) {
@@ -108,6 +121,9 @@ Load Run(int port, int conns, double seconds,
       }
     });
   }
+  connected.wait();
+  const auto t0 = Clock::now();
+  go.count_down();
   std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
   stop = true;
   for (auto& t : ts) t.join();
@@ -134,9 +150,8 @@ Load RunOpen(int port, int conns, double rate, double seconds,
   std::vector<std::vector<float>> lat(static_cast<std::size_t>(conns));
   std::vector<long> errs(static_cast<std::size_t>(conns), 0);
   std::vector<std::thread> ts;
-  const auto t0 = Clock::now();
-  const auto end =
-      t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+  std::latch connected(conns), go(1);
+  Clock::time_point t0, end;  // set before `go`
   const auto gap = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(conns / rate));  // between one connection's requests
   for (int c = 0; c < conns; ++c) {
@@ -146,6 +161,7 @@ Load RunOpen(int port, int conns, double rate, double seconds,
       cli.set_tcp_nodelay(true);
       cli.set_read_timeout(30, 0);
       long i = static_cast<long>(c) << 32;
+      Connect(cli, request, i++, connected, go);
       auto& l = lat[static_cast<std::size_t>(c)];
       // Each connection starts at its own offset, so the arrivals are evenly spread.
       auto due = t0 + gap * c / conns;
@@ -161,6 +177,10 @@ Load RunOpen(int port, int conns, double rate, double seconds,
       }
     });
   }
+  connected.wait();
+  t0 = Clock::now();
+  end = t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+  go.count_down();
   for (auto& t : ts) t.join();
   return Summary(t0, lat, errs);
 }

@@ -60,6 +60,10 @@ void AnswerWarmer::Run() {
     }
     if (b.lost) after = feed_.last();  // behind: what was dropped is warmed at its next change
     Tell(pending.size(), after);
+    // Changes are read in batches: a thread waiting on the feed is woken by every commit, a
+    // context switch and a contended lock in the writer's path, where a task waits a second's
+    // quiet anyway. The feed keeps far more than one pause's changes.
+    if (!b.changes.empty() && !stop_) std::this_thread::sleep_for(coalesce_);
     for (auto it = pending.begin(); it != pending.end() && !stop_;) {
       if (now - it->second.last < quiet_ && now - it->second.first < most_wait_) {
         ++it;

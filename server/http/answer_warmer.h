@@ -13,6 +13,7 @@
 // Thread safety: Stop() from any thread.
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstddef>
@@ -49,6 +50,9 @@ class AnswerWarmer {
   const ChangeFeed& feed_;
   const Warm warm_;
   const std::chrono::duration<double> quiet_, most_wait_, budget_;
+  // The pause after reading a batch of changes: a twentieth of `quiet`, at most 50 ms.
+  const std::chrono::duration<double> coalesce_ =
+      std::min<std::chrono::duration<double>>(quiet_ / 20, std::chrono::milliseconds(50));
   std::atomic<bool> stop_{false};
   mutable std::mutex mu_;
   std::size_t waiting_ = 0;  // tasks pending, under mu_

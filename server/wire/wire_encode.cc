@@ -124,6 +124,10 @@ std::string Rfc3339(std::int64_t ms) {
 }
 
 std::string EncodeIngest(const IngestResult& r) {
+  if (r.events.empty()) {  // nearly every answer: written as dump() would, without the tree
+    return "{\"accepted\":" + std::to_string(r.accepted) +
+           ",\"duplicates\":" + std::to_string(r.duplicates) + ",\"events\":[]}";
+  }
   ojson j;
   j["accepted"] = r.accepted;
   j["duplicates"] = r.duplicates;

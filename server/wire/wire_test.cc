@@ -27,6 +27,22 @@ TEST(WireTest, OneOutcomeOrABatchParse) {
   EXPECT_TRUE(out[1].end);
 }
 
+// An answer without events is written by hand (the common case); it must read as the tree's.
+TEST(WireTest, AnIngestAnswerWithoutEventsIsTheSameJsonAsOneWith) {
+  IngestResult r;
+  r.accepted = 123456789012;
+  r.duplicates = 7;
+  const nlohmann::ordered_json plain = nlohmann::ordered_json::parse(EncodeIngest(r));
+  EXPECT_EQ(plain.dump(), R"({"accepted":123456789012,"duplicates":7,"events":[]})");
+  r.events.push_back(core::Event{});
+  nlohmann::ordered_json with = nlohmann::ordered_json::parse(EncodeIngest(r));
+  ASSERT_EQ(with["events"].size(), 1u);
+  with.erase("events");
+  nlohmann::ordered_json without = plain;
+  without.erase("events");
+  EXPECT_EQ(with, without);
+}
+
 TEST(WireTest, EveryFieldErrorIsNamedByPointer) {
   std::vector<StepIn> out;
   const auto p = ParseOutcomes(

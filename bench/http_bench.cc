@@ -188,9 +188,13 @@ int main(int argc, char** argv) {
   const auto trio = [&](int conns, const Request& base, const Request& ours) {
     std::vector<Load> m, n, o;
     for (int round = 0; round < kRounds; ++round) {
-      m.push_back(Run(minimal.port, conns, seconds / kRounds, base));
+      const auto run = [&](const Proc& p, const Request& r) {
+        return WithCpu(p.pid, [&] { return Run(p.port, conns, seconds / kRounds, r); });
+      };
+      m.push_back(run(minimal, base));
+      // (nginx's work is in its worker processes, which the master's figure leaves out.)
       if (nginx.pid > 0) n.push_back(Run(nginx.port, conns, seconds / kRounds, base));
-      o.push_back(Run(a3pd.port, conns, seconds / kRounds, ours));
+      o.push_back(run(a3pd, ours));
     }
     return Trio{Merge(m), n.empty() ? Load{} : Merge(n), Merge(o)};
   };

@@ -18,7 +18,9 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <latch>
+#include <sstream>
 #include <thread>
 
 namespace a3p::bench {
@@ -53,6 +55,30 @@ long StatusKb(pid_t pid, const char* field) {
 }
 
 }  // namespace
+
+double CpuSeconds(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // Fields after the command's closing parenthesis (the command may hold spaces): state is the
+  // 3rd field, utime and stime the 14th and 15th.
+  const auto close = stat.rfind(')');
+  if (close == std::string::npos) return 0;
+  std::istringstream rest(stat.substr(close + 2));
+  std::string field;
+  double ticks = 0;
+  for (int f = 3; f <= 15 && rest >> field; ++f) {
+    if (f >= 14) ticks += std::stod(field);
+  }
+  return ticks / static_cast<double>(::sysconf(_SC_CLK_TCK));
+}
+
+Load WithCpu(pid_t server, const std::function<Load()>& run) {
+  const double s0 = CpuSeconds(server), c0 = CpuSeconds(::getpid());
+  Load l = run();
+  l.server_cpu_s = CpuSeconds(server) - s0;
+  l.client_cpu_s = CpuSeconds(::getpid()) - c0;
+  return l;
+}
 
 long PeakRssKb(pid_t pid) { return StatusKb(pid, "VmHWM:"); }
 long RssKb(pid_t pid) { return StatusKb(pid, "VmRSS:"); }
@@ -137,6 +163,8 @@ Load Merge(const std::vector<Load>& rounds) {
     out.seconds += l.seconds;
     out.requests += l.requests;
     out.errors += l.errors;
+    out.server_cpu_s += l.server_cpu_s;
+    out.client_cpu_s += l.client_cpu_s;
     out.p50_ms += l.p50_ms / static_cast<double>(rounds.size());
     out.p99_ms = std::max(out.p99_ms, l.p99_ms);
     out.rate_lo = std::min(out.rate_lo, l.rate());
@@ -261,6 +289,11 @@ void Row(const char* name, const Load& l, const Load* base, const char* unit, do
   if (l.rate_hi > l.rate_lo * 1.005)
     std::printf(" (%.0f-%.0f)", l.rate_lo * per_request, l.rate_hi * per_request);
   std::printf("  p50 %6.2f ms  p99 %6.2f ms  errors %ld", l.p50_ms, l.p99_ms, l.errors);
+  if (l.server_cpu_s > 0 && l.requests > 0) {
+    const double n = static_cast<double>(l.requests) * per_request / 1e6;
+    std::printf("  cpu/%s %.1f + client %.1f us", per_request == 1.0 ? "req" : "item",
+                l.server_cpu_s / n, l.client_cpu_s / n);
+  }
   if (base != nullptr) {
     std::printf("   | rate %.0f%% of minimal, p99 %.2fx", 100.0 * l.rate() / base->rate(),
                 base->p99_ms > 0 ? l.p99_ms / base->p99_ms : 0.0);

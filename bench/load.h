@@ -32,8 +32,17 @@ struct Load {
   long errors = 0;
   double p50_ms = 0, p99_ms = 0;
   double rate_lo = 0, rate_hi = 0;  // the rounds' lowest and highest rates (Merge)
+  // CPU time used meanwhile by the server and by this process (the client), when measured: on a
+  // machine the two share, what bounds the rate (Row prints them per request).
+  double server_cpu_s = 0, client_cpu_s = 0;
   double rate() const { return requests / seconds; }
 };
+
+// The CPU time (user and system) `pid` has used so far, in seconds; 0 when unknown. In clock
+// ticks (10 ms): measure runs of a second or more.
+double CpuSeconds(pid_t pid);
+// `run()`'s load, with the CPU time `server` and this process used during it.
+Load WithCpu(pid_t server, const std::function<Load()>& run);
 
 // Rounds of one figure as one: requests and time summed, the worst p99, the mean p50, the
 // rounds' rate range.

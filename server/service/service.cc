@@ -47,51 +47,70 @@ Service::~Service() {
 
 StatusOr<IngestResult> Service::Ingest(const std::string& robot, const std::string& task,
                                        std::vector<StepIn> steps) {
-  Job job;
-  job.task = ledger_.Find(robot, task);
-  if (!job.task) {
+  const auto job = std::make_shared<Job>();
+  job->task = ledger_.Find(robot, task);
+  if (!job->task) {
     std::lock_guard<std::mutex> l(ledger_.mu());
-    ASSIGN_OR_RETURN(job.task, ledger_.FindOrCreate(robot, task));
+    ASSIGN_OR_RETURN(job->task, ledger_.FindOrCreate(robot, task));
   }
-  job.rows.reserve(steps.size());
+  job->rows.reserve(steps.size());
   const std::int64_t now = options_.clock();
-  for (StepIn& s : steps) job.rows.push_back(ToLogRow(std::move(s), job.task->id, now));
-  RETURN_IF_ERROR(CheckLimits(*job.task, job.rows));
-  std::unique_lock<std::mutex> l(queue_mu_);
-  if (stopping_) return UnavailableError("the daemon is stopping");
-  queue_.push_back(&job);
-  job.cv.wait(l, [&] { return job.done || queue_.front() == &job; });
-  if (!job.done) Lead(&job, l);
-  return std::move(job.result);
+  for (StepIn& s : steps) job->rows.push_back(ToLogRow(std::move(s), job->task->id, now));
+  RETURN_IF_ERROR(CheckLimits(*job->task, job->rows));
+  {
+    std::lock_guard<std::mutex> l(queue_mu_);
+    if (stopping_) return UnavailableError("the daemon is stopping");
+    queue_.push_back(job);
+    if (queue_.size() == 1) job->state.store(Job::kLead, std::memory_order_relaxed);
+  }
+  job->state.wait(Job::kWaiting, std::memory_order_acquire);
+  if (job->state.load(std::memory_order_acquire) == Job::kLead) Lead(job);
+  return std::move(job->result);
 }
 
-void Service::Lead(Job* self, std::unique_lock<std::mutex>& l) {
-  std::vector<Job*> group;
+void Service::Lead(const std::shared_ptr<Job>& self) {
+  std::vector<std::shared_ptr<Job>> group;
   std::size_t rows = 0;
-  for (Job* job : queue_) {
-    if (!group.empty() && rows + job->rows.size() > options_.max_group_rows) break;
-    rows += job->rows.size();
-    group.push_back(job);
+  {
+    std::lock_guard<std::mutex> l(queue_mu_);
+    for (const std::shared_ptr<Job>& job : queue_) {
+      if (!group.empty() && rows + job->rows.size() > options_.max_group_rows) break;
+      rows += job->rows.size();
+      group.push_back(job);
+    }
   }
-  l.unlock();
-  std::vector<Job*> committing = group;  // CommitGroup drops the jobs it answers early
+  std::vector<Job*> committing;  // CommitGroup drops the jobs it answers early
+  for (const std::shared_ptr<Job>& job : group) committing.push_back(job.get());
   try {
     CommitGroup(committing);
   } catch (const std::exception& e) {
     // Whatever failed, the group is answered and the queue goes on: a throw here must not leave
     // every later write waiting for a leader that never comes. Nothing of it was acknowledged.
-    for (Job* job : group) job->result = InternalError(std::string("write failed: ") + e.what());
+    for (const auto& job : group) {
+      job->result = InternalError(std::string("write failed: ") + e.what());
+    }
   }
-  l.lock();
-  for (Job* job : group) {
-    queue_.pop_front();  // the group is the queue's front, in order: only a leader pops
-    job->done = true;
-    if (job != self) job->cv.notify_one();
+  std::shared_ptr<Job> next;
+  {
+    std::lock_guard<std::mutex> l(queue_mu_);
+    // The group is the queue's front, in order: only a leader pops. A post queued after this
+    // finds the queue empty and leads itself, or is the front named here.
+    queue_.erase(queue_.begin(), queue_.begin() + static_cast<std::ptrdiff_t>(group.size()));
+    if (queue_.empty()) {
+      drained_.notify_all();
+    } else {
+      next = queue_.front();
+    }
   }
-  if (queue_.empty()) {
-    drained_.notify_all();
-  } else {
-    queue_.front()->cv.notify_one();  // it leads the next group
+  self->state.store(Job::kDone, std::memory_order_release);
+  for (const std::shared_ptr<Job>& job : group) {
+    if (job == self) continue;
+    job->state.store(Job::kDone, std::memory_order_release);
+    job->state.notify_one();
+  }
+  if (next) {
+    next->state.store(Job::kLead, std::memory_order_release);
+    next->state.notify_one();
   }
 }
 

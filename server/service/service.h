@@ -103,13 +103,16 @@ class Service {
  private:
   // A post's rows waiting in the write queue. The first job in the queue leads: its thread commits
   // the group at the front for every job in it (LevelDB's writer queue), so most posts never change
-  // thread; the others wait on their own `cv` until a leader did theirs or they lead.
+  // thread; the others wait on their own `state` until a leader did theirs or made them lead.
+  // Waiting on the job itself, not on a condition of the queue's lock, a follower that wakes takes
+  // no lock (under a condition variable, every one of a group's followers woke into the lock the
+  // leader still held). Shared: the leader may still be telling a job after its post returned.
   struct Job {
+    enum State : int { kWaiting, kDone, kLead };
     std::shared_ptr<TaskState> task;
     std::vector<storage::LogRow> rows;
-    StatusOr<IngestResult> result = IngestResult{};  // set by the group's leader
-    bool done = false;                               // under queue_mu_
-    std::condition_variable cv;
+    StatusOr<IngestResult> result = IngestResult{};  // set by the group's leader, before kDone
+    std::atomic<int> state{kWaiting};
   };
 
   Service(std::unique_ptr<storage::Store> store, ServiceOptions options);
@@ -126,9 +129,9 @@ class Service {
   void Reresolve(std::vector<Job*>& jobs);
   // Whether the steps fit the task's size limits; the reason when not. Takes the task's lock.
   Status CheckLimits(const TaskState& t, const std::vector<storage::LogRow>& rows) const;
-  // Commits the group at the queue's front. REQUIRES: `self` is the queue's front, queue_mu_ held
-  // by `l` (let go while it commits).
-  void Lead(Job* self, std::unique_lock<std::mutex>& l);
+  // Commits the group at the queue's front, then tells its jobs and the next leader.
+  // REQUIRES: `self` is the queue's front; queue_mu_ not held.
+  void Lead(const std::shared_ptr<Job>& self);
   // Sets each job's result. REQUIRES: the jobs' thread leads.
   void CommitGroup(std::vector<Job*>& jobs);
 
@@ -136,7 +139,7 @@ class Service {
   const ServiceOptions& options_;  // ledger_'s
 
   std::mutex queue_mu_;
-  std::deque<Job*> queue_;
+  std::deque<std::shared_ptr<Job>> queue_;
   bool stopping_ = false;
   std::condition_variable drained_;  // queue_ became empty
 

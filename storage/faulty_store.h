@@ -83,15 +83,19 @@ class FaultyStore final : public Store {
     return inner_->TakeLease(t, owner, url, ttl_ms);
   }
   StatusOr<std::vector<std::pair<std::int64_t, std::int64_t>>> RenewLeases(
-      const std::string& owner, std::int64_t ttl_ms) override {
-    return inner_->RenewLeases(owner, ttl_ms);
+      const std::string& owner, std::span<const std::pair<std::int64_t, std::int64_t>> held,
+      std::int64_t ttl_ms) override {
+    return inner_->RenewLeases(owner, held, ttl_ms);
   }
   StatusOr<std::vector<std::int64_t>> LostLeases(
       const std::string& owner,
       std::span<const std::pair<std::int64_t, std::int64_t>> held) override {
     return inner_->LostLeases(owner, held);
   }
-  Status ReleaseLeases(const std::string& owner) override { return inner_->ReleaseLeases(owner); }
+  Status ReleaseLeases(const std::string& owner,
+                       std::span<const std::pair<std::int64_t, std::int64_t>> held) override {
+    return inner_->ReleaseLeases(owner, held);
+  }
   Status DeleteRows(Rows rows, std::int64_t t) override {
     if (Injected(Op::kDeleteRows)) return UnavailableError("injected delete failure");
     return inner_->DeleteRows(rows, t);

@@ -5,12 +5,15 @@
 #include <libpq-fe.h>
 
 #include <unistd.h>
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "storage/store.h"
 #include "storage/test_rows.h"
@@ -20,6 +23,14 @@ namespace a3p::storage {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+using Held = std::vector<std::pair<std::int64_t, std::int64_t>>;  // (task, epoch)
+
+// The value of a call that must succeed; a failure is reported, and a default stands in for it.
+template <class T>
+T Ok(StatusOr<T> s) {
+  EXPECT_TRUE(s.ok()) << s.status().ToString();
+  return s.ok() ? std::move(s).value() : T{};
+}
 
 class LeaseTest : public ::testing::Test {
  protected:
@@ -57,37 +68,99 @@ class LeaseTest : public ::testing::Test {
 };
 
 TEST_F(LeaseTest, ATakeBumpsTheEpochAndAnotherNodesUnexpiredLeaseStands) {
-  const Lease first = *a_->TakeLease(task_, "a", "a:8080", 60'000);
+  const Lease first = Ok(a_->TakeLease(task_, "a", "a:8080", 60'000));
   EXPECT_EQ(first.owner, "a");
   EXPECT_EQ(first.url, "a:8080");
   EXPECT_EQ(first.epoch, 1);
   EXPECT_GT(first.expires_in_ms, 50'000);
-  const Lease refused = *b_->TakeLease(task_, "b", "b:8080", 60'000);  // a's, unexpired
+  const Lease refused = Ok(b_->TakeLease(task_, "b", "b:8080", 60'000));  // a's, unexpired
   EXPECT_EQ(refused.owner, "a");
   EXPECT_EQ(refused.epoch, 1);
   // The same node taking again (a restart) gets a new epoch: its earlier incarnation is fenced.
-  EXPECT_EQ(a_->TakeLease(task_, "a", "a:8081", 60'000)->epoch, 2);
-  const auto renewed = *a_->RenewLeases("a", 60'000);
-  ASSERT_EQ(renewed.size(), 1u);
-  EXPECT_EQ(renewed[0], std::make_pair(task_, std::int64_t{2}));
-  EXPECT_TRUE(b_->RenewLeases("b", 60'000)->empty());
+  EXPECT_EQ(Ok(a_->TakeLease(task_, "a", "a:8081", 60'000)).epoch, 2);
+  EXPECT_EQ(Ok(a_->RenewLeases("a", Held{{task_, 2}}, 60'000)), (Held{{task_, 2}}));
+  EXPECT_TRUE(Ok(b_->RenewLeases("b", Held{{task_, 2}}, 60'000)).empty());  // not b's
   // Released (a node stopping): taken at once, with the next epoch.
-  ASSERT_TRUE(a_->ReleaseLeases("a").ok());
-  const Lease taken = *b_->TakeLease(task_, "b", "b:8080", 60'000);
+  ASSERT_TRUE(a_->ReleaseLeases("a", Held{{task_, 2}}).ok());
+  const Lease taken = Ok(b_->TakeLease(task_, "b", "b:8080", 60'000));
   EXPECT_EQ(taken.owner, "b");
   EXPECT_EQ(taken.epoch, 3);
-  EXPECT_TRUE(a_->RenewLeases("a", 60'000)->empty());  // a's is gone: nothing renewed
+  EXPECT_TRUE(Ok(a_->RenewLeases("a", Held{{task_, 2}}, 60'000)).empty());  // a's is gone
   // A deleted task takes its lease with it.
   ASSERT_TRUE(b_->DeleteTask(task_).ok());
   EXPECT_EQ(a_->TakeLease(task_, "a", "a:8080", 1000).status().code(), StatusCode::kNotFound);
+}
+
+// A node's earlier incarnation (the same name: a restart while the old process was paused, not
+// dead) holds an older epoch. Its renewals and its release at stop touch only that epoch, so
+// they neither keep alive nor give away what its successor took; its writes are fenced.
+TEST_F(LeaseTest, AnEarlierIncarnationNeitherRenewsNorReleasesWhatItsSuccessorTook) {
+  const Lease old_one = Ok(a_->TakeLease(task_, "a", "a:8080", 60'000));
+  const Lease successor = Ok(b_->TakeLease(task_, "a", "a:8080", 60'000));  // same name
+  ASSERT_EQ(successor.epoch, old_one.epoch + 1);
+  EXPECT_TRUE(Ok(a_->RenewLeases("a", Held{{task_, old_one.epoch}}, 60'000)).empty());
+  ASSERT_TRUE(a_->ReleaseLeases("a", Held{{task_, old_one.epoch}}).ok());
+  const Lease after = Ok(b_->TakeLease(task_, "c", "c:8080", 60'000));
+  EXPECT_EQ(after.owner, "a") << "the old incarnation's release gave away its successor's lease";
+  EXPECT_EQ(after.epoch, successor.epoch);
+  EXPECT_GT(after.expires_in_ms, 50'000);
+  ASSERT_TRUE(a_->Begin().ok());
+  EXPECT_EQ(Ok(a_->LostLeases("a", Held{{task_, old_one.epoch}})),
+            std::vector<std::int64_t>{task_});
+  a_->Rollback();
+  // The successor's own renewal and release work: released, c takes it with the next epoch.
+  EXPECT_EQ(Ok(b_->RenewLeases("a", Held{{task_, successor.epoch}}, 60'000)),
+            (Held{{task_, successor.epoch}}));
+  ASSERT_TRUE(b_->ReleaseLeases("a", Held{{task_, successor.epoch}}).ok());
+  EXPECT_EQ(Ok(b_->TakeLease(task_, "c", "c:8080", 60'000)).epoch, successor.epoch + 1);
+}
+
+// A renewal that meets a checked write waits for it (the check holds the rows it read), then
+// extends: in task order on both sides, with several tasks, neither fails as a deadlock.
+TEST_F(LeaseTest, ARenewalWaitsForACheckedWriteOfSeveralTasksAndThenExtendsThem) {
+  const std::int64_t other = Ok(a_->EnsureTask("r", "u", "robust", 1)).id;
+  const Lease t1 = Ok(a_->TakeLease(task_, "a", "a:8080", 60'000));
+  const Lease t2 = Ok(a_->TakeLease(other, "a", "a:8080", 60'000));
+  const Held held{{other, t2.epoch}, {task_, t1.epoch}};  // not in task order
+  ASSERT_TRUE(a_->Begin().ok());
+  ASSERT_TRUE(Ok(a_->LostLeases("a", held)).empty());
+  std::atomic<bool> renewed{false};
+  StatusOr<Held> result = Held{};
+  std::thread renewal([&] {
+    const Held reversed{held[1], held[0]};
+    result = b_->RenewLeases("a", reversed, 60'000);
+    renewed = true;
+  });
+  // The renewal is seen waiting on the rows the check holds, then the write commits.
+  PGconn* watch = PQconnectdb(db_.c_str());
+  bool waiting = false;
+  for (const auto give_up = Clock::now() + std::chrono::seconds(30);
+       !waiting && !renewed && Clock::now() < give_up;) {
+    PGresult* r = PQexec(watch,
+                         "SELECT count(*) FROM pg_stat_activity WHERE wait_event_type = 'Lock' "
+                         "AND query LIKE 'UPDATE task_leases%'");
+    waiting = PQresultStatus(r) == PGRES_TUPLES_OK && std::string(PQgetvalue(r, 0, 0)) != "0";
+    PQclear(r);
+    if (!waiting) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  PQfinish(watch);
+  EXPECT_TRUE(waiting) << "the renewal did not wait for the checked write";
+  const Status committed = a_->Commit();
+  renewal.join();
+  ASSERT_TRUE(committed.ok()) << committed.ToString();
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  Held expect = held;
+  std::sort(expect.begin(), expect.end());
+  EXPECT_EQ(*result, expect);
 }
 
 // A write checks its lease first; the check holds the lease row until the write commits, so a
 // takeover (the lease expired meanwhile: the writer paused) waits for it, and the writer's next
 // check finds the lease lost. Never may both write under one epoch, nor the old owner after.
 TEST_F(LeaseTest, AWriteThatPassedItsCheckIsNeverOvertakenAndTheOldOwnerIsFencedAfter) {
-  // Long enough to outlast the check on a loaded machine; b's take waits for it to expire.
-  const StatusOr<Lease> taken = a_->TakeLease(task_, "a", "a:8080", 2000);
+  // Long enough to outlast the check on a loaded machine (a sanitizer build under CI's load);
+  // b's take waits for it to expire.
+  const StatusOr<Lease> taken = a_->TakeLease(task_, "a", "a:8080", 6000);
   ASSERT_TRUE(taken.ok()) << taken.status().ToString();
   const Lease mine = *taken;
   const std::pair<std::int64_t, std::int64_t> held[] = {{task_, mine.epoch}};

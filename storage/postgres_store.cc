@@ -225,23 +225,26 @@ class PostgresStore final : public Store {
   }
 
   StatusOr<std::vector<std::pair<std::int64_t, std::int64_t>>> RenewLeases(
-      const std::string& owner, std::int64_t ttl_ms) override {
+      const std::string& owner, std::span<const std::pair<std::int64_t, std::int64_t>> held,
+      std::int64_t ttl_ms) override {
+    if (held.empty()) return std::vector<std::pair<std::int64_t, std::int64_t>>{};
     PgParams p;
-    p.Add(std::string_view(owner)).Add(ttl_ms);
+    p.Add(std::string_view(IntArray(held, /*epochs=*/false)))
+        .Add(std::string_view(IntArray(held, /*epochs=*/true)))
+        .Add(std::string_view(owner))
+        .Add(ttl_ms);
     ASSIGN_OR_RETURN(PgResult q, db_->Run("renew_leases", p, "renew leases"));
     std::vector<std::pair<std::int64_t, std::int64_t>> out;
     for (int i = 0; i < q.rows(); ++i) out.emplace_back(q.Int(i, 0), q.Int(i, 1));
+    std::sort(out.begin(), out.end());
     return out;
   }
 
   StatusOr<std::vector<std::int64_t>> LostLeases(
       const std::string& owner,
       std::span<const std::pair<std::int64_t, std::int64_t>> held) override {
-    std::string ids = "{";  // an array literal of integers: no text of anyone's
-    for (const auto& h : held) ids += (ids.size() > 1 ? "," : "") + std::to_string(h.first);
-    ids += "}";
     PgParams p;
-    p.Add(std::string_view(ids)).Add(std::string_view(owner));
+    p.Add(std::string_view(IntArray(held, /*epochs=*/false))).Add(std::string_view(owner));
     ASSIGN_OR_RETURN(PgResult q, db_->Run("check_leases", p, "check leases"));
     std::map<std::int64_t, std::int64_t> current;
     for (int i = 0; i < q.rows(); ++i) current[q.Int(i, 0)] = q.Int(i, 1);
@@ -253,10 +256,25 @@ class PostgresStore final : public Store {
     return lost;
   }
 
-  Status ReleaseLeases(const std::string& owner) override {
+  Status ReleaseLeases(const std::string& owner,
+                       std::span<const std::pair<std::int64_t, std::int64_t>> held) override {
+    if (held.empty()) return OkStatus();
     PgParams p;
-    p.Add(std::string_view(owner));
+    p.Add(std::string_view(IntArray(held, /*epochs=*/false)))
+        .Add(std::string_view(IntArray(held, /*epochs=*/true)))
+        .Add(std::string_view(owner));
     return db_->Run("release_leases", p, "release leases").status();
+  }
+
+  // An array literal of the tasks (or their epochs) of `held`: integers only, no text of anyone's.
+  static std::string IntArray(std::span<const std::pair<std::int64_t, std::int64_t>> held,
+                              bool epochs) {
+    std::string out = "{";
+    for (const auto& [task, epoch] : held) {
+      if (out.size() > 1) out += ',';
+      out += std::to_string(epochs ? epoch : task);
+    }
+    return out + "}";
   }
 
   Status DeleteRows(Rows rows, std::int64_t task_id) override {
@@ -488,14 +506,24 @@ class PostgresStore final : public Store {
          "SELECT owner, url, epoch, "
          "(extract(epoch FROM expires_at - clock_timestamp()) * 1000)::bigint "
          "FROM task_leases WHERE task_id = $1"},
+        // Renewals, checks and releases lock the lease rows in task order: a renewal (the
+        // node's own thread) and a checked write never wait for each other in a cycle.
         {"renew_leases",
-         "UPDATE task_leases SET expires_at = clock_timestamp() + $2 * interval '1 millisecond' "
-         "WHERE owner = $1 AND expires_at > clock_timestamp() RETURNING task_id, epoch"},
+         "UPDATE task_leases l SET expires_at = "
+         "clock_timestamp() + $4::bigint * interval '1 millisecond' "
+         "FROM (SELECT task_id FROM task_leases "
+         "WHERE (task_id, epoch) IN (SELECT * FROM unnest($1::bigint[], $2::bigint[])) "
+         "AND owner = $3 AND expires_at > clock_timestamp() ORDER BY task_id FOR UPDATE) s "
+         "WHERE l.task_id = s.task_id RETURNING l.task_id, l.epoch"},
         {"check_leases",
          "SELECT task_id, epoch FROM task_leases WHERE task_id = ANY($1::bigint[]) AND "
-         "owner = $2 AND expires_at > clock_timestamp() FOR SHARE"},
+         "owner = $2 AND expires_at > clock_timestamp() ORDER BY task_id FOR SHARE"},
         {"release_leases",
-         "UPDATE task_leases SET expires_at = clock_timestamp() WHERE owner = $1"},
+         "UPDATE task_leases l SET expires_at = clock_timestamp() "
+         "FROM (SELECT task_id FROM task_leases "
+         "WHERE (task_id, epoch) IN (SELECT * FROM unnest($1::bigint[], $2::bigint[])) "
+         "AND owner = $3 ORDER BY task_id FOR UPDATE) s "
+         "WHERE l.task_id = s.task_id"},
     };
     for (const auto& [name, sql] : all) RETURN_IF_ERROR(db_->Prepare(name, sql, name));
     return OkStatus();

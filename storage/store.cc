@@ -48,14 +48,17 @@ StatusOr<Lease> Store::TakeLease(std::int64_t, const std::string&, const std::st
                                  std::int64_t) {
   return NoLeases();
 }
-StatusOr<std::vector<std::pair<std::int64_t, std::int64_t>>> Store::RenewLeases(const std::string&,
-                                                                                std::int64_t) {
+StatusOr<std::vector<std::pair<std::int64_t, std::int64_t>>> Store::RenewLeases(
+    const std::string&, std::span<const std::pair<std::int64_t, std::int64_t>>, std::int64_t) {
   return NoLeases();
 }
 StatusOr<std::vector<std::int64_t>> Store::LostLeases(
     const std::string&, std::span<const std::pair<std::int64_t, std::int64_t>>) {
   return NoLeases();
 }
-Status Store::ReleaseLeases(const std::string&) { return NoLeases(); }
+Status Store::ReleaseLeases(const std::string&,
+                            std::span<const std::pair<std::int64_t, std::int64_t>>) {
+  return NoLeases();
+}
 
 }  // namespace a3p::storage

@@ -74,7 +74,8 @@ struct EventRecord {
   std::string detail;  // opaque bytes (a drift's before/after: core::EncodeDriftInfo); may be empty
 };
 
-// A task's lease: which node of a cluster owns the task (docs/ops.md, "Running a cluster").
+// A task's lease: which node of a cluster owns the task (docs/ops.md, the PostgreSQL schema's
+// `task_leases`).
 struct Lease {
   std::string owner;               // the node that holds it
   std::string url;                 // where that node answers
@@ -173,17 +174,25 @@ class Store {
   // leaves it. The lease as it stands after. Outside a transaction.
   virtual StatusOr<Lease> TakeLease(std::int64_t task_id, const std::string& owner,
                                     const std::string& url, std::int64_t ttl_ms);
-  // Extends the unexpired leases `owner` holds; the (task, epoch) of each.
+  // Extends those of `held` (task, epoch) that `owner` still holds at that epoch, unexpired; the
+  // (task, epoch) of each extended. By epoch, not by owner alone: a node's earlier incarnation
+  // (same name, paused past its leases, or not yet stopped) never extends the leases its
+  // successor took. Rows are locked in task order, as LostLeases locks them, so a renewal and a
+  // checked write never wait for each other in a cycle.
   virtual StatusOr<std::vector<std::pair<std::int64_t, std::int64_t>>> RenewLeases(
-      const std::string& owner, std::int64_t ttl_ms);
+      const std::string& owner, std::span<const std::pair<std::int64_t, std::int64_t>> held,
+      std::int64_t ttl_ms);
   // Within a transaction, before its writes: the tasks of `held` (task, epoch) whose lease `owner`
   // no longer holds at that epoch unexpired (empty: every one still held). The held ones' lease
   // rows stay locked until the transaction ends, so that no takeover commits before it does: a
   // write that passed the check is never overtaken.
   virtual StatusOr<std::vector<std::int64_t>> LostLeases(
       const std::string& owner, std::span<const std::pair<std::int64_t, std::int64_t>> held);
-  // Lets every lease of `owner` expire now (a node stopping): other nodes take them at once.
-  virtual Status ReleaseLeases(const std::string& owner);
+  // Lets those of `held` that `owner` still holds at that epoch expire now (a node stopping):
+  // other nodes take them at once. A lease taken since by anyone, the same name's next
+  // incarnation included, is left alone.
+  virtual Status ReleaseLeases(const std::string& owner,
+                               std::span<const std::pair<std::int64_t, std::int64_t>> held);
 
   virtual Status InsertEvents(std::span<const EventRecord> events) = 0;
   // Drops the task's events caused by log ids > after (a replay of the tail makes them again),

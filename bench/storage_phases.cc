@@ -191,8 +191,14 @@ void ImportPhase(const StorageBench& b, long rows) {
   std::printf("\nCSV import of %ld rows (report ids), streamed:\n", rows);
   const std::string csv = (b.dir / "import.csv").string();
   WriteCsv(csv, rows, true);
-  const double raw = b.postgres.empty() ? RawSqliteRowsPerSecond(csv, (b.dir / "raw.db").string())
-                                        : RawPgImportRowsPerSecond(b.Db("raw_import"), csv);
+  // The baseline before and after a3pd's run, against their mean: on a noisy host one
+  // measurement of it swung by half.
+  const auto raw_once = [&](const char* name) {
+    return b.postgres.empty()
+               ? RawSqliteRowsPerSecond(csv, (b.dir / (std::string(name) + ".db")).string())
+               : RawPgImportRowsPerSecond(b.Db(name), csv);
+  };
+  const double raw_before = raw_once("raw_import");
   Proc p = SpawnA3pd(b, b.Db("import"));
   httplib::Client cli("127.0.0.1", p.port);
   cli.set_read_timeout(600, 0);
@@ -201,14 +207,17 @@ void ImportPhase(const StorageBench& b, long rows) {
   auto r = PostFile(cli, csv);
   const double s = std::chrono::duration<double>(Clock::now() - t0).count();
   const long rss = PeakRssKb(p.pid);
+  Stop(p);
+  const double raw_after = raw_once("raw_import_after");
+  const double raw = (raw_before + raw_after) / 2;
   std::printf(
-      "  file %.0f MB; a3pd %s in %.2f s: %.0f rows/s; raw batched %s inserts %.0f rows/s; "
-      "ratio %.0f%%\n",
+      "  file %.0f MB; a3pd %s in %.2f s: %.0f rows/s; raw batched %s inserts %.0f rows/s "
+      "(%.0f before, %.0f after); ratio %.0f%%\n",
       static_cast<double>(fs::file_size(csv)) / 1e6, r && r->status == 200 ? "imported" : "FAILED",
-      s, rows / s, b.postgres.empty() ? "SQLite" : "libpq", raw, 100.0 * (rows / s) / raw);
+      s, rows / s, b.postgres.empty() ? "SQLite" : "libpq", raw, raw_before, raw_after,
+      100.0 * (rows / s) / raw);
   std::printf("  a3pd peak RSS %.0f MB (%.0f MB before the import)\n", rss / 1024.0,
               rss_before / 1024.0);
-  Stop(p);
   fs::remove(csv);
 }
 

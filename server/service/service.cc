@@ -70,47 +70,64 @@ StatusOr<IngestResult> Service::Ingest(const std::string& robot, const std::stri
 
 void Service::Lead(const std::shared_ptr<Job>& self) {
   std::vector<std::shared_ptr<Job>> group;
-  std::size_t rows = 0;
-  {
-    std::lock_guard<std::mutex> l(queue_mu_);
-    for (const std::shared_ptr<Job>& job : queue_) {
-      if (!group.empty() && rows + job->rows.size() > options_.max_group_rows) break;
-      rows += job->rows.size();
-      group.push_back(job);
-    }
-  }
-  std::vector<Job*> committing;  // CommitGroup drops the jobs it answers early
-  for (const std::shared_ptr<Job>& job : group) committing.push_back(job.get());
+  // The queue goes on whatever happens below, a throw of any kind included: the group (at least
+  // this job, the front) is popped, told, and the next front made to lead. A write that threw was
+  // not acknowledged.
+  struct Finally {
+    Service& s;
+    const std::shared_ptr<Job>& self;
+    std::vector<std::shared_ptr<Job>>& group;
+    ~Finally() { s.HandOff(self, group); }
+  } finally{*this, self, group};
   try {
+    {
+      std::lock_guard<std::mutex> l(queue_mu_);
+      group.reserve(queue_.size());
+      std::size_t rows = 0;
+      for (const std::shared_ptr<Job>& job : queue_) {
+        if (!group.empty() && rows + job->rows.size() > options_.max_group_rows) break;
+        rows += job->rows.size();
+        group.push_back(job);
+      }
+    }
+    std::vector<Job*> committing;  // CommitGroup drops the jobs it answers early
+    committing.reserve(group.size());
+    for (const std::shared_ptr<Job>& job : group) committing.push_back(job.get());
     CommitGroup(committing);
   } catch (const std::exception& e) {
-    // Whatever failed, the group is answered and the queue goes on: a throw here must not leave
-    // every later write waiting for a leader that never comes. Nothing of it was acknowledged.
-    for (const auto& job : group) {
-      job->result = InternalError(std::string("write failed: ") + e.what());
-    }
+    self->result = InternalError(std::string("write failed: ") + e.what());
+    for (const auto& job : group) job->result = self->result;
+  } catch (...) {
+    self->result = InternalError("write failed");
+    for (const auto& job : group) job->result = self->result;
   }
+}
+
+void Service::HandOff(const std::shared_ptr<Job>& self,
+                      std::vector<std::shared_ptr<Job>>& group) noexcept {
+  // The group is the queue's front, in order (an empty one: building it threw, and this job, the
+  // front, leaves alone). Only a leader pops.
+  const std::size_t popped = std::max<std::size_t>(group.size(), 1);
   std::shared_ptr<Job> next;
   {
     std::lock_guard<std::mutex> l(queue_mu_);
-    // The group is the queue's front, in order: only a leader pops. A post queued after this
-    // finds the queue empty and leads itself, or is the front named here.
-    queue_.erase(queue_.begin(), queue_.begin() + static_cast<std::ptrdiff_t>(group.size()));
+    // A post queued after this finds the queue empty and leads itself, or is the front named here.
+    queue_.erase(queue_.begin(), queue_.begin() + static_cast<std::ptrdiff_t>(popped));
     if (queue_.empty()) {
       drained_.notify_all();
     } else {
       next = queue_.front();
     }
   }
+  if (next) {  // first: the next group's commit need not wait for this one's wake-ups
+    next->state.store(Job::kLead, std::memory_order_release);
+    next->state.notify_one();
+  }
   self->state.store(Job::kDone, std::memory_order_release);
   for (const std::shared_ptr<Job>& job : group) {
     if (job == self) continue;
     job->state.store(Job::kDone, std::memory_order_release);
     job->state.notify_one();
-  }
-  if (next) {
-    next->state.store(Job::kLead, std::memory_order_release);
-    next->state.notify_one();
   }
 }
 
@@ -175,6 +192,15 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
   std::vector<IngestResult> results(jobs.size());
   std::vector<std::vector<char>> keep(jobs.size());
   Status status = store.Begin();
+  // Rolled back on a throw before the commit, while the store lock is still held: a transaction
+  // left open would take in the next writer's statements.
+  struct Transaction {
+    storage::Store& store;
+    bool open;
+    ~Transaction() {
+      if (open) store.Rollback();
+    }
+  } transaction{store, status.ok()};
   std::map<std::int64_t, IdSet> seen;                      // report ids within this group, per task
   std::vector<LogRow*> append;                             // the rows kept, in log order
   std::vector<std::pair<std::size_t, std::size_t>> where;  // append[k] is jobs[j]->rows[i]
@@ -213,6 +239,7 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
   }
   if (status.ok()) status = store.InsertOutcomes(append);
   if (status.ok()) {
+    transaction.open = false;
     status = store.Commit();
     Ledger::StopIfUnknown(status);
   }

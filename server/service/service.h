@@ -132,6 +132,9 @@ class Service {
   // Commits the group at the queue's front, then tells its jobs and the next leader.
   // REQUIRES: `self` is the queue's front; queue_mu_ not held.
   void Lead(const std::shared_ptr<Job>& self);
+  // Pops the group, names the next leader and tells the group's jobs: Lead's last step, run
+  // however Lead ends.
+  void HandOff(const std::shared_ptr<Job>& self, std::vector<std::shared_ptr<Job>>& group) noexcept;
   // Sets each job's result. REQUIRES: the jobs' thread leads.
   void CommitGroup(std::vector<Job*>& jobs);
 

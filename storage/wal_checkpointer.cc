@@ -1,5 +1,6 @@
 #include "storage/wal_checkpointer.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <system_error>
 
@@ -49,12 +50,11 @@ int WalCheckpointer::OnCommit(void* self, sqlite3* db, const char* name, int pag
   auto* c = static_cast<WalCheckpointer*>(self);
   {
     std::lock_guard<std::mutex> l(c->mu_);
-    if (pages < c->copied_) c->copied_ = 0;  // the log started over
+    // Shorter than at the last commit: the log started over, nothing of it is copied yet.
+    if (pages < c->pages_) c->due_at_ = kDuePages;
+    c->pages_ = pages;
     if (pages < kMaxPages) {
-      if (pages - c->copied_ >= kDuePages) {
-        c->due_ = true;
-        c->cv_.notify_one();
-      }
+      if (pages >= c->due_at_) c->cv_.notify_one();
       return SQLITE_OK;
     }
   }
@@ -65,12 +65,16 @@ int WalCheckpointer::OnCommit(void* self, sqlite3* db, const char* name, int pag
 }
 
 int WalCheckpointer::Checkpoint(sqlite3* db, const char* name) {
-  int log = 0, copied = 0;
+  int log = -1, copied = -1;
   const int rc = sqlite3_wal_checkpoint_v2(db, name, SQLITE_CHECKPOINT_PASSIVE, &log, &copied);
   checkpoints_.fetch_add(1, std::memory_order_relaxed);
-  if (rc == SQLITE_OK) {
-    std::lock_guard<std::mutex> l(mu_);
-    copied_ = copied;
+  std::lock_guard<std::mutex> l(mu_);
+  if (rc == SQLITE_OK && log >= 0 && copied >= 0 && log <= pages_) {
+    due_at_ = std::max(copied + kDuePages, pages_ + kDuePages / 4);
+  } else if (rc == SQLITE_OK && log > pages_) {
+    due_at_ = kDuePages;  // the log started over while this ran: what it copied was the old one's
+  } else {
+    due_at_ = pages_ + kDuePages / 4;  // failed or busy: tried again a little later
   }
   return rc;
 }
@@ -78,15 +82,14 @@ int WalCheckpointer::Checkpoint(sqlite3* db, const char* name) {
 void WalCheckpointer::Run() {
   std::unique_lock<std::mutex> l(mu_);
   for (;;) {
-    cv_.wait(l, [&] { return stop_ || due_; });
+    cv_.wait(l, [&] { return stop_ || pages_ >= due_at_; });
     if (stop_) return;
-    due_ = false;
     l.unlock();
-    const int rc = Checkpoint(db_, nullptr);
-    // SQLITE_BUSY: another checkpoint was running; the next commit asks again. Anything else is
-    // said, and the next commit asks again too.
+    const int rc = Checkpoint(db_, "main");
+    // SQLITE_BUSY: another checkpoint was running. Anything else is said; either way it is
+    // tried again a little later.
     if (rc != SQLITE_OK && rc != SQLITE_BUSY) {
-      std::fprintf(stderr, "a3pd: a WAL checkpoint failed (%s); the next commit tries again\n",
+      std::fprintf(stderr, "a3pd: a WAL checkpoint failed (%s); it is tried again later\n",
                    sqlite3_errmsg(db_));
     }
     l.lock();

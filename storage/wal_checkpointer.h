@@ -55,15 +55,19 @@ class WalCheckpointer {
   explicit WalCheckpointer(sqlite3* writer, sqlite3* own) : writer_(writer), db_(own) {}
   static int OnCommit(void* self, sqlite3* db, const char* name, int pages);
   void Run();
-  // Runs one PASSIVE checkpoint on `db`; notes what it copied. Not under mu_.
+  // Runs one PASSIVE checkpoint on `db`; sets when the next is due. Not under mu_.
   int Checkpoint(sqlite3* db, const char* name);
 
   sqlite3* const writer_;
   sqlite3* const db_;  // the thread's own connection
   std::mutex mu_;
   std::condition_variable cv_;
-  int copied_ = 0;    // of the log's pages, how many the last checkpoint copied
-  bool due_ = false;  // a commit left kDuePages uncopied
+  // Under mu_: the log's length at the last commit, and the length at which the next checkpoint
+  // is due: kDuePages past what the last one copied (the commits during a checkpoint do not make
+  // another one due once it copied them), or a quarter of that past the log's length when it
+  // could copy nothing (a reader holds the log's start), so it is not retried at every commit.
+  int pages_ = 0;
+  int due_at_ = kDuePages;
   bool stop_ = false;
   std::atomic<std::int64_t> checkpoints_{0};
   std::thread thread_;

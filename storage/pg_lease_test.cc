@@ -115,23 +115,24 @@ TEST_F(LeaseTest, AnEarlierIncarnationNeitherRenewsNorReleasesWhatItsSuccessorTo
   EXPECT_EQ(Ok(b_->TakeLease(task_, "c", "c:8080", 60'000)).epoch, successor.epoch + 1);
 }
 
-// A renewal that meets a checked write waits for it (the check holds the rows it read), then
-// extends: in task order on both sides, with several tasks, neither fails as a deadlock.
-TEST_F(LeaseTest, ARenewalWaitsForACheckedWriteOfSeveralTasksAndThenExtendsThem) {
+// Renewals lock lease rows in task order, as checks do: with a checked write holding only the
+// higher task's row, a renewal of both holds the lower one while it waits for the higher. (In
+// the other order it would wait holding nothing, and a check of both, lower first, could then
+// deadlock with it.) It extends both once the write commits.
+TEST_F(LeaseTest, ARenewalLocksInTaskOrderWaitsForACheckedWriteAndThenExtends) {
   const std::int64_t other = Ok(a_->EnsureTask("r", "u", "robust", 1)).id;
-  const Lease t1 = Ok(a_->TakeLease(task_, "a", "a:8080", 60'000));
-  const Lease t2 = Ok(a_->TakeLease(other, "a", "a:8080", 60'000));
-  const Held held{{other, t2.epoch}, {task_, t1.epoch}};  // not in task order
+  const std::int64_t low = std::min(task_, other), high = std::max(task_, other);
+  const Lease l1 = Ok(a_->TakeLease(low, "a", "a:8080", 60'000));
+  const Lease l2 = Ok(a_->TakeLease(high, "a", "a:8080", 60'000));
   ASSERT_TRUE(a_->Begin().ok());
-  ASSERT_TRUE(Ok(a_->LostLeases("a", held)).empty());
+  ASSERT_TRUE(Ok(a_->LostLeases("a", Held{{high, l2.epoch}})).empty());  // holds high's row
   std::atomic<bool> renewed{false};
   StatusOr<Held> result = Held{};
   std::thread renewal([&] {
-    const Held reversed{held[1], held[0]};
-    result = b_->RenewLeases("a", reversed, 60'000);
+    result = b_->RenewLeases("a", Held{{high, l2.epoch}, {low, l1.epoch}}, 60'000);
     renewed = true;
   });
-  // The renewal is seen waiting on the rows the check holds, then the write commits.
+  // Seen waiting, then asked: is the lower row locked (by the renewal) already?
   PGconn* watch = PQconnectdb(db_.c_str());
   bool waiting = false;
   for (const auto give_up = Clock::now() + std::chrono::seconds(30);
@@ -143,15 +144,22 @@ TEST_F(LeaseTest, ARenewalWaitsForACheckedWriteOfSeveralTasksAndThenExtendsThem)
     PQclear(r);
     if (!waiting) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  PQfinish(watch);
   EXPECT_TRUE(waiting) << "the renewal did not wait for the checked write";
+  PQclear(PQexec(watch, "BEGIN"));
+  PGresult* probe = PQexec(
+      watch,
+      ("SELECT 1 FROM task_leases WHERE task_id = " + std::to_string(low) + " FOR UPDATE NOWAIT")
+          .c_str());
+  EXPECT_EQ(PQresultStatus(probe), PGRES_FATAL_ERROR)
+      << "the lower task's row was free: the renewal did not lock in task order";
+  PQclear(probe);
+  PQclear(PQexec(watch, "ROLLBACK"));
+  PQfinish(watch);
   const Status committed = a_->Commit();
   renewal.join();
   ASSERT_TRUE(committed.ok()) << committed.ToString();
   ASSERT_TRUE(result.ok()) << result.status().ToString();
-  Held expect = held;
-  std::sort(expect.begin(), expect.end());
-  EXPECT_EQ(*result, expect);
+  EXPECT_EQ(*result, (Held{{low, l1.epoch}, {high, l2.epoch}}));
 }
 
 // A write checks its lease first; the check holds the lease row until the write commits, so a

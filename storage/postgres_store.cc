@@ -244,7 +244,9 @@ class PostgresStore final : public Store {
       const std::string& owner,
       std::span<const std::pair<std::int64_t, std::int64_t>> held) override {
     PgParams p;
-    p.Add(std::string_view(IntArray(held, /*epochs=*/false))).Add(std::string_view(owner));
+    p.Add(std::string_view(IntArray(held, /*epochs=*/false)))
+        .Add(std::string_view(IntArray(held, /*epochs=*/true)))
+        .Add(std::string_view(owner));
     ASSIGN_OR_RETURN(PgResult q, db_->Run("check_leases", p, "check leases"));
     std::map<std::int64_t, std::int64_t> current;
     for (int i = 0; i < q.rows(); ++i) current[q.Int(i, 0)] = q.Int(i, 1);
@@ -515,9 +517,11 @@ class PostgresStore final : public Store {
          "WHERE (task_id, epoch) IN (SELECT * FROM unnest($1::bigint[], $2::bigint[])) "
          "AND owner = $3 AND expires_at > clock_timestamp() ORDER BY task_id FOR UPDATE) s "
          "WHERE l.task_id = s.task_id RETURNING l.task_id, l.epoch"},
+        // By epoch too: an earlier incarnation's check locks nothing of its successor's.
         {"check_leases",
-         "SELECT task_id, epoch FROM task_leases WHERE task_id = ANY($1::bigint[]) AND "
-         "owner = $2 AND expires_at > clock_timestamp() ORDER BY task_id FOR SHARE"},
+         "SELECT task_id, epoch FROM task_leases "
+         "WHERE (task_id, epoch) IN (SELECT * FROM unnest($1::bigint[], $2::bigint[])) AND "
+         "owner = $3 AND expires_at > clock_timestamp() ORDER BY task_id FOR SHARE"},
         {"release_leases",
          "UPDATE task_leases l SET expires_at = clock_timestamp() "
          "FROM (SELECT task_id FROM task_leases "

@@ -178,12 +178,17 @@ class Store {
   // (task, epoch) of each extended. By epoch, not by owner alone: a node's earlier incarnation
   // (same name, paused past its leases, or not yet stopped) never extends the leases its
   // successor took. Rows are locked in task order, as LostLeases locks them, so a renewal and a
-  // checked write never wait for each other in a cycle.
+  // checked write never wait for each other in a cycle. "Unexpired" is as the statement read the
+  // row: a renewal that waited for a checked write's lock may extend a lease that expired while
+  // it waited. That is safe (the epoch is the same, and a takeover waits for the same lock and
+  // checks the expiry after it), but the caller must count its trust from before it asked.
   virtual StatusOr<std::vector<std::pair<std::int64_t, std::int64_t>>> RenewLeases(
       const std::string& owner, std::span<const std::pair<std::int64_t, std::int64_t>> held,
       std::int64_t ttl_ms);
-  // Within a transaction, before its writes: the tasks of `held` (task, epoch) whose lease `owner`
-  // no longer holds at that epoch unexpired (empty: every one still held). The held ones' lease
+  // Within a transaction, before its writes, once with every task the transaction writes (two
+  // checks in one transaction could lock out of task order and deadlock with a renewal): the
+  // tasks of `held` (task, epoch) whose lease `owner` no longer holds at that epoch unexpired
+  // (empty: every one still held). The held ones' lease
   // rows stay locked until the transaction ends, so that no takeover commits before it does: a
   // write that passed the check is never overtaken.
   virtual StatusOr<std::vector<std::int64_t>> LostLeases(

@@ -32,8 +32,8 @@ TEST(WireTest, AnIngestAnswerWithoutEventsIsTheSameJsonAsOneWith) {
   IngestResult r;
   r.accepted = 123456789012;
   r.duplicates = 7;
+  EXPECT_EQ(EncodeIngest(r), R"({"accepted":123456789012,"duplicates":7,"events":[]})");
   const nlohmann::ordered_json plain = nlohmann::ordered_json::parse(EncodeIngest(r));
-  EXPECT_EQ(plain.dump(), R"({"accepted":123456789012,"duplicates":7,"events":[]})");
   r.events.push_back(core::Event{});
   nlohmann::ordered_json with = nlohmann::ordered_json::parse(EncodeIngest(r));
   ASSERT_EQ(with["events"].size(), 1u);

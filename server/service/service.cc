@@ -119,15 +119,18 @@ void Service::HandOff(const std::shared_ptr<Job>& self,
       next = queue_.front();
     }
   }
-  if (next) {  // first: the next group's commit need not wait for this one's wake-ups
-    next->state.store(Job::kLead, std::memory_order_release);
-    next->state.notify_one();
-  }
   self->state.store(Job::kDone, std::memory_order_release);
   for (const std::shared_ptr<Job>& job : group) {
     if (job == self) continue;
     job->state.store(Job::kDone, std::memory_order_release);
     job->state.notify_one();
+  }
+  // Last: while the followers wake and their clients send again, the next group grows. (Woken
+  // first, the next leader starts sooner but commits fewer posts; under wrk the two orders
+  // measured the same here.)
+  if (next) {
+    next->state.store(Job::kLead, std::memory_order_release);
+    next->state.notify_one();
   }
 }
 

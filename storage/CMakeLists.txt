@@ -1,7 +1,7 @@
 # a3p::storage - the durable log, tasks, snapshots and events, on SQLite or PostgreSQL.
 find_package(SQLite3 REQUIRED)
 add_library(a3p_storage store.cc report_key.cc sqlite_store.cc wal_checkpointer.cc token_store.cc backup.cc database_file.cc
-            pg_conn.cc pg_commit.cc postgres_store.cc pg_token_store.cc)
+            pg_conn.cc pg_commit.cc pg_leases.cc postgres_store.cc pg_token_store.cc)
 add_library(a3p::storage ALIAS a3p_storage)
 target_include_directories(a3p_storage PUBLIC ${PROJECT_SOURCE_DIR})
 # core: the byte codec of the stored blobs (core/bytes.h).

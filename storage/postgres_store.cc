@@ -5,13 +5,13 @@
 // A lost connection is reconnected at the next Begin; a commit whose answer was lost is
 // resolved by storage/pg_commit.h.
 #include <algorithm>
-#include <map>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "storage/pg_commit.h"
 #include "storage/pg_conn.h"
+#include "storage/pg_leases.h"
 #include "storage/pg_migrations.h"
 #include "storage/store.h"
 
@@ -212,71 +212,21 @@ class PostgresStore final : public Store {
 
   StatusOr<Lease> TakeLease(std::int64_t task_id, const std::string& owner, const std::string& url,
                             std::int64_t ttl_ms) override {
-    PgParams p;
-    p.Add(task_id).Add(std::string_view(owner)).Add(std::string_view(url)).Add(ttl_ms);
-    ASSIGN_OR_RETURN(PgResult q, db_->Run("take_lease", p, "take a lease"));
-    if (q.rows() == 0) {  // another node's, unexpired
-      PgParams g;
-      g.Add(task_id);
-      ASSIGN_OR_RETURN(q, db_->Run("get_lease", g, "read a lease"));
-      if (q.rows() == 0) return NotFoundError("no task " + std::to_string(task_id));
-    }
-    return Lease{std::string(q.Text(0, 0)), std::string(q.Text(0, 1)), q.Int(0, 2), q.Int(0, 3)};
+    return PgTakeLease(*db_, task_id, owner, url, ttl_ms);
   }
-
   StatusOr<std::vector<std::pair<std::int64_t, std::int64_t>>> RenewLeases(
       const std::string& owner, std::span<const std::pair<std::int64_t, std::int64_t>> held,
       std::int64_t ttl_ms) override {
-    if (held.empty()) return std::vector<std::pair<std::int64_t, std::int64_t>>{};
-    PgParams p;
-    p.Add(std::string_view(IntArray(held, /*epochs=*/false)))
-        .Add(std::string_view(IntArray(held, /*epochs=*/true)))
-        .Add(std::string_view(owner))
-        .Add(ttl_ms);
-    ASSIGN_OR_RETURN(PgResult q, db_->Run("renew_leases", p, "renew leases"));
-    std::vector<std::pair<std::int64_t, std::int64_t>> out;
-    for (int i = 0; i < q.rows(); ++i) out.emplace_back(q.Int(i, 0), q.Int(i, 1));
-    std::sort(out.begin(), out.end());
-    return out;
+    return PgRenewLeases(*db_, owner, held, ttl_ms);
   }
-
   StatusOr<std::vector<std::int64_t>> LostLeases(
       const std::string& owner,
       std::span<const std::pair<std::int64_t, std::int64_t>> held) override {
-    PgParams p;
-    p.Add(std::string_view(IntArray(held, /*epochs=*/false)))
-        .Add(std::string_view(IntArray(held, /*epochs=*/true)))
-        .Add(std::string_view(owner));
-    ASSIGN_OR_RETURN(PgResult q, db_->Run("check_leases", p, "check leases"));
-    std::map<std::int64_t, std::int64_t> current;
-    for (int i = 0; i < q.rows(); ++i) current[q.Int(i, 0)] = q.Int(i, 1);
-    std::vector<std::int64_t> lost;
-    for (const auto& [task, epoch] : held) {
-      const auto it = current.find(task);
-      if (it == current.end() || it->second != epoch) lost.push_back(task);
-    }
-    return lost;
+    return PgLostLeases(*db_, owner, held);
   }
-
   Status ReleaseLeases(const std::string& owner,
                        std::span<const std::pair<std::int64_t, std::int64_t>> held) override {
-    if (held.empty()) return OkStatus();
-    PgParams p;
-    p.Add(std::string_view(IntArray(held, /*epochs=*/false)))
-        .Add(std::string_view(IntArray(held, /*epochs=*/true)))
-        .Add(std::string_view(owner));
-    return db_->Run("release_leases", p, "release leases").status();
-  }
-
-  // An array literal of the tasks (or their epochs) of `held`: integers only, no text of anyone's.
-  static std::string IntArray(std::span<const std::pair<std::int64_t, std::int64_t>> held,
-                              bool epochs) {
-    std::string out = "{";
-    for (const auto& [task, epoch] : held) {
-      if (out.size() > 1) out += ',';
-      out += std::to_string(epochs ? epoch : task);
-    }
-    return out + "}";
+    return PgReleaseLeases(*db_, owner, held);
   }
 
   Status DeleteRows(Rows rows, std::int64_t task_id) override {
@@ -493,44 +443,9 @@ class PostgresStore final : public Store {
         {"events",
          "SELECT log_id, at_ms, kind, state, approach, mean, entries, detail FROM events "
          "WHERE task_id = $1 ORDER BY id DESC LIMIT $2"},
-        // A take: a first lease, or one that expired or is the taker's own, with a new epoch.
-        {"take_lease",
-         "INSERT INTO task_leases(task_id, owner, url, epoch, expires_at) "
-         "SELECT $1::bigint, $2::text, $3::text, 1, "
-         "clock_timestamp() + $4::bigint * interval '1 millisecond' "
-         "WHERE EXISTS (SELECT 1 FROM tasks WHERE id = $1::bigint) "
-         "ON CONFLICT(task_id) DO UPDATE SET owner = excluded.owner, url = excluded.url, "
-         "epoch = task_leases.epoch + 1, expires_at = excluded.expires_at "
-         "WHERE task_leases.expires_at <= clock_timestamp() OR task_leases.owner = excluded.owner "
-         "RETURNING owner, url, epoch, "
-         "(extract(epoch FROM expires_at - clock_timestamp()) * 1000)::bigint"},
-        {"get_lease",
-         "SELECT owner, url, epoch, "
-         "(extract(epoch FROM expires_at - clock_timestamp()) * 1000)::bigint "
-         "FROM task_leases WHERE task_id = $1"},
-        // Renewals, checks and releases lock the lease rows in task order: a renewal (the
-        // node's own thread) and a checked write never wait for each other in a cycle.
-        {"renew_leases",
-         "UPDATE task_leases l SET expires_at = "
-         "clock_timestamp() + $4::bigint * interval '1 millisecond' "
-         "FROM (SELECT task_id FROM task_leases "
-         "WHERE (task_id, epoch) IN (SELECT * FROM unnest($1::bigint[], $2::bigint[])) "
-         "AND owner = $3 AND expires_at > clock_timestamp() ORDER BY task_id FOR UPDATE) s "
-         "WHERE l.task_id = s.task_id RETURNING l.task_id, l.epoch"},
-        // By epoch too: an earlier incarnation's check locks nothing of its successor's.
-        {"check_leases",
-         "SELECT task_id, epoch FROM task_leases "
-         "WHERE (task_id, epoch) IN (SELECT * FROM unnest($1::bigint[], $2::bigint[])) AND "
-         "owner = $3 AND expires_at > clock_timestamp() ORDER BY task_id FOR SHARE"},
-        {"release_leases",
-         "UPDATE task_leases l SET expires_at = clock_timestamp() "
-         "FROM (SELECT task_id FROM task_leases "
-         "WHERE (task_id, epoch) IN (SELECT * FROM unnest($1::bigint[], $2::bigint[])) "
-         "AND owner = $3 ORDER BY task_id FOR UPDATE) s "
-         "WHERE l.task_id = s.task_id"},
     };
     for (const auto& [name, sql] : all) RETURN_IF_ERROR(db_->Prepare(name, sql, name));
-    return OkStatus();
+    return PrepareLeaseStatements(*db_);
   }
 
   static constexpr int kColumns = 11;  // of an outcome row, as AddRow adds them

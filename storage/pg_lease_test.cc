@@ -32,6 +32,25 @@ T Ok(StatusOr<T> s) {
   return s.ok() ? std::move(s).value() : T{};
 }
 
+// Whether, within `bound`, some session waits on a lock running a statement that starts with
+// `statement` (or `done` became true first: the waiter finished without being seen waiting).
+bool SeenWaitingOnLock(const std::string& db, const std::string& statement,
+                       const std::atomic<bool>& done, std::chrono::seconds bound) {
+  PGconn* watch = PQconnectdb(db.c_str());
+  const std::string query =
+      "SELECT count(*) FROM pg_stat_activity WHERE wait_event_type = 'Lock' AND query LIKE '" +
+      statement + "%'";
+  bool waiting = false;
+  for (const auto give_up = Clock::now() + bound; !waiting && !done && Clock::now() < give_up;) {
+    PGresult* r = PQexec(watch, query.c_str());
+    waiting = PQresultStatus(r) == PGRES_TUPLES_OK && std::string(PQgetvalue(r, 0, 0)) != "0";
+    PQclear(r);
+    if (!waiting) std::this_thread::sleep_for(std::chrono::milliseconds(20));  // a bounded poll
+  }
+  PQfinish(watch);
+  return waiting;
+}
+
 class LeaseTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -133,18 +152,9 @@ TEST_F(LeaseTest, ARenewalLocksInTaskOrderWaitsForACheckedWriteAndThenExtends) {
     renewed = true;
   });
   // Seen waiting, then asked: is the lower row locked (by the renewal) already?
+  EXPECT_TRUE(SeenWaitingOnLock(db_, "UPDATE task_leases", renewed, std::chrono::seconds(30)))
+      << "the renewal did not wait for the checked write";
   PGconn* watch = PQconnectdb(db_.c_str());
-  bool waiting = false;
-  for (const auto give_up = Clock::now() + std::chrono::seconds(30);
-       !waiting && !renewed && Clock::now() < give_up;) {
-    PGresult* r = PQexec(watch,
-                         "SELECT count(*) FROM pg_stat_activity WHERE wait_event_type = 'Lock' "
-                         "AND query LIKE 'UPDATE task_leases%'");
-    waiting = PQresultStatus(r) == PGRES_TUPLES_OK && std::string(PQgetvalue(r, 0, 0)) != "0";
-    PQclear(r);
-    if (!waiting) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  EXPECT_TRUE(waiting) << "the renewal did not wait for the checked write";
   PQclear(PQexec(watch, "BEGIN"));
   PGresult* probe = PQexec(
       watch,
@@ -187,19 +197,8 @@ TEST_F(LeaseTest, AWriteThatPassedItsCheckIsNeverOvertakenAndTheOldOwnerIsFenced
     b_lease = TakeWhenFree(*b_, "b", std::chrono::seconds(30));
     b_took = true;
   });
-  PGconn* watch = PQconnectdb(db_.c_str());
-  bool waiting = false;
-  for (const auto give_up = Clock::now() + std::chrono::seconds(30);
-       !waiting && !b_took && Clock::now() < give_up;) {
-    PGresult* r = PQexec(watch,
-                         "SELECT count(*) FROM pg_stat_activity WHERE wait_event_type = 'Lock' "
-                         "AND query LIKE 'INSERT INTO task_leases%'");
-    waiting = PQresultStatus(r) == PGRES_TUPLES_OK && std::string(PQgetvalue(r, 0, 0)) != "0";
-    PQclear(r);
-    if (!waiting) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  PQfinish(watch);
-  EXPECT_TRUE(waiting) << "b's take did not wait for a's write";
+  EXPECT_TRUE(SeenWaitingOnLock(db_, "INSERT INTO task_leases", b_took, std::chrono::seconds(30)))
+      << "b's take did not wait for a's write";
   EXPECT_FALSE(b_took) << "b took the lease while a's checked write was open";
   const Status committed = a_->Commit();
   taker.join();  // before any assertion can leave: b's take ends within its bound either way

@@ -28,7 +28,21 @@ class WalCheckpointerTest : public ::testing::Test {
     fs::create_directories(dir_);
     path_ = (dir_ / "a3p.db").string();
   }
-  void TearDown() override { fs::remove_all(dir_); }
+
+  // The file opened bare, in WAL mode with one table, and a checkpointer on it.
+  std::unique_ptr<WalCheckpointer> OpenBare() {
+    EXPECT_EQ(sqlite3_open(path_.c_str(), &db_), SQLITE_OK);
+    EXPECT_EQ(sqlite3_exec(db_, "PRAGMA journal_mode=WAL; CREATE TABLE t(x BLOB)", nullptr, nullptr,
+                           nullptr),
+              SQLITE_OK);
+    auto c = WalCheckpointer::Start(db_);
+    EXPECT_TRUE(c.ok()) << c.status().message();
+    return c.ok() ? std::move(c).value() : nullptr;
+  }
+  void TearDown() override {
+    if (db_ != nullptr) sqlite3_close(db_);
+    fs::remove_all(dir_);
+  }
 
   // Commits `n` rows of a new task in transactions of `per` rows; the task's id.
   static std::int64_t Write(Store& s, int n, int per) {
@@ -48,6 +62,7 @@ class WalCheckpointerTest : public ::testing::Test {
 
   fs::path dir_;
   std::string path_;
+  sqlite3* db_ = nullptr;  // OpenBare's; closed after its checkpointer
 };
 
 // Waits at most `seconds` for `done`.
@@ -83,17 +98,12 @@ TEST_F(WalCheckpointerTest, APastDueLogIsCopiedIntoTheFileWhileTheStoreStaysOpen
 // With a checkpointer, SQLite's own checkpoints are off (its hook replaced): the file can only
 // grow by the thread's work, below the bound at which the writer would checkpoint itself.
 TEST_F(WalCheckpointerTest, TheThreadAloneCopiesTheLogBelowTheBound) {
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(db, "PRAGMA journal_mode=WAL; CREATE TABLE t(x BLOB)", nullptr, nullptr,
-                         nullptr),
-            SQLITE_OK);
-  auto c = WalCheckpointer::Start(db);
-  ASSERT_TRUE(c.ok()) << c.status().message();
+  auto c = OpenBare();
+  ASSERT_NE(c, nullptr);
   const auto before = fs::file_size(path_);
   // 4,000 pages of log (16 MB), in 40 commits: past kDuePages, far below kMaxPages.
   for (int i = 0; i < 40; ++i) {
-    ASSERT_EQ(sqlite3_exec(db,
+    ASSERT_EQ(sqlite3_exec(db_,
                            "BEGIN; WITH RECURSIVE n(k) AS (SELECT 1 UNION ALL SELECT k + 1 FROM n "
                            "WHERE k < 100) INSERT INTO t SELECT randomblob(4000) FROM n; COMMIT",
                            nullptr, nullptr, nullptr),
@@ -101,31 +111,25 @@ TEST_F(WalCheckpointerTest, TheThreadAloneCopiesTheLogBelowTheBound) {
   }
   EXPECT_TRUE(Within(10, [&] { return fs::file_size(path_) > before + (8u << 20); }))
       << "the thread copied nothing: the file stayed at " << fs::file_size(path_) << " bytes";
-  c->reset();  // the writer's own checkpoints again
-  sqlite3_close(db);
+  c.reset();  // the writer's own checkpoints again
 }
 
 // Under a stream of small commits the log never starts over, so it stays past kDuePages: a
 // checkpoint is due per kDuePages pages written since the last one, not per commit (each one
 // syncs both files: a hundred a second stalled the writer's own writes).
 TEST_F(WalCheckpointerTest, SmallCommitsCheckpointOncePerDuePagesNotOncePerCommit) {
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(db, "PRAGMA journal_mode=WAL; CREATE TABLE t(x BLOB)", nullptr, nullptr,
-                         nullptr),
-            SQLITE_OK);
-  auto c = WalCheckpointer::Start(db);
-  ASSERT_TRUE(c.ok()) << c.status().message();
+  auto c = OpenBare();
+  ASSERT_NE(c, nullptr);
   // 6,000 commits of one small row: 1-3 pages each, at most 18,000 pages, so at most 18 due.
   constexpr int kCommits = 6000;
   for (int i = 0; i < kCommits; ++i) {
-    ASSERT_EQ(sqlite3_exec(db, "INSERT INTO t VALUES (randomblob(100))", nullptr, nullptr, nullptr),
-              SQLITE_OK);
+    ASSERT_EQ(
+        sqlite3_exec(db_, "INSERT INTO t VALUES (randomblob(100))", nullptr, nullptr, nullptr),
+        SQLITE_OK);
   }
-  EXPECT_TRUE(Within(10, [&] { return (*c)->checkpoints() >= 1; })) << "no checkpoint ran";
-  EXPECT_LE((*c)->checkpoints(), 3 * kCommits / WalCheckpointer::kDuePages + 4);
-  c->reset();
-  sqlite3_close(db);
+  EXPECT_TRUE(Within(10, [&] { return c->checkpoints() >= 1; })) << "no checkpoint ran";
+  EXPECT_LE(c->checkpoints(), 3 * kCommits / WalCheckpointer::kDuePages + 4);
+  c.reset();
 }
 
 TEST_F(WalCheckpointerTest, ADatabaseInMemoryKeepsSqlitesOwn) {

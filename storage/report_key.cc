@@ -83,16 +83,21 @@ ReportEntry EntryOf(const LogRow& row) {
 }
 
 std::string EncodeReportEntries(std::span<const ReportEntry> entries) {
+  std::string out;
+  EncodeReportEntries(entries, &out);
+  return out;
+}
+
+void EncodeReportEntries(std::span<const ReportEntry> entries, std::string* out) {
   // Sized once and written in place: a snapshot of a large import encodes millions of entries.
-  std::string out(entries.size() * kEntryBytes, '\0');
-  char* p = out.data();
+  out->resize(entries.size() * kEntryBytes);
+  char* p = out->data();
   for (const ReportEntry& e : entries) {
     p = PutLe(e.key.hi, 8, p);
     p = PutLe(e.key.lo, 8, p);
     p = PutLe(e.outcome, 4, p);
     p = PutLe(e.stamp_s, 4, p);
   }
-  return out;
 }
 
 bool DecodeReportEntries(std::string_view bytes, std::vector<ReportEntry>* out) {

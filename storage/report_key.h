@@ -45,6 +45,8 @@ ReportEntry EntryOf(const LogRow& row);
 // Entries as stored (24 bytes each, little-endian), and back; false when `bytes` is not a
 // whole number of entries.
 std::string EncodeReportEntries(std::span<const ReportEntry> entries);
+// The same, into *out (its old bytes replaced, its capacity reused).
+void EncodeReportEntries(std::span<const ReportEntry> entries, std::string* out);
 bool DecodeReportEntries(std::string_view bytes, std::vector<ReportEntry>* out);
 
 }  // namespace a3p::storage

@@ -71,8 +71,9 @@ class Stmt {
     sqlite3_bind_null(s_, i);
     return *this;
   }
+  // As text, not copied: a snapshot's blob is megabytes.
   Stmt& BindBlob(int i, const void* p, std::size_t n) {
-    sqlite3_bind_blob64(s_, i, p, n, SQLITE_TRANSIENT);
+    sqlite3_bind_blob64(s_, i, p, n, SQLITE_STATIC);
     return *this;
   }
   // One step; SQLITE_ROW or SQLITE_DONE are OK.

@@ -212,11 +212,17 @@ class SqliteStore final : public Store {
         .Run("put snapshot");
   }
 
+  // In rows of at most kKeysPerRow entries, encoded into one buffer: a large import's keys are
+  // megabytes, and a fresh buffer of that size costs a page fault per 4 KiB.
   Status AppendReportKeys(std::int64_t task_id, std::span<const ReportEntry> keys) override {
-    const std::string bytes = EncodeReportEntries(keys);
-    return put_keys_.Bind(1, task_id)
-        .BindBlob(2, bytes.data(), bytes.size())
-        .Run("put report keys");
+    std::string bytes;
+    for (std::size_t at = 0; at < keys.size(); at += kKeysPerRow) {
+      EncodeReportEntries(keys.subspan(at, std::min(kKeysPerRow, keys.size() - at)), &bytes);
+      RETURN_IF_ERROR(put_keys_.Bind(1, task_id)
+                          .BindBlob(2, bytes.data(), bytes.size())
+                          .Run("put report keys"));
+    }
+    return OkStatus();
   }
 
   StatusOr<std::optional<SnapshotRecord>> GetSnapshot(std::int64_t task_id) override {
@@ -387,7 +393,8 @@ class SqliteStore final : public Store {
   }
 
   static constexpr std::size_t kRowsPerInsert = 32;
-  static constexpr int kColumns = 10;  // of an outcome row, as BindRow binds them
+  static constexpr std::size_t kKeysPerRow = 65536;  // 1.5 MiB of report keys
+  static constexpr int kColumns = 10;                // of an outcome row, as BindRow binds them
   static void BindRow(Stmt& s, std::size_t k, const LogRow& r) {
     const int b = static_cast<int>(k) * kColumns;
     s.Bind(b + 1, r.task_id)

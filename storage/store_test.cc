@@ -386,6 +386,19 @@ TEST_P(StoreTest, SnapshotsAndReportKeysRoundTrip) {
   EXPECT_FALSE(store->GetSnapshot(t.id)->has_value());
 }
 
+// A large import's keys (hundreds of thousands) go in several rows on SQLite; read back, they are
+// the same entries in the same order, and none is lost at a row's edge.
+TEST_P(StoreTest, ManyReportKeysRoundTripWhole) {
+  auto store = Open();
+  const TaskRecord t = *store->EnsureTask("r1", "t", "robust", 5);
+  std::vector<ReportEntry> keys;
+  for (std::uint64_t v = 1; v <= 150'001; ++v) {
+    keys.push_back({{v, ~v}, static_cast<std::uint32_t>(v * 7), static_cast<std::uint32_t>(v)});
+  }
+  ASSERT_TRUE(store->PutSnapshot({t.id, 10, "s"}, keys).ok());
+  EXPECT_EQ(StoredKeys(*store, t.id), keys);
+}
+
 TEST_P(StoreTest, DeleteTaskDropsItsLog) {
   auto store = Open();
   const TaskRecord t = *store->EnsureTask("r1", "t", "robust", 5);

@@ -22,6 +22,7 @@
 #include "server/service/service.h"
 #include "storage/backup.h"
 #include "storage/database_file.h"
+#include "storage/sqlite_page_cache.h"
 #include "storage/store.h"
 #include "storage/token_store.h"
 
@@ -148,6 +149,10 @@ int main(int argc, char** argv) {
   const bool postgres = a3p::storage::IsPostgres(settings.db);
   std::optional<a3p::storage::DatabaseLock> lock;
   if (!postgres) {
+    // Before the first connection: the store's cache (--cache-mb), reserved and resident from
+    // the start (docs/ops.md, "Memory"); the small caches beside it (tokens, the checkpointer)
+    // use malloc. Refused, SQLite's own allocation serves as well.
+    (void)a3p::storage::UseHugePagesForSqliteCache(settings.store.cache_mb);
     if (auto problem = a3p::storage::DatabaseProblem(settings.db)) Die(*problem);
     if (!std::filesystem::exists(settings.db)) g_made_db = settings.db;
     auto taken = a3p::storage::DatabaseLock::Take(settings.db);

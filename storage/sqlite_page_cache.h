@@ -1,0 +1,20 @@
+// SQLite's page cache in huge pages: one region, shared by the process's connections, that
+// SQLite fills with pages before it asks malloc for more (SQLITE_CONFIG_PAGECACHE). A large
+// import fills a connection's whole cache (--cache-mb) with fresh pages; in 4 KiB pages that was
+// a fault per page (~10 µs each on the 2-core VM of docs/ops.md, "Performance"), in huge pages it
+// is one per 2 MiB. The region is reserved, not used: a page of it counts towards the resident
+// size only once SQLite writes to it.
+#pragma once
+
+#include <cstdint>
+
+#include "a3p/status.h"
+
+namespace a3p::storage {
+
+// Gives SQLite a region of `mb` MiB of 4 KiB database pages (the default page size; a larger
+// page goes to malloc). Must come before the process opens its first SQLite connection; after,
+// SQLite refuses it (FailedPrecondition) and keeps its own allocation, which works as well.
+Status UseHugePagesForSqliteCache(std::int64_t mb);
+
+}  // namespace a3p::storage

@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "storage/huge_pages.h"
 #include "storage/report_key.h"
 
 namespace a3p::server {
@@ -108,6 +109,7 @@ class IdSet {
 
  private:
   static constexpr std::size_t kMinSlots = 64;
+  using Slots = std::vector<storage::ReportEntry, storage::HugePageAllocator<storage::ReportEntry>>;
 
   static Found Compare(const storage::ReportEntry& held, const storage::ReportEntry& e) {
     return held.outcome == e.outcome ? Found::kSame : Found::kDifferent;
@@ -142,7 +144,7 @@ class IdSet {
   }
 
   void Rehash(std::size_t slots, std::uint32_t keep_from) {
-    std::vector<storage::ReportEntry> old(slots);
+    Slots old(slots);
     old.swap(slots_);
     size_ = 0;
     for (const storage::ReportEntry& e : old) {
@@ -154,7 +156,7 @@ class IdSet {
     }
   }
 
-  std::vector<storage::ReportEntry> slots_;
+  Slots slots_;
   std::size_t size_ = 0;
   std::uint32_t newest_ = 0;  // the newest entry's stamp_s
 };

@@ -182,7 +182,7 @@ Status Ledger::Snapshot(TaskState& t) {
   // The stored keys grow with the log; once they are twice what the memory still remembers (the
   // window forgot the rest), they are replaced by it, so a start reads the window, not the log.
   const bool replace = t.ids_rewrite || t.stored_ids + t.new_ids.size() > 2 * t.ids.size() + 4096;
-  std::vector<storage::ReportEntry> all;
+  decltype(t.new_ids) all;  // as large, in huge pages too
   if (replace) {
     all.reserve(t.ids.size());
     t.ids.ForEach([&](const storage::ReportEntry& e) { all.push_back(e); });

@@ -19,6 +19,7 @@
 #include "server/service/history.h"
 #include "server/service/id_set.h"
 #include "server/service/types.h"
+#include "storage/huge_pages.h"
 #include "storage/store.h"
 
 namespace a3p::server {
@@ -47,7 +48,8 @@ struct TaskState : TaskMemory {
   std::int64_t created_ms = 0;
   std::optional<TaskDefinition> definition;
   IdSet ids;  // the report keys of the log (those of the retention window, at least)
-  std::vector<storage::ReportEntry> new_ids;  // ... of rows since the last snapshot
+  // ... of rows since the last snapshot (an import's: millions, so in huge pages as `ids`)
+  std::vector<storage::ReportEntry, storage::HugePageAllocator<storage::ReportEntry>> new_ids;
   std::size_t stored_ids = 0;  // entries in the store's report keys (Ledger::Snapshot compacts)
   // new_ids was given up (it outgrew what `ids` holds: a long replay, a window that forgot):
   // the next snapshot writes `ids` whole instead.

@@ -31,6 +31,13 @@ ImportReader::~ImportReader() {
 
 StatusOr<std::vector<ReadyRow>> ImportReader::Read() {
   std::vector<ReadyRow> out;
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    if (!spare_.empty()) {
+      out = std::move(spare_.back());
+      spare_.pop_back();
+    }
+  }
   out.reserve(kChunkRows);
   ImportRow in;
   while (out.size() < kChunkRows) {
@@ -64,6 +71,12 @@ void ImportReader::Run() {
     cv_.notify_all();
     if (last) return;
   }
+}
+
+void ImportReader::Recycle(std::vector<ReadyRow> chunk) {
+  chunk.clear();
+  std::lock_guard<std::mutex> l(mu_);
+  if (spare_.size() < kChunksAhead + 2) spare_.push_back(std::move(chunk));
 }
 
 StatusOr<std::vector<ReadyRow>> ImportReader::Next() {

@@ -41,6 +41,9 @@ class ImportReader {
   // The next rows, in the spool's order; empty at the end. The spool's error (unreadable,
   // corrupt), once it is reached.
   StatusOr<std::vector<ReadyRow>> Next();
+  // Gives a chunk Next returned back, done with: the next Read fills it again (on this VM a
+  // fresh page costs ~10 µs, and a new chunk per read kept touching fresh ones).
+  void Recycle(std::vector<ReadyRow> chunk);
 
  private:
   static constexpr std::size_t kChunkRows = 512;
@@ -55,6 +58,7 @@ class ImportReader {
   std::mutex mu_;
   std::condition_variable cv_;
   std::deque<StatusOr<std::vector<ReadyRow>>> ready_;  // ends with an empty chunk or an error
+  std::vector<std::vector<ReadyRow>> spare_;           // recycled chunks, at most kChunksAhead + 2
   bool stop_ = false;
   std::thread thread_;
 };

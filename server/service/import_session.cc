@@ -161,14 +161,19 @@ Status ImportSession::Flush() {
   apply_cv_.wait(l, [&] { return chunks_.size() < kChunksInFlight || !apply_status_.ok(); });
   if (!apply_status_.ok()) return apply_status_;
   chunks_.push_back(std::move(pending_));
+  pending_ = {};
+  if (!spare_.empty()) {  // an applied chunk's memory, its pages touched already
+    pending_ = std::move(spare_.back());
+    spare_.pop_back();
+  }
   l.unlock();
   apply_cv_.notify_all();
-  pending_ = {};
   pending_.reserve(kPendingRows);
   return OkStatus();
 }
 
 void ImportSession::StartApplier() {
+  spare_.reserve(kChunksInFlight + 1);  // every chunk there can be: queued, being applied
   applier_ = std::thread([this] {
     for (;;) {
       std::vector<std::pair<Task*, storage::LogRow>> chunk;
@@ -189,13 +194,17 @@ void ImportSession::StartApplier() {
       } catch (const std::exception& e) {
         st = InternalError(std::string("applying an import: ") + e.what());
       }
-      if (!st.ok()) {
-        std::lock_guard<std::mutex> l(apply_mu_);
-        apply_status_ = st;
-        chunks_.clear();
-        apply_cv_.notify_all();
-        return;
+      std::lock_guard<std::mutex> l(apply_mu_);
+      if (st.ok()) {
+        chunk.clear();
+        // Room reserved above: the push never allocates (nor throws, on this thread).
+        if (spare_.size() < spare_.capacity()) spare_.push_back(std::move(chunk));
+        continue;
       }
+      apply_status_ = st;
+      chunks_.clear();
+      apply_cv_.notify_all();
+      return;
     }
   });
 }
@@ -279,6 +288,7 @@ StatusOr<ImportResult> ImportSession::Finish() {
         if (i + kAhead < rows.size()) Prefetch(rows[i + kAhead]);
         st = Append(std::move(rows[i]));
       }
+      reader.Recycle(std::move(rows));
     }
   }
   for (auto it = tasks_.begin(); it != tasks_.end() && st.ok(); ++it) {
@@ -328,6 +338,8 @@ void ImportSession::SwapIn() {
     if (staged.ids_rewrite) {
       t->new_ids = {};
       t->ids_rewrite = true;
+    } else if (t->new_ids.empty() && !t->ids_rewrite) {
+      t->new_ids = std::move(staged.new_ids);  // a first import: no copy of a large array
     } else if (!t->ids_rewrite) {
       t->new_ids.insert(t->new_ids.end(), staged.new_ids.begin(), staged.new_ids.end());
     }

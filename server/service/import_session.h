@@ -95,6 +95,9 @@ class ImportSession {
   std::mutex apply_mu_;
   std::condition_variable apply_cv_;
   std::deque<std::vector<std::pair<Task*, storage::LogRow>>> chunks_;  // to apply, in order
+  // Applied chunks, emptied, for Flush to fill again: on this VM a fresh page costs ~10 µs, and
+  // a new chunk per flush kept touching fresh ones.
+  std::vector<std::vector<std::pair<Task*, storage::LogRow>>> spare_;
   bool closing_ = false;
   Status apply_status_;
   std::thread applier_;

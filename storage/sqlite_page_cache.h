@@ -1,9 +1,9 @@
 // SQLite's page cache in huge pages: one region, shared by the process's connections, that
 // SQLite fills with pages before it asks malloc for more (SQLITE_CONFIG_PAGECACHE). A large
-// import fills a connection's whole cache (--cache-mb) with fresh pages; in 4 KiB pages that was
-// a fault per page (~10 µs each on the 2-core VM of docs/ops.md, "Performance"), in huge pages it
-// is one per 2 MiB. The region is reserved, not used: a page of it counts towards the resident
-// size only once SQLite writes to it.
+// import fills a connection's whole cache (StoreOptions::cache_mb) with fresh pages; in 4 KiB
+// pages that was a fault per page (~10 µs each on the 2-core VM of docs/ops.md, "Performance"),
+// in huge pages it is one per 2 MiB. The cost: SQLite threads its free list through the whole
+// region when it starts, so the region is resident from then on, as a database's buffer pool is.
 #pragma once
 
 #include <cstdint>

@@ -149,9 +149,9 @@ int main(int argc, char** argv) {
   const bool postgres = a3p::storage::IsPostgres(settings.db);
   std::optional<a3p::storage::DatabaseLock> lock;
   if (!postgres) {
-    // Before the first connection: the store's cache (--cache-mb), reserved and resident from
-    // the start (docs/ops.md, "Memory"); the small caches beside it (tokens, the checkpointer)
-    // use malloc. Refused, SQLite's own allocation serves as well.
+    // Before the first connection: the store's cache (StoreOptions::cache_mb), resident from
+    // the start (docs/ops.md, "Storage engines"); the small caches beside it (tokens, the
+    // checkpointer) use malloc. Refused, SQLite's own allocation serves as well.
     (void)a3p::storage::UseHugePagesForSqliteCache(settings.store.cache_mb);
     if (auto problem = a3p::storage::DatabaseProblem(settings.db)) Die(*problem);
     if (!std::filesystem::exists(settings.db)) g_made_db = settings.db;

@@ -71,7 +71,8 @@ class Stmt {
     sqlite3_bind_null(s_, i);
     return *this;
   }
-  // As text, not copied: a snapshot's blob is megabytes.
+  // As text, not copied (a snapshot's blob is megabytes): the bytes must outlive the statement's
+  // next Step (true of every caller: bound, stepped, reset).
   Stmt& BindBlob(int i, const void* p, std::size_t n) {
     sqlite3_bind_blob64(s_, i, p, n, SQLITE_STATIC);
     return *this;

@@ -386,9 +386,10 @@ TEST_P(StoreTest, SnapshotsAndReportKeysRoundTrip) {
   EXPECT_FALSE(store->GetSnapshot(t.id)->has_value());
 }
 
-// A large import's keys (hundreds of thousands) go in several rows on SQLite; read back, they are
-// the same entries in the same order, and none is lost at a row's edge.
-TEST_P(StoreTest, ManyReportKeysRoundTripWhole) {
+// A large import's keys (hundreds of thousands) go in rows of 65,536 on SQLite (one on
+// PostgreSQL); read back, they are the same entries in the same order, none lost at a row's edge;
+// replaced, every one of those rows goes.
+TEST_P(StoreTest, ManyReportKeysRoundTripWholeAndAreReplacedWhole) {
   auto store = Open();
   const TaskRecord t = *store->EnsureTask("r1", "t", "robust", 5);
   std::vector<ReportEntry> keys;
@@ -396,7 +397,12 @@ TEST_P(StoreTest, ManyReportKeysRoundTripWhole) {
     keys.push_back({{v, ~v}, static_cast<std::uint32_t>(v * 7), static_cast<std::uint32_t>(v)});
   }
   ASSERT_TRUE(store->PutSnapshot({t.id, 10, "s"}, keys).ok());
+  int rows = 0;
+  ASSERT_TRUE(store->ScanReportKeys(t.id, [&](std::span<const ReportEntry>) { ++rows; }).ok());
+  EXPECT_EQ(rows, GetParam() == Engine::kSqlite ? 3 : 1);
   EXPECT_EQ(StoredKeys(*store, t.id), keys);
+  ASSERT_TRUE(store->PutSnapshot({t.id, 20, "s2"}, Keys({9}), /*replace_keys=*/true).ok());
+  EXPECT_EQ(StoredKeys(*store, t.id), Keys({9}));
 }
 
 TEST_P(StoreTest, DeleteTaskDropsItsLog) {

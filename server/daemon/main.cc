@@ -129,10 +129,11 @@ int Restore(const DaemonSettings& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // Blocks of 1 MiB and more (the report-id sets' tables, as they are rebuilt) come from mmap and
-  // go back to the system when freed. glibc's default raises this bound as large blocks are freed,
-  // until such tables come from the heap, which fragments: with ids streaming through a retention
-  // window, RSS grew ~17 MB per million ids where it now stays flat (docs/ops.md "Report ids").
+  // Blocks of 1 MiB and more come from mmap and go back to the system when freed (the report-id
+  // sets' tables of 2 MiB and more are mapped on their own: storage/huge_pages.h). glibc's default
+  // raises this bound as large blocks are freed, until such tables come from the heap, which
+  // fragments: with ids streaming through a retention window, RSS grew ~17 MB per million ids where
+  // it now stays flat (docs/ops.md "Report ids").
   mallopt(M_MMAP_THRESHOLD, 1 << 20);
   DaemonSettings settings = a3p::server::ParseSettings(argc, argv);
   if (settings.restore) return Restore(settings);
@@ -149,10 +150,15 @@ int main(int argc, char** argv) {
   const bool postgres = a3p::storage::IsPostgres(settings.db);
   std::optional<a3p::storage::DatabaseLock> lock;
   if (!postgres) {
-    // Before the first connection: the store's cache (StoreOptions::cache_mb), resident from
-    // the start (docs/ops.md, "Storage engines"); the small caches beside it (tokens, the
-    // checkpointer) use malloc. Refused, SQLite's own allocation serves as well.
-    (void)a3p::storage::UseHugePagesForSqliteCache(settings.store.cache_mb);
+    // Before the first connection: the caches of all of them (the store's StoreOptions::cache_mb,
+    // and room for the tokens', the checkpointer's and temporary pages), resident from the start
+    // (docs/ops.md, "Storage engines"). Refused, SQLite's own allocation serves as well.
+    if (const a3p::Status s =
+            a3p::storage::UseHugePagesForSqliteCache(settings.store.cache_mb + 16);
+        !s.ok()) {
+      std::fprintf(stderr, "a3pd: SQLite's page cache stays in ordinary pages: %s\n",
+                   s.message().c_str());
+    }
     if (auto problem = a3p::storage::DatabaseProblem(settings.db)) Die(*problem);
     if (!std::filesystem::exists(settings.db)) g_made_db = settings.db;
     auto taken = a3p::storage::DatabaseLock::Take(settings.db);

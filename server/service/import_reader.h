@@ -3,8 +3,9 @@
 // and the work each row needs of nobody else (its episode's verdict, its report key's hash)
 // overlap the store's inserts (server/service/import_session.h, Finish).
 //
-// Thread safety: one thread calls Next. The reader's thread uses the spool and `refused` only;
-// the caller touches neither until the reader is destroyed.
+// Thread safety: one thread calls Next and Recycle. The reader's thread uses the spool, `refused`
+// and (under the mutex) the recycled chunks; the caller touches neither of the first two until
+// the reader is destroyed.
 #pragma once
 
 #include <condition_variable>

@@ -194,9 +194,9 @@ void ImportSession::StartApplier() {
       } catch (const std::exception& e) {
         st = InternalError(std::string("applying an import: ") + e.what());
       }
+      if (st.ok()) chunk.clear();  // (its rows' destructors run without the lock Flush waits on)
       std::lock_guard<std::mutex> l(apply_mu_);
       if (st.ok()) {
-        chunk.clear();
         // Room reserved above: the push never allocates (nor throws, on this thread).
         if (spare_.size() < spare_.capacity()) spare_.push_back(std::move(chunk));
         continue;
@@ -336,7 +336,7 @@ void ImportSession::SwapIn() {
       for (const storage::ReportEntry& e : staged.new_ids) t->ids.Insert(e, window, now_s);
     }
     if (staged.ids_rewrite) {
-      t->new_ids = {};
+      t->new_ids = decltype(t->new_ids)();  // its memory given back, not only its size
       t->ids_rewrite = true;
     } else if (t->new_ids.empty() && !t->ids_rewrite) {
       t->new_ids = std::move(staged.new_ids);  // a first import: no copy of a large array

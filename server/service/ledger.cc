@@ -90,7 +90,7 @@ IdSet::Found Ledger::NoteReportId(TaskState& t, const LogRow& row) const {
   // Kept for the next snapshot, but never more than twice what the set holds: the first start
   // after a migration replays the whole log, and a window forgets ids.
   if (t.new_ids.size() > 2 * t.ids.size() + 4096) {
-    t.new_ids = {};
+    t.new_ids = decltype(t.new_ids)();  // its memory given back, not only its size
     t.ids_rewrite = true;
   }
   return f;
@@ -201,7 +201,12 @@ Status Ledger::Snapshot(TaskState& t) {
   }
   t.stored_ids = replace ? all.size() : t.stored_ids + t.new_ids.size();
   t.ids_rewrite = false;
-  t.new_ids.clear();
+  // A first import's keys are megabytes, in huge pages: given back, not kept for the next ones.
+  if (t.new_ids.capacity() > 65536) {
+    t.new_ids = decltype(t.new_ids)();
+  } else {
+    t.new_ids.clear();
+  }
   t.since_snapshot = 0;
   return OkStatus();
 }

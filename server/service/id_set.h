@@ -138,8 +138,11 @@ class IdSet {
   // there are entries), and never below kMinSlots.
   void Rebuild(std::uint32_t window_s, std::uint32_t newest) {
     const std::uint32_t keep_from = window_s > 0 && newest > window_s ? newest - window_s : 0;
-    std::size_t kept = 0;
-    ForEach([&](const storage::ReportEntry& e) { kept += e.stamp_s >= keep_from ? 1 : 0; });
+    std::size_t kept = size_;  // with no window, every entry: no pass over the table to count
+    if (keep_from > 0) {
+      kept = 0;
+      ForEach([&](const storage::ReportEntry& e) { kept += e.stamp_s >= keep_from ? 1 : 0; });
+    }
     Rehash(std::max(kMinSlots, (kept + 1) * 10 / 4 + 1), keep_from);
   }
 

@@ -91,6 +91,10 @@ TEST(BoundedWorkTest, AQueryWhoseBudgetIsSpentAtOnceAnswers503) {
         t + "/risk-curve?steps=11"}) {
     const Response r = api.Get(q);
     EXPECT_EQ(r.status, 503) << q << ": " << r.body;
+    // "Again, later", and when: every 503 says it (docs/api.md, "Errors").
+    const httplib::Result again = api.raw().Get(q);
+    ASSERT_TRUE(again);
+    EXPECT_EQ(again->get_header_value("Retry-After"), "1") << q;
   }
   // The fleet view answers what fitted: the rows, without policies.
   const Response fleet = api.Get("/v1/tasks/corridor/fleet?risk=0");

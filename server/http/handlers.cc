@@ -16,6 +16,13 @@ void Reply::Problem(const server::Problem& p) {
   status = p.http;
   type = "application/problem+json";
   body = EncodeProblem(p);
+  // Both say "again, later" (docs/api.md, "Errors"): when, so that clients need not guess. A
+  // second is the scale of what they wait for: a write queue draining, a database's failover.
+  const bool again = p.http == 429 || p.http == 503;
+  const auto named = [](const auto& h) { return h.first == "Retry-After"; };
+  if (again && std::none_of(headers.begin(), headers.end(), named)) {
+    headers.emplace_back("Retry-After", "1");
+  }
 }
 
 void Handlers::Healthz(Request&, Reply& r) { r.body = wire::EncodeHealth(true, "alive"); }

@@ -14,6 +14,9 @@ packages=(
   chromium
   # The PostgreSQL store (libpq) and the throw-away servers its tests start (tests/pg_server.h).
   libpq-dev postgresql-15
+  # The cluster fault test (scripts/cluster-test.sh): Patroni and etcd keep a replicated
+  # PostgreSQL's primary; the packages' own services stay stopped (policy-rc.d, below).
+  patroni etcd-server etcd-client
 )
 
 # The schema checks of the integration tests run Ajv on Node.js; Debian's nodejs will do when the

@@ -59,6 +59,19 @@ if(A3P_DASHBOARD)
                        ENVIRONMENT "A3P_BUILD_DIR=${CMAKE_BINARY_DIR}")
 endif()
 
+# a3pd on a replicated PostgreSQL while its machines die under load: scripts/cluster-test.sh
+# brings etcd and two Patroni-managed nodes up (scripts/cluster.sh) and runs cluster_test against
+# them; alone, since its fault timings are the figures it prints (docs/ops.md, "Running a
+# cluster"). Exit 77: skipped (Patroni or etcd missing outside CI).
+add_executable(cluster_test cluster_fault_test.cc)
+target_link_libraries(cluster_test PRIVATE a3p_daemon_harness a3p::child_process PkgConfig::LIBPQ
+                      GTest::gtest GTest::gtest_main a3p::warnings)
+set_target_properties(cluster_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_test(NAME Cluster.failover
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/cluster-test.sh $<TARGET_FILE:cluster_test>)
+set_tests_properties(Cluster.failover PROPERTIES LABELS "integration;postgres" RUN_SERIAL TRUE
+                     TIMEOUT 900 SKIP_RETURN_CODE 77)
+
 # The alert rules, the Prometheus config and the Grafana board (scripts/check-ops.sh).
 add_test(NAME Ops.monitoring COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-ops.sh)
 set_tests_properties(Ops.monitoring PROPERTIES LABELS e2e ENVIRONMENT "A3P_BUILD_DIR=${CMAKE_BINARY_DIR}")

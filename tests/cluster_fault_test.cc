@@ -250,6 +250,17 @@ TEST(ClusterFaultTest, MachinesDyingUnderLoadLoseAndDoubleNothing) {
   constexpr int kPosts = 100'000;  // in practice bounded by `stop`
   const std::vector<std::string> with_ids = {"r1", "r2", "r3"};
   std::vector<std::thread> robots;
+  // The robots stop, and are joined, however the test ends (a failed ASSERT returns early).
+  struct JoinAll {
+    std::atomic<bool>& stop;
+    std::vector<std::thread>& threads;
+    ~JoinAll() {
+      stop = true;
+      for (std::thread& t : threads) {
+        if (t.joinable()) t.join();
+      }
+    }
+  } join_all{stop, robots};
   for (const std::string& r : with_ids) {
     robots.emplace_back(Robot, a3pd->port(), r, true, kPosts, std::cref(stop), std::ref(tally));
   }
@@ -284,7 +295,7 @@ TEST(ClusterFaultTest, MachinesDyingUnderLoadLoseAndDoubleNothing) {
     }
   }
   stop = true;
-  for (std::thread& t : robots) t.join();
+  for (std::thread& t : robots) t.join();  // before the tally is read
 
   std::lock_guard<std::mutex> l(tally.mu);
   EXPECT_TRUE(tally.failures.empty()) << tally.failures.size() << " answers other than 200 "

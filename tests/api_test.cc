@@ -5,6 +5,7 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <string>
 
 #include "a3p/random.h"
 #include "a3p/testing/statistics.h"
@@ -278,6 +279,43 @@ TEST_F(ApiTest, ConfigFileFlagsAndEnvironmentAreHonouredAndCheckedAtStart) {
   EXPECT_EQ(exit_code(bin + " --durability sometimes"), 2);
   EXPECT_EQ(exit_code(bin + " --help"), 0);
   EXPECT_EQ(exit_code("A3P_LISTEN=bad " + bin), 2);  // the environment is read, and checked
+}
+
+// The resident set of a process, in bytes (0 when it cannot be read).
+long long ResidentBytes(pid_t pid) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(status, line);) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::atoll(line.c_str() + 6) * 1024;
+  }
+  return 0;
+}
+
+// SQLite's page cache is resident from the start (docs/ops.md, "Memory on SQLite"): --cache-mb
+// is what a small machine lowers, and it is checked like every setting.
+TEST_F(ApiTest, CacheMbSetsWhatSqlitesPageCacheHoldsResident) {
+  const char* engine = std::getenv("A3P_TEST_ENGINE");
+  if (engine != nullptr && std::string(engine) == "postgres") {
+    GTEST_SKIP() << "PostgreSQL keeps its own cache";
+  }
+  Daemon usual(dir.Db("usual"), {"--no-request-log"});
+  const std::string cfg = (dir.path() / "small.json").string();
+  std::ofstream(cfg) << R"({"cache_mb": 8})";
+  Daemon small(dir.Db("small"), {"--no-request-log", "--config", cfg});
+  EXPECT_EQ(Api(small.port()).Get("/readyz").status, 200);
+  EXPECT_EQ(Api(usual.port()).Get("/readyz").status, 200);
+  // 64 + 16 MB against 8 + 16: the difference, less what either may have left untouched.
+  const long long usual_rss = ResidentBytes(usual.pid()), small_rss = ResidentBytes(small.pid());
+  EXPECT_GT(usual_rss - small_rss, 40LL << 20) << usual_rss << " vs " << small_rss;
+  const std::string bin = A3P_DAEMON_PATH;
+  auto exit_code = [](const std::string& cmd) {
+    const int rc = std::system((cmd + " > /dev/null 2>&1").c_str());
+    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  };
+  EXPECT_EQ(exit_code(bin + " --cache-mb 0"), 2);
+  EXPECT_EQ(exit_code("A3P_CACHE_MB=100000 " + bin), 2);
+  const std::string bad = (dir.path() / "bad.json").string();
+  std::ofstream(bad) << R"({"cache_mb": 1.5})";
+  EXPECT_EQ(exit_code(bin + " --config " + bad), 2);
 }
 
 TEST_F(ApiTest, SigtermStopsCleanly) {

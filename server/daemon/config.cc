@@ -74,6 +74,12 @@ std::optional<std::string> ApplyConfigFile(std::string_view text,
       if (!given(k))
         (k == "log_retention" ? s->service.log_retention_s : s->service.report_id_window_s) =
             DaysInSeconds(v.get<double>());
+    } else if (k == "cache_mb") {
+      if (!v.is_number_integer() || v.get<std::int64_t>() < 1 ||
+          v.get<std::int64_t>() > kMaxCacheMb)
+        return at + " must be a whole number of megabytes in [1, " + std::to_string(kMaxCacheMb) +
+               "]";
+      if (!given(k)) s->store.cache_mb = v.get<std::int64_t>();
     } else if (k == "snapshot_every") {
       e = positive(&s->service.snapshot_every);
     } else if (k == "max_tasks_per_robot") {

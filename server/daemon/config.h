@@ -44,6 +44,10 @@ inline std::uint32_t DaysInSeconds(double days) {
   return static_cast<std::uint32_t>(days * 86400.0 + 0.5);
 }
 
+// The most --cache-mb may ask for: 64 GiB is past any a3pd's working set, and a region larger
+// than the machine's memory would only be refused at start.
+inline constexpr std::int64_t kMaxCacheMb = 65536;
+
 // Applies a config file's JSON object to `s` (its keys: the flags' names without dashes, with
 // log_requests the inverse of --no-request-log), skipping the keys for which `given(key)` says a
 // flag or the environment set them already. The reason when the file is not valid (not an

@@ -116,6 +116,12 @@ std::map<std::string, CLI::Option*> Options(CLI::App& app, DaemonSettings& s) {
                      "(fsync per group commit)")
           ->check(CLI::IsMember({"normal", "full"}))
           ->capture_default_str();
+  by_key["cache_mb"] =
+      app.add_option("--cache-mb", s.store.cache_mb,
+                     "megabytes of SQLite's page cache, resident from the start (16 more for the "
+                     "connections beside it): less memory, slower imports and batches")
+          ->check(CLI::Range(std::int64_t{1}, kMaxCacheMb))
+          ->capture_default_str();
   by_key["snapshot_every"] = app.add_option("--snapshot-every", s.service.snapshot_every,
                                             "rows per task between table snapshots")
                                  ->check(kPositive)

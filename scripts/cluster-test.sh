@@ -6,13 +6,15 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 test_binary="${1:?usage: cluster-test.sh PATH/TO/cluster_test}"
-for tool in patroni etcd etcdctl psql curl; do
-  if ! command -v "$tool" >/dev/null; then
-    echo "cluster-test: $tool is missing (scripts/setup.sh installs it)" >&2
-    [ "${CI:-}" = true ] && exit 1
-    exit 77
-  fi
+missing() {
+  echo "cluster-test: $1 is missing (scripts/setup.sh installs it)" >&2
+  [ "${CI:-}" = true ] && exit 1
+  exit 77
+}
+for tool in patroni etcd etcdctl psql curl ss pgrep setpriv timeout; do
+  command -v "$tool" >/dev/null || missing "$tool"
 done
+[ -x /usr/lib/postgresql/15/bin/initdb ] || missing "PostgreSQL 15's server (initdb)"
 A3P_CLUSTER_RUN="$(mktemp -d "${TMPDIR:-/tmp}/a3p-cluster.XXXXXX")"
 export A3P_CLUSTER_RUN
 trap '"$root/scripts/cluster.sh" down' EXIT
@@ -22,10 +24,13 @@ if ! db="$("$root/scripts/cluster.sh" up)"; then
   exit 1
 fi
 status=0
-A3P_CLUSTER_DB="$db" A3P_CLUSTER_SH="$root/scripts/cluster.sh" "$test_binary" || status=$?
+# Bounded below ctest's own timeout, whose SIGKILL would leave the trap unrun (a later run's
+# "up" stops what it left, by the PIDs in its folder).
+A3P_CLUSTER_DB="$db" A3P_CLUSTER_SH="$root/scripts/cluster.sh" timeout -k 10 600 "$test_binary" ||
+  status=$?
 if [ "$status" -ne 0 ]; then
   echo "cluster-test: failed; the last of a3pd's log:" >&2
   tail -n 30 "$A3P_CLUSTER_RUN/a3pd.log" >&2 || true
 fi
-echo "cluster-test: $(($(date +%s) - t0)) s with the cluster up" >&2
+echo "cluster-test: $(($(date +%s) - t0)) s, bringing the cluster up included" >&2
 exit "$status"

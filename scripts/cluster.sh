@@ -19,6 +19,7 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 run="${A3P_CLUSTER_RUN:?set A3P_CLUSTER_RUN to a folder for the cluster}"
 base="${A3P_CLUSTER_PORT:-15000}"
 etcd_port=$((base + 379))
+last="${TMPDIR:-/tmp}/a3p-cluster-$base.run"  # the folder of the cluster on these ports
 as=()
 [ "$(id -u)" -eq 0 ] && as=(env HOME="$run" setpriv --reuid=postgres --regid=postgres --init-groups)
 
@@ -61,7 +62,10 @@ start_node() {
   "${as[@]}" patroni "$run/conf/pg$1.yml" >>"$run/logs/patroni-pg$1.log" 2>&1 &
   echo $! >"$run/patroni-pg$1.pid"
 }
-stop_pid() {  # stop_pid SIGNAL PID: signals it and waits (bounded) until it is gone
+# stop_pid SIGNAL PID NAME: signals PID, if it is still NAME (a PID file may outlive its process,
+# and the number be another's since), and waits (bounded) until it is gone.
+stop_pid() {
+  [ -n "$2" ] && [ "$(cat "/proc/$2/comm" 2>/dev/null)" = "$3" ] || return 0
   kill -"$1" "$2" 2>/dev/null || return 0
   for _ in $(seq 100); do kill -0 "$2" 2>/dev/null || return 0; sleep 0.1; done
   kill -9 "$2" 2>/dev/null || true
@@ -69,6 +73,14 @@ stop_pid() {  # stop_pid SIGNAL PID: signals it and waits (bounded) until it is 
 
 case "${1:-}" in
   up)
+    # A run a killed test left behind (its trap never ran) is stopped first: it holds the ports.
+    if [ -f "$last" ] && [ "$(cat "$last")" != "$run" ]; then
+      A3P_CLUSTER_RUN="$(cat "$last")" "$0" down || true
+    fi
+    if [ -n "$(ls -A "$run" 2>/dev/null)" ]; then
+      echo "cluster: $run is not empty (up wants a folder of its own)" >&2
+      exit 1
+    fi
     for p in $etcd_port $((etcd_port + 1)) "$(node_api 0)" "$(node_api 1)" "$(node_pg 0)" "$(node_pg 1)"; do
       if ss -Hltn "sport = :$p" | grep -q .; then
         echo "cluster: port $p is taken (A3P_CLUSTER_PORT moves the cluster's ports)" >&2
@@ -77,6 +89,8 @@ case "${1:-}" in
     done
     t0=$(now)
     mkdir -p "$run/logs" "$run/sock" "$run/conf"
+    touch "$run/.a3p-cluster"  # down removes only a folder marked so
+    echo "$run" >"$last"
     for i in 0 1; do
       sed -e "s#@NAME@#pg$i#g" -e "s#@API@#$(node_api "$i")#g" -e "s#@PG@#$(node_pg "$i")#g" \
         -e "s#@RUN@#$run#g" -e "s#@ETCD@#$etcd_port#g" \
@@ -108,13 +122,14 @@ case "${1:-}" in
     conninfo
     ;;
   down)
-    for i in 0 1; do
-      if [ -f "$run/patroni-pg$i.pid" ]; then kill -9 "$(cat "$run/patroni-pg$i.pid")" 2>/dev/null || true; fi
-    done
-    for i in 0 1; do  # immediate shutdown of what Patroni left running
-      [ -f "$run/pg$i/postmaster.pid" ] && stop_pid QUIT "$(head -1 "$run/pg$i/postmaster.pid")"
-    done
-    [ -f "$run/etcd.pid" ] && stop_pid TERM "$(cat "$run/etcd.pid")"
+    [ -f "$run/.a3p-cluster" ] || exit 0  # not a folder up made: nothing of ours to stop
+    # a3pd first (the fault test writes its PID: it outlives a test that was killed), then
+    # Patroni (so that it restarts nothing), then an immediate shutdown of the postmasters.
+    stop_pid KILL "$(cat "$run/a3pd.pid" 2>/dev/null)" a3pd
+    for i in 0 1; do stop_pid KILL "$(cat "$run/patroni-pg$i.pid" 2>/dev/null)" patroni; done
+    for i in 0 1; do stop_pid QUIT "$(head -1 "$run/pg$i/postmaster.pid" 2>/dev/null)" postgres; done
+    stop_pid TERM "$(cat "$run/etcd.pid" 2>/dev/null)" etcd
+    rm -f "$last"
     rm -rf "$run"
     ;;
   primary) primary ;;
@@ -122,10 +137,12 @@ case "${1:-}" in
   kill-primary)
     i=$(primary) || { echo "cluster: no primary to kill" >&2; exit 1; }
     pm=$(head -1 "$run/pg$i/postmaster.pid")
-    # The postmaster's children are listed before anything is killed: once it is gone, they
-    # are no longer its children.
+    # Stopped first, so that it forks no backend between the listing of its children and the
+    # kill (one left alive would hold its shared memory, as no dead machine's process does).
+    kill -STOP "$pm"
     mapfile -t backends < <(pgrep -P "$pm" || true)
     kill -9 "$(cat "$run/patroni-pg$i.pid")" "$pm" "${backends[@]}" 2>/dev/null || true
+    rm -f "$run/patroni-pg$i.pid"
     echo "$i"
     ;;
   start-node) start_node "${2:?which node}" ;;

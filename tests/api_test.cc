@@ -281,15 +281,6 @@ TEST_F(ApiTest, ConfigFileFlagsAndEnvironmentAreHonouredAndCheckedAtStart) {
   EXPECT_EQ(exit_code("A3P_LISTEN=bad " + bin), 2);  // the environment is read, and checked
 }
 
-// The resident set of a process, in bytes (0 when it cannot be read).
-long long ResidentBytes(pid_t pid) {
-  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
-  for (std::string line; std::getline(status, line);) {
-    if (line.rfind("VmRSS:", 0) == 0) return std::atoll(line.c_str() + 6) * 1024;
-  }
-  return 0;
-}
-
 // SQLite's page cache is resident from the start (docs/ops.md, "Memory on SQLite"): --cache-mb
 // is what a small machine lowers, and it is checked like every setting.
 TEST_F(ApiTest, CacheMbSetsWhatSqlitesPageCacheHoldsResident) {
@@ -304,8 +295,8 @@ TEST_F(ApiTest, CacheMbSetsWhatSqlitesPageCacheHoldsResident) {
   EXPECT_EQ(Api(small.port()).Get("/readyz").status, 200);
   EXPECT_EQ(Api(usual.port()).Get("/readyz").status, 200);
   // 64 + 16 MB against 8 + 16: the difference, less what either may have left untouched.
-  const long long usual_rss = ResidentBytes(usual.pid()), small_rss = ResidentBytes(small.pid());
-  EXPECT_GT(usual_rss - small_rss, 40LL << 20) << usual_rss << " vs " << small_rss;
+  const long usual_kb = ResidentKb(usual.pid()), small_kb = ResidentKb(small.pid());
+  EXPECT_GT(usual_kb - small_kb, 40L << 10) << usual_kb << " vs " << small_kb << " KiB";
   const std::string bin = A3P_DAEMON_PATH;
   auto exit_code = [](const std::string& cmd) {
     const int rc = std::system((cmd + " > /dev/null 2>&1").c_str());

@@ -2,9 +2,9 @@
 // nodes with synchronous replication) while its machines die under load, one at a time
 // (docs/ops.md, "Running a cluster"): the database's primary machine, then a3pd itself (kill -9,
 // started again as a supervisor would), then the new primary's machine. Robots post through it
-// all, with report ids and without. After each fault the time until writes resumed is printed;
-// at the end every acknowledged outcome is in the log exactly once, an outcome without an id at
-// most once, and the tables equal a rebuild from the log.
+// all, with report ids and without. After each fault how long writes stopped is printed; at the
+// end every acknowledged outcome is in the log exactly once, an unanswered one without an id at
+// most once, and the tables equal the log and a rebuild from it.
 //
 // scripts/cluster-test.sh brings the cluster up and runs this with A3P_CLUSTER_DB (its connection
 // string) and A3P_CLUSTER_SH (the script that kills and starts its nodes); without them, skipped.
@@ -19,7 +19,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <functional>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -90,20 +90,23 @@ class Supervised {
   bool running() const { return port_ > 0; }
   int port() const { return port_; }
   int exits() const { return exits_; }
-  void Kill9() {
+  // Whether there was a process to kill; the watcher reaps it and starts the next.
+  bool Kill9() {
     std::lock_guard<std::mutex> l(mu_);
-    if (pid_ > 0) ::kill(pid_, SIGKILL);  // the watcher reaps it and starts the next
+    return pid_ > 0 && ::kill(pid_, SIGKILL) == 0;
   }
 
  private:
   bool Launch() {
     const std::string listen = "127.0.0.1:" + std::to_string(port_.load());
-    const proc::Child c = proc::Start(
-        {A3P_DAEMON_PATH, "--listen", listen, "--db", db_, "--no-request-log"}, log_, 30.0);
+    const proc::Child c =
+        proc::Start({binary_, "--listen", listen, "--db", db_, "--no-request-log"}, log_, 30.0);
     if (c.pid <= 0) return false;
     std::lock_guard<std::mutex> l(mu_);
     pid_ = c.pid;
     port_ = c.port;
+    // For scripts/cluster.sh down, should this test itself be killed before it stops a3pd.
+    std::ofstream(Env("A3P_CLUSTER_RUN") + "/a3pd.pid") << pid_ << "\n";
     return true;
   }
   void Watch() {
@@ -131,6 +134,8 @@ class Supervised {
   }
 
   const std::string db_;
+  // This build's, or $A3P_DAEMON (as tests/daemon.h's Daemon, which the rebuild below uses).
+  const std::string binary_ = Env("A3P_DAEMON").empty() ? A3P_DAEMON_PATH : Env("A3P_DAEMON");
   const std::string log_ = Env("A3P_CLUSTER_RUN") + "/a3pd.log";
   std::mutex mu_;
   pid_t pid_ = -1;  // under mu_
@@ -143,14 +148,14 @@ class Supervised {
 // What the robots were told, and when writes stopped and resumed.
 struct Tally {
   std::mutex mu;
-  std::set<std::string> acked;          // report ids answered 200
-  long long acked_without_id = 0;       // posts without an id answered 200
-  long long unanswered_without_id = 0;  // ... that got no answer (they may be logged)
-  std::vector<std::string> failures;    // answers other than 200 and 503
-  int refused = 0;                      // 503s and lost connections, each retried
-  std::string without_retry_after;      // the first 503 without Retry-After
-  std::vector<Clock::time_point> acks;  // when each 200 came, in order
-  double slowest_s = 0;                 // the longest a post waited for its answer (or for none)
+  std::set<std::string> acked;             // report ids answered 200
+  std::set<double> acked_without_id;       // durations of the posts without an id answered 200
+  std::set<double> unanswered_without_id;  // ... and of those that got no answer (maybe logged)
+  std::vector<std::string> failures;       // answers other than 200 and 503
+  int refused = 0;                         // 503s and lost connections, each retried
+  std::string without_retry_after;         // the first 503 without Retry-After
+  std::vector<Clock::time_point> acks;     // when each 200 came, in order
+  double slowest_s = 0;                    // the longest a post waited for its answer (or for none)
 };
 
 // One robot posting `count` outcomes of task t, each with a report id when `with_ids`, until
@@ -165,8 +170,13 @@ void Robot(int port, const std::string& robot, bool with_ids, int count,
   for (int i = 0; i < count && !stop; ++i) {
     const auto give_up = Clock::now() + std::chrono::seconds(60);
     const std::string id = robot + "-" + std::to_string(i);
+    // Each post's duration its own (to the microsecond), so that a post without an id can be
+    // found in the log.
+    char duration[32];
+    std::snprintf(duration, sizeof duration, "%.6f", 1.0 + i % 7 + i * 1e-6);
+    const double value = std::strtod(duration, nullptr);
     std::string body = R"({"state":"A","approach":")" + std::string(i % 3 == 0 ? "x" : "y") +
-                       R"(","duration":)" + std::to_string(1.0 + i % 7);
+                       R"(","duration":)" + duration;
     body += with_ids ? R"(,"report_id":")" + id + "\"}" : "}";
     for (bool again = true; again;) {
       const Clock::time_point sent = Clock::now();
@@ -181,14 +191,14 @@ void Robot(int port, const std::string& robot, bool with_ids, int count,
           if (with_ids) {
             tally.acked.insert(id);
           } else {
-            ++tally.acked_without_id;
+            tally.acked_without_id.insert(value);
           }
           tally.acks.push_back(now);
         } else if (r && r->status != 503) {
           tally.failures.push_back(std::to_string(r->status) + " " + r->body);
         } else if (!r && !with_ids) {
           ++tally.refused;
-          ++tally.unanswered_without_id;
+          tally.unanswered_without_id.insert(value);
         } else if (now > give_up) {
           tally.failures.push_back("no 200 for " + id + " in 60 s");
           return;
@@ -269,30 +279,37 @@ TEST(ClusterFaultTest, MachinesDyingUnderLoadLoseAndDoubleNothing) {
   ASSERT_TRUE(AckedMore(tally, 300)) << "the load did not get under way";
   struct Fault {
     const char* what;
-    std::function<void()> inflict;
+    bool database;  // the primary's machine; else a3pd
   };
-  std::string killed;
-  const std::vector<Fault> faults = {
-      {"kill -9 of the database primary's machine",
-       [&] { killed = Cluster("kill-primary").value_or(""); }},
-      {"kill -9 of a3pd", [&] { a3pd->Kill9(); }},
-      {"kill -9 of the new primary's machine",
-       [&] { killed = Cluster("kill-primary").value_or(""); }},
+  const Fault faults[] = {
+      {"kill -9 of the database primary's machine", true},
+      {"kill -9 of a3pd", false},
+      {"kill -9 of the new primary's machine", true},
   };
   for (const Fault& f : faults) {
-    killed.clear();
+    const int exits_before = a3pd->exits();
+    std::optional<std::string> killed;  // the database node killed
     const Clock::time_point at = Clock::now();
-    f.inflict();
+    if (f.database) {
+      killed = Cluster("kill-primary");
+      ASSERT_TRUE(killed) << f.what << ": no primary was found to kill";
+    } else {
+      ASSERT_TRUE(a3pd->Kill9()) << f.what << ": no a3pd was running";
+    }
     // Writes resume (within AckedMore's bound), well past the pause.
     ASSERT_TRUE(AckedMore(tally, 500)) << f.what << ": writes did not resume within 60 s";
     const double paused = LongestPauseSince(tally, at);
     std::printf("%s: writes stopped for %.2f s\n", f.what, paused);
     EXPECT_LT(paused, 30) << f.what;  // seconds, not until someone wakes up
-    if (!killed.empty()) {            // the machine comes back, and the cluster is whole again
-      ASSERT_TRUE(Cluster("start-node " + killed)) << "node " << killed << " did not start";
-      ASSERT_TRUE(Cluster("wait-sync")) << "node " << killed << " did not rejoin";
-      ASSERT_TRUE(AckedMore(tally, 100));
+    if (!killed) {
+      EXPECT_GT(a3pd->exits(), exits_before) << f.what << ": a3pd did not stop";
+      continue;
     }
+    // The standby took over; then the machine comes back, and the cluster is whole again.
+    EXPECT_NE(Cluster("primary").value_or(*killed), *killed) << f.what << ": no failover";
+    ASSERT_TRUE(Cluster("start-node " + *killed)) << "node " << *killed << " did not start";
+    ASSERT_TRUE(Cluster("wait-sync")) << "node " << *killed << " did not rejoin";
+    ASSERT_TRUE(AckedMore(tally, 100));
   }
   stop = true;
   for (std::thread& t : robots) t.join();  // before the tally is read
@@ -302,32 +319,44 @@ TEST(ClusterFaultTest, MachinesDyingUnderLoadLoseAndDoubleNothing) {
                                       << "or 503, the first: " << tally.failures.front();
   EXPECT_EQ(tally.without_retry_after, "") << "a 503 without Retry-After";
   std::printf(
-      "acknowledged: %zu with ids, %lld without; refused (and retried): %d; "
+      "acknowledged: %zu with ids, %zu without; refused (and retried): %d; "
       "a3pd restarts: %d; the slowest answer %.2f s\n",
-      tally.acked.size(), tally.acked_without_id, tally.refused, a3pd->exits(), tally.slowest_s);
+      tally.acked.size(), tally.acked_without_id.size(), tally.refused, a3pd->exits(),
+      tally.slowest_s);
 
-  // The log: every acknowledged id once, nothing else with an id (each robot resent every id
-  // until it was acknowledged), and each post without an id at most once.
+  // The log: every acknowledged id, and no other (each robot resent every id until it was
+  // acknowledged). The log's unique index on (task, report id) keeps an id once; what a retry
+  // could count twice is the table, checked below against the log.
   const auto per_id = Counts(db,
                              "SELECT report_id, count(*) FROM outcomes WHERE report_id IS NOT "
                              "NULL GROUP BY report_id");
-  std::size_t doubled = 0, unacked = 0;
-  for (const auto& [id, n] : per_id) {
-    doubled += n > 1 ? 1 : 0;
-    unacked += tally.acked.count(id) == 0 ? 1 : 0;
-  }
-  std::size_t lost = 0;
+  std::size_t unacked = 0, lost = 0;
+  for (const auto& [id, n] : per_id) unacked += tally.acked.count(id) == 0 ? 1 : 0;
   for (const std::string& id : tally.acked) lost += per_id.count(id) == 0 ? 1 : 0;
   EXPECT_EQ(lost, 0u) << "acknowledged outcomes missing from the log";
-  EXPECT_EQ(doubled, 0u) << "report ids logged more than once";
   EXPECT_EQ(unacked, 0u) << "ids in the log that were never acknowledged";
+  // Without ids, post by post (by its duration): each acknowledged one logged once, each
+  // unanswered one at most once, nothing else.
+  std::map<double, long long> without;
+  for (const auto& [d, n] : Counts(db,
+                                   "SELECT o.duration, count(*) FROM outcomes o JOIN tasks t ON "
+                                   "t.id = o.task_id JOIN robots r ON r.id = t.robot_id WHERE "
+                                   "r.name = 'r4' GROUP BY o.duration")) {
+    without[std::strtod(d.c_str(), nullptr)] = n;
+  }
+  std::size_t missing = 0, twice = 0, unsent = 0;
+  for (const double d : tally.acked_without_id) missing += without.count(d) == 0 ? 1 : 0;
+  for (const auto& [d, n] : without) {
+    twice += n > 1 ? 1 : 0;
+    unsent += tally.acked_without_id.count(d) + tally.unanswered_without_id.count(d) == 0 ? 1 : 0;
+  }
+  EXPECT_EQ(missing, 0u) << "acknowledged posts without an id missing from the log";
+  EXPECT_EQ(twice, 0u) << "posts without an id logged twice";
+  EXPECT_EQ(unsent, 0u) << "outcomes in the log that no robot sent";
   const auto per_robot = Counts(db,
                                 "SELECT r.name, count(*) FROM outcomes o JOIN tasks t ON "
                                 "t.id = o.task_id JOIN robots r ON r.id = t.robot_id GROUP BY "
                                 "r.name");
-  const long long without = per_robot.count("r4") ? per_robot.at("r4") : 0;
-  EXPECT_GE(without, tally.acked_without_id);
-  EXPECT_LE(without, tally.acked_without_id + tally.unanswered_without_id);
 
   // The tables a3pd answers from equal the log's counts, and a rebuild from the log.
   Api api(a3pd->port());

@@ -181,6 +181,14 @@ Response Api::Delete(const std::string& path) {
   return Finish("DELETE", path, client_.Delete(path.c_str()));
 }
 
+long ResidentKb(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  }
+  return -1;
+}
+
 double MetricValue(const std::string& metrics, const std::string& name) {
   const std::string head = "\n" + name + " ";
   const std::size_t at = ("\n" + metrics).find(head);

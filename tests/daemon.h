@@ -93,6 +93,9 @@ struct Ran {
 // Runs `command` with sh; stdout and stderr apart (stderr through a file in `dir`).
 Ran Sh(const std::string& command, const TempDir& dir);
 
+// A process's resident set in KiB (/proc/PID/status), -1 when it cannot be read.
+long ResidentKb(pid_t pid);
+
 // The value of the unlabelled series `name` in a /metrics answer; -1 when it is not there.
 double MetricValue(const std::string& metrics, const std::string& name);
 

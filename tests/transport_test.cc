@@ -35,14 +35,6 @@ double Seconds(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-long RssKb(pid_t pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
-  for (std::string line; std::getline(in, line);) {
-    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
-  }
-  return -1;
-}
-
 // One request on a fresh connection from `from` (asking the daemon to close after it, so the
 // answer ends with the connection); its status and how long it took.
 std::pair<int, double> Timed(int port, const char* from, const std::string& request) {
@@ -130,7 +122,7 @@ TEST(TransportTest, HeadersOverTheirLimitsAre431AndCostNoMemory) {
   }
   // 4 connections each sending ~26 MB of short header lines: refused after 64 KiB, the rest is
   // drained (lingering close, at most 2 s) and dropped, not kept.
-  const long before = RssKb(d.pid());
+  const long before = ResidentKb(d.pid());
   const auto t0 = Clock::now();
   std::vector<std::thread> floods;
   for (int k = 0; k < 4; ++k) {
@@ -144,7 +136,7 @@ TEST(TransportTest, HeadersOverTheirLimitsAre431AndCostNoMemory) {
     });
   }
   for (std::thread& t : floods) t.join();
-  const long after = RssKb(d.pid());
+  const long after = ResidentKb(d.pid());
   EXPECT_LT(Seconds(t0), 10.0) << "the daemon kept reading endless headers";
   EXPECT_LT(after - before, 20 * 1024) << "RSS grew from " << before << " kB to " << after;
   EXPECT_EQ(Timed(d.port(), "127.0.0.1", "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n").first, 200);
@@ -414,7 +406,7 @@ TEST(TransportTest, TenThousandIdleConnectionsLeaveOthersAnsweredAtOnce) {
   if (lim.rlim_cur < kAddresses * kEach + 512) GTEST_SKIP() << "open-file limit too low";
   TempDir dir;
   Daemon d(dir.Db(), {"--header-timeout", "60", "--no-request-log"});
-  const long rss0 = RssKb(d.pid());
+  const long rss0 = ResidentKb(d.pid());
   std::vector<std::unique_ptr<RawConn>> idle;
   for (int i = 0; i < kAddresses * kEach; ++i) {
     const std::string from = "127.0.1." + std::to_string(1 + i % kAddresses);
@@ -424,7 +416,7 @@ TEST(TransportTest, TenThousandIdleConnectionsLeaveOthersAnsweredAtOnce) {
   }
   ASSERT_TRUE(MetricReaches(d.port(), "a3p_connections_idle", kAddresses * kEach, 60))
       << "the connections were never all taken";
-  const long rss1 = RssKb(d.pid());
+  const long rss1 = ResidentKb(d.pid());
   const auto [health, post] = HealthAndPostSeconds(d.port());
   std::printf("%d idle connections: healthz p99 %.1f ms, post p99 %.1f ms, %.2f KiB each\n",
               kAddresses * kEach, P99(health) * 1e3, P99(post) * 1e3,

@@ -16,8 +16,9 @@ void Reply::Problem(const server::Problem& p) {
   status = p.http;
   type = "application/problem+json";
   body = EncodeProblem(p);
-  // Both say "again, later" (docs/api.md, "Errors"): when, so that clients need not guess. A
-  // second is the scale of what they wait for: a write queue draining, a database's failover.
+  // Both say "again, later" (docs/api.md, "Errors"): when, so that clients need not guess. One
+  // second is a polling interval, not a promise: a write queue drains within it, a database's
+  // failover takes several (docs/ops.md, "Running a cluster"), and a robot asks again meanwhile.
   const bool again = p.http == 429 || p.http == 503;
   const auto named = [](const auto& h) { return h.first == "Retry-After"; };
   if (again && std::none_of(headers.begin(), headers.end(), named)) {
@@ -30,6 +31,7 @@ void Handlers::Healthz(Request&, Reply& r) { r.body = wire::EncodeHealth(true, "
 void Handlers::Readyz(Request&, Reply& r) {
   const bool ready = service_->ready();
   r.status = ready ? 200 : 503;
+  if (!ready) r.headers.emplace_back("Retry-After", "1");
   r.body = wire::EncodeHealth(ready, ready ? "database open, tables loaded" : "loading");
 }
 

@@ -96,6 +96,7 @@ class FaultyStore final : public Store {
                        std::span<const std::pair<std::int64_t, std::int64_t>> held) override {
     return inner_->ReleaseLeases(owner, held);
   }
+  Counters counters() const override { return inner_->counters(); }
   Status DeleteRows(Rows rows, std::int64_t t) override {
     if (Injected(Op::kDeleteRows)) return UnavailableError("injected delete failure");
     return inner_->DeleteRows(rows, t);

@@ -76,6 +76,7 @@ Status PgCommits::Commit(PgConn& db, const std::function<Status()>& reconnect) {
     return InternalError("postgresql: commit: the transaction had failed and was rolled back");
   }
   if (db.up() && r.status().code() != StatusCode::kUnavailable) return r.status();
+  in_doubt_.fetch_add(1, std::memory_order_relaxed);
   return Resolve(db, reconnect, token, asked, r.status());
 }
 

@@ -16,6 +16,7 @@
 // Thread safety: none (the store's caller serialises).
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -31,6 +32,8 @@ class PgCommits {
   Status Prepare(PgConn& db);
   // Commits the open transaction of `db`; `reconnect` connects again and calls Prepare.
   Status Commit(PgConn& db, const std::function<Status()>& reconnect);
+  // Commits whose answer was lost and that were asked for by their token. Any thread.
+  std::int64_t in_doubt() const { return in_doubt_.load(std::memory_order_relaxed); }
 
  private:
   // A session: its backend's pid and start, as pg_stat_activity has them.
@@ -47,6 +50,7 @@ class PgCommits {
 
   Session session_;
   std::int64_t commits_ = 0;
+  std::atomic<std::int64_t> in_doubt_{0};  // read by in_doubt() from any thread
 };
 
 }  // namespace a3p::storage

@@ -5,6 +5,7 @@
 // A lost connection is reconnected at the next Begin; a commit whose answer was lost is
 // resolved by storage/pg_commit.h.
 #include <algorithm>
+#include <atomic>
 #include <string>
 #include <utility>
 #include <vector>
@@ -35,6 +36,10 @@ class PostgresStore final : public Store {
     }
     RETURN_IF_ERROR(Migrate());
     return Prepared();
+  }
+
+  Counters counters() const override {
+    return {reconnects_.load(std::memory_order_relaxed), commits_.in_doubt()};
   }
 
   Status Begin() override {
@@ -330,6 +335,7 @@ class PostgresStore final : public Store {
 
   Status Reconnect() {
     RETURN_IF_ERROR(db_->Reconnect());
+    reconnects_.fetch_add(1, std::memory_order_relaxed);
     savepoints_.clear();  // the transaction they were in is gone
     Status s = Prepared();
     if (!s.ok()) db_->MarkBroken();  // half connected: the next Begin tries again
@@ -469,8 +475,9 @@ class PostgresStore final : public Store {
 
   std::unique_ptr<PgConn> db_;
   PgCommits commits_;
-  PgParams p_;                    // reused by the inserts
-  std::vector<bool> savepoints_;  // open savepoints: whether each began the transaction
+  std::atomic<std::int64_t> reconnects_{0};  // read by counters() from any thread
+  PgParams p_;                               // reused by the inserts
+  std::vector<bool> savepoints_;             // open savepoints: whether each began the transaction
 };
 
 }  // namespace

@@ -199,6 +199,15 @@ class Store {
   virtual Status ReleaseLeases(const std::string& owner,
                                std::span<const std::pair<std::int64_t, std::int64_t>> held);
 
+  // --- What a store counts of its link to a database server (zeros on SQLite, which has none),
+  // for /metrics: a cluster's operators watch failovers by them (docs/ops.md, "Running a
+  // cluster"). Since the store opened; safe from any thread.
+  struct Counters {
+    std::int64_t reconnects = 0;        // sessions opened again after one was lost
+    std::int64_t commits_in_doubt = 0;  // commits whose answer was lost, asked for by token
+  };
+  virtual Counters counters() const { return {}; }
+
   virtual Status InsertEvents(std::span<const EventRecord> events) = 0;
   // Drops the task's events caused by log ids > after (a replay of the tail makes them again),
   // but for those of kind "definition" (a new task definition: no replay makes those).

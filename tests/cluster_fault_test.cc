@@ -367,6 +367,13 @@ TEST(ClusterFaultTest, MachinesDyingUnderLoadLoseAndDoubleNothing) {
     EXPECT_EQ(t.json["outcomes"], per_robot.count(r) ? per_robot.at(r) : -1) << r;
     tables[r] = t.body;
   }
+  // The last fault came after a3pd's restart: its link to the database was lost and opened
+  // again, and /metrics says so (docs/ops.md, "Logs and metrics").
+  const std::string metrics = api.Get("/metrics").body;
+  const double reconnects = MetricValue(metrics, "a3p_database_reconnects_total");
+  std::printf("since a3pd's restart: %.0f reconnects, %.0f commits in doubt\n", reconnects,
+              MetricValue(metrics, "a3p_commits_in_doubt_total"));
+  EXPECT_GE(reconnects, 1);
   a3pd.reset();  // one a3pd on the database at a time
   Daemon rebuilt(db, {"--no-request-log", "--rebuild"});
   Api again(rebuilt.port());

@@ -94,6 +94,8 @@ TEST(PostgresFaultTest, TheDatabaseDyingUnderLoadLosesAndDoublesNothing) {
   for (const char* r : {"r1", "r2"}) {
     EXPECT_EQ(api.Get(std::string("/v1/robots/") + r + "/tasks/t/table").json["outcomes"], 300);
   }
+  // The server came back on a new session, and /metrics counts it.
+  EXPECT_GE(MetricValue(api.Get("/metrics").body, "a3p_database_reconnects_total"), 1);
   const std::string before = api.Get("/v1/robots/r1/tasks/t/table").body;
   d.Stop();
   Daemon rebuilt(db, {"--no-request-log", "--rebuild"});

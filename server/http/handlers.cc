@@ -58,6 +58,13 @@ void Handlers::MetricsText(Request&, Reply& r) {
       {"a3p_commits_total", "Group commits since start.", static_cast<double>(s.commits)},
       {"a3p_snapshot_failures_total", "Snapshots that could not be written (retried later).",
        static_cast<double>(s.snapshot_failures)},
+      {"a3p_database_reconnects_total",
+       "Sessions with the database server opened again after one was lost (a failover, a "
+       "restart, a broken link; 0 on SQLite).",
+       static_cast<double>(s.store.reconnects)},
+      {"a3p_commits_in_doubt_total",
+       "Commits whose answer was lost, each settled by its token before any client was answered.",
+       static_cast<double>(s.store.commits_in_doubt)},
       {"a3p_drift_events_total",
        "Changes of a pair's duration distribution found (docs/learning.md).",
        static_cast<double>(s.drift_events)},

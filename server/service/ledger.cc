@@ -256,6 +256,7 @@ void Ledger::CountCommit(std::size_t rows, double seconds) {
 WriteStats Ledger::TakeStats() {
   std::lock_guard<std::mutex> l(stats_mu_);
   WriteStats out = stats_;
+  out.store = store_->counters();  // atomics: no store lock needed
   stats_.commit_seconds.clear();
   stats_.group_rows.clear();
   return out;

@@ -59,6 +59,7 @@ struct WriteStats {
   std::int64_t commits = 0;
   std::int64_t snapshot_failures = 0;
   std::int64_t drift_events = 0;       // found while applying outcomes (live or replayed at start)
+  storage::Store::Counters store;      // the store's link to its database server
   std::vector<double> commit_seconds;  // since the last TakeStats
   std::vector<double> group_rows;      // since the last TakeStats
 };

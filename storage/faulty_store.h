@@ -51,6 +51,10 @@ class FaultyStore final : public Store {
                                   std::int64_t now) override {
     return inner_->EnsureTask(r, t, p, now);
   }
+  StatusOr<std::optional<TaskRecord>> FindTask(const std::string& r,
+                                               const std::string& t) override {
+    return inner_->FindTask(r, t);
+  }
   Status SetTaskDefinition(std::int64_t t, const std::string& p,
                            const std::optional<std::string>& d) override {
     return inner_->SetTaskDefinition(t, p, d);

@@ -13,17 +13,14 @@
 #include "storage/pg_commit.h"
 #include "storage/pg_conn.h"
 #include "storage/pg_leases.h"
-#include "storage/pg_migrations.h"
+#include "storage/pg_statements.h"
 #include "storage/store.h"
 
 namespace a3p::storage {
 namespace {
 
-constexpr std::size_t kRowsPerInsert = 32;  // as on SQLite: a statement's fixed cost shared
-constexpr int kScanPage = 10000;            // rows per ScanOutcomes query: bounded memory
+constexpr int kScanPage = 10000;  // rows per ScanOutcomes query: bounded memory
 
-// The key of the advisory lock that serialises migrations (any constant: "a3p" in ASCII).
-constexpr const char* kMigrationLock = "SELECT pg_advisory_xact_lock(6370160)";
 class PostgresStore final : public Store {
  public:
   Status Open(const std::string& conninfo, const StoreOptions& o) {
@@ -34,7 +31,7 @@ class PostgresStore final : public Store {
     if (o.durability == "full") {
       RETURN_IF_ERROR(db_->AddSessionSetting("SET synchronous_commit = on"));
     }
-    RETURN_IF_ERROR(Migrate());
+    RETURN_IF_ERROR(MigratePostgres(*db_));
     return Prepared();
   }
 
@@ -44,13 +41,19 @@ class PostgresStore final : public Store {
 
   Status Begin() override {
     if (!db_->up()) RETURN_IF_ERROR(Reconnect());
-    return db_->Exec("BEGIN", "begin");
+    RETURN_IF_ERROR(db_->Exec("BEGIN", "begin"));
+    open_ = true;
+    return OkStatus();
   }
 
   Status Commit() override {
+    open_ = false;
     return commits_.Commit(*db_, [this] { return Reconnect(); });
   }
-  void Rollback() override { (void)db_->Exec("ROLLBACK", "rollback"); }
+  void Rollback() override {
+    open_ = false;
+    (void)db_->Exec("ROLLBACK", "rollback");
+  }
 
   Status InsertOutcome(LogRow* r) override {
     p_.Clear();
@@ -107,6 +110,7 @@ class PostgresStore final : public Store {
 
   Status ScanOutcomes(std::int64_t task_id, std::int64_t after,
                       const std::function<bool(const LogRow&)>& fn) override {
+    RETURN_IF_ERROR(Up());
     LogRow r;
     r.task_id = task_id;
     for (;;) {
@@ -133,6 +137,7 @@ class PostgresStore final : public Store {
   }
 
   StatusOr<std::int64_t> CountOutcomes(std::int64_t task_id) override {
+    RETURN_IF_ERROR(Up());
     PgParams p;
     p.Add(task_id);
     ASSIGN_OR_RETURN(PgResult q, db_->Run("count", p, "count outcomes"));
@@ -140,6 +145,7 @@ class PostgresStore final : public Store {
   }
 
   StatusOr<std::vector<TaskRecord>> Tasks() override {
+    RETURN_IF_ERROR(Up());
     ASSIGN_OR_RETURN(PgResult q, Run("tasks", "list tasks"));
     std::vector<TaskRecord> out;
     for (int i = 0; i < q.rows(); ++i) {
@@ -151,21 +157,31 @@ class PostgresStore final : public Store {
 
   StatusOr<TaskRecord> EnsureTask(const std::string& robot, const std::string& task,
                                   const std::string& profile, std::int64_t now_ms) override {
+    RETURN_IF_ERROR(Up());
     PgParams p;
     p.Add(std::string_view(robot));
     RETURN_IF_ERROR(db_->Run("insert_robot", p, "insert robot").status());
     p.Add(std::string_view(task)).Add(std::string_view(profile)).Add(now_ms);
     RETURN_IF_ERROR(db_->Run("insert_task", p, "insert task").status());
+    ASSIGN_OR_RETURN(std::optional<TaskRecord> t, FindTask(robot, task));
+    if (!t) return InternalError("postgresql: the task just ensured is not there");
+    return *std::move(t);
+  }
+
+  StatusOr<std::optional<TaskRecord>> FindTask(const std::string& robot,
+                                               const std::string& task) override {
+    RETURN_IF_ERROR(Up());
     PgParams f;
     f.Add(std::string_view(robot)).Add(std::string_view(task));
     ASSIGN_OR_RETURN(PgResult q, db_->Run("find_task", f, "find task"));
-    if (q.rows() != 1) return InternalError("postgresql: the task just ensured is not there");
-    return TaskRecord{q.Int(0, 0),     robot,       task,       std::string(q.Text(0, 1)),
-                      q.OptText(0, 2), q.Int(0, 3), q.Int(0, 4)};
+    if (q.rows() != 1) return std::optional<TaskRecord>();
+    return std::optional<TaskRecord>(TaskRecord{q.Int(0, 0), robot, task, std::string(q.Text(0, 1)),
+                                                q.OptText(0, 2), q.Int(0, 3), q.Int(0, 4)});
   }
 
   Status SetTaskDefinition(std::int64_t task_id, const std::string& profile,
                            const std::optional<std::string>& definition) override {
+    RETURN_IF_ERROR(Up());
     PgParams p;
     p.Add(std::string_view(profile)).Add(definition).Add(task_id);
     return db_->Run("set_definition", p, "set task definition").status();
@@ -217,11 +233,13 @@ class PostgresStore final : public Store {
 
   StatusOr<Lease> TakeLease(std::int64_t task_id, const std::string& owner, const std::string& url,
                             std::int64_t ttl_ms) override {
+    RETURN_IF_ERROR(Up());
     return PgTakeLease(*db_, task_id, owner, url, ttl_ms);
   }
   StatusOr<std::vector<std::pair<std::int64_t, std::int64_t>>> RenewLeases(
       const std::string& owner, std::span<const std::pair<std::int64_t, std::int64_t>> held,
       std::int64_t ttl_ms) override {
+    RETURN_IF_ERROR(Up());
     return PgRenewLeases(*db_, owner, held, ttl_ms);
   }
   StatusOr<std::vector<std::int64_t>> LostLeases(
@@ -231,6 +249,7 @@ class PostgresStore final : public Store {
   }
   Status ReleaseLeases(const std::string& owner,
                        std::span<const std::pair<std::int64_t, std::int64_t>> held) override {
+    RETURN_IF_ERROR(Up());
     return PgReleaseLeases(*db_, owner, held);
   }
 
@@ -270,6 +289,7 @@ class PostgresStore final : public Store {
   }
 
   StatusOr<std::optional<SnapshotRecord>> GetSnapshot(std::int64_t task_id) override {
+    RETURN_IF_ERROR(Up());
     PgParams p;
     p.Add(task_id);
     ASSIGN_OR_RETURN(PgResult q, db_->Run("get_snapshot", p, "get snapshot"));
@@ -279,6 +299,7 @@ class PostgresStore final : public Store {
 
   Status ScanReportKeys(std::int64_t task_id,
                         const std::function<void(std::span<const ReportEntry>)>& fn) override {
+    RETURN_IF_ERROR(Up());
     PgParams p;
     p.Add(task_id);
     ASSIGN_OR_RETURN(PgResult q, db_->Run("scan_keys", p, "scan report keys"));
@@ -316,6 +337,7 @@ class PostgresStore final : public Store {
   }
 
   StatusOr<std::vector<EventRecord>> Events(std::int64_t task_id, std::int64_t limit) override {
+    RETURN_IF_ERROR(Up());
     PgParams p;
     p.Add(task_id).Add(limit);
     ASSIGN_OR_RETURN(PgResult q, db_->Run("events", p, "events"));
@@ -331,6 +353,16 @@ class PostgresStore final : public Store {
  private:
   StatusOr<PgResult> Run(const char* name, std::string_view what) {
     return db_->Run(name, PgParams(), what);
+  }
+
+  // Before a statement that may run outside a transaction: a connection lost since (a failover)
+  // is opened again here, as Begin does, so that a store used without transactions (a node's
+  // lease keeper, a lookup before any write) does not fail for ever after one. Never inside a
+  // transaction: the statement fails there, and so does the transaction, rather than run on a
+  // new session outside it.
+  Status Up() {
+    if (db_->up() || open_ || !savepoints_.empty()) return OkStatus();
+    return Reconnect();
   }
 
   Status Reconnect() {
@@ -349,112 +381,14 @@ class PostgresStore final : public Store {
     return began;
   }
 
-  Status Migrate() {
-    RETURN_IF_ERROR(db_->Exec("BEGIN", "migrate"));
-    Status s = MigrateInTransaction();
-    if (!s.ok()) {
-      Rollback();
-      return s;
-    }
-    return db_->Exec("COMMIT", "migrate");
-  }
-
-  Status MigrateInTransaction() {
-    RETURN_IF_ERROR(db_->Exec(kMigrationLock, "migrate"));
-    RETURN_IF_ERROR(
-        db_->Exec("CREATE TABLE IF NOT EXISTS a3p_schema(version INTEGER NOT NULL); "
-                  "INSERT INTO a3p_schema SELECT 0 WHERE NOT EXISTS "
-                  "(SELECT 1 FROM a3p_schema)",
-                  "migrate"));
-    RETURN_IF_ERROR(db_->Prepare("schema_version", "SELECT version FROM a3p_schema", "migrate"));
-    ASSIGN_OR_RETURN(PgResult v, Run("schema_version", "migrate"));
-    const std::int64_t version = v.Int(0, 0);
-    const auto& migrations = PgMigrations();
-    if (version > static_cast<std::int64_t>(migrations.size())) {
-      return FailedPreconditionError("database schema version " + std::to_string(version) +
-                                     " is newer than this a3pd (" +
-                                     std::to_string(migrations.size()) + ")");
-    }
-    for (std::size_t i = static_cast<std::size_t>(version); i < migrations.size(); ++i) {
-      const std::string sql = std::string(migrations[i]) +
-                              "\nUPDATE a3p_schema SET version = " + std::to_string(i + 1) + ";";
-      RETURN_IF_ERROR(db_->Exec(sql.c_str(), "migrate to version " + std::to_string(i + 1)));
-    }
-    return OkStatus();
-  }
-
   // The statements prepared (after every connection).
   Status Prepared() {
-    RETURN_IF_ERROR(PrepareAll());
+    RETURN_IF_ERROR(PrepareStoreStatements(*db_));
+    RETURN_IF_ERROR(PrepareLeaseStatements(*db_));
     return commits_.Prepare(*db_);
   }
 
-  Status PrepareAll() {
-    // An INSERT of n outcome rows, in AddRow's column order.
-    const auto insert = [](std::size_t n) {
-      std::string sql =
-          "INSERT INTO outcomes(task_id, state, approach, duration, episode, next_state, is_end, "
-          "report_id, at, received_ms, epoch) VALUES";
-      for (std::size_t k = 0; k < n; ++k) {
-        sql += k == 0 ? "(" : ",(";
-        for (int c = 1; c <= kColumns; ++c) {
-          sql += (c == 1 ? "$" : ",$") + std::to_string(static_cast<int>(k) * kColumns + c);
-        }
-        sql += ")";
-      }
-      // A report id already in the task's log: the row is left out (AssignIds tells which).
-      return sql + " ON CONFLICT DO NOTHING RETURNING id, task_id, report_id";
-    };
-    const std::string insert_one = insert(1), insert_many = insert(kRowsPerInsert);
-    const std::pair<const char*, const char*> all[] = {
-        {"insert1", insert_one.c_str()},
-        {"insertN", insert_many.c_str()},
-        {"scan",
-         "SELECT id, state, approach, duration, episode, next_state, is_end, report_id, "
-         "at, received_ms FROM outcomes WHERE task_id = $1 AND id > $2 "
-         "ORDER BY id LIMIT $3"},
-        {"count", "SELECT count(*) FROM outcomes WHERE task_id = $1"},
-        {"tasks",
-         "SELECT t.id, r.name, t.name, t.profile, t.definition, t.created_ms, t.compacted_upto "
-         "FROM tasks t JOIN robots r ON r.id = t.robot_id ORDER BY r.name, t.name"},
-        {"insert_robot", "INSERT INTO robots(name) VALUES($1) ON CONFLICT DO NOTHING"},
-        {"insert_task",
-         "INSERT INTO tasks(robot_id, name, profile, created_ms) "
-         "SELECT id, $2, $3, $4 FROM robots WHERE name = $1 ON CONFLICT DO NOTHING"},
-        {"find_task",
-         "SELECT t.id, t.profile, t.definition, t.created_ms, t.compacted_upto FROM tasks t "
-         "JOIN robots r ON r.id = t.robot_id WHERE r.name = $1 AND t.name = $2"},
-        {"set_definition", "UPDATE tasks SET profile = $1, definition = $2 WHERE id = $3"},
-        {"delete_outcomes", "DELETE FROM outcomes WHERE task_id = $1"},
-        {"last_dropped",
-         "SELECT max(id) FROM (SELECT id FROM outcomes WHERE task_id = $1 AND id > $2 AND "
-         "id <= $3 AND received_ms < $4 ORDER BY id LIMIT $5) AS prefix"},
-        {"drop_prefix", "DELETE FROM outcomes WHERE task_id = $1 AND id > $2 AND id <= $3"},
-        {"note_compacted", "UPDATE tasks SET compacted_upto = $2 WHERE id = $1"},
-        {"delete_snapshot", "DELETE FROM snapshots WHERE task_id = $1"},
-        {"delete_keys", "DELETE FROM report_keys WHERE task_id = $1"},
-        {"delete_events", "DELETE FROM events WHERE task_id = $1"},
-        {"delete_task", "DELETE FROM tasks WHERE id = $1"},
-        {"put_snapshot",
-         "INSERT INTO snapshots(task_id, upto, data) VALUES($1, $2, $3) "
-         "ON CONFLICT(task_id) DO UPDATE SET upto = excluded.upto, data = excluded.data"},
-        {"put_keys", "INSERT INTO report_keys(task_id, entries) VALUES($1, $2)"},
-        {"get_snapshot", "SELECT upto, data FROM snapshots WHERE task_id = $1"},
-        {"scan_keys", "SELECT entries FROM report_keys WHERE task_id = $1 ORDER BY id"},
-        {"insert_event",
-         "INSERT INTO events(task_id, log_id, at_ms, kind, state, approach, mean, entries, "
-         "detail) VALUES($1, $2, $3, $4, $5, $6, $7, $8, $9)"},
-        {"delete_events_after",
-         "DELETE FROM events WHERE task_id = $1 AND log_id > $2 AND kind <> 'definition'"},
-        {"events",
-         "SELECT log_id, at_ms, kind, state, approach, mean, entries, detail FROM events "
-         "WHERE task_id = $1 ORDER BY id DESC LIMIT $2"},
-    };
-    for (const auto& [name, sql] : all) RETURN_IF_ERROR(db_->Prepare(name, sql, name));
-    return PrepareLeaseStatements(*db_);
-  }
-
-  static constexpr int kColumns = 11;  // of an outcome row, as AddRow adds them
+  // In kOutcomeColumns' order.
   void AddRow(const LogRow& r) {
     p_.Add(r.task_id)
         .Add(std::string_view(r.state))
@@ -477,7 +411,8 @@ class PostgresStore final : public Store {
   PgCommits commits_;
   std::atomic<std::int64_t> reconnects_{0};  // read by counters() from any thread
   PgParams p_;                               // reused by the inserts
-  std::vector<bool> savepoints_;             // open savepoints: whether each began the transaction
+  bool open_ = false;  // a transaction Begin opened is open (savepoints_ say for their own)
+  std::vector<bool> savepoints_;  // open savepoints: whether each began the transaction
 };
 
 }  // namespace

@@ -135,6 +135,13 @@ class SqliteStore final : public Store {
         .Bind(3, std::string_view(profile))
         .Bind(4, now_ms);
     if (Status s = insert_task_.Run("insert task"); !s.ok()) return s;
+    ASSIGN_OR_RETURN(std::optional<TaskRecord> t, FindTask(robot, task));
+    if (!t) return FromSqlite(SQLITE_INTERNAL, db_, "find task");
+    return *std::move(t);
+  }
+
+  StatusOr<std::optional<TaskRecord>> FindTask(const std::string& robot,
+                                               const std::string& task) override {
     find_task_.Bind(1, std::string_view(robot)).Bind(2, std::string_view(task));
     const int rc = find_task_.Step();
     std::optional<TaskRecord> t;
@@ -148,8 +155,8 @@ class SqliteStore final : public Store {
                      find_task_.Int(4)};
     }
     find_task_.Reset();
-    if (!t) return FromSqlite(rc == SQLITE_DONE ? SQLITE_INTERNAL : rc, db_, "find task");
-    return *t;
+    if (!t && rc != SQLITE_DONE) return FromSqlite(rc, db_, "find task");
+    return t;
   }
 
   Status SetTaskDefinition(std::int64_t task_id, const std::string& profile,

@@ -135,6 +135,9 @@ class Store {
   // Creates the task if it does not exist (with `profile`); returns it either way.
   virtual StatusOr<TaskRecord> EnsureTask(const std::string& robot, const std::string& task,
                                           const std::string& profile, std::int64_t now_ms) = 0;
+  // The task, if it exists (a node of a cluster asked for a task another node made).
+  virtual StatusOr<std::optional<TaskRecord>> FindTask(const std::string& robot,
+                                                       const std::string& task) = 0;
   virtual Status SetTaskDefinition(std::int64_t task_id, const std::string& profile,
                                    const std::optional<std::string>& definition) = 0;
   // Drops the task with its log, snapshots and events. Atomic.

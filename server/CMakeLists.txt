@@ -40,7 +40,7 @@ add_library(a3p_server
   service/history.cc service/history_worker.cc service/task_state.cc service/snapshot.cc service/definition_codec.cc
   service/change_feed.cc service/ledger.cc service/service.cc service/service_load.cc
   service/import_spool.cc service/import_reader.cc service/import_checks.cc service/import_session.cc service/queries.cc service/validate.cc
-  service/auth.cc service/backup_copy.cc service/lease_keeper.cc
+  service/auth.cc service/backup_copy.cc service/lease_keeper.cc service/ownership.cc
   # wire: the JSON and CSV codecs, problems, query parameters.
   wire/csv.cc wire/simd_outcomes.cc wire/wire_parse.cc wire/wire_encode.cc wire/wire_dashboard.cc wire/wire_tokens.cc
   wire/problem.cc wire/query_params.cc
@@ -49,7 +49,7 @@ add_library(a3p_server
   # http: the route table, handlers, browsers, metrics, and the dispatch on the transport.
   http/access.cc http/access_log.cc http/routes.cc http/handlers.cc http/token_handlers.cc http/backup_handler.cc
   http/model_handlers.cc http/dashboard_handlers.cc http/import_handler.cc http/answer_cache.cc http/answer_warmer.cc
-  http/metrics.cc http/process_metrics.cc http/browser.cc http/http_server.cc)
+  http/metrics.cc http/process_metrics.cc http/browser.cc http/forward.cc http/http_server.cc)
 add_library(a3p::server ALIAS a3p_server)
 # Its files share most of their headers: compiled in batches (CMake's unity build) they build
 # in about half the time. A3P_UNITY=OFF (the clang check) compiles each file alone, which checks

@@ -19,12 +19,13 @@ add_dependencies(a3p_daemon_harness a3pd)
 a3p_add_test(daemon_test SOURCES api_test.cc bad_input_test.cc durability_test.cc import_test.cc
              real_logs_test.cc race_test.cc transport_test.cc auth_test.cc
              bounded_work_test.cc metrics_test.cc dashboard_api_test.cc
-             postgres_fault_test.cc
+             postgres_fault_test.cc cluster_nodes_test.cc
              LIBS a3p_daemon_harness a3p_pg_server ZLIB::ZLIB LABELS integration)
 # The whole daemon suite again on PostgreSQL (tests/pg_server.h; TempDir::Db): the same answers,
-# statuses and problems on both engines. (The fault test runs on PostgreSQL in either list.)
+# statuses and problems on both engines. (The fault test and the cluster's nodes run on
+# PostgreSQL in either list.)
 gtest_discover_tests(daemon_test TEST_PREFIX "postgres/"
-                     TEST_FILTER "*-PostgresFaultTest.*"
+                     TEST_FILTER "*-PostgresFaultTest.*:ClusterNodesTest.*"
                      DISCOVERY_TIMEOUT 60 WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
                      PROPERTIES LABELS "integration;postgres" ENVIRONMENT "A3P_TEST_ENGINE=postgres")
 add_test(NAME SchemaTest.OpenApiOperationsHaveTheirSchemas

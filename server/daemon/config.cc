@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
@@ -74,6 +76,16 @@ std::optional<std::string> ApplyConfigFile(std::string_view text,
       if (!given(k))
         (k == "log_retention" ? s->service.log_retention_s : s->service.report_id_window_s) =
             DaysInSeconds(v.get<double>());
+    } else if (k == "node") {
+      e = str(&s->node);
+    } else if (k == "node_url") {
+      e = str(&s->node_url);
+    } else if (k == "lease_ms") {
+      if (!v.is_number_integer() || v.get<std::int64_t>() < kMinLeaseMs ||
+          v.get<std::int64_t>() > kMaxLeaseMs)
+        return at + " must be a whole number of milliseconds in [" + std::to_string(kMinLeaseMs) +
+               ", " + std::to_string(kMaxLeaseMs) + "]";
+      if (!given(k)) s->lease_ms = v.get<std::int64_t>();
     } else if (k == "cache_mb") {
       if (!v.is_number_integer() || v.get<std::int64_t>() < 1 ||
           v.get<std::int64_t>() > kMaxCacheMb)
@@ -157,6 +169,28 @@ std::optional<std::string> CheckSettings(const DaemonSettings& s) {
       return "--token-file " + spec + ": the role must be admin, reader or robot:ID";
     }
     if (auto e = unreadable("--token-file", file)) return e;
+  }
+  if (!s.node.empty()) {
+    const bool named =
+        s.node.size() <= 64 && std::all_of(s.node.begin(), s.node.end(), [](char c) {
+          return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.';
+        });
+    if (!named) return "--node takes a name of at most 64 letters, digits, '-', '_' and '.'";
+    if (!storage::IsPostgres(s.db))
+      return "--node makes a node of a cluster, whose nodes share one PostgreSQL database: --db "
+             "must be a PostgreSQL connection string";
+    if (s.rebuild)
+      return "--rebuild rewrites every task's derived data: run it without --node, with the "
+             "cluster stopped";
+    if (!s.node_url.empty() && !s.node_url.starts_with("http://"))
+      return "--node-url takes http://HOST:PORT (the nodes speak plain HTTP to each other, on "
+             "their own network), got '" +
+             s.node_url + "'";
+    if (s.node_url.empty() && (host == "0.0.0.0" || host == "::"))
+      return "--node needs --node-url when --listen is " + s.listen +
+             ": the other nodes cannot reach a wildcard address";
+  } else if (!s.node_url.empty()) {
+    return "--node-url goes with --node";
   }
   for (const std::string& o : s.http.cors_origins) {
     if (!ValidOrigin(o))

@@ -33,6 +33,12 @@ struct DaemonSettings {
   std::vector<std::string> token_files;         // ROLE=FILE: secrets to adopt with their role
   bool new_admin_token = false;                 // make one and print it once
   bool insecure_no_auth = false;                // never ask for tokens, on any address
+  // A node of a cluster (docs/ops.md, "Running a cluster"): its name (empty: a daemon alone),
+  // where the other nodes reach it (empty: http://HOST:PORT of --listen, once bound), and how
+  // long its task leases last unrenewed.
+  std::string node;
+  std::string node_url;
+  std::int64_t lease_ms = 10'000;
   HttpOptions http;
   ServiceOptions service;
   storage::StoreOptions store;
@@ -43,6 +49,11 @@ inline constexpr double kMaxDays = 36500;
 inline std::uint32_t DaysInSeconds(double days) {
   return static_cast<std::uint32_t>(days * 86400.0 + 0.5);
 }
+
+// --lease-ms: at least a few renewal round trips (renewed every third of it), at most what a
+// dead node may hold its tasks for.
+inline constexpr std::int64_t kMinLeaseMs = 500;
+inline constexpr std::int64_t kMaxLeaseMs = 600'000;
 
 // The most --cache-mb may ask for: 64 GiB is past any a3pd's working set, and a region larger
 // than the machine's memory would only be refused at start.

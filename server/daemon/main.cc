@@ -22,6 +22,7 @@
 #include "server/service/service.h"
 #include "storage/backup.h"
 #include "storage/database_file.h"
+#include "storage/fenced_store.h"
 #include "storage/sqlite_page_cache.h"
 #include "storage/store.h"
 #include "storage/token_store.h"
@@ -168,7 +169,19 @@ int main(int argc, char** argv) {
   }
   auto store = a3p::storage::OpenStore(settings.db, settings.store);
   if (!store.ok()) Die(a3p::storage::ExplainOpenFailure(settings.db, store.status()));
-  auto service = a3p::server::Service::Open(std::move(store).value(), settings.service);
+  // A node of a cluster: its leases on a connection of their own, its writes fenced by them.
+  std::unique_ptr<a3p::storage::Store> writer = std::move(store).value();
+  std::shared_ptr<a3p::server::Ownership> own;
+  if (!settings.node.empty()) {
+    auto leases = a3p::storage::OpenStore(settings.db, settings.store);
+    if (!leases.ok()) Die(a3p::storage::ExplainOpenFailure(settings.db, leases.status()));
+    own = std::make_shared<a3p::server::Ownership>(
+        std::move(leases).value(),
+        a3p::server::Ownership::Options{settings.node, settings.node_url,
+                                        std::chrono::milliseconds(settings.lease_ms)});
+    writer = a3p::storage::MakeFencedStore(std::move(writer), own->Fence());
+  }
+  auto service = a3p::server::Service::Open(std::move(writer), settings.service, own);
   if (!service.ok()) Die(a3p::storage::ExplainOpenFailure(settings.db, service.status()));
   if (settings.rebuild) {
     if (a3p::Status s = (*service)->Rebuild(); !s.ok()) Die("rebuild failed: " + s.ToString());
@@ -181,6 +194,11 @@ int main(int argc, char** argv) {
     auto made = auth->Create("admin", "made by --new-admin-token");
     if (!made.ok()) Die("cannot make an admin token: " + made.status().ToString());
     new_token = made->second;
+  }
+  if (own) {  // the other nodes make and revoke tokens too
+    auto follow = a3p::storage::TokenStore::Open(settings.db);
+    if (!follow.ok()) Die("cannot open the tokens a second time: " + follow.status().ToString());
+    auth->Follow(std::move(follow).value(), std::chrono::seconds(1));
   }
   const a3p::server::HttpOptions& http = settings.http;
   if (!a3p::server::IsLoopback(http.host) && !settings.insecure_no_auth && !auth->enforced()) {
@@ -195,6 +213,11 @@ int main(int argc, char** argv) {
     Die(port.status().message());
   }
   g_made_db.clear();  // serving: the database is the operator's now
+  const bool v6 = http.host.find(':') != std::string::npos;  // printed as [::1]:PORT
+  if (own && settings.node_url.empty()) {
+    own->SetUrl("http://" + std::string(v6 ? "[" : "") + http.host + (v6 ? "]" : "") + ":" +
+                std::to_string(*port));
+  }
   std::atomic<bool> stopped{false};
   std::thread waiter([&] {
     int sig = 0;
@@ -206,7 +229,6 @@ int main(int argc, char** argv) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
   });
-  const bool v6 = http.host.find(':') != std::string::npos;  // printed as [::1]:PORT
   std::printf("listening on %s%s%s:%d%s\n", v6 ? "[" : "", http.host.c_str(), v6 ? "]" : "", *port,
               server.tls() ? " (https)" : "");
   // On stdout, not in the log (stderr): shown this once.

@@ -116,6 +116,18 @@ std::map<std::string, CLI::Option*> Options(CLI::App& app, DaemonSettings& s) {
                      "(fsync per group commit)")
           ->check(CLI::IsMember({"normal", "full"}))
           ->capture_default_str();
+  by_key["node"] = app.add_option("--node", s.node,
+                                  "this node's name in a cluster of a3pd on one PostgreSQL "
+                                  "database (the same after a restart); empty: a daemon alone");
+  by_key["node_url"] = app.add_option(
+      "--node-url", s.node_url,
+      "where the other nodes reach this one (http://HOST:PORT); default: --listen's, once bound");
+  by_key["lease_ms"] =
+      app.add_option("--lease-ms", s.lease_ms,
+                     "milliseconds a node's task lease lasts unrenewed: how long a dead node's "
+                     "tasks wait for another node")
+          ->check(CLI::Range(kMinLeaseMs, kMaxLeaseMs))
+          ->capture_default_str();
   by_key["cache_mb"] =
       app.add_option("--cache-mb", s.store.cache_mb,
                      "megabytes of SQLite's page cache, resident from the start (16 more for the "

@@ -51,6 +51,8 @@ void Handlers::MetricsText(Request&, Reply& r) {
     pending += t.policies_pending;
   }
   const Metrics::Connections conns = metrics_->connections();
+  const Ownership::Counters own =
+      service_->ownership() ? service_->ownership()->counters() : Ownership::Counters{};
   r.type = "text/plain; version=0.0.4";
   r.body = metrics_->Render({
       {"a3p_steps_logged_total", "Steps committed to the log since start (docs/api.md, \"Words\").",
@@ -65,6 +67,20 @@ void Handlers::MetricsText(Request&, Reply& r) {
       {"a3p_commits_in_doubt_total",
        "Commits whose answer was lost, each settled by its token before any client was answered.",
        static_cast<double>(s.store.commits_in_doubt)},
+      {"a3p_cluster_leases_held",
+       "Task leases this node of a cluster holds now (0 on a daemon alone: docs/ops.md, "
+       "\"Running a cluster\").",
+       static_cast<double>(own.leases_held)},
+      {"a3p_cluster_lease_takes_total",
+       "Task leases this node took (a task new to the cluster, or one whose node stopped or "
+       "died).",
+       static_cast<double>(own.takes)},
+      {"a3p_cluster_leases_lost_total",
+       "Task leases this node lost while it held the task (lapsed unrenewed, or taken over).",
+       static_cast<double>(own.losses)},
+      {"a3p_cluster_forwards_total",
+       "Requests this node forwarded to the node that holds their task.",
+       static_cast<double>(own.forwards)},
       {"a3p_drift_events_total",
        "Changes of a pair's duration distribution found (docs/learning.md).",
        static_cast<double>(s.drift_events)},

@@ -14,6 +14,7 @@
 #include "server/http/answer_cache.h"
 #include "server/http/answer_warmer.h"
 #include "server/http/browser.h"
+#include "server/http/forward.h"
 #include "server/http/handlers.h"
 #include "server/http/metrics.h"
 #include "server/http/routes.h"
@@ -162,7 +163,7 @@ struct HttpServer::Impl {
       const Route* route = nullptr;
       if (std::optional<Problem> p = Admit(req, params, reader, &route, &q, &reply)) {
         reply.Problem(*p);
-      } else {
+      } else if (!AnsweredElsewhere(*route, req, q, reply)) {
         Serve(*route, q, reply);
       }
       if (req.method == "GET" && !reply.stream) AddValidators(if_none_match, reply);
@@ -251,6 +252,40 @@ struct HttpServer::Impl {
       if (++calls % 64 == 0) gone = Transport::ClientGone();
       return gone;
     };
+  }
+
+  // On a node of a cluster, a request of one task is answered by the node that holds the task
+  // (Service::Place): forwarded to it, or refused when it came forwarded already. True when it
+  // was answered so; false: it is this node's to serve.
+  bool AnsweredElsewhere(const Route& route, const httplib::Request& req, const Request& q,
+                         Reply& reply) {
+    Ownership* own = service->ownership();
+    if (own == nullptr || !route.pattern.starts_with("/v1/robots/{robot}/tasks/{task}")) {
+      return false;
+    }
+    const std::string& robot = q.ids[0];
+    const std::string& task = q.ids[1];
+    const bool create = req.method == "POST" || req.method == "PUT";
+    const StatusOr<std::optional<std::string>> where = service->Place(robot, task, create);
+    if (!where.ok()) {
+      reply.Error(where.status());
+      return true;
+    }
+    if (!*where) return false;
+    if (req.has_header(std::string(kForwardedBy).c_str())) {
+      reply.headers.emplace_back(kNotHere, "1");
+      reply.Problem(MakeProblem(
+          http_errors::kUnavailable,
+          "task " + robot + "/" + task + " is moving between nodes of the cluster; ask again"));
+      return true;
+    }
+    own->CountForward();
+    const double lease_s = std::chrono::duration<double>(own->ttl()).count();
+    if (!Forward(**where, req, q.body,
+                 {.node = own->node(), .answer_s = lease_s + options.query_budget}, reply)) {
+      own->ForgetNode(**where);
+    }
+    return true;
   }
 
   // The handler, or the cached answer of a pure query while its task is unchanged.

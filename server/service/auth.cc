@@ -69,16 +69,56 @@ StatusOr<std::unique_ptr<Auth>> Auth::Open(std::unique_ptr<storage::TokenStore> 
 
 // REQUIRES: mu_ held exclusively, or no other thread yet.
 Status Auth::Load() {
-  ASSIGN_OR_RETURN(tokens_, store_->All());
-  active_.clear();
-  for (const storage::TokenRecord& t : tokens_) {
+  ASSIGN_OR_RETURN(std::vector<storage::TokenRecord> all, store_->All());
+  ++loads_;
+  return Apply(std::move(all));
+}
+
+Status Auth::Apply(std::vector<storage::TokenRecord> all) {
+  std::unordered_map<std::string, Principal> active;
+  for (const storage::TokenRecord& t : all) {
     if (t.revoked_ms) continue;
     std::optional<Principal> p = ParseRole(t.role);
     if (!p) return DataLossError("token " + t.id + " has an unknown role '" + t.role + "'");
     p->token_id = t.id;
-    active_[t.hash] = std::move(*p);
+    active[t.hash] = std::move(*p);
   }
+  tokens_ = std::move(all);
+  active_ = std::move(active);
   return OkStatus();
+}
+
+void Auth::Follow(std::unique_ptr<storage::TokenStore> other, std::chrono::milliseconds every) {
+  if (!store_ || follower_.joinable()) return;
+  follow_store_ = std::move(other);
+  follower_ = std::thread([this, every] {
+    std::unique_lock<std::mutex> l(follow_mu_);
+    while (!follow_cv_.wait_for(l, every, [&] { return follow_stop_; })) {
+      l.unlock();
+      const std::uint64_t before = [&] {
+        std::shared_lock<std::shared_mutex> r(mu_);
+        return loads_;
+      }();
+      StatusOr<std::vector<storage::TokenRecord>> all = follow_store_->All();
+      std::unique_lock<std::shared_mutex> w(mu_);
+      // A change made here meanwhile read the tokens after this read did: this one is older.
+      if (all.ok() && loads_ == before) {
+        (void)Apply(std::move(all).value());  // a bad row: the tokens stay as they were
+      }
+      w.unlock();
+      l.lock();
+    }
+  });
+}
+
+Auth::~Auth() {
+  if (!follower_.joinable()) return;
+  {
+    std::lock_guard<std::mutex> l(follow_mu_);
+    follow_stop_ = true;
+  }
+  follow_cv_.notify_all();
+  follower_.join();
 }
 
 StatusOr<std::pair<TokenInfo, std::string>> Auth::Create(std::string_view role, std::string name) {

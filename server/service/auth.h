@@ -7,15 +7,22 @@
 // Tokens are enforced once one exists; before that only a daemon on a loopback address may run
 // (server/daemon/main.cc refuses a wider one without a token unless told --insecure-no-auth).
 //
+// On a node of a cluster the tokens live in the database the nodes share; each node reads them
+// again every second (Follow), so a token made or revoked through any node holds on all of them
+// within a second.
+//
 // Thread safety: all methods are safe to call from any thread.
 #pragma once
 
+#include <chrono>
+#include <condition_variable>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <shared_mutex>
 #include <string>
 #include <string_view>
+#include <thread>
 #include <unordered_map>
 #include <vector>
 
@@ -61,16 +68,31 @@ class Auth {
   // Whether requests need a token: a token exists, and auth was not switched off.
   bool enforced() const;
 
+  // Reads the tokens again every `every` from `other` (a connection of its own to the same
+  // database, so that no check waits on the query), until destroyed. A read that fails keeps the
+  // tokens as they were. No-op when tokens are off.
+  void Follow(std::unique_ptr<storage::TokenStore> other, std::chrono::milliseconds every);
+  ~Auth();
+
  private:
   Auth(std::unique_ptr<storage::TokenStore> store, Clock clock)
       : store_(std::move(store)), clock_(clock) {}
   Status Load();
+  // The tokens as `all` says. REQUIRES: mu_ held exclusively, or no other thread yet.
+  Status Apply(std::vector<storage::TokenRecord> all);
 
   std::unique_ptr<storage::TokenStore> store_;
   Clock clock_;
   mutable std::shared_mutex mu_;
   std::vector<storage::TokenRecord> tokens_;           // as stored
   std::unordered_map<std::string, Principal> active_;  // by hash
+  std::uint64_t loads_ = 0;  // Load()s (this node's own changes), under mu_
+
+  std::unique_ptr<storage::TokenStore> follow_store_;  // the follower's own
+  std::mutex follow_mu_;
+  std::condition_variable follow_cv_;
+  bool follow_stop_ = false;  // under follow_mu_
+  std::thread follower_;
 };
 
 // SHA-256 of `text`, lowercase hex.

@@ -8,11 +8,24 @@
 
 namespace a3p::server {
 
-ImportSession::ImportSession(Ledger* ledger, std::string source)
-    : ledger_(ledger), checks_(ledger, std::move(source)) {}
+ImportSession::ImportSession(Ledger* ledger, std::string source, Claim claim)
+    : ledger_(ledger), claim_(std::move(claim)), checks_(ledger, std::move(source)) {}
 
 StatusOr<std::optional<ImportChecks::Refusal>> ImportSession::Add(ImportRow row) {
   if (std::optional<ImportChecks::Refusal> r = checks_.Check(row)) return r;
+  // Rows come in runs of one task: the set is asked only when the task changes.
+  if (claim_ && (last_claimed_ == nullptr || last_claimed_->first != row.robot ||
+                 last_claimed_->second != row.task)) {
+    auto [it, added] = claimed_.emplace(row.robot, row.task);
+    if (added) {
+      if (Status s = claim_(row.robot, row.task); !s.ok()) {
+        claimed_.erase(it);
+        last_claimed_ = nullptr;
+        return s;
+      }
+    }
+    last_claimed_ = &*it;
+  }
   RETURN_IF_ERROR(spool_.Append(row));
   if (row.step.report_id) {  // counted by task (runs of one task: looked up when it changes)
     if (!last_count_ || last_count_->first.first != row.robot ||

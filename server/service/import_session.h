@@ -15,10 +15,12 @@
 
 #include <condition_variable>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
 #include <utility>
@@ -38,7 +40,10 @@ namespace a3p::server {
 class ImportSession {
  public:
   // `source`: what rows without a report id are keyed by (server/service/import_checks.h).
-  ImportSession(Ledger* ledger, std::string source);
+  // `claim`: on a node of a cluster, makes each task the import writes this node's (the task's
+  // lease), before its first row is staged; the reason when it cannot.
+  using Claim = std::function<Status(const std::string& robot, const std::string& task)>;
+  ImportSession(Ledger* ledger, std::string source, Claim claim = {});
   ImportSession(const ImportSession&) = delete;
   ImportSession& operator=(const ImportSession&) = delete;
   ~ImportSession();  // an unfinished session leaves nothing behind
@@ -83,6 +88,9 @@ class ImportSession {
   void SwapIn();
 
   Ledger* ledger_;
+  const Claim claim_;
+  std::set<std::pair<std::string, std::string>> claimed_;  // the tasks claim_ made this node's
+  const std::pair<std::string, std::string>* last_claimed_ = nullptr;
   ImportChecks checks_;
   ImportSpool spool_;
   std::vector<storage::EventRecord> events_;                   // caused by the staged rows

@@ -10,6 +10,7 @@ LeaseKeeper::LeaseKeeper(std::unique_ptr<storage::Store> store, Options options,
     : options_(std::move(options)),
       lost_(std::move(lost)),
       store_(std::move(store)),
+      url_(options_.url),
       thread_([this] { Run(); }) {}
 
 LeaseKeeper::~LeaseKeeper() {
@@ -32,7 +33,7 @@ StatusOr<storage::Lease> LeaseKeeper::Take(std::int64_t task) {
   const Clock::time_point asked = Clock::now();
   StatusOr<storage::Lease> lease = [&] {
     std::lock_guard<std::mutex> s(store_mu_);
-    return store_->TakeLease(task, options_.owner, options_.url, options_.ttl.count());
+    return store_->TakeLease(task, options_.owner, url_, options_.ttl.count());
   }();
   if (!lease.ok() || lease->owner != options_.owner || lease->expires_in_ms <= 0) return lease;
   std::lock_guard<std::mutex> l(mu_);
@@ -41,6 +42,11 @@ StatusOr<storage::Lease> LeaseKeeper::Take(std::int64_t task) {
       options_.ttl, std::chrono::milliseconds(lease->expires_in_ms));
   held_[task] = {lease->epoch, asked + granted};
   return lease;
+}
+
+void LeaseKeeper::SetUrl(std::string url) {
+  std::lock_guard<std::mutex> s(store_mu_);
+  url_ = std::move(url);
 }
 
 std::optional<std::int64_t> LeaseKeeper::EpochOf(std::int64_t task) const {

@@ -59,6 +59,9 @@ class LeaseKeeper {
   LeaseKeeper& operator=(const LeaseKeeper&) = delete;
 
   StatusOr<storage::Lease> Take(std::int64_t task);
+  // Where this node answers, for the leases it takes from now on (a node that learns its port
+  // once bound).
+  void SetUrl(std::string url);
   // The epoch of the task's lease while this node holds and trusts it.
   std::optional<std::int64_t> EpochOf(std::int64_t task) const;
   // The leases held and trusted now.
@@ -78,6 +81,7 @@ class LeaseKeeper {
   const std::function<void(std::int64_t)> lost_;
   std::mutex store_mu_;  // the connection: Take and the thread
   std::unique_ptr<storage::Store> store_;
+  std::string url_;  // under store_mu_
   mutable std::mutex mu_;
   std::map<std::int64_t, Mine> held_;  // under mu_
   bool stop_ = false;                  // under mu_

@@ -17,8 +17,10 @@ using storage::LogRow;
 // ---------------------------------------------------------------------------------------------
 // Opening and closing (loading, rebuilding and snapshots: service_load.cc)
 
-Service::Service(std::unique_ptr<storage::Store> store, ServiceOptions options)
-    : ledger_(std::move(store), options),
+Service::Service(std::unique_ptr<storage::Store> store, ServiceOptions options,
+                 std::shared_ptr<Ownership> own)
+    : own_(std::move(own)),
+      ledger_(std::move(store), options),
       options_(ledger_.options()),
       rng_(options_.explore_seed != 0
                ? options_.explore_seed
@@ -26,9 +28,11 @@ Service::Service(std::unique_ptr<storage::Store> store, ServiceOptions options)
       backups_(options_.database) {}
 
 StatusOr<std::unique_ptr<Service>> Service::Open(std::unique_ptr<storage::Store> store,
-                                                 ServiceOptions options) {
-  std::unique_ptr<Service> s(new Service(std::move(store), options));
-  if (Status st = s->Load(); !st.ok()) return st;
+                                                 ServiceOptions options,
+                                                 std::shared_ptr<Ownership> own) {
+  std::unique_ptr<Service> s(new Service(std::move(store), options, std::move(own)));
+  // A node of a cluster loads each task when it takes the task's lease.
+  if (!s->own_) RETURN_IF_ERROR(s->Load());
   s->ready_ = true;
   return s;
 }
@@ -191,6 +195,14 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
   // A DELETE may have come between a post's lookup and this commit: its rows go to the task as
   // it is now (re-created), not to the deleted one's memory under a reused id.
   Reresolve(jobs);
+  // A task whose lease this node lost while the post waited is another node's to write now.
+  std::erase_if(jobs, [&](Job* job) {
+    if (Writable(*job->task)) return false;
+    job->result = UnavailableError("task " + job->task->robot + "/" + job->task->task +
+                                   " moved to another node of the cluster; nothing was "
+                                   "written, send it again");
+    return true;
+  });
   if (jobs.empty()) return;
   std::vector<IngestResult> results(jobs.size());
   std::vector<std::vector<char>> keep(jobs.size());
@@ -283,6 +295,55 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
   ledger_.StoreEvents(events);
   ledger_.CountCommit(total, commit_s);
   for (std::size_t j = 0; j < jobs.size(); ++j) jobs[j]->result = std::move(results[j]);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Where a task lives (a cluster)
+
+StatusOr<std::optional<std::string>> Service::Place(const std::string& robot,
+                                                    const std::string& task, bool create) {
+  if (!own_) return std::optional<std::string>();
+  if (const std::shared_ptr<TaskState> t = ledger_.Find(robot, task)) {
+    if (own_->EpochOf(t->id)) return std::optional<std::string>();
+    if (std::optional<std::string> url = own_->KnownElsewhere(t->id)) return url;
+  }
+  std::lock_guard<std::mutex> l(ledger_.mu());
+  return PlaceLocked(robot, task, create);
+}
+
+StatusOr<std::optional<std::string>> Service::PlaceLocked(const std::string& robot,
+                                                          const std::string& task, bool create) {
+  const std::optional<std::string> here;
+  std::shared_ptr<TaskState> t = ledger_.Find(robot, task);
+  if (t && own_->EpochOf(t->id)) return here;  // taken by a request that came first
+  ASSIGN_OR_RETURN(std::optional<storage::TaskRecord> rec, ledger_.store().FindTask(robot, task));
+  if (t && (!rec || rec->id != t->id)) {  // deleted (and perhaps made again) by another node
+    own_->Forget(t->id);
+    t->retired = true;
+    ledger_.Remove(robot, task);
+  }
+  if (!rec) {
+    if (!create) return here;  // it is nowhere: answered here, not found
+    RETURN_IF_ERROR(ledger_.FindOrCreate(robot, task).status());
+    ASSIGN_OR_RETURN(rec, ledger_.store().FindTask(robot, task));
+    if (!rec) return UnavailableError("task " + robot + "/" + task + " was deleted meanwhile");
+  }
+  ASSIGN_OR_RETURN(const storage::Lease lease, own_->Take(rec->id));
+  if (lease.owner != own_->node()) {
+    if (lease.expires_in_ms <= 0) {
+      return UnavailableError("the lease of task " + robot + "/" + task +
+                              " is changing hands; ask again");
+    }
+    return std::optional<std::string>(lease.url);
+  }
+  // This node's now, at a new epoch: its memory is what the log says now, whoever wrote it. The
+  // epoch first: the load's own derived writes are fenced by it.
+  own_->Loaded(rec->id, lease.epoch);
+  if (Status s = LoadTask(*rec, /*rebuild=*/false); !s.ok()) {
+    own_->Forget(rec->id);
+    return s;
+  }
+  return here;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -406,7 +467,17 @@ std::pair<double, double> Service::Uniforms() {
 // Import
 
 std::unique_ptr<ImportSession> Service::BeginImport(std::string source) {
-  return std::make_unique<ImportSession>(&ledger_, std::move(source));
+  if (!own_) return std::make_unique<ImportSession>(&ledger_, std::move(source));
+  // A node of a cluster imports the rows of the tasks it holds or can take: rows of a task
+  // another node holds go to that node (docs/api.md, "Import").
+  return std::make_unique<ImportSession>(
+      &ledger_, std::move(source), [this](const std::string& robot, const std::string& task) {
+        ASSIGN_OR_RETURN(const std::optional<std::string> elsewhere, Place(robot, task, true));
+        if (!elsewhere) return OkStatus();
+        return FailedPreconditionError("task " + robot + "/" + task +
+                                       " is held by another node of the cluster (" + *elsewhere +
+                                       "): import its rows there");
+      });
 }
 
 }  // namespace a3p::server

@@ -16,6 +16,11 @@
 // Snapshots are derived data: one that cannot be written is retried at the next chance (the rows
 // since the last one stay counted) and counted in Stats::snapshot_failures; nothing is lost.
 //
+// A node of a cluster (an Ownership given to Open: docs/ops.md, "Running a cluster") loads a task
+// when it takes the task's lease, not at start, and answers for the tasks it holds only: Place
+// says where a task's requests go. Its store is fenced (storage/fenced_store.h), so what it
+// writes for a task is the holder's only.
+//
 // Thread safety: all public methods are safe to call from any thread.
 #pragma once
 
@@ -37,6 +42,7 @@
 #include "server/service/backup_copy.h"
 #include "server/service/change_feed.h"
 #include "server/service/ledger.h"
+#include "server/service/ownership.h"
 #include "server/service/task_state.h"
 #include "server/service/types.h"
 #include "storage/store.h"
@@ -47,11 +53,22 @@ class ImportSession;
 
 class Service {
  public:
+  // `own`: this node's part of a cluster, whose fence `store` carries (null: a daemon alone).
   static StatusOr<std::unique_ptr<Service>> Open(std::unique_ptr<storage::Store> store,
-                                                 ServiceOptions options = {});
+                                                 ServiceOptions options = {},
+                                                 std::shared_ptr<Ownership> own = nullptr);
   ~Service();  // finishes the queue, writes snapshots
   Service(const Service&) = delete;
   Service& operator=(const Service&) = delete;
+
+  // Where the task's requests are answered: nullopt for this node (always, alone), else the URL
+  // of the node of the cluster that holds the task's lease. A task nobody holds is taken, and
+  // loaded from its snapshot and log; `create`: a task that does not exist is made (a write),
+  // else it is answered here (not found).
+  StatusOr<std::optional<std::string>> Place(const std::string& robot, const std::string& task,
+                                             bool create);
+  // The node's cluster part; null alone.
+  Ownership* ownership() const { return own_.get(); }
 
   // Appends the steps (atomically: all or none), applies them, returns once they are durable.
   StatusOr<IngestResult> Ingest(const std::string& robot, const std::string& task,
@@ -115,7 +132,14 @@ class Service {
     std::atomic<int> state{kWaiting};
   };
 
-  Service(std::unique_ptr<storage::Store> store, ServiceOptions options);
+  Service(std::unique_ptr<storage::Store> store, ServiceOptions options,
+          std::shared_ptr<Ownership> own);
+  // Place's work when the task is not this node's yet. REQUIRES: the store lock (it serialises
+  // the takes: a take of a lease held already gives it a new epoch).
+  StatusOr<std::optional<std::string>> PlaceLocked(const std::string& robot,
+                                                   const std::string& task, bool create);
+  // Whether this node may write the task now (always, alone).
+  bool Writable(const TaskState& t) const { return !own_ || own_->EpochOf(t.id).has_value(); }
   // Start-up and rebuilds (service_load.cc). Load takes the store lock; LoadTask (the task's
   // memory from its snapshot and log, or from its whole log) and ReplayLog REQUIRE it.
   Status Load();
@@ -138,6 +162,7 @@ class Service {
   // Sets each job's result. REQUIRES: the jobs' thread leads.
   void CommitGroup(std::vector<Job*>& jobs);
 
+  std::shared_ptr<Ownership> own_;  // first: the ledger's store calls its fence
   Ledger ledger_;
   const ServiceOptions& options_;  // ledger_'s
 

@@ -143,6 +143,11 @@ Status Service::ReplayLog(TaskState& t, std::int64_t after,
 }
 
 Status Service::Rebuild() {
+  if (own_) {
+    return FailedPreconditionError(
+        "a rebuild rewrites every task's derived data, which the cluster's nodes hold each for "
+        "their own tasks: run it on a daemon alone (without --node), with the cluster stopped");
+  }
   std::lock_guard<std::mutex> l(ledger_.mu());
   ASSIGN_OR_RETURN(const std::vector<storage::TaskRecord> recs, ledger_.store().Tasks());
   for (const storage::TaskRecord& rec : recs) RETURN_IF_ERROR(LoadTask(rec, /*rebuild=*/true));
@@ -152,6 +157,7 @@ Status Service::Rebuild() {
 Status Service::SnapshotAll() {
   std::lock_guard<std::mutex> l(ledger_.mu());
   for (const auto& t : ledger_.All()) {
+    if (!Writable(*t)) continue;  // another node's task: its snapshots are that node's
     std::lock_guard<std::mutex> tl(t->mu);
     if (Status s = ledger_.Snapshot(*t); !s.ok()) return s;
   }

@@ -1,0 +1,81 @@
+#include "server/service/ownership.h"
+
+#include <algorithm>
+#include <utility>
+
+namespace a3p::server {
+
+Ownership::Ownership(std::unique_ptr<storage::Store> leases, Options options)
+    : options_(std::move(options)),
+      keeper_(std::move(leases), {options_.node, options_.url, options_.ttl},
+              [this](std::int64_t task) { Lost(task); }) {}
+
+storage::Fence Ownership::Fence() {
+  return {options_.node, [this](std::int64_t task) { return EpochOf(task); },
+          [this](std::span<const std::int64_t> tasks) {
+            for (std::int64_t t : tasks) Lost(t);
+          }};
+}
+
+std::optional<std::int64_t> Ownership::EpochOf(std::int64_t task) const {
+  const std::optional<std::int64_t> held = keeper_.EpochOf(task);
+  if (!held) return std::nullopt;
+  std::lock_guard<std::mutex> l(mu_);
+  const auto it = loaded_.find(task);
+  if (it == loaded_.end() || it->second != *held) return std::nullopt;
+  return held;
+}
+
+StatusOr<storage::Lease> Ownership::Take(std::int64_t task) {
+  StatusOr<storage::Lease> lease = keeper_.Take(task);
+  if (!lease.ok()) return lease;
+  std::lock_guard<std::mutex> l(mu_);
+  if (lease->owner == options_.node && lease->expires_in_ms > 0) {
+    takes_.fetch_add(1, std::memory_order_relaxed);
+    elsewhere_.erase(task);
+  } else {
+    // Remembered for a part of what is left of it: a request forwarded meanwhile to a node that
+    // died finds out by its own failure (ForgetNode), the rest ask again soon.
+    const auto left = std::chrono::milliseconds(std::max<std::int64_t>(lease->expires_in_ms, 0));
+    elsewhere_[task] = {lease->url, Clock::now() + std::min(left, options_.ttl / 3)};
+  }
+  return lease;
+}
+
+void Ownership::Loaded(std::int64_t task, std::int64_t epoch) {
+  std::lock_guard<std::mutex> l(mu_);
+  loaded_[task] = epoch;
+}
+
+void Ownership::Forget(std::int64_t task) {
+  std::lock_guard<std::mutex> l(mu_);
+  loaded_.erase(task);
+}
+
+void Ownership::Lost(std::int64_t task) {
+  std::lock_guard<std::mutex> l(mu_);
+  if (loaded_.erase(task) > 0) losses_.fetch_add(1, std::memory_order_relaxed);
+}
+
+std::optional<std::string> Ownership::KnownElsewhere(std::int64_t task) const {
+  std::lock_guard<std::mutex> l(mu_);
+  const auto it = elsewhere_.find(task);
+  if (it == elsewhere_.end() || Clock::now() >= it->second.until) return std::nullopt;
+  return it->second.url;
+}
+
+void Ownership::ForgetNode(const std::string& url) {
+  std::lock_guard<std::mutex> l(mu_);
+  std::erase_if(elsewhere_, [&](const auto& e) { return e.second.url == url; });
+}
+
+Ownership::Counters Ownership::counters() const {
+  Counters c;
+  c.leases_held = static_cast<std::int64_t>(keeper_.Trusted().size());
+  c.takes = takes_.load(std::memory_order_relaxed);
+  c.losses = losses_.load(std::memory_order_relaxed);
+  c.forwards = forwards_.load(std::memory_order_relaxed);
+  return c;
+}
+
+}  // namespace a3p::server

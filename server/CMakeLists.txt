@@ -45,11 +45,11 @@ add_library(a3p_server
   wire/csv.cc wire/simd_outcomes.cc wire/wire_parse.cc wire/wire_encode.cc wire/wire_dashboard.cc wire/wire_tokens.cc
   wire/problem.cc wire/query_params.cc
   # net: the connections (knows no route): deadlines, caps, TLS, the worker pool.
-  net/conn.cc net/socket_stream.cc net/worker_pool.cc net/idle_loop.cc net/transport.cc
+  net/conn.cc net/socket_stream.cc net/worker_pool.cc net/idle_loop.cc net/transport.cc net/forward.cc
   # http: the route table, handlers, browsers, metrics, and the dispatch on the transport.
   http/access.cc http/access_log.cc http/routes.cc http/handlers.cc http/token_handlers.cc http/backup_handler.cc
   http/model_handlers.cc http/dashboard_handlers.cc http/import_handler.cc http/answer_cache.cc http/answer_warmer.cc
-  http/metrics.cc http/process_metrics.cc http/browser.cc http/forward.cc http/http_server.cc)
+  http/metrics.cc http/process_metrics.cc http/browser.cc http/http_server.cc)
 add_library(a3p::server ALIAS a3p_server)
 # Its files share most of their headers: compiled in batches (CMake's unity build) they build
 # in about half the time. A3P_UNITY=OFF (the clang check) compiles each file alone, which checks

@@ -56,7 +56,14 @@ class FencedStore final : public Store {
     return Write({task}, [&] { return inner_->AppendReportKeys(task, keys); });
   }
   Status DeleteRows(Rows rows, std::int64_t task) override {
-    return Write({task}, [&] { return inner_->DeleteRows(rows, task); });
+    if (rows != Rows::kTask) return Write({task}, [&] { return inner_->DeleteRows(rows, task); });
+    // The task's row goes, and its lease row with it (ON DELETE CASCADE): its check is made
+    // now, which leaves the lease row locked until COMMIT as the check at COMMIT would.
+    return Write({task}, [&]() -> Status {
+      RETURN_IF_ERROR(Check(Held{{task, written_.at(task)}}));
+      written_.erase(task);
+      return inner_->DeleteRows(rows, task);
+    });
   }
   Status InsertEvents(std::span<const EventRecord> events) override {
     std::vector<std::int64_t> tasks;
@@ -188,24 +195,28 @@ class FencedStore final : public Store {
     return Write(std::span<const std::int64_t>(tasks.begin(), tasks.size()), write);
   }
 
+  // Whether this node still holds `held`, their lease rows then locked until the transaction
+  // ends; the caller rolls back on an error.
+  Status Check(const Held& held) {
+    ASSIGN_OR_RETURN(const std::vector<std::int64_t> lost, inner_->LostLeases(fence_.owner, held));
+    if (lost.empty()) return OkStatus();
+    if (fence_.lost) fence_.lost(lost);
+    return UnavailableError("task " + std::to_string(lost.front()) +
+                            " was taken over by another node; nothing was written, ask again");
+  }
+
   // The lease check, then COMMIT; rolled back when a lease is lost or the check fails.
   Status CheckAndCommit() {
     if (!written_.empty()) {
-      const Held held(written_.begin(), written_.end());  // by task: the order rows are locked in
-      StatusOr<std::vector<std::int64_t>> lost = inner_->LostLeases(fence_.owner, held);
-      if (!lost.ok()) {
+      // By task: the order lease rows are locked in.
+      if (Status s = Check(Held(written_.begin(), written_.end())); !s.ok()) {
         End(false);
-        return lost.status();
-      }
-      if (!lost->empty()) {
-        End(false);
-        if (fence_.lost) fence_.lost(*lost);
-        return UnavailableError("task " + std::to_string(lost->front()) +
-                                " was taken over by another node; nothing was written, ask again");
+        return s;
       }
     }
     const Status s = inner_->Commit();
     open_ = kNone;
+    depth_ = 0;
     written_.clear();
     return s;
   }

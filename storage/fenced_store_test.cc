@@ -90,6 +90,10 @@ TEST_F(FencedStoreTest, TheHoldersWritesCommitAndTheLogNamesTheirEpoch) {
   ASSERT_TRUE(fenced_->SetTaskDefinition(task_, "robust", "{}").ok());
   ASSERT_TRUE(fenced_->PutSnapshot({task_, row.id, "snap"}, {}).ok());
   EXPECT_EQ(Count("snapshots"), 1);
+  // The holder deletes its task, whose lease row goes with it.
+  ASSERT_TRUE(fenced_->DeleteTask(task_).ok());
+  EXPECT_EQ(Number(db_, "SELECT count(*) FROM tasks"), 0);
+  EXPECT_EQ(Count("task_leases"), 0);
   EXPECT_TRUE(lost_.empty());
 }
 

@@ -31,6 +31,14 @@ class PostgresStore final : public Store {
     if (o.durability == "full") {
       RETURN_IF_ERROR(db_->AddSessionSetting("SET synchronous_commit = on"));
     }
+    if (o.lock_timeout_ms > 0) {
+      RETURN_IF_ERROR(
+          db_->AddSessionSetting("SET lock_timeout = " + std::to_string(o.lock_timeout_ms)));
+    }
+    if (o.idle_in_transaction_ms > 0) {
+      RETURN_IF_ERROR(db_->AddSessionSetting("SET idle_in_transaction_session_timeout = " +
+                                             std::to_string(o.idle_in_transaction_ms)));
+    }
     RETURN_IF_ERROR(MigratePostgres(*db_));
     return Prepared();
   }

@@ -88,6 +88,12 @@ struct StoreOptions {
   // power loss (fsync per commit, shared by group commit).
   std::string durability = "normal";
   std::int64_t cache_mb = 64;
+  // PostgreSQL, a node of a cluster: how long a statement waits for a row lock (0: as long as it
+  // takes), and how long a session may sit in an open transaction before the server ends it (0:
+  // for ever). A node paused or cut off mid-transaction then holds its lease rows no longer than
+  // that, and the others' takes wait no longer than the first (docs/ops.md, "Running a cluster").
+  std::int64_t lock_timeout_ms = 0;
+  std::int64_t idle_in_transaction_ms = 0;
 };
 
 class Store {

@@ -182,6 +182,9 @@ std::optional<std::string> CheckSettings(const DaemonSettings& s) {
     if (s.rebuild)
       return "--rebuild rewrites every task's derived data: run it without --node, with the "
              "cluster stopped";
+    if (!s.http.transport.tls_cert.empty())
+      return "--node with --tls-cert: the nodes of a cluster speak plain HTTP to each other; "
+             "serve TLS at the edge in front of them, and keep the nodes on their own network";
     if (!s.node_url.empty() && !s.node_url.starts_with("http://"))
       return "--node-url takes http://HOST:PORT (the nodes speak plain HTTP to each other, on "
              "their own network), got '" +

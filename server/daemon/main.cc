@@ -4,6 +4,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -167,13 +168,24 @@ int main(int argc, char** argv) {
     lock.emplace(std::move(taken).value());
     a3p::storage::RemoveStaleCopies(settings.db);
   }
-  auto store = a3p::storage::OpenStore(settings.db, settings.store);
+  a3p::storage::StoreOptions store_options = settings.store;
+  if (!settings.node.empty()) {
+    // A node paused mid-transaction holds its lease rows at most a lease; and the writer waits
+    // for a row lock no longer either (its leases would lapse meanwhile).
+    store_options.idle_in_transaction_ms = settings.lease_ms;
+    store_options.lock_timeout_ms = settings.lease_ms;
+  }
+  auto store = a3p::storage::OpenStore(settings.db, store_options);
   if (!store.ok()) Die(a3p::storage::ExplainOpenFailure(settings.db, store.status()));
   // A node of a cluster: its leases on a connection of their own, its writes fenced by them.
   std::unique_ptr<a3p::storage::Store> writer = std::move(store).value();
   std::shared_ptr<a3p::server::Ownership> own;
   if (!settings.node.empty()) {
-    auto leases = a3p::storage::OpenStore(settings.db, settings.store);
+    // A take waits for another node's checked write no longer than a third of a lease: the
+    // keeper's renewals share the connection.
+    a3p::storage::StoreOptions lease_options = store_options;
+    lease_options.lock_timeout_ms = std::max<std::int64_t>(settings.lease_ms / 3, 100);
+    auto leases = a3p::storage::OpenStore(settings.db, lease_options);
     if (!leases.ok()) Die(a3p::storage::ExplainOpenFailure(settings.db, leases.status()));
     own = std::make_shared<a3p::server::Ownership>(
         std::move(leases).value(),

@@ -14,10 +14,10 @@
 #include "server/http/answer_cache.h"
 #include "server/http/answer_warmer.h"
 #include "server/http/browser.h"
-#include "server/http/forward.h"
 #include "server/http/handlers.h"
 #include "server/http/metrics.h"
 #include "server/http/routes.h"
+#include "server/net/forward.h"
 #include "server/service/auth.h"
 #include "server/service/validate.h"
 #include "server/wire/wire.h"
@@ -255,9 +255,14 @@ struct HttpServer::Impl {
   }
 
   // On a node of a cluster, a request of one task is answered by the node that holds the task
-  // (Service::Place): forwarded to it, or refused when it came forwarded already. True when it
-  // was answered so; false: it is this node's to serve.
-  bool AnsweredElsewhere(const Route& route, const httplib::Request& req, const Request& q,
+  // (Service::Place): forwarded to it, its status, body and Retry-After becoming this answer; or
+  // refused when it came forwarded already (kForwardedBy: never passed round), saying kNotHere so
+  // that the forwarder forgets what it believed. True when it was answered so; false: it is this
+  // node's to serve. A task that exists nowhere is this node's: its handler validates the request
+  // before anything is made (Service::Ingest and PutDefinition take the new task's lease).
+  static constexpr const char* kForwardedBy = "A3P-Forwarded-By";
+  static constexpr const char* kNotHere = "A3P-Not-Here";
+  bool AnsweredElsewhere(const Route& route, const httplib::Request& req, Request& q,
                          Reply& reply) {
     Ownership* own = service->ownership();
     if (own == nullptr || !route.pattern.starts_with("/v1/robots/{robot}/tasks/{task}")) {
@@ -265,14 +270,14 @@ struct HttpServer::Impl {
     }
     const std::string& robot = q.ids[0];
     const std::string& task = q.ids[1];
-    const bool create = req.method == "POST" || req.method == "PUT";
-    const StatusOr<std::optional<std::string>> where = service->Place(robot, task, create);
+    const StatusOr<std::optional<std::string>> where = service->Place(robot, task, false);
     if (!where.ok()) {
       reply.Error(where.status());
       return true;
     }
     if (!*where) return false;
-    if (req.has_header(std::string(kForwardedBy).c_str())) {
+    const std::string& url = **where;
+    if (req.has_header(kForwardedBy)) {
       reply.headers.emplace_back(kNotHere, "1");
       reply.Problem(MakeProblem(
           http_errors::kUnavailable,
@@ -280,10 +285,35 @@ struct HttpServer::Impl {
       return true;
     }
     own->CountForward();
-    const double lease_s = std::chrono::duration<double>(own->ttl()).count();
-    if (!Forward(**where, req, q.body,
-                 {.node = own->node(), .answer_s = lease_s + options.query_budget}, reply)) {
-      own->ForgetNode(**where);
+    // Who asks, and what the body is; validators stay here (the ETag is computed from the owner's
+    // body, as for this node's own answers).
+    Outgoing out{req.method, req.path, q.query, {{kForwardedBy, own->node()}}, &q.body};
+    for (const char* h : {"Authorization", "Content-Type", "Accept"}) {
+      if (req.has_header(h)) out.headers.emplace_back(h, req.get_header_value(h));
+    }
+    // A node paused or cut off for longer than its lease holds the task no more: waiting past
+    // the lease and a query's budget gains nothing.
+    const double answer_s =
+        std::chrono::duration<double>(own->ttl()).count() + options.query_budget;
+    std::string why;
+    const std::optional<Answer> a = Forward(url, out, 1.0, answer_s, &why);
+    if (!a) {
+      own->ForgetNode(url);
+      reply.Problem(MakeProblem(http_errors::kUnavailable,
+                                "the node that holds task " + robot + "/" + task + " (" + url +
+                                    ") did not answer (" + why + "); ask again"));
+      return true;
+    }
+    if (a->Header(kNotHere) != nullptr) own->ForgetNode(url);
+    reply.status = a->status;
+    reply.body = a->body;
+    const std::string* type = a->Header("Content-Type");
+    reply.type = type != nullptr ? *type : "";
+    // The owner's no-store (a random draw) holds here too; the rest of caching is this node's.
+    const std::string* caching = a->Header("Cache-Control");
+    reply.no_store = caching != nullptr && caching->find("no-store") != std::string::npos;
+    for (const char* h : {"Retry-After", "Location", "WWW-Authenticate", "Allow"}) {
+      if (const std::string* v = a->Header(h)) reply.headers.emplace_back(h, *v);
     }
     return true;
   }

@@ -169,6 +169,8 @@ Status Auth::Revoke(const std::string& id) {
   if (!store_) return FailedPreconditionError("tokens are off (--insecure-no-auth)");
   std::unique_lock<std::shared_mutex> l(mu_);
   RETURN_IF_ERROR(store_->Revoke(id, clock_()));
+  // Refused from now on, even should the tokens not be read again below.
+  std::erase_if(active_, [&](const auto& a) { return a.second.token_id == id; });
   return Load();
 }
 

@@ -26,18 +26,19 @@ std::optional<std::int64_t> Ownership::EpochOf(std::int64_t task) const {
   return held;
 }
 
-StatusOr<storage::Lease> Ownership::Take(std::int64_t task) {
-  StatusOr<storage::Lease> lease = keeper_.Take(task);
+StatusOr<storage::Lease> Ownership::Take(std::int64_t id, const std::string& robot,
+                                         const std::string& task) {
+  StatusOr<storage::Lease> lease = keeper_.Take(id);
   if (!lease.ok()) return lease;
   std::lock_guard<std::mutex> l(mu_);
   if (lease->owner == options_.node && lease->expires_in_ms > 0) {
     takes_.fetch_add(1, std::memory_order_relaxed);
-    elsewhere_.erase(task);
+    elsewhere_.erase({robot, task});
   } else {
     // Remembered for a part of what is left of it: a request forwarded meanwhile to a node that
     // died finds out by its own failure (ForgetNode), the rest ask again soon.
     const auto left = std::chrono::milliseconds(std::max<std::int64_t>(lease->expires_in_ms, 0));
-    elsewhere_[task] = {lease->url, Clock::now() + std::min(left, options_.ttl / 3)};
+    elsewhere_[{robot, task}] = {lease->url, Clock::now() + std::min(left, options_.ttl / 3)};
   }
   return lease;
 }
@@ -53,13 +54,18 @@ void Ownership::Forget(std::int64_t task) {
 }
 
 void Ownership::Lost(std::int64_t task) {
+  const std::optional<std::int64_t> held = keeper_.EpochOf(task);
   std::lock_guard<std::mutex> l(mu_);
-  if (loaded_.erase(task) > 0) losses_.fetch_add(1, std::memory_order_relaxed);
+  const auto it = loaded_.find(task);
+  if (it == loaded_.end() || (held && *held == it->second)) return;
+  loaded_.erase(it);
+  losses_.fetch_add(1, std::memory_order_relaxed);
 }
 
-std::optional<std::string> Ownership::KnownElsewhere(std::int64_t task) const {
+std::optional<std::string> Ownership::KnownElsewhere(const std::string& robot,
+                                                     const std::string& task) const {
   std::lock_guard<std::mutex> l(mu_);
-  const auto it = elsewhere_.find(task);
+  const auto it = elsewhere_.find({robot, task});
   if (it == elsewhere_.end() || Clock::now() >= it->second.until) return std::nullopt;
   return it->second.url;
 }

@@ -43,15 +43,16 @@ class Ownership {
 
   // The epoch this node may answer and write the task under; nullopt when it may not.
   std::optional<std::int64_t> EpochOf(std::int64_t task) const;
-  // Takes the task's lease (storage::Store::TakeLease). REQUIRES: the caller serialises takes
-  // (a take of a lease the node holds already gives it a new epoch).
-  StatusOr<storage::Lease> Take(std::int64_t task);
+  // Takes the lease of task `id`, robot/task (storage::Store::TakeLease). REQUIRES: the caller
+  // serialises takes (a take of a lease the node holds already gives it a new epoch).
+  StatusOr<storage::Lease> Take(std::int64_t id, const std::string& robot, const std::string& task);
   // The node's memory of the task is loaded under `epoch` / is no longer to be trusted.
   void Loaded(std::int64_t task, std::int64_t epoch);
   void Forget(std::int64_t task);
 
   // Another node's URL for the task, when a take said so lately.
-  std::optional<std::string> KnownElsewhere(std::int64_t task) const;
+  std::optional<std::string> KnownElsewhere(const std::string& robot,
+                                            const std::string& task) const;
   // Forgets every task believed to be at `url` (it did not answer, or said it holds none of them).
   void ForgetNode(const std::string& url);
 
@@ -66,6 +67,8 @@ class Ownership {
 
  private:
   using Clock = std::chrono::steady_clock;
+  // The keeper or a commit found the lease lost: the memory loaded under it is stale, unless the
+  // node took the task again since (a newer epoch, loaded anew).
   void Lost(std::int64_t task);
 
   const Options options_;
@@ -75,7 +78,7 @@ class Ownership {
     std::string url;
     Clock::time_point until;
   };
-  std::map<std::int64_t, Elsewhere> elsewhere_;
+  std::map<std::pair<std::string, std::string>, Elsewhere> elsewhere_;  // by (robot, task)
   std::atomic<std::int64_t> takes_{0}, losses_{0}, forwards_{0};
   LeaseKeeper keeper_;  // last: its thread calls Lost
 };

@@ -57,6 +57,13 @@ StatusOr<IngestResult> Service::Ingest(const std::string& robot, const std::stri
     std::lock_guard<std::mutex> l(ledger_.mu());
     ASSIGN_OR_RETURN(job->task, ledger_.FindOrCreate(robot, task));
   }
+  if (own_ && !Writable(*job->task)) {  // a task new to the cluster, made just now: its lease
+    ASSIGN_OR_RETURN(const std::optional<std::string> elsewhere, Place(robot, task, true));
+    if (elsewhere) return ElsewhereNow(robot, task, *elsewhere);
+    job->task = ledger_.Find(robot, task);
+    if (!job->task)
+      return UnavailableError("task " + robot + "/" + task + " was deleted meanwhile");
+  }
   job->rows.reserve(steps.size());
   const std::int64_t now = options_.clock();
   for (StepIn& s : steps) job->rows.push_back(ToLogRow(std::move(s), job->task->id, now));
@@ -303,10 +310,10 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
 StatusOr<std::optional<std::string>> Service::Place(const std::string& robot,
                                                     const std::string& task, bool create) {
   if (!own_) return std::optional<std::string>();
-  if (const std::shared_ptr<TaskState> t = ledger_.Find(robot, task)) {
-    if (own_->EpochOf(t->id)) return std::optional<std::string>();
-    if (std::optional<std::string> url = own_->KnownElsewhere(t->id)) return url;
+  if (const std::shared_ptr<TaskState> t = ledger_.Find(robot, task); t && own_->EpochOf(t->id)) {
+    return std::optional<std::string>();
   }
+  if (std::optional<std::string> url = own_->KnownElsewhere(robot, task)) return url;
   std::lock_guard<std::mutex> l(ledger_.mu());
   return PlaceLocked(robot, task, create);
 }
@@ -328,7 +335,7 @@ StatusOr<std::optional<std::string>> Service::PlaceLocked(const std::string& rob
     ASSIGN_OR_RETURN(rec, ledger_.store().FindTask(robot, task));
     if (!rec) return UnavailableError("task " + robot + "/" + task + " was deleted meanwhile");
   }
-  ASSIGN_OR_RETURN(const storage::Lease lease, own_->Take(rec->id));
+  ASSIGN_OR_RETURN(const storage::Lease lease, own_->Take(rec->id, robot, task));
   if (lease.owner != own_->node()) {
     if (lease.expires_in_ms <= 0) {
       return UnavailableError("the lease of task " + robot + "/" + task +
@@ -344,6 +351,13 @@ StatusOr<std::optional<std::string>> Service::PlaceLocked(const std::string& rob
     return s;
   }
   return here;
+}
+
+Status Service::ElsewhereNow(const std::string& robot, const std::string& task,
+                             const std::string& url) {
+  return UnavailableError("task " + robot + "/" + task +
+                          " is held by another node of the cluster (" + url +
+                          ") since this request arrived; send it again");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -396,6 +410,10 @@ std::vector<TaskSummary> Service::Tasks(const std::optional<std::string>& robot)
 Status Service::PutDefinition(const std::string& robot, const std::string& task, TaskDefinition def,
                               const std::function<void(const TaskState&)>& then) {
   std::lock_guard<std::mutex> l(ledger_.mu());
+  if (own_) {  // the request was checked: now the task may be made, and taken
+    ASSIGN_OR_RETURN(const std::optional<std::string> elsewhere, PlaceLocked(robot, task, true));
+    if (elsewhere) return ElsewhereNow(robot, task, *elsewhere);
+  }
   ASSIGN_OR_RETURN(const std::shared_ptr<TaskState> t, ledger_.FindOrCreate(robot, task));
   const std::string profile(core::ProfileName(def.profile));
   bool rebuild;

@@ -63,8 +63,9 @@ class Service {
 
   // Where the task's requests are answered: nullopt for this node (always, alone), else the URL
   // of the node of the cluster that holds the task's lease. A task nobody holds is taken, and
-  // loaded from its snapshot and log; `create`: a task that does not exist is made (a write),
-  // else it is answered here (not found).
+  // loaded from its snapshot and log; `create`: a task that does not exist is made and taken,
+  // else it is answered here (not found, or made by a valid write: Ingest and PutDefinition
+  // take a new task's lease once the request was checked, so a refused one makes nothing).
   StatusOr<std::optional<std::string>> Place(const std::string& robot, const std::string& task,
                                              bool create);
   // The node's cluster part; null alone.
@@ -138,6 +139,9 @@ class Service {
   // the takes: a take of a lease held already gives it a new epoch).
   StatusOr<std::optional<std::string>> PlaceLocked(const std::string& robot,
                                                    const std::string& task, bool create);
+  // The refusal of a write whose task another node took since the request was placed.
+  static Status ElsewhereNow(const std::string& robot, const std::string& task,
+                             const std::string& url);
   // Whether this node may write the task now (always, alone).
   bool Writable(const TaskState& t) const { return !own_ || own_->EpochOf(t.id).has_value(); }
   // Start-up and rebuilds (service_load.cc). Load takes the store lock; LoadTask (the task's

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The cluster fault test: a replicated PostgreSQL on loopback (scripts/cluster.sh), then
-# tests/cluster_fault_test.cc against it, then everything stopped by PID and its folder removed,
+# tests/cluster_fault_test.cc against it (three a3pd nodes and an nginx edge, which it starts), then everything stopped by PID and its folder removed,
 # whatever happened. Usage: cluster-test.sh PATH/TO/cluster_test. Exit 77 (skipped) when Patroni
 # or etcd is missing, except in CI (CI=true), where that fails.
 set -euo pipefail
@@ -15,6 +15,7 @@ for tool in patroni etcd etcdctl psql curl ss pgrep setpriv timeout; do
   command -v "$tool" >/dev/null || missing "$tool"
 done
 [ -x /usr/lib/postgresql/15/bin/initdb ] || missing "PostgreSQL 15's server (initdb)"
+[ -x /usr/sbin/nginx ] || missing "nginx (the edge)"
 A3P_CLUSTER_RUN="$(mktemp -d "${TMPDIR:-/tmp}/a3p-cluster.XXXXXX")"
 export A3P_CLUSTER_RUN
 trap '"$root/scripts/cluster.sh" down' EXIT
@@ -29,8 +30,8 @@ status=0
 A3P_CLUSTER_DB="$db" A3P_CLUSTER_SH="$root/scripts/cluster.sh" timeout -k 10 600 "$test_binary" ||
   status=$?
 if [ "$status" -ne 0 ]; then
-  echo "cluster-test: failed; the last of a3pd's log:" >&2
-  tail -n 30 "$A3P_CLUSTER_RUN/a3pd.log" >&2 || true
+  echo "cluster-test: failed; the last of each a3pd node's log and the edge's:" >&2
+  tail -n 20 "$A3P_CLUSTER_RUN"/a3pd-*.log "$A3P_CLUSTER_RUN/edge/nginx.err" >&2 || true
 fi
 echo "cluster-test: $(($(date +%s) - t0)) s, bringing the cluster up included" >&2
 exit "$status"

@@ -123,9 +123,15 @@ case "${1:-}" in
     ;;
   down)
     [ -f "$run/.a3p-cluster" ] || exit 0  # not a folder up made: nothing of ours to stop
-    # a3pd first (the fault test writes its PID: it outlives a test that was killed), then
-    # Patroni (so that it restarts nothing), then an immediate shutdown of the postmasters.
-    stop_pid KILL "$(cat "$run/a3pd.pid" 2>/dev/null)" a3pd
+    # The edge and the a3pd nodes first (the fault test writes their PIDs: they outlive a test
+    # that was killed), then Patroni (so that it restarts nothing), then an immediate shutdown
+    # of the postmasters.
+    stop_pid KILL "$(cat "$run/nginx.pid" 2>/dev/null)" nginx
+    for f in "$run"/a3pd*.pid; do
+      [ -f "$f" ] || continue
+      kill -CONT "$(cat "$f")" 2>/dev/null || true  # a paused one dies too
+      stop_pid KILL "$(cat "$f")" a3pd
+    done
     for i in 0 1; do stop_pid KILL "$(cat "$run/patroni-pg$i.pid" 2>/dev/null)" patroni; done
     for i in 0 1; do stop_pid QUIT "$(head -1 "$run/pg$i/postmaster.pid" 2>/dev/null)" postgres; done
     stop_pid TERM "$(cat "$run/etcd.pid" 2>/dev/null)" etcd

@@ -60,11 +60,11 @@ if(A3P_DASHBOARD)
                        ENVIRONMENT "A3P_BUILD_DIR=${CMAKE_BINARY_DIR}")
 endif()
 
-# a3pd on a replicated PostgreSQL while its machines die under load: scripts/cluster-test.sh
-# brings etcd and two Patroni-managed nodes up (scripts/cluster.sh) and runs cluster_test against
-# them; alone, since its fault timings are the figures it prints (docs/ops.md, "Running a
+# Three a3pd nodes and an edge on a replicated PostgreSQL while their machines fail under load:
+# scripts/cluster-test.sh brings etcd and two Patroni-managed nodes up (scripts/cluster.sh) and
+# runs cluster_test against them; alone, since its fault timings are the figures it prints (docs/ops.md, "Running a
 # cluster"). Exit 77: skipped (Patroni or etcd missing outside CI).
-add_executable(cluster_test cluster_fault_test.cc)
+add_executable(cluster_test cluster_fault_test.cc cluster_harness.cc)
 target_link_libraries(cluster_test PRIVATE a3p_daemon_harness a3p::child_process PkgConfig::LIBPQ
                       GTest::gtest GTest::gtest_main a3p::warnings)
 set_target_properties(cluster_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)

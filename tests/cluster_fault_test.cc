@@ -1,264 +1,67 @@
-// a3pd on a replicated PostgreSQL (scripts/cluster.sh: etcd and two Patroni-managed PostgreSQL 15
-// nodes with synchronous replication) while its machines die under load, one at a time
-// (docs/ops.md, "Running a cluster"): the database's primary machine, then a3pd itself (kill -9,
-// started again as a supervisor would), then the new primary's machine. Robots post through it
-// all, with report ids and without. After each fault how long writes stopped is printed; at the
-// end every acknowledged outcome is in the log exactly once, an unanswered one without an id at
-// most once, and the tables equal the log and a rebuild from it.
+// Three a3pd nodes on a replicated PostgreSQL (scripts/cluster.sh: etcd and two Patroni-managed
+// PostgreSQL 15 nodes with synchronous replication) behind an edge that hashes on the robot id
+// (docs/ops.md, "Running a cluster"), while its machines fail under load, one at a time: the
+// database's primary machine (kill -9), the a3pd node owning the busiest task (kill -9, started
+// again as a supervisor would), an owner paused past its lease (SIGSTOP, then SIGCONT: it must
+// not write again), the new primary's machine, and the edge (killed, started again). Robots post
+// through it all, through the edge with report ids and without, and one straight to the nodes in
+// turn. After each fault how long writes stopped is printed; at the end every acknowledged
+// outcome is in the log exactly once, an unanswered one without an id at most once, no task's
+// log goes back to an older lease epoch, and every node answers tables equal to the log and to a
+// rebuild from it.
 //
-// scripts/cluster-test.sh brings the cluster up and runs this with A3P_CLUSTER_DB (its connection
-// string) and A3P_CLUSTER_SH (the script that kills and starts its nodes); without them, skipped.
+// scripts/cluster-test.sh brings the database up and runs this with A3P_CLUSTER_DB (its connection
+// string), A3P_CLUSTER_SH (the script that kills and starts its nodes) and A3P_CLUSTER_RUN (its
+// folder); without them, skipped.
 #include <gtest/gtest.h>
-#include <httplib.h>
-#include <libpq-fe.h>
 #include <signal.h>
-#include <sys/wait.h>
 
-#include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
-#include <set>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include "bench/child_process.h"
+#include "tests/cluster_harness.h"
 #include "tests/daemon.h"
 
 namespace a3p::testing {
 namespace {
 
-using Clock = std::chrono::steady_clock;
+constexpr int kLeaseMs = 2000;
 
-std::string Env(const char* name) {
-  const char* v = std::getenv(name);
-  return v != nullptr ? v : "";
-}
-
-// scripts/cluster.sh with `args`: its stdout's first line, or nullopt when it failed.
-std::optional<std::string> Cluster(const std::string& args) {
-  FILE* p = ::popen((Env("A3P_CLUSTER_SH") + " " + args).c_str(), "r");
-  if (p == nullptr) return std::nullopt;
-  char line[256] = {};
-  const bool read = std::fgets(line, sizeof line, p) != nullptr;
-  const int status = ::pclose(p);
-  if (status != 0) return std::nullopt;
-  std::string out = read ? line : "";
-  while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
-  return out;
-}
-
-// Rows of a query's first two columns, on a connection of the test's own (to the primary).
-std::map<std::string, long long> Counts(const std::string& db, const char* sql) {
-  std::map<std::string, long long> out;
-  PGconn* c = PQconnectdb(db.c_str());
-  PGresult* r = PQexec(c, sql);
-  if (PQresultStatus(r) == PGRES_TUPLES_OK) {
-    for (int i = 0; i < PQntuples(r); ++i) {
-      out[PQgetvalue(r, i, 0)] = std::atoll(PQgetvalue(r, i, 1));
-    }
-  } else {
-    ADD_FAILURE() << sql << ": " << PQerrorMessage(c);
-  }
-  PQclear(r);
-  PQfinish(c);
-  return out;
-}
-
-// a3pd kept running as a supervisor keeps it: started again on its port whenever it exits (it
-// stops by itself, status 75, when a commit's outcome cannot be learnt; or it was killed), until
-// the supervisor is destroyed.
-class Supervised {
- public:
-  explicit Supervised(std::string db) : db_(std::move(db)) {
-    if (!Launch()) return;
-    watcher_ = std::thread([this] { Watch(); });
-  }
-  ~Supervised() {
-    stop_ = true;
-    if (watcher_.joinable()) watcher_.join();
-    std::lock_guard<std::mutex> l(mu_);
-    if (pid_ > 0) proc::Stop(pid_, SIGTERM);
-  }
-  bool running() const { return port_ > 0; }
-  int port() const { return port_; }
-  int exits() const { return exits_; }
-  // Whether there was a process to kill; the watcher reaps it and starts the next.
-  bool Kill9() {
-    std::lock_guard<std::mutex> l(mu_);
-    return pid_ > 0 && ::kill(pid_, SIGKILL) == 0;
-  }
-
- private:
-  bool Launch() {
-    const std::string listen = "127.0.0.1:" + std::to_string(port_.load());
-    const proc::Child c =
-        proc::Start({binary_, "--listen", listen, "--db", db_, "--no-request-log"}, log_, 30.0);
-    if (c.pid <= 0) return false;
-    std::lock_guard<std::mutex> l(mu_);
-    pid_ = c.pid;
-    port_ = c.port;
-    // For scripts/cluster.sh down, should this test itself be killed before it stops a3pd.
-    std::ofstream(Env("A3P_CLUSTER_RUN") + "/a3pd.pid") << pid_ << "\n";
-    return true;
-  }
-  void Watch() {
-    while (!stop_) {
-      pid_t pid;
-      {
-        std::lock_guard<std::mutex> l(mu_);
-        pid = pid_;
-      }
-      int status = 0;
-      if (::waitpid(pid, &status, WNOHANG) != pid) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-        continue;
-      }
-      ++exits_;
-      std::printf("a3pd exited (%s %d); started again\n", WIFEXITED(status) ? "status" : "signal",
-                  WIFEXITED(status) ? WEXITSTATUS(status) : WTERMSIG(status));
-      {
-        std::lock_guard<std::mutex> l(mu_);
-        pid_ = -1;
-      }
-      // While the database is away a start fails too: tried again, as a supervisor would.
-      while (!stop_ && !Launch()) std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    }
-  }
-
-  const std::string db_;
-  // This build's, or $A3P_DAEMON (as tests/daemon.h's Daemon, which the rebuild below uses).
-  const std::string binary_ = Env("A3P_DAEMON").empty() ? A3P_DAEMON_PATH : Env("A3P_DAEMON");
-  const std::string log_ = Env("A3P_CLUSTER_RUN") + "/a3pd.log";
-  std::mutex mu_;
-  pid_t pid_ = -1;  // under mu_
-  std::atomic<int> port_{0};
-  std::atomic<int> exits_{0};
-  std::atomic<bool> stop_{false};
-  std::thread watcher_;
-};
-
-// What the robots were told, and when writes stopped and resumed.
-struct Tally {
-  std::mutex mu;
-  std::set<std::string> acked;             // report ids answered 200
-  std::set<double> acked_without_id;       // durations of the posts without an id answered 200
-  std::set<double> unanswered_without_id;  // ... and of those that got no answer (maybe logged)
-  std::vector<std::string> failures;       // answers other than 200 and 503
-  int refused = 0;                         // 503s and lost connections, each retried
-  std::string without_retry_after;         // the first 503 without Retry-After
-  std::vector<Clock::time_point> acks;     // when each 200 came, in order
-  double slowest_s = 0;                    // the longest a post waited for its answer (or for none)
-};
-
-// One robot posting `count` outcomes of task t, each with a report id when `with_ids`, until
-// answered 200: a 503 or a lost connection says "again" (only with an id is a resend after a lost
-// connection safe; without, the post is counted as unanswered and the robot goes on).
-void Robot(int port, const std::string& robot, bool with_ids, int count,
-           const std::atomic<bool>& stop, Tally& tally) {
-  httplib::Client client("127.0.0.1", port);
-  client.set_connection_timeout(2);
-  client.set_read_timeout(10);
-  const std::string path = "/v1/robots/" + robot + "/tasks/t/outcomes";
-  for (int i = 0; i < count && !stop; ++i) {
-    const auto give_up = Clock::now() + std::chrono::seconds(60);
-    const std::string id = robot + "-" + std::to_string(i);
-    // Each post's duration its own (to the microsecond), so that a post without an id can be
-    // found in the log.
-    char duration[32];
-    std::snprintf(duration, sizeof duration, "%.6f", 1.0 + i % 7 + i * 1e-6);
-    const double value = std::strtod(duration, nullptr);
-    std::string body = R"({"state":"A","approach":")" + std::string(i % 3 == 0 ? "x" : "y") +
-                       R"(","duration":)" + duration;
-    body += with_ids ? R"(,"report_id":")" + id + "\"}" : "}";
-    for (bool again = true; again;) {
-      const Clock::time_point sent = Clock::now();
-      const httplib::Result r = client.Post(path, body, "application/json");
-      {
-        std::lock_guard<std::mutex> l(tally.mu);
-        const Clock::time_point now = Clock::now();
-        tally.slowest_s =
-            std::max(tally.slowest_s, std::chrono::duration<double>(now - sent).count());
-        again = false;
-        if (r && r->status == 200) {
-          if (with_ids) {
-            tally.acked.insert(id);
-          } else {
-            tally.acked_without_id.insert(value);
-          }
-          tally.acks.push_back(now);
-        } else if (r && r->status != 503) {
-          tally.failures.push_back(std::to_string(r->status) + " " + r->body);
-        } else if (!r && !with_ids) {
-          ++tally.refused;
-          tally.unanswered_without_id.insert(value);
-        } else if (now > give_up) {
-          tally.failures.push_back("no 200 for " + id + " in 60 s");
-          return;
-        } else {
-          if (r && !r->has_header("Retry-After") && tally.without_retry_after.empty()) {
-            tally.without_retry_after = r->body;
-          }
-          ++tally.refused;
-          again = true;
-        }
-      }
-      // Again after a pause, as a robot honouring Retry-After would (sooner: the test is short).
-      if (again) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-  }
-}
-
-// The longest the robots went without an acknowledgement from `fault` on: how long writes
-// stopped, whether posts were refused meanwhile or held until the database answered.
-double LongestPauseSince(Tally& tally, Clock::time_point fault) {
-  std::lock_guard<std::mutex> l(tally.mu);
-  Clock::time_point previous = fault;
-  double longest = 0;
-  for (auto i = std::lower_bound(tally.acks.begin(), tally.acks.end(), fault);
-       i != tally.acks.end(); ++i) {
-    longest = std::max(longest, std::chrono::duration<double>(*i - previous).count());
-    previous = *i;
-  }
-  return longest;
-}
-
-// Waits until `n` more posts than now are acknowledged (bounded).
-bool AckedMore(Tally& tally, std::size_t n) {
-  std::size_t target;
-  {
-    std::lock_guard<std::mutex> l(tally.mu);
-    target = tally.acked.size() + n;
-  }
-  const auto give_up = Clock::now() + std::chrono::seconds(60);
-  for (;;) {
-    {
-      std::lock_guard<std::mutex> l(tally.mu);
-      if (tally.acked.size() >= target) return true;
-    }
-    if (Clock::now() > give_up) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
+// The node that holds `robot`'s task's lease now ("" when none does).
+std::string OwnerOf(const std::string& db, const std::string& robot) {
+  const auto owner = Counts(db,
+                            "SELECT l.owner, l.epoch FROM task_leases l JOIN tasks t ON t.id = "
+                            "l.task_id JOIN robots r ON r.id = t.robot_id WHERE r.name = '" +
+                                robot + "' AND l.expires_at > clock_timestamp()");
+  return owner.empty() ? "" : owner.begin()->first;
 }
 
 TEST(ClusterFaultTest, MachinesDyingUnderLoadLoseAndDoubleNothing) {
   const std::string db = Env("A3P_CLUSTER_DB");
-  if (db.empty() || Env("A3P_CLUSTER_SH").empty()) {
+  if (db.empty() || Env("A3P_CLUSTER_SH").empty() || Env("A3P_CLUSTER_RUN").empty()) {
     GTEST_SKIP() << "run by scripts/cluster-test.sh, which brings the cluster up";
   }
-  auto a3pd = std::make_unique<Supervised>(db);
-  ASSERT_TRUE(a3pd->running()) << "a3pd did not start on the cluster";
+  std::map<std::string, std::unique_ptr<Supervised>> nodes;
+  std::vector<int> ports;
+  for (const std::string name : {"n1", "n2", "n3"}) {
+    nodes[name] = std::make_unique<Supervised>(
+        "a3pd-" + name, db,
+        std::vector<std::string>{"--node", name, "--lease-ms", std::to_string(kLeaseMs),
+                                 "--max-connections-per-client", "0", "--no-request-log"});
+    ASSERT_TRUE(nodes[name]->running()) << name << " did not start on the cluster";
+    ports.push_back(nodes[name]->port());
+  }
+  auto edge = std::make_unique<Edge>(ports);
+  ASSERT_TRUE(edge->running()) << "the edge (nginx) did not start";
   Tally tally;
   std::atomic<bool> stop{false};
-  constexpr int kPosts = 100'000;  // in practice bounded by `stop`
-  const std::vector<std::string> with_ids = {"r1", "r2", "r3"};
   std::vector<std::thread> robots;
   // The robots stop, and are joined, however the test ends (a failed ASSERT returns early).
   struct JoinAll {
@@ -271,44 +74,74 @@ TEST(ClusterFaultTest, MachinesDyingUnderLoadLoseAndDoubleNothing) {
       }
     }
   } join_all{stop, robots};
-  for (const std::string& r : with_ids) {
-    robots.emplace_back(Robot, a3pd->port(), r, true, kPosts, std::cref(stop), std::ref(tally));
+  const std::vector<int> via_edge = {edge->port()};
+  for (const std::string r : {"r1", "r2"}) {
+    robots.emplace_back(Robot, via_edge, r, true, std::cref(stop), std::ref(tally));
   }
-  robots.emplace_back(Robot, a3pd->port(), "r4", false, kPosts, std::cref(stop), std::ref(tally));
+  // A client that bypasses the edge, each post to the next node: forwarded, and taken over.
+  robots.emplace_back(Robot, ports, "r3", true, std::cref(stop), std::ref(tally));
+  robots.emplace_back(Robot, via_edge, "r4", false, std::cref(stop), std::ref(tally));
 
   ASSERT_TRUE(AckedMore(tally, 300)) << "the load did not get under way";
+  enum class Kind { kDatabase, kNodeKilled, kNodePaused, kEdge };
   struct Fault {
     const char* what;
-    bool database;  // the primary's machine; else a3pd
+    Kind kind;
   };
   const Fault faults[] = {
-      {"kill -9 of the database primary's machine", true},
-      {"kill -9 of a3pd", false},
-      {"kill -9 of the new primary's machine", true},
+      {"kill -9 of the database primary's machine", Kind::kDatabase},
+      {"kill -9 of the a3pd node owning the busiest task", Kind::kNodeKilled},
+      {"SIGSTOP of r3's task's owner past its lease, then SIGCONT", Kind::kNodePaused},
+      {"kill -9 of the new primary's machine", Kind::kDatabase},
+      {"a restart of the edge", Kind::kEdge},
   };
   for (const Fault& f : faults) {
-    const int exits_before = a3pd->exits();
-    std::optional<std::string> killed;  // the database node killed
     const Clock::time_point at = Clock::now();
-    if (f.database) {
-      killed = Cluster("kill-primary");
+    if (f.kind == Kind::kDatabase) {
+      const std::optional<std::string> killed = Cluster("kill-primary");
       ASSERT_TRUE(killed) << f.what << ": no primary was found to kill";
+      ASSERT_TRUE(AckedMore(tally, 500)) << f.what << ": writes did not resume within 60 s";
+      // The standby took over; then the machine comes back, and the cluster is whole again.
+      EXPECT_NE(Cluster("primary").value_or(*killed), *killed) << f.what << ": no failover";
+      ASSERT_TRUE(Cluster("start-node " + *killed)) << "node " << *killed << " did not start";
+      ASSERT_TRUE(Cluster("wait-sync")) << "node " << *killed << " did not rejoin";
+    } else if (f.kind == Kind::kNodeKilled) {
+      const auto busiest = Counts(db,
+                                  "SELECT l.owner, count(*) FROM outcomes o JOIN task_leases l "
+                                  "ON l.task_id = o.task_id GROUP BY l.owner ORDER BY 2 DESC "
+                                  "LIMIT 1");
+      ASSERT_FALSE(busiest.empty()) << "no task has an owner";
+      Supervised& victim = *nodes.at(busiest.begin()->first);
+      const int exits = victim.exits();
+      ASSERT_TRUE(victim.Signal(SIGKILL)) << f.what;
+      ASSERT_TRUE(AckedMore(tally, 500)) << f.what << ": writes did not resume within 60 s";
+      EXPECT_GT(victim.exits(), exits) << f.what << ": it did not stop";
+    } else if (f.kind == Kind::kNodePaused) {
+      const std::string owner = OwnerOf(db, "r3");
+      ASSERT_FALSE(owner.empty()) << "r3's task has no owner";
+      Supervised& paused = *nodes.at(owner);
+      ASSERT_TRUE(paused.Signal(SIGSTOP));
+      // Another node takes the task over while the owner is stopped (r3's posts through the
+      // other nodes find it gone), within a bound.
+      std::string next = owner;
+      for (const auto give_up = Clock::now() + std::chrono::seconds(30);
+           (next == owner || next.empty()) && Clock::now() < give_up;) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));  // a bounded poll
+        next = OwnerOf(db, "r3");
+      }
+      const double taken = std::chrono::duration<double>(Clock::now() - at).count();
+      ASSERT_TRUE(paused.Signal(SIGCONT));
+      EXPECT_NE(next, owner) << "nobody took r3's task over from the paused " << owner;
+      std::printf("%s paused: %s took r3's task over after %.2f s\n", owner.c_str(), next.c_str(),
+                  taken);
+      ASSERT_TRUE(AckedMore(tally, 500)) << f.what << ": writes did not resume within 60 s";
     } else {
-      ASSERT_TRUE(a3pd->Kill9()) << f.what << ": no a3pd was running";
+      ASSERT_TRUE(edge->Restart()) << "the edge did not start again";
+      ASSERT_TRUE(AckedMore(tally, 500)) << f.what << ": writes did not resume within 60 s";
     }
-    // Writes resume (within AckedMore's bound), well past the pause.
-    ASSERT_TRUE(AckedMore(tally, 500)) << f.what << ": writes did not resume within 60 s";
-    const double paused = LongestPauseSince(tally, at);
-    std::printf("%s: writes stopped for %.2f s\n", f.what, paused);
+    const auto [paused, robot] = LongestPauseSince(tally, at);
+    std::printf("%s: writes stopped for %.2f s at most (%s's)\n", f.what, paused, robot.c_str());
     EXPECT_LT(paused, 30) << f.what;  // seconds, not until someone wakes up
-    if (!killed) {
-      EXPECT_GT(a3pd->exits(), exits_before) << f.what << ": a3pd did not stop";
-      continue;
-    }
-    // The standby took over; then the machine comes back, and the cluster is whole again.
-    EXPECT_NE(Cluster("primary").value_or(*killed), *killed) << f.what << ": no failover";
-    ASSERT_TRUE(Cluster("start-node " + *killed)) << "node " << *killed << " did not start";
-    ASSERT_TRUE(Cluster("wait-sync")) << "node " << *killed << " did not rejoin";
     ASSERT_TRUE(AckedMore(tally, 100));
   }
   stop = true;
@@ -316,13 +149,14 @@ TEST(ClusterFaultTest, MachinesDyingUnderLoadLoseAndDoubleNothing) {
 
   std::lock_guard<std::mutex> l(tally.mu);
   EXPECT_TRUE(tally.failures.empty()) << tally.failures.size() << " answers other than 200 "
-                                      << "or 503, the first: " << tally.failures.front();
+                                      << "or \"again\", the first: " << tally.failures.front();
   EXPECT_EQ(tally.without_retry_after, "") << "a 503 without Retry-After";
+  int restarts = 0;
+  for (const auto& [name, node] : nodes) restarts += node->exits();
   std::printf(
-      "acknowledged: %zu with ids, %zu without; refused (and retried): %d; "
-      "a3pd restarts: %d; the slowest answer %.2f s\n",
-      tally.acked.size(), tally.acked_without_id.size(), tally.refused, a3pd->exits(),
-      tally.slowest_s);
+      "acknowledged: %zu with ids, %zu without; refused (and retried): %d; a3pd restarts: %d; "
+      "the slowest answer %.2f s\n",
+      tally.acked.size(), tally.acked_without_id.size(), tally.refused, restarts, tally.slowest_s);
 
   // The log: every acknowledged id, and no other (each robot resent every id until it was
   // acknowledged). The log's unique index on (task, report id) keeps an id once; what a retry
@@ -353,28 +187,59 @@ TEST(ClusterFaultTest, MachinesDyingUnderLoadLoseAndDoubleNothing) {
   EXPECT_EQ(missing, 0u) << "acknowledged posts without an id missing from the log";
   EXPECT_EQ(twice, 0u) << "posts without an id logged twice";
   EXPECT_EQ(unsent, 0u) << "outcomes in the log that no robot sent";
+
+  // Fencing: every row was written under a lease, and no task's log goes back to an older epoch
+  // (a node that lost its lease wrote nothing after its successor). The epochs each task's log
+  // went through are printed: a takeover is a new one.
+  EXPECT_EQ(
+      Counts(db, "SELECT 'unfenced', count(*) FROM outcomes WHERE epoch IS NULL").at("unfenced"),
+      0);
+  EXPECT_TRUE(Counts(db,
+                     "SELECT task_id::text, count(*) FROM (SELECT task_id, epoch, lag(epoch) "
+                     "OVER (PARTITION BY task_id ORDER BY id) AS before FROM outcomes) x WHERE "
+                     "before > epoch GROUP BY task_id")
+                  .empty())
+      << "a task's log has a row of an older lease epoch after a newer one";
+  for (const auto& [robot, epochs] : Counts(db,
+                                            "SELECT r.name, count(DISTINCT o.epoch) FROM "
+                                            "outcomes o JOIN tasks t ON t.id = o.task_id JOIN "
+                                            "robots r ON r.id = t.robot_id GROUP BY r.name")) {
+    std::printf("%s's task: written under %lld lease epochs\n", robot.c_str(), epochs);
+  }
+  EXPECT_GE(Counts(db,
+                   "SELECT 'r3', count(DISTINCT o.epoch) FROM outcomes o JOIN tasks t ON t.id = "
+                   "o.task_id JOIN robots r ON r.id = t.robot_id WHERE r.name = 'r3'")
+                .at("r3"),
+            2)
+      << "r3's task was never taken over";
+
+  // Every node answers each task's table, equal to the log's counts and to the other nodes'.
   const auto per_robot = Counts(db,
                                 "SELECT r.name, count(*) FROM outcomes o JOIN tasks t ON "
                                 "t.id = o.task_id JOIN robots r ON r.id = t.robot_id GROUP BY "
                                 "r.name");
-
-  // The tables a3pd answers from equal the log's counts, and a rebuild from the log.
-  Api api(a3pd->port());
   std::map<std::string, std::string> tables;
-  for (const std::string r : {"r1", "r2", "r3", "r4"}) {
-    const Response t = api.Get("/v1/robots/" + r + "/tasks/t/table");
-    ASSERT_EQ(t.status, 200) << r << ": " << t.body;
-    EXPECT_EQ(t.json["outcomes"], per_robot.count(r) ? per_robot.at(r) : -1) << r;
-    tables[r] = t.body;
+  double reconnects = 0, takes = 0, lost_leases = 0;
+  for (const auto& [name, node] : nodes) {
+    Api api(node->port());
+    for (const std::string r : {"r1", "r2", "r3", "r4"}) {
+      const Response t = api.Get("/v1/robots/" + r + "/tasks/t/table");
+      ASSERT_EQ(t.status, 200) << name << ", " << r << ": " << t.body;
+      EXPECT_EQ(t.json["outcomes"], per_robot.count(r) ? per_robot.at(r) : -1) << name << r;
+      if (tables.count(r) == 0) tables[r] = t.body;
+      EXPECT_EQ(t.body, tables[r]) << name << " answers " << r << "'s table otherwise";
+    }
+    const std::string metrics = api.Get("/metrics").body;
+    reconnects += MetricValue(metrics, "a3p_database_reconnects_total");
+    takes += MetricValue(metrics, "a3p_cluster_lease_takes_total");
+    lost_leases += MetricValue(metrics, "a3p_cluster_leases_lost_total");
   }
-  // The last fault came after a3pd's restart: its link to the database was lost and opened
-  // again, and /metrics says so (docs/ops.md, "Logs and metrics").
-  const std::string metrics = api.Get("/metrics").body;
-  const double reconnects = MetricValue(metrics, "a3p_database_reconnects_total");
-  std::printf("since a3pd's restart: %.0f reconnects, %.0f commits in doubt\n", reconnects,
-              MetricValue(metrics, "a3p_commits_in_doubt_total"));
+  std::printf("the nodes' metrics: %.0f database reconnects, %.0f lease takes, %.0f leases lost\n",
+              reconnects, takes, lost_leases);
   EXPECT_GE(reconnects, 1);
-  a3pd.reset();  // one a3pd on the database at a time
+  EXPECT_GE(lost_leases, 1) << "the paused node did not notice it lost its lease";
+  edge.reset();
+  nodes.clear();  // the cluster stopped: a rebuild runs on one daemon alone
   Daemon rebuilt(db, {"--no-request-log", "--rebuild"});
   Api again(rebuilt.port());
   for (const auto& [r, body] : tables) {

@@ -114,6 +114,21 @@ TEST_F(ClusterNodesTest, AnyNodeAnswersForAnyTaskAndEachTaskHasOneWriter) {
   ASSERT_EQ(epochs.size(), 10u);
   for (long long e : epochs) EXPECT_EQ(e, epochs.front());
   EXPECT_GT(epochs.front(), 0);
+  // A refused write makes nothing, on the node that would have taken the new task.
+  EXPECT_EQ(via_b.Post("/v1/robots/r5/tasks/t/outcomes", R"({"state":"A","duration":-1})").status,
+            400);
+  EXPECT_EQ(via_a.Get("/v1/robots/r5/tasks/t/table").status, 404);
+  EXPECT_TRUE(Column(db_, "SELECT count(*) FROM robots WHERE name = 'r5'") ==
+              std::vector<long long>{0});
+  // A deletion through either node: the holder deletes, the lease goes with the task.
+  const Response deleted = via_b.Delete(r1);
+  EXPECT_EQ(deleted.status, 204) << deleted.body;
+  EXPECT_EQ(via_a.Get(r1 + "/table").status, 404);
+  EXPECT_EQ(via_b.Get(r1 + "/table").status, 404);
+  EXPECT_TRUE(Epochs("r1").empty());
+  // And made again, through the other node: a task new to the cluster.
+  ASSERT_EQ(via_b.Post(r1 + "/outcomes", Outcome("a0", 2)).status, 200);
+  EXPECT_EQ(via_a.Get(r1 + "/table").json["outcomes"], 1);
 }
 
 TEST_F(ClusterNodesTest, ANodeThatStopsHandsItsTasksOnAndTheNextAnswersTheSame) {

@@ -101,7 +101,8 @@ scraped() {
 rules() {
   local r
   r="$(curl -fsS "http://127.0.0.1:$prom_port/api/v1/rules")" &&
-    [ "$(grep -o '"name":"A3p[A-Za-z]*"' <<<"$r" | sort -u | wc -l)" -eq 5 ]
+    [ "$(grep -o '"name":"A3p[A-Za-z]*"' <<<"$r" | sort -u | wc -l)" -eq \
+      "$(grep -c -- '- alert: A3p' "$root/docker/prometheus/alerts.yml")" ]
 }
 
 check "the edge answers over HTTPS once a3pd is healthy" ready

@@ -38,3 +38,15 @@ groups:
         annotations:
           summary: "a3pd {{ $labels.instance }} could not write snapshots"
           description: "Nothing is lost (the log is complete), but start-up replays more of it. Check free disk space."
+      - alert: A3pDatabaseReconnects
+        expr: increase(a3p_database_reconnects_total[15m]) > 0
+        labels: {severity: info}
+        annotations:
+          summary: "a3pd {{ $labels.instance }} lost its database session and opened it again"
+          description: "A PostgreSQL failover or restart, or a flaky link: writes were refused with 503 meanwhile. Several in a row: check the network and Patroni's log (docs/ops.md, \"Running a cluster\")."
+      - alert: A3pClusterLeasesLost
+        expr: increase(a3p_cluster_leases_lost_total[15m]) > 0
+        labels: {severity: warning}
+        annotations:
+          summary: "a3pd node {{ $labels.instance }} lost task leases it held"
+          description: "It could not renew them in time (paused, overloaded, or cut off from the database), and other nodes took its tasks over. Nothing acknowledged is lost; check the node's CPU, pauses and its link to the database."

@@ -14,6 +14,10 @@ tests:
         values: '0 0 0 1 1 1'
       - series: 'a3p_snapshot_failures_total{instance="a3p:7433"}'
         values: '0x20'
+      - series: 'a3p_database_reconnects_total{instance="a3p:7433"}'
+        values: '0 0 1 1 1 1'
+      - series: 'a3p_cluster_leases_lost_total{instance="a3p:7433"}'
+        values: '0 0 0 2 2 2'
     alert_rule_test:
       - eval_time: 2m
         alertname: A3pDown
@@ -42,6 +46,23 @@ tests:
       - eval_time: 15m
         alertname: A3pSnapshotFailures
         exp_alerts: []
+      - eval_time: 3m
+        alertname: A3pDatabaseReconnects
+        exp_alerts:
+          - exp_labels: {severity: info, instance: "a3p:7433"}
+            exp_annotations:
+              summary: "a3pd a3p:7433 lost its database session and opened it again"
+              description: "A PostgreSQL failover or restart, or a flaky link: writes were refused with 503 meanwhile. Several in a row: check the network and Patroni's log (docs/ops.md, \"Running a cluster\")."
+      - eval_time: 2m
+        alertname: A3pClusterLeasesLost
+        exp_alerts: []
+      - eval_time: 4m
+        alertname: A3pClusterLeasesLost
+        exp_alerts:
+          - exp_labels: {severity: warning, instance: "a3p:7433"}
+            exp_annotations:
+              summary: "a3pd node a3p:7433 lost task leases it held"
+              description: "It could not renew them in time (paused, overloaded, or cut off from the database), and other nodes took its tasks over. Nothing acknowledged is lost; check the node's CPU, pauses and its link to the database."
   - interval: 1m
     input_series:
       # Commits of ~0.5 s for 20 minutes: all in the (0.25, 0.5] bucket.

@@ -20,5 +20,5 @@ export TSAN_OPTIONS="halt_on_error=1 exitcode=66 second_deadlock_stack=1 suppres
 build-tsan/tests/server_test --gtest_filter='ServiceTest.*' --gtest_brief=1
 [ -x build/tests/daemon_test ] || cmake --build build --target daemon_test >/dev/null
 A3P_SANITIZED=1 A3P_DAEMON="$PWD/build-tsan/bin/a3pd" build/tests/daemon_test --gtest_brief=1 \
-  --gtest_filter='RaceTest.*:DurabilityTest.*:TransportTest.AFullPool*:TransportTest.AtTheConnectionCap*:TransportTest.TenThousand*:AuthTest.ARevoked*:BoundedWorkTest.Sigterm*:ImportTest.ALarge*:PostgresFaultTest.*'
+  --gtest_filter='RaceTest.*:DurabilityTest.*:TransportTest.AFullPool*:TransportTest.AtTheConnectionCap*:TransportTest.TenThousand*:AuthTest.ARevoked*:BoundedWorkTest.Sigterm*:ImportTest.ALarge*:PostgresFaultTest.*:ClusterNodesTest.*'
 echo "no data race found"

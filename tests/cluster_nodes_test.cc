@@ -126,6 +126,7 @@ TEST_F(ClusterNodesTest, AnyNodeAnswersForAnyTaskAndEachTaskHasOneWriter) {
   EXPECT_EQ(via_a.Get(r1 + "/table").status, 404);
   EXPECT_EQ(via_b.Get(r1 + "/table").status, 404);
   EXPECT_TRUE(Epochs("r1").empty());
+  EXPECT_EQ(Metric(a->port(), "a3p_cluster_leases_lost_total"), 0) << "a deletion is no loss";
   // And made again, through the other node: a task new to the cluster.
   ASSERT_EQ(via_b.Post(r1 + "/outcomes", Outcome("a0", 2)).status, 200);
   EXPECT_EQ(via_a.Get(r1 + "/table").json["outcomes"], 1);

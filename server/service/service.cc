@@ -470,6 +470,7 @@ Status Service::DeleteTask(const std::string& robot, const std::string& task) {
   }
   t->retired = true;
   ledger_.Remove(robot, task);
+  if (own_) own_->Forget(t->id);  // its lease went with it: not a lease lost
   ledger_.changes().Publish(
       {0, Change::Kind::kDeleted, robot, task, options_.clock(), 0, 0, std::nullopt});
   return OkStatus();

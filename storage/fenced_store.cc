@@ -148,6 +148,13 @@ class FencedStore final : public Store {
                        std::span<const std::pair<std::int64_t, std::int64_t>> held) override {
     return inner_->ReleaseLeases(owner, held);
   }
+  StatusOr<LeaseMap> MapLeases() override { return inner_->MapLeases(); }
+  Status Announce(std::span<const std::string> payloads) override {
+    return inner_->Announce(payloads);
+  }
+  StatusOr<std::vector<std::string>> Announcements(std::chrono::milliseconds wait) override {
+    return inner_->Announcements(wait);
+  }
   Counters counters() const override { return inner_->counters(); }
 
  private:

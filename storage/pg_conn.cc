@@ -1,5 +1,8 @@
 #include "storage/pg_conn.h"
 
+#include <poll.h>
+
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -148,6 +151,32 @@ Status PgConn::Reconnect() {
   }
   broken_ = false;
   return Exec(session_.c_str(), "session settings");
+}
+
+StatusOr<std::vector<std::string>> PgConn::Notifications(std::chrono::milliseconds wait) {
+  std::vector<std::string> out;
+  const auto drain = [&] {
+    while (PGnotify* n = PQnotifies(c_)) {
+      out.emplace_back(n->extra);
+      PQfreemem(n);
+    }
+  };
+  const auto lost = [&](const char* how) {
+    broken_ = true;
+    return UnavailableError(std::string("postgresql: ") + how + ": " + PQerrorMessage(c_));
+  };
+  if (PQconsumeInput(c_) == 0) return lost("reading notifications");
+  drain();
+  if (!out.empty() || wait.count() <= 0) return out;
+  pollfd p{PQsocket(c_), POLLIN, 0};
+  if (p.fd < 0) return lost("no socket");
+  const int ready = ::poll(&p, 1, static_cast<int>(wait.count()));
+  if (ready < 0 && errno != EINTR) return lost("waiting for notifications");
+  if (ready > 0) {
+    if (PQconsumeInput(c_) == 0) return lost("reading notifications");
+    drain();
+  }
+  return out;
 }
 
 Status PgConn::AddSessionSetting(const std::string& sql) {

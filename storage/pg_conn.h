@@ -12,6 +12,7 @@
 
 #include <libpq-fe.h>
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -100,6 +101,9 @@ class PgConn {
   // Connects again with the same parameters (another host of a multi-host string, if that
   // is where the primary is now). Prepared statements are gone after it.
   Status Reconnect();
+  // The payloads of the notifications (LISTEN) this session received, waiting up to `wait` for
+  // one when none is in yet; empty when none came. Unavailable (and broken) when the link is.
+  StatusOr<std::vector<std::string>> Notifications(std::chrono::milliseconds wait);
 
  private:
   explicit PgConn(PGconn* c) : c_(c) {}

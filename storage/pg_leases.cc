@@ -56,6 +56,16 @@ Status PrepareLeaseStatements(PgConn& db) {
        "WHERE (task_id, epoch) IN (SELECT * FROM unnest($1::bigint[], $2::bigint[])) "
        "AND owner = $3 ORDER BY task_id FOR UPDATE) s "
        "WHERE l.task_id = s.task_id"},
+      {"lease_holders",
+       "SELECT DISTINCT owner, url FROM task_leases WHERE expires_at > clock_timestamp() "
+       "ORDER BY owner, url"},
+      // A schema's channel: its name, quoted as an identifier by the caller (no quote in it).
+      {"announcement_channel", "SELECT 'a3p.' || replace(current_schema(), '\"', '')"},
+      {"announce", "SELECT pg_notify('a3p.' || replace(current_schema(), '\"', ''), $1)"},
+      {"unheld_tasks",
+       "SELECT r.name, t.name FROM tasks t JOIN robots r ON r.id = t.robot_id "
+       "WHERE NOT EXISTS (SELECT 1 FROM task_leases l WHERE l.task_id = t.id "
+       "AND l.expires_at > clock_timestamp()) ORDER BY r.name, t.name"},
   };
   for (const auto& [name, sql] : all) RETURN_IF_ERROR(db.Prepare(name, sql, name));
   return OkStatus();
@@ -115,6 +125,19 @@ Status PgReleaseLeases(PgConn& db, const std::string& owner, Held held) {
       .Add(std::string_view(IntArray(held, /*epochs=*/true)))
       .Add(std::string_view(owner));
   return db.Run("release_leases", p, "release leases").status();
+}
+
+StatusOr<LeaseMap> PgMapLeases(PgConn& db) {
+  LeaseMap map;
+  const PgParams none;
+  ASSIGN_OR_RETURN(const PgResult holders, db.Run("lease_holders", none, "list lease holders"));
+  for (int i = 0; i < holders.rows(); ++i) {
+    map.holders.emplace_back(holders.Text(i, 0), holders.Text(i, 1));
+  }
+  ASSIGN_OR_RETURN(const PgResult unheld, db.Run("unheld_tasks", none, "list tasks nobody holds"));
+  for (int i = 0; i < unheld.rows(); ++i)
+    map.unheld.emplace_back(unheld.Text(i, 0), unheld.Text(i, 1));
+  return map;
 }
 
 }  // namespace a3p::storage

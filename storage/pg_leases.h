@@ -30,5 +30,7 @@ StatusOr<std::vector<std::pair<std::int64_t, std::int64_t>>> PgRenewLeases(PgCon
                                                                            std::int64_t ttl_ms);
 StatusOr<std::vector<std::int64_t>> PgLostLeases(PgConn& db, const std::string& owner, Held held);
 Status PgReleaseLeases(PgConn& db, const std::string& owner, Held held);
+// As Store::MapLeases.
+StatusOr<LeaseMap> PgMapLeases(PgConn& db);
 
 }  // namespace a3p::storage

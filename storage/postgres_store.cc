@@ -260,6 +260,33 @@ class PostgresStore final : public Store {
     RETURN_IF_ERROR(Up());
     return PgReleaseLeases(*db_, owner, held);
   }
+  StatusOr<LeaseMap> MapLeases() override {
+    RETURN_IF_ERROR(Up());
+    return PgMapLeases(*db_);
+  }
+  // On the channel of the store's schema: several deployments (and tests) share one database.
+  Status Announce(std::span<const std::string> payloads) override {
+    RETURN_IF_ERROR(Up());
+    PgParams p;
+    for (const std::string& payload : payloads) {
+      if (payload.size() > kMaxAnnouncement) return InvalidArgumentError("announcement too long");
+      p.Clear();
+      p.Add(std::string_view(payload));
+      RETURN_IF_ERROR(db_->Run("announce", p, "announce a change").status());
+    }
+    return OkStatus();
+  }
+  StatusOr<std::vector<std::string>> Announcements(std::chrono::milliseconds wait) override {
+    RETURN_IF_ERROR(Up());
+    if (!listening_) {
+      ASSIGN_OR_RETURN(const PgResult channel,
+                       db_->Run("announcement_channel", PgParams(), "name the channel"));
+      const std::string sql = "LISTEN \"" + std::string(channel.Text(0, 0)) + "\"";
+      RETURN_IF_ERROR(db_->Exec(sql.c_str(), "listen for announcements"));
+      listening_ = true;
+    }
+    return db_->Notifications(wait);
+  }
 
   Status DeleteRows(Rows rows, std::int64_t task_id) override {
     const char* name = "delete_outcomes";
@@ -377,6 +404,7 @@ class PostgresStore final : public Store {
     RETURN_IF_ERROR(db_->Reconnect());
     reconnects_.fetch_add(1, std::memory_order_relaxed);
     savepoints_.clear();  // the transaction they were in is gone
+    listening_ = false;   // so is the session's LISTEN
     Status s = Prepared();
     if (!s.ok()) db_->MarkBroken();  // half connected: the next Begin tries again
     return s;
@@ -419,6 +447,7 @@ class PostgresStore final : public Store {
   PgCommits commits_;
   std::atomic<std::int64_t> reconnects_{0};  // read by counters() from any thread
   PgParams p_;                               // reused by the inserts
+  bool listening_ = false;                   // this session LISTENs to the schema's announcements
   bool open_ = false;  // a transaction Begin opened is open (savepoints_ say for their own)
   std::vector<bool> savepoints_;  // open savepoints: whether each began the transaction
 };

@@ -60,5 +60,10 @@ Status Store::ReleaseLeases(const std::string&,
                             std::span<const std::pair<std::int64_t, std::int64_t>>) {
   return NoLeases();
 }
+StatusOr<LeaseMap> Store::MapLeases() { return NoLeases(); }
+Status Store::Announce(std::span<const std::string>) { return NoLeases(); }
+StatusOr<std::vector<std::string>> Store::Announcements(std::chrono::milliseconds) {
+  return NoLeases();
+}
 
 }  // namespace a3p::storage

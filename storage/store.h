@@ -11,6 +11,8 @@
 // the primitives, so a failure (or a crash) between their statements leaves nothing half done.
 #pragma once
 
+#include <chrono>
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -81,6 +83,13 @@ struct Lease {
   std::string url;                 // where that node answers
   std::int64_t epoch = 0;          // bumped by every take; a write checks its own
   std::int64_t expires_in_ms = 0;  // by the database's clock; <= 0: expired
+};
+
+// Who holds what in a cluster, for the fleet-wide reads of any node (docs/ops.md, "Running a
+// cluster"): which nodes to ask, and which tasks nobody answers for.
+struct LeaseMap {
+  std::vector<std::pair<std::string, std::string>> holders;  // (owner, url) holding any, by owner
+  std::vector<std::pair<std::string, std::string>> unheld;   // (robot, task), in that order
 };
 
 struct StoreOptions {
@@ -207,6 +216,19 @@ class Store {
   // incarnation included, is left alone.
   virtual Status ReleaseLeases(const std::string& owner,
                                std::span<const std::pair<std::int64_t, std::int64_t>> held);
+  // The nodes holding an unexpired lease, and the tasks without one. Outside a transaction.
+  virtual StatusOr<LeaseMap> MapLeases();
+
+  // --- A cluster's announcements: what changed in a node's memory, told to the others
+  // (PostgreSQL's NOTIFY; not durable: one sent while the database fails over is lost). The
+  // defaults answer FailedPrecondition. Outside a transaction, each on a store of its own.
+  //
+  // Sends each payload (at most kMaxAnnouncement bytes) to every store listening.
+  static constexpr std::size_t kMaxAnnouncement = 7000;
+  virtual Status Announce(std::span<const std::string> payloads);
+  // Listens (again after a reconnection), and answers what was announced since the last call,
+  // this store's own included, waiting up to `wait` for one when none is in yet.
+  virtual StatusOr<std::vector<std::string>> Announcements(std::chrono::milliseconds wait);
 
   // --- What a store counts of its link to a database server (zeros on SQLite, which has none),
   // for /metrics: a cluster's operators watch failovers by them (docs/ops.md, "Running a

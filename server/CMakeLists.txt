@@ -38,9 +38,9 @@ target_include_directories(a3p_dashboard_assets PRIVATE ${PROJECT_SOURCE_DIR})
 add_library(a3p_server
   # service: the daemon's memory and its writes, no HTTP, no JSON but a definition's stored form.
   service/history.cc service/history_worker.cc service/task_state.cc service/snapshot.cc service/definition_codec.cc
-  service/change_feed.cc service/ledger.cc service/service.cc service/service_load.cc
+  service/change_feed.cc service/ledger.cc service/service.cc service/service_load.cc service/service_place.cc
   service/import_spool.cc service/import_reader.cc service/import_checks.cc service/import_session.cc service/queries.cc service/validate.cc
-  service/auth.cc service/backup_copy.cc service/lease_keeper.cc service/ownership.cc
+  service/auth.cc service/backup_copy.cc service/lease_keeper.cc service/ownership.cc service/change_relay.cc
   # wire: the JSON and CSV codecs, problems, query parameters.
   wire/csv.cc wire/simd_outcomes.cc wire/wire_parse.cc wire/wire_encode.cc wire/wire_dashboard.cc wire/wire_tokens.cc
   wire/problem.cc wire/query_params.cc
@@ -68,7 +68,7 @@ target_link_libraries(a3pd PRIVATE a3p::server CLI11::CLI11 nlohmann_json::nlohm
 if(A3P_BUILD_TESTS)
   # report_ids_test runs on both engines: SQLite, and a throw-away PostgreSQL (tests/pg_server.h).
   a3p_add_test(server_test SOURCES service/validate_test.cc service/service_test.cc
-               service/report_ids_test.cc service/log_retention_test.cc service/lease_keeper_test.cc
+               service/report_ids_test.cc service/log_retention_test.cc service/lease_keeper_test.cc service/change_relay_test.cc
                service/definition_codec_test.cc wire/wire_test.cc
                http/routes_test.cc http/access_test.cc net/socket_stream_test.cc
                LIBS a3p::server a3p_pg_server nlohmann_json::nlohmann_json PkgConfig::HTTPLIB

@@ -20,6 +20,7 @@
 #include "server/daemon/options.h"
 #include "server/http/http_server.h"
 #include "server/service/auth.h"
+#include "server/service/change_relay.h"
 #include "server/service/service.h"
 #include "storage/backup.h"
 #include "storage/database_file.h"
@@ -212,6 +213,18 @@ int main(int argc, char** argv) {
     if (!follow.ok()) Die("cannot open the tokens a second time: " + follow.status().ToString());
     auth->Follow(std::move(follow).value(), std::chrono::seconds(1));
   }
+  // ... and their streams of changes show this node's, as this node's show theirs.
+  std::unique_ptr<a3p::server::ChangeRelay> relay;
+  if (own) {
+    auto tell = a3p::storage::OpenStore(settings.db, store_options);
+    auto hear = a3p::storage::OpenStore(settings.db, store_options);
+    if (!tell.ok() || !hear.ok()) {
+      Die("cannot open the change relay's connections: " +
+          (tell.ok() ? hear.status() : tell.status()).ToString());
+    }
+    relay = std::make_unique<a3p::server::ChangeRelay>(
+        std::move(tell).value(), std::move(hear).value(), settings.node, &(*service)->changes());
+  }
   const a3p::server::HttpOptions& http = settings.http;
   if (!a3p::server::IsLoopback(http.host) && !settings.insecure_no_auth && !auth->enforced()) {
     Die("refusing to serve " + settings.listen +
@@ -221,6 +234,7 @@ int main(int argc, char** argv) {
   a3p::server::HttpServer server(service->get(), http, auth.get());
   const a3p::StatusOr<int> port = server.Bind();
   if (!port.ok()) {
+    relay.reset();     // it reads the service's feed
     service->reset();  // closes the database before a file it made is removed
     Die(port.status().message());
   }
@@ -256,6 +270,7 @@ int main(int argc, char** argv) {
     pthread_kill(waiter.native_handle(), SIGTERM);
     waiter.join();
   }
+  relay.reset();     // it reads the service's feed
   service->reset();  // drains the writer, writes snapshots, closes the database
   if (settings.address_file) std::remove(settings.address_file->c_str());
   if (!run.ok()) Die(run.ToString());

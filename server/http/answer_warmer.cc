@@ -50,6 +50,7 @@ void AnswerWarmer::Run() {
     const std::chrono::steady_clock::time_point now = std::chrono::steady_clock::now();
     for (const Change& c : b.changes) {
       after = c.seq;
+      if (!c.origin.empty()) continue;  // another node's task: that node warms it
       const auto key = std::make_pair(c.robot, c.task);
       if (c.kind == Change::Kind::kDeleted) {
         pending.erase(key);

@@ -29,6 +29,9 @@ struct Change {
   std::int64_t at_ms = 0;
   std::int64_t outcomes = 0, entries = 0;  // the task's, after the change
   std::optional<core::Event> event;        // kTableEvent
+  // Another node of a cluster, for a change it made in its memory (server/service/change_relay.h);
+  // empty for this node's own.
+  std::string origin;
 };
 
 class ChangeFeed {

@@ -119,7 +119,24 @@ std::vector<std::int64_t> LeaseKeeper::RenewOnce(bool* ok) {
   return dropped;
 }
 
+std::optional<LeaseKeeper::Map> LeaseKeeper::LastMap() const {
+  std::lock_guard<std::mutex> l(mu_);
+  return map_;
+}
+
+void LeaseKeeper::ReadMap() {
+  const Clock::time_point asked = Clock::now();
+  StatusOr<storage::LeaseMap> map = [&] {
+    std::lock_guard<std::mutex> s(store_mu_);
+    return store_->MapLeases();
+  }();
+  if (!map.ok()) return;  // the last one stands, and says its age
+  std::lock_guard<std::mutex> l(mu_);
+  map_ = Map{std::move(*map), asked};
+}
+
 void LeaseKeeper::Run() {
+  ReadMap();
   std::unique_lock<std::mutex> l(mu_);
   bool ok = true;
   while (!stop_) {
@@ -135,6 +152,7 @@ void LeaseKeeper::Run() {
     if (lost_) {
       for (std::int64_t task : dropped) lost_(task);
     }
+    ReadMap();
     l.lock();
   }
 }

@@ -14,6 +14,8 @@
 //  - a lease that stops being trusted, or that a renewal did not extend (another node took it
 //    after this one paused past it, or its task was deleted), is dropped and reported to `lost`
 //    once, on the keeper's thread;
+//  - the same thread reads who holds what (Store::MapLeases) at start and after each renewal,
+//    for the fleet-wide reads of this node (LastMap);
 //  - the destructor stops the thread and releases the leases held, so other nodes take them at
 //    once instead of after ttl.
 // Safety never rests on the trust: every write checks its own epoch in its own transaction
@@ -66,6 +68,13 @@ class LeaseKeeper {
   std::optional<std::int64_t> EpochOf(std::int64_t task) const;
   // The leases held and trusted now.
   Held Trusted() const;
+  // Who holds what in the cluster as the thread last read it, and when; none before its first
+  // read succeeded.
+  struct Map {
+    storage::LeaseMap map;
+    std::chrono::steady_clock::time_point read;
+  };
+  std::optional<Map> LastMap() const;
 
  private:
   using Clock = std::chrono::steady_clock;
@@ -76,6 +85,7 @@ class LeaseKeeper {
   void Run();
   // One renewal of everything held; the tasks it dropped.
   std::vector<std::int64_t> RenewOnce(bool* ok);
+  void ReadMap();
 
   const Options options_;
   const std::function<void(std::int64_t)> lost_;
@@ -85,6 +95,7 @@ class LeaseKeeper {
   mutable std::mutex mu_;
   std::map<std::int64_t, Mine> held_;  // under mu_
   bool stop_ = false;                  // under mu_
+  std::optional<Map> map_;             // under mu_
   std::condition_variable cv_;
   std::thread thread_;  // last: it starts once the rest is built
 };

@@ -19,7 +19,7 @@ Ledger::Ledger(std::unique_ptr<storage::Store> store, const ServiceOptions& opti
           [this](TaskState& t) {
             std::lock_guard<std::mutex> l(t.mu);
             changes_.Publish({0, Change::Kind::kHistory, t.robot, t.task, options_.clock(),
-                              t.table->outcomes(), t.table->entries(), std::nullopt});
+                              t.table->outcomes(), t.table->entries(), std::nullopt, ""});
           }) {}
 
 // ---------------------------------------------------------------------------------------------
@@ -150,10 +150,10 @@ void Ledger::PublishOutcomes(const TaskState& t, const std::vector<EventRecord>&
   const std::int64_t at = t.history.last_at_ms();
   for (std::size_t e = from; e < events.size(); ++e) {
     changes_.Publish({0, Change::Kind::kTableEvent, t.robot, t.task, events[e].at_ms,
-                      t.table->outcomes(), t.table->entries(), EventOf(events[e])});
+                      t.table->outcomes(), t.table->entries(), EventOf(events[e]), ""});
   }
   changes_.Publish({0, Change::Kind::kOutcomes, t.robot, t.task, at, t.table->outcomes(),
-                    t.table->entries(), std::nullopt});
+                    t.table->entries(), std::nullopt, ""});
   // An import's staged history is current only now.
   if (t.history.PendingCount() > 0) history_worker_.Poke();
 }

@@ -75,6 +75,19 @@ void Ownership::ForgetNode(const std::string& url) {
   std::erase_if(elsewhere_, [&](const auto& e) { return e.second.url == url; });
 }
 
+Ownership::View Ownership::Cluster() const {
+  View v;
+  std::optional<LeaseKeeper::Map> m = keeper_.LastMap();
+  if (!m) return v;
+  v.known = true;
+  v.age_s = std::chrono::duration<double>(Clock::now() - m->read).count();
+  for (auto& [node, url] : m->map.holders) {
+    if (node != options_.node) v.peers.emplace_back(std::move(node), std::move(url));
+  }
+  v.unheld = std::move(m->map.unheld);
+  return v;
+}
+
 Ownership::Counters Ownership::counters() const {
   Counters c;
   c.leases_held = static_cast<std::int64_t>(keeper_.Trusted().size());

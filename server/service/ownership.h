@@ -56,6 +56,16 @@ class Ownership {
   // Forgets every task believed to be at `url` (it did not answer, or said it holds none of them).
   void ForgetNode(const std::string& url);
 
+  // The cluster as a fleet-wide read of this node sees it: the other nodes holding tasks, and
+  // the tasks nobody holds, as the keeper last read them (every ttl/3).
+  struct View {
+    bool known = false;  // false: not read yet (the database has been away since the start)
+    double age_s = 0;    // since that read
+    std::vector<std::pair<std::string, std::string>> peers;   // (node, url), this one left out
+    std::vector<std::pair<std::string, std::string>> unheld;  // (robot, task)
+  };
+  View Cluster() const;
+
   struct Counters {
     std::int64_t leases_held = 0;
     std::int64_t takes = 0;     // leases this node took

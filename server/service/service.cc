@@ -305,62 +305,6 @@ void Service::CommitGroup(std::vector<Job*>& jobs) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Where a task lives (a cluster)
-
-StatusOr<std::optional<std::string>> Service::Place(const std::string& robot,
-                                                    const std::string& task, bool create) {
-  if (!own_) return std::optional<std::string>();
-  if (const std::shared_ptr<TaskState> t = ledger_.Find(robot, task); t && own_->EpochOf(t->id)) {
-    return std::optional<std::string>();
-  }
-  if (std::optional<std::string> url = own_->KnownElsewhere(robot, task)) return url;
-  std::lock_guard<std::mutex> l(ledger_.mu());
-  return PlaceLocked(robot, task, create);
-}
-
-StatusOr<std::optional<std::string>> Service::PlaceLocked(const std::string& robot,
-                                                          const std::string& task, bool create) {
-  const std::optional<std::string> here;
-  std::shared_ptr<TaskState> t = ledger_.Find(robot, task);
-  if (t && own_->EpochOf(t->id)) return here;  // taken by a request that came first
-  ASSIGN_OR_RETURN(std::optional<storage::TaskRecord> rec, ledger_.store().FindTask(robot, task));
-  if (t && (!rec || rec->id != t->id)) {  // deleted (and perhaps made again) by another node
-    own_->Forget(t->id);
-    t->retired = true;
-    ledger_.Remove(robot, task);
-  }
-  if (!rec) {
-    if (!create) return here;  // it is nowhere: answered here, not found
-    RETURN_IF_ERROR(ledger_.FindOrCreate(robot, task).status());
-    ASSIGN_OR_RETURN(rec, ledger_.store().FindTask(robot, task));
-    if (!rec) return UnavailableError("task " + robot + "/" + task + " was deleted meanwhile");
-  }
-  ASSIGN_OR_RETURN(const storage::Lease lease, own_->Take(rec->id, robot, task));
-  if (lease.owner != own_->node()) {
-    if (lease.expires_in_ms <= 0) {
-      return UnavailableError("the lease of task " + robot + "/" + task +
-                              " is changing hands; ask again");
-    }
-    return std::optional<std::string>(lease.url);
-  }
-  // This node's now, at a new epoch: its memory is what the log says now, whoever wrote it. The
-  // epoch first: the load's own derived writes are fenced by it.
-  own_->Loaded(rec->id, lease.epoch);
-  if (Status s = LoadTask(*rec, /*rebuild=*/false); !s.ok()) {
-    own_->Forget(rec->id);
-    return s;
-  }
-  return here;
-}
-
-Status Service::ElsewhereNow(const std::string& robot, const std::string& task,
-                             const std::string& url) {
-  return UnavailableError("task " + robot + "/" + task +
-                          " is held by another node of the cluster (" + url +
-                          ") since this request arrived; send it again");
-}
-
-// ---------------------------------------------------------------------------------------------
 // Reads, definitions
 
 Status Service::WithTask(const std::string& robot, const std::string& task,
@@ -396,6 +340,7 @@ std::vector<TaskSummary> Service::Tasks(const std::optional<std::string>& robot)
   const std::vector<std::shared_ptr<TaskState>> all = ledger_.All(robot);
   std::vector<TaskSummary> out;
   for (const auto& t : all) {
+    if (!Writable(*t)) continue;  // another node's now, or not yet loaded under its lease
     std::lock_guard<std::mutex> l(t->mu);
     out.push_back({t->robot, t->task, std::string(core::ProfileName(t->table->profile())),
                    t->table->outcomes(), t->table->entries(),
@@ -453,7 +398,7 @@ Status Service::PutDefinition(const std::string& robot, const std::string& task,
   t->history.AddEvent({now, t->applied_upto, EventOf(defined), true});
   ledger_.StoreEvents({defined});
   ledger_.changes().Publish({0, Change::Kind::kDefinition, robot, task, now, t->table->outcomes(),
-                             t->table->entries(), std::nullopt});
+                             t->table->entries(), std::nullopt, ""});
   if (then) then(*t);
   return OkStatus();
 }
@@ -472,7 +417,7 @@ Status Service::DeleteTask(const std::string& robot, const std::string& task) {
   ledger_.Remove(robot, task);
   if (own_) own_->Forget(t->id);  // its lease went with it: not a lease lost
   ledger_.changes().Publish(
-      {0, Change::Kind::kDeleted, robot, task, options_.clock(), 0, 0, std::nullopt});
+      {0, Change::Kind::kDeleted, robot, task, options_.clock(), 0, 0, std::nullopt, ""});
   return OkStatus();
 }
 

@@ -68,6 +68,10 @@ class Service {
   // take a new task's lease once the request was checked, so a refused one makes nothing).
   StatusOr<std::optional<std::string>> Place(const std::string& robot, const std::string& task,
                                              bool create);
+  // Takes and loads the tasks nobody holds (Ownership::Cluster), until `cancelled`: a
+  // fleet-wide read of a cluster answers for every task, and a task nobody holds is the asking
+  // node's to take, as for any request. The number it could not take (0 alone).
+  std::size_t AdoptUnheld(const std::function<bool()>& cancelled);
   // The node's cluster part; null alone.
   Ownership* ownership() const { return own_.get(); }
 
@@ -82,6 +86,8 @@ class Service {
   // built under the task's lock; the policy maths then runs without it. NotFound for an unknown
   // task, FailedPrecondition for one without outcomes.
   StatusOr<core::TaskModel> Model(const std::string& robot, const std::string& task) const;
+  // The tasks in memory (of `robot`), in (robot, task) order; on a node of a cluster, those it
+  // answers for.
   std::vector<TaskSummary> Tasks(const std::optional<std::string>& robot = std::nullopt) const;
 
   // Stores a definition (creating the task); a change of profile rebuilds the task's table from
@@ -104,6 +110,7 @@ class Service {
 
   // What changed, in order (GET /v1/events).
   const ChangeFeed& changes() const { return ledger_.changes(); }
+  ChangeFeed& changes() { return ledger_.changes(); }  // another node's, relayed (ChangeRelay)
 
   // Two uniforms for the exploration rule, from the service's own generator.
   std::pair<double, double> Uniforms();

@@ -42,12 +42,12 @@ add_library(a3p_server
   service/import_spool.cc service/import_reader.cc service/import_checks.cc service/import_session.cc service/queries.cc service/validate.cc
   service/auth.cc service/backup_copy.cc service/lease_keeper.cc service/ownership.cc service/change_relay.cc
   # wire: the JSON and CSV codecs, problems, query parameters.
-  wire/csv.cc wire/simd_outcomes.cc wire/wire_parse.cc wire/wire_encode.cc wire/wire_dashboard.cc wire/wire_tokens.cc
+  wire/csv.cc wire/simd_outcomes.cc wire/wire_parse.cc wire/wire_encode.cc wire/wire_dashboard.cc wire/wire_cluster.cc wire/wire_tokens.cc
   wire/problem.cc wire/query_params.cc
   # net: the connections (knows no route): deadlines, caps, TLS, the worker pool.
   net/conn.cc net/socket_stream.cc net/worker_pool.cc net/idle_loop.cc net/transport.cc net/forward.cc
   # http: the route table, handlers, browsers, metrics, and the dispatch on the transport.
-  http/access.cc http/access_log.cc http/routes.cc http/handlers.cc http/token_handlers.cc http/backup_handler.cc
+  http/access.cc http/access_log.cc http/routes.cc http/handlers.cc http/cluster_reads.cc http/token_handlers.cc http/backup_handler.cc
   http/model_handlers.cc http/dashboard_handlers.cc http/import_handler.cc http/answer_cache.cc http/answer_warmer.cc
   http/metrics.cc http/process_metrics.cc http/browser.cc http/http_server.cc)
 add_library(a3p::server ALIAS a3p_server)

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "tests/daemon.h"
+#include "tests/event_stream.h"
 #include "tests/pg_server.h"
 
 namespace a3p::testing {
@@ -154,6 +155,107 @@ TEST_F(ClusterNodesTest, ANodeThatStopsHandsItsTasksOnAndTheNextAnswersTheSame) 
   ASSERT_EQ(via_b.Post(t + "/outcomes", Outcome("b0", 3)).status, 200);
   ASSERT_EQ(via_b.Post(t + "/outcomes", Outcome("a7", 4)).json["duplicates"], 1);
   std::printf("a stopped: b answered the task in %.3f s\n", took);
+}
+
+// A fleet-wide read, on any node, lists every node's tasks once: the node asks the others for
+// their part and says who answered. A node that died is named as missing until its leases lapse;
+// then the asking node takes its tasks, and lists them again. Waits are on conditions, bounded.
+TEST_F(ClusterNodesTest, FleetWideReadsListEveryNodesTasksAndSayWhoAnswered) {
+  auto a = Node("a"), b = Node("b");
+  Api via_a(a->port()), via_b(b->port());
+  ASSERT_EQ(via_a.Post("/v1/robots/r1/tasks/t1/outcomes", Outcome("1", 2)).status, 200);
+  ASSERT_EQ(via_b.Post("/v1/robots/r1/tasks/t2/outcomes", Outcome("2", 3)).status, 200);
+  ASSERT_EQ(via_b.Post("/v1/robots/r2/tasks/t1/outcomes", Outcome("3", 4)).status, 200);
+  ASSERT_EQ(via_b.Post("/v1/robots/r2/tasks/t1/outcomes", Outcome("4", 5)).status, 200);
+  // Until `ok` holds of GET `path` on `api` (each node reads who holds what every lease/3).
+  const auto until = [](Api& api, const std::string& path, const auto& ok) {
+    const auto give_up = Clock::now() + std::chrono::seconds(20);
+    Response r = api.Get(path);
+    while (!ok(r) && Clock::now() < give_up) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      r = api.Get(path);
+    }
+    return r;
+  };
+  const auto both = [](const Response& r) { return r.json["cluster"]["nodes"] == 2; };
+  for (Api* api : {&via_a, &via_b}) {
+    const Response s = until(*api, "/v1/summary", both);
+    ASSERT_EQ(s.status, 200) << s.body;
+    EXPECT_EQ(s.json["tasks"], 3) << s.body;
+    EXPECT_EQ(s.json["robots"], 2) << s.body;
+    EXPECT_EQ(s.json["outcomes"], 4) << s.body;
+    EXPECT_EQ(s.json["cluster"]["answered"], 2) << s.body;
+    EXPECT_TRUE(s.json["cluster"]["missing"].empty()) << s.body;
+    const Response robots = api->Get("/v1/robots");
+    ASSERT_EQ(robots.status, 200) << robots.body;
+    ASSERT_EQ(robots.json["robots"].size(), 2u) << robots.body;
+    EXPECT_EQ(robots.json["robots"][0]["tasks"], 2) << "r1's tasks are on two nodes";
+    EXPECT_EQ(robots.json["robots"][1]["outcomes"], 2) << robots.body;
+    const Response tasks = api->Get("/v1/robots/r1/tasks");
+    ASSERT_EQ(tasks.status, 200) << tasks.body;
+    ASSERT_EQ(tasks.json["tasks"].size(), 2u) << tasks.body;
+    EXPECT_EQ(tasks.json["tasks"][1]["task"], "t2") << tasks.body;
+    const Response page = api->Get("/v1/robots/r1/tasks?limit=1");
+    ASSERT_EQ(page.json["tasks"].size(), 1u) << page.body;
+    EXPECT_EQ(page.json["next_cursor"], "t1") << page.body;
+    const Response fleet = api->Get("/v1/tasks/t1/fleet?risk=1");
+    ASSERT_EQ(fleet.status, 200) << fleet.body;
+    ASSERT_EQ(fleet.json["robots"].size(), 2u) << fleet.body;
+    EXPECT_EQ(fleet.json["robots"][0]["robot"], "r1");
+    EXPECT_EQ(fleet.json["robots"][1]["approach"], "x") << "the owner's policy, " << fleet.body;
+    EXPECT_TRUE(fleet.json["complete"]) << fleet.body;
+    const Response fleet_page = api->Get("/v1/tasks/t1/fleet?limit=1");
+    ASSERT_EQ(fleet_page.json["robots"].size(), 1u) << fleet_page.body;
+    EXPECT_EQ(fleet_page.json["next_cursor"], "r1") << fleet_page.body;
+    EXPECT_EQ(api->Get("/v1/tasks/t9/fleet").status, 404);
+    EXPECT_EQ(api->Get("/v1/robots/r9/tasks").status, 404);
+  }
+  // b dies: a names it as missing, until b's leases lapse (2 s) and a takes b's tasks.
+  b->Kill9();
+  const Response gap = via_a.Get("/v1/summary");
+  ASSERT_EQ(gap.status, 200) << gap.body;
+  const Response whole = until(via_a, "/v1/summary", [](const Response& r) {
+    return r.json["tasks"] == 3 && r.json["cluster"]["missing"].empty();
+  });
+  EXPECT_EQ(whole.json["tasks"], 3) << whole.body;
+  EXPECT_EQ(whole.json["outcomes"], 4) << whole.body;
+  EXPECT_EQ(whole.json["cluster"]["nodes"], 1) << whole.body;
+  EXPECT_EQ(whole.json["cluster"]["unloaded"], 0) << whole.body;
+  std::printf("right after b died, a's summary: %d tasks, missing %s\n",
+              gap.json["tasks"].get<int>(), gap.json["cluster"]["missing"].dump().c_str());
+  // A node that starts on a database whose tasks nobody holds lists them all at its first read.
+  a.reset();
+  auto c = Node("c");
+  Api via_c(c->port());
+  const Response cold =
+      until(via_c, "/v1/summary", [](const Response& r) { return r.json["tasks"] == 3; });
+  EXPECT_EQ(cold.json["tasks"], 3) << cold.body;
+  EXPECT_EQ(Metric(c->port(), "a3p_cluster_leases_held"), 3);
+}
+
+// A change stream on any node shows every node's changes: b's task's outcomes, definition and
+// deletion reach a client of a's stream, filters applying, each once.
+TEST_F(ClusterNodesTest, AChangeStreamOnOneNodeShowsEveryNodesChanges) {
+  auto a = Node("a"), b = Node("b");
+  Api via_b(b->port());
+  Stream all(a->port()), r2_only(a->port(), {}, "?robot=r2");
+  ASSERT_EQ(all.Status(), 200);
+  ASSERT_EQ(r2_only.Status(), 200);
+  ASSERT_EQ(via_b.Post("/v1/robots/r1/tasks/t/outcomes", Outcome("1", 2)).status, 200);
+  ASSERT_EQ(via_b.Post("/v1/robots/r2/tasks/t/outcomes", Outcome("2", 3)).status, 200);
+  EXPECT_TRUE(all.WaitFor(R"("robot":"r1","task":"t")", 10)) << all.text();
+  EXPECT_TRUE(all.WaitFor(R"("robot":"r2","task":"t")", 10)) << all.text();
+  ASSERT_EQ(via_b.Delete("/v1/robots/r2/tasks/t").status, 204);
+  EXPECT_TRUE(r2_only.WaitFor("event: deleted", 10)) << r2_only.text();
+  const std::string seen = all.text(), filtered = r2_only.text();
+  EXPECT_EQ(filtered.find("r1"), std::string::npos) << filtered;
+  std::size_t outcomes = 0;
+  for (std::size_t at = seen.find("event: outcomes"); at != std::string::npos;
+       at = seen.find("event: outcomes", at + 1)) {
+    ++outcomes;
+  }
+  EXPECT_EQ(outcomes, 2u) << "each change once: " << seen;
+  EXPECT_EQ(Metric(a->port(), "a3p_cluster_leases_held"), 0) << "a holds nothing of them";
 }
 
 // Node a is paused (SIGSTOP) longer than its lease while a post waits for it; node b takes the

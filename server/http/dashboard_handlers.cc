@@ -78,6 +78,14 @@ void Handlers::GetFleet(Request& q, Reply& r) {
     p.Error("cursor", "is not a cursor this listing gave (next_cursor)");
   if (auto problem = p.Problems()) return r.Problem(*problem);
   const std::string& task = q.ids[0];
+  // A node of a cluster: the other nodes' rows for the same page (asked first: the tasks nobody
+  // held are this node's then, and in its part).
+  std::vector<std::string> theirs;
+  const std::optional<wire::ClusterReport> cluster =
+      AskOthers(q, q.path, *q.query, [&](const std::string& body) {
+        theirs.push_back(body);
+        return true;
+      });
   std::vector<wire::FleetRow> rows;
   std::optional<std::string> next;
   // The policies share the request's budget: past it, the rows still come, without policies,
@@ -100,10 +108,20 @@ void Handlers::GetFleet(Request& q, Reply& r) {
     }
     rows.push_back(std::move(row));
   }
-  if (rows.empty() && cursor == nullptr)
+  r.body = wire::EncodeFleet(task, risk.value_or(1.0), complete, rows, next);
+  std::size_t listed = rows.size();
+  if (cluster) {
+    const wire::MergedFleet merged =
+        wire::MergeFleet(r.body, theirs, limit, cluster->missing.empty());
+    r.body = merged.body;
+    complete = merged.complete;
+    listed = merged.rows;
+    wire::AddCluster(&r.body, *cluster);
+  }
+  // Another node's part of a fleet-wide read may be empty.
+  if (listed == 0 && cursor == nullptr && !q.forwarded)
     return r.Error(NotFoundError("no robot has task '" + task + "'"));
   r.no_store = !complete;
-  r.body = wire::EncodeFleet(task, risk.value_or(1.0), complete, rows, next);
 }
 
 void Handlers::Events(Request& q, Reply& r) {

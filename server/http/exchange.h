@@ -18,6 +18,13 @@ namespace a3p::server {
 // the body was not read to its end.
 using BodyReader = std::function<bool(const std::function<bool(const char*, std::size_t)>& sink)>;
 
+// Another node's answer to a fleet-wide read this node sent on (Request::ask_peers).
+struct PeerAnswer {
+  std::string node, url;
+  int status = 0;    // 0: none came
+  std::string body;  // the answer's, or why none came
+};
+
 struct Request {
   std::string path;
   const std::multimap<std::string, std::string>* query = nullptr;  // decoded, sorted by name
@@ -35,6 +42,15 @@ struct Request {
   // The answer takes as long as it must (a backup of a large database): the request's deadline
   // no longer applies to it; each read and write is still bounded (server/net/transport.h).
   std::function<void()> lift_deadline;
+  // A node of a cluster: the request came from another node, to be answered for this node's
+  // tasks alone (a part of a fleet-wide read).
+  bool forwarded = false;
+  // A node of a cluster, a request from a client: sends GET `path` with `query` and this
+  // request's credentials to every other node holding tasks, at once, as a part of a fleet-wide
+  // read; their answers. Null alone, or when the request came forwarded.
+  std::function<std::vector<PeerAnswer>(const std::string& path,
+                                        const std::multimap<std::string, std::string>& query)>
+      ask_peers;
   void LiftDeadline() const {
     if (lift_deadline) lift_deadline();
   }

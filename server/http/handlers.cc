@@ -157,12 +157,18 @@ std::optional<Page> PageOrReply(const Request& q, std::size_t parts, Reply& r) {
 
 }  // namespace
 
+// A cluster's fleet-wide listings are made of every node's tasks, as each lists them in its
+// summary (docs/api.md, "A cluster's fleet-wide reads").
+static const std::multimap<std::string, std::string> kNoQuery;
+static constexpr const char* kSummaryPath = "/v1/summary";
+
 void Handlers::Robots(Request& q, Reply& r) {
   const std::optional<Page> page = PageOrReply(q, 1, r);
   if (!page) return;
+  const Gathered g = GatherTasks(q, std::nullopt, kSummaryPath, kNoQuery, "task_list");
   std::vector<wire::RobotRow> rows;
   std::optional<std::string> next;
-  for (const TaskSummary& s : service_->Tasks()) {  // in (robot, task) order
+  for (const TaskSummary& s : g.tasks) {  // in (robot, task) order
     if (!page->after.empty() && s.robot <= page->after[0]) continue;
     if (rows.empty() || rows.back().robot != s.robot) {
       if (rows.size() == page->limit) {
@@ -175,12 +181,16 @@ void Handlers::Robots(Request& q, Reply& r) {
     rows.back().outcomes += s.outcomes;
   }
   r.body = wire::EncodeRobots(rows, next);
+  if (g.cluster) wire::AddCluster(&r.body, *g.cluster);
 }
 
 void Handlers::Summary(Request& q, Reply& r) {
   const std::optional<Page> page = PageOrReply(q, 2, r);
   if (!page) return;
-  const std::vector<TaskSummary> all = service_->Tasks();
+  const Gathered g = GatherTasks(q, std::nullopt, kSummaryPath, kNoQuery, "task_list");
+  const std::vector<TaskSummary>& all = g.tasks;
+  // Another node's part of a fleet-wide read: every task of this node's, in one page.
+  const std::size_t limit = q.forwarded ? all.size() : page->limit;
   std::vector<TaskSummary> rows;
   std::optional<std::string> next;
   for (const TaskSummary& s : all) {
@@ -188,20 +198,25 @@ void Handlers::Summary(Request& q, Reply& r) {
         std::tie(s.robot, s.task) <= std::tie(page->after[0], page->after[1])) {
       continue;
     }
-    if (rows.size() == page->limit) {
+    if (rows.size() == limit) {
       next = rows.back().robot + "/" + rows.back().task;
       break;
     }
     rows.push_back(s);
   }
   r.body = wire::EncodeSummary(all, rows, next);
+  if (g.cluster) wire::AddCluster(&r.body, *g.cluster);
 }
 
 void Handlers::TaskList(Request& q, Reply& r) {
   const std::optional<Page> page = PageOrReply(q, 1, r);
   if (!page) return;
-  const std::vector<TaskSummary> tasks = service_->Tasks(q.ids[0]);
-  if (tasks.empty()) return r.Error(NotFoundError("no robot '" + q.ids[0] + "'"));
+  const Gathered g = GatherTasks(q, q.ids[0], q.path, *q.query, "tasks");
+  const std::vector<TaskSummary>& tasks = g.tasks;
+  // Another node's part of a fleet-wide read may be empty.
+  if (tasks.empty() && !q.forwarded) {
+    return r.Error(NotFoundError("no robot '" + q.ids[0] + "'"));
+  }
   std::vector<TaskSummary> rows;
   std::optional<std::string> next;
   for (const TaskSummary& s : tasks) {
@@ -213,6 +228,7 @@ void Handlers::TaskList(Request& q, Reply& r) {
     rows.push_back(s);
   }
   r.body = wire::EncodeTaskList(next, q.ids[0], rows);
+  if (g.cluster) wire::AddCluster(&r.body, *g.cluster);
 }
 
 void Handlers::PutTask(Request& q, Reply& r) {

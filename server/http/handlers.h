@@ -18,6 +18,7 @@
 #include "server/http/metrics.h"
 #include "server/service/service.h"
 #include "server/wire/limits.h"
+#include "server/wire/wire.h"
 
 namespace a3p::server {
 
@@ -64,6 +65,21 @@ class Handlers {
 
  private:
   void Ingest(Request& q, std::vector<StepIn> steps, bool episode, Reply& r);
+  // A fleet-wide read on a node of a cluster asked by a client (server/http/cluster_reads.cc):
+  // takes the tasks nobody holds, then asks the other nodes GET `path` `query` and gives each
+  // answer to `use` (false: not an answer it can read); who answered. nullopt alone, or when the
+  // request came forwarded (its answer is this node's part).
+  std::optional<wire::ClusterReport> AskOthers(
+      Request& q, const std::string& path, const std::multimap<std::string, std::string>& query,
+      const std::function<bool(const std::string& body)>& use);
+  // The tasks (of `robot`) a fleet-wide read lists: this node's and, on a node of a cluster,
+  // every node's as `path` `query` answers them under `member`; one per task, in order.
+  struct Gathered {
+    std::vector<TaskSummary> tasks;
+    std::optional<wire::ClusterReport> cluster;
+  };
+  Gathered GatherTasks(Request& q, const std::optional<std::string>& robot, const std::string& path,
+                       const std::multimap<std::string, std::string>& query, const char* member);
   static std::string RunId();
   Service* service_;
   Metrics* metrics_;

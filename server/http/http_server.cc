@@ -8,6 +8,8 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <future>
+#include <map>
 
 #include "server/http/access.h"
 #include "server/http/access_log.h"
@@ -224,6 +226,16 @@ struct HttpServer::Impl {
     if (req.has_header("Last-Event-ID")) q->last_event_id = req.get_header_value("Last-Event-ID");
     q->media_type = MediaType(req);
     q->ids = std::move(m.ids);
+    if (Ownership* own = service->ownership()) {
+      q->forwarded = req.has_header(kForwardedBy);
+      if (!q->forwarded) {
+        q->ask_peers = [this, own, authorization = req.get_header_value("Authorization")](
+                           const std::string& path,
+                           const std::multimap<std::string, std::string>& query) {
+          return AskPeers(*own, path, query, authorization);
+        };
+      }
+    }
     if (reader != nullptr && route.body == BodyKind::kJson) {
       if (q->media_type != "application/json") {
         return MakeProblem(http_errors::kUnsupportedMediaType, "the body must be application/json",
@@ -316,6 +328,35 @@ struct HttpServer::Impl {
       if (const std::string* v = a->Header(h)) reply.headers.emplace_back(h, *v);
     }
     return true;
+  }
+
+  // A fleet-wide read's parts: GET `path` `query` from every other node holding tasks, at once,
+  // each within a query's budget (a node that does not answer in it is named as missing).
+  std::vector<PeerAnswer> AskPeers(Ownership& own, const std::string& path,
+                                   const std::multimap<std::string, std::string>& query,
+                                   const std::string& authorization) {
+    const Ownership::View view = own.Cluster();
+    std::vector<std::future<PeerAnswer>> asked;
+    asked.reserve(view.peers.size());
+    for (const auto& [node, url] : view.peers) {
+      asked.push_back(std::async(std::launch::async, [&, node, url] {
+        Outgoing out{"GET", path, &query, {{kForwardedBy, own.node()}}, nullptr};
+        if (!authorization.empty()) out.headers.emplace_back("Authorization", authorization);
+        PeerAnswer p{node, url, 0, ""};
+        std::string why;
+        if (std::optional<Answer> a = Forward(url, out, 1.0, options.query_budget, &why)) {
+          p.status = a->status;
+          p.body = std::move(a->body);
+        } else {
+          p.body = "did not answer (" + why + ")";
+        }
+        return p;
+      }));
+    }
+    std::vector<PeerAnswer> answers;
+    answers.reserve(asked.size());
+    for (std::future<PeerAnswer>& f : asked) answers.push_back(f.get());
+    return answers;
   }
 
   // The handler, or the cached answer of a pure query while its task is unchanged.

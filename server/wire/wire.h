@@ -114,6 +114,34 @@ std::string EncodeToken(const TokenInfo& t, const std::string& secret);
 std::string EncodeTokenList(const std::vector<TokenInfo>& tokens);
 std::string EncodeHealth(bool ok, std::string_view what);
 
+// --- A cluster's fleet-wide reads (wire_cluster.cc; docs/api.md) ---
+
+// Who answered a fleet-wide read of a cluster: the answer's "cluster" member.
+struct ClusterReport {
+  std::string node;        // the node that answered
+  std::int64_t nodes = 0;  // the nodes asked, it included
+  struct Missing {
+    std::string node, url, why;
+  };
+  std::vector<Missing> missing;            // the nodes whose tasks the answer lacks
+  std::int64_t unloaded = 0;               // tasks nobody held that the read could not take in time
+  std::optional<double> membership_age_s;  // since it last read who holds what; none: never
+};
+// `body` (an answer's JSON object) with the "cluster" member added.
+void AddCluster(std::string* body, const ClusterReport& c);
+// The tasks another node's answer lists under `member` ("task_list", "tasks").
+StatusOr<std::vector<TaskSummary>> DecodeTaskSummaries(std::string_view body, const char* member);
+// The fleet view (EncodeFleet) of this node, `own`, merged with the other nodes' (same request):
+// one row per robot, the first `limit` in robot order; complete when every part is and
+// `all_answered`.
+struct MergedFleet {
+  std::string body;
+  bool complete = false;
+  std::size_t rows = 0;
+};
+MergedFleet MergeFleet(std::string_view own, const std::vector<std::string>& others,
+                       std::size_t limit, bool all_answered);
+
 // RFC 3339 (UTC, milliseconds) of a Unix time in ms.
 std::string Rfc3339(std::int64_t ms);
 

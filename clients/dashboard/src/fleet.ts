@@ -16,6 +16,19 @@ async function allTasks(api: A3pClient): Promise<Schemas["Summary"]> {
   return first;
 }
 
+/** On a node of a cluster: which nodes' tasks the list holds, and whose it lacks (docs/api.md). */
+function clusterNote(c: Schemas["Summary"]["cluster"]): HTMLElement[] {
+  if (c === undefined) return [];
+  const whole = c.missing.length === 0 && c.unloaded === 0;
+  return [h(
+    "p",
+    { class: whole ? "muted" : "flag", "data-testid": "cluster-note" },
+    `A cluster: answered by ${c.node}, with the tasks of ${c.answered} of ${c.nodes} nodes.`,
+    c.unloaded > 0 ? ` ${c.unloaded} tasks nobody held are not loaded yet (reload).` : null,
+    ...c.missing.map((m) => ` Missing ${m.node} (${m.why}): its tasks are not listed.`),
+  )];
+}
+
 export async function renderFleet(api: A3pClient, root: HTMLElement): Promise<void> {
   const s = await allTasks(api);
   const totals = h(
@@ -49,6 +62,7 @@ export async function renderFleet(api: A3pClient, root: HTMLElement): Promise<vo
   root.replaceChildren(
     h("h2", {}, "Fleet"),
     totals,
+    ...clusterNote(s.cluster),
     s.task_list.length === 0 ? h("p", {}, "No outcomes yet: report some (docs/clients.md) and this page fills in as they arrive.") : table,
   );
 }

@@ -577,6 +577,25 @@ export interface paths {
 export type webhooks = Record<string, never>;
 export interface components {
     schemas: {
+        /** @description On a node of a cluster only: who answered this fleet-wide read. Each node answers for the tasks it holds; the answer is this node's tasks and the parts of the other nodes holding tasks, asked at once (docs/api.md, "A cluster's fleet-wide reads"). */
+        ClusterReport: {
+            /** @description the node that answered (a3pd --node) */
+            node: string;
+            /** @description the nodes whose tasks this answer should hold, this one included */
+            nodes: number;
+            /** @description of them, those whose part is in it */
+            answered: number;
+            /** @description the nodes whose tasks the answer lacks, and why: a node that died is named until its leases lapse, then its tasks are taken and listed again */
+            missing: {
+                node: string;
+                url: string;
+                why: string;
+            }[];
+            /** @description tasks nobody held that this read could not take within its budget (the next read takes them) */
+            unloaded: number;
+            /** @description seconds since this node last read which nodes hold tasks (every lease/3); null: not yet */
+            membership_age_s: number | null;
+        };
         Component: {
             weight: components["schemas"]["Probability"];
             mean: number;
@@ -713,6 +732,7 @@ export interface components {
                 method?: "exhaustive" | "coordinate-descent" | "moment-descent";
             }[];
             next_cursor?: string;
+            cluster?: components["schemas"]["ClusterReport"];
         };
         /** GET /healthz, /readyz */
         Health: {
@@ -917,6 +937,7 @@ export interface components {
             }[];
             /** @description present when there are more: pass it as ?cursor= for the next page */
             next_cursor?: string;
+            cluster?: components["schemas"]["ClusterReport"];
         };
         /** GET /v1/summary */
         Summary: {
@@ -927,6 +948,7 @@ export interface components {
             task_list: components["schemas"]["TaskSummary"][];
             /** @description present when there are more: pass it as ?cursor= for the next page */
             next_cursor?: string;
+            cluster?: components["schemas"]["ClusterReport"];
         };
         /** GET /v1/robots/{r}/tasks/{t}/table */
         Table: {
@@ -1006,6 +1028,7 @@ export interface components {
             tasks: components["schemas"]["TaskSummary"][];
             /** @description present when there are more: pass it as ?cursor= for the next page */
             next_cursor?: string;
+            cluster?: components["schemas"]["ClusterReport"];
         };
         TaskSummary: {
             robot: string;

@@ -266,10 +266,28 @@ class TaskSummary(TypedDict, total=False):
     drift_events: int
 
 
+class ClusterMissing(TypedDict, total=False):
+    node: str
+    url: str
+    why: str
+
+
+class ClusterReport(TypedDict, total=False):
+    """On a node of a cluster: who answered a fleet-wide read (docs/api.md)."""
+
+    node: str
+    nodes: int
+    answered: int
+    missing: List[ClusterMissing]
+    unloaded: int
+    membership_age_s: Optional[float]  # None: the node has not read who holds what yet
+
+
 class TaskList(TypedDict, total=False):
     robot: str
     tasks: List[TaskSummary]
     next_cursor: str
+    cluster: ClusterReport
 
 
 class RobotRow(TypedDict, total=False):
@@ -281,6 +299,7 @@ class RobotRow(TypedDict, total=False):
 class Robots(TypedDict, total=False):
     robots: List[RobotRow]
     next_cursor: str
+    cluster: ClusterReport
 
 
 class Summary(TypedDict, total=False):
@@ -290,6 +309,7 @@ class Summary(TypedDict, total=False):
     entries: int
     task_list: List[TaskSummary]
     next_cursor: str
+    cluster: ClusterReport
 
 
 class FleetRow(TypedDict, total=False):
@@ -314,6 +334,7 @@ class Fleet(TypedDict, total=False):
     complete: bool  # False: the query budget ran out; later rows have no policy
     robots: List[FleetRow]
     next_cursor: str
+    cluster: ClusterReport
 
 
 class Rejected(TypedDict, total=False):

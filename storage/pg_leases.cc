@@ -19,6 +19,11 @@ std::string IntArray(Held held, bool epochs) {
 
 }  // namespace
 
+// The schema's announcement channel (Store::Announce), as an SQL expression.
+#define A3P_CHANNEL                                                   \
+  "'a3p.' || CASE WHEN octet_length(s) <= 48 THEN s ELSE md5(s) END " \
+  "FROM (SELECT replace(current_schema(), '\"', '') AS s) AS schema_name"
+
 Status PrepareLeaseStatements(PgConn& db) {
   const std::pair<const char*, const char*> all[] = {
       // A take: a first lease, or one that expired or is the taker's own, with a new epoch.
@@ -56,12 +61,14 @@ Status PrepareLeaseStatements(PgConn& db) {
        "WHERE (task_id, epoch) IN (SELECT * FROM unnest($1::bigint[], $2::bigint[])) "
        "AND owner = $3 ORDER BY task_id FOR UPDATE) s "
        "WHERE l.task_id = s.task_id"},
+      // One URL per node: the one of its latest lease (a node restarted on another port).
       {"lease_holders",
-       "SELECT DISTINCT owner, url FROM task_leases WHERE expires_at > clock_timestamp() "
-       "ORDER BY owner, url"},
+       "SELECT DISTINCT ON (owner) owner, url FROM task_leases "
+       "WHERE expires_at > clock_timestamp() ORDER BY owner, expires_at DESC"},
       // A schema's channel: its name, quoted as an identifier by the caller (no quote in it).
-      {"announcement_channel", "SELECT 'a3p.' || replace(current_schema(), '\"', '')"},
-      {"announce", "SELECT pg_notify('a3p.' || replace(current_schema(), '\"', ''), $1)"},
+      // (A long schema name by its hash: a channel name has at most 63 bytes.)
+      {"announcement_channel", "SELECT " A3P_CHANNEL},
+      {"announce", "SELECT pg_notify((SELECT " A3P_CHANNEL "), p) FROM unnest($1::text[]) AS p"},
       {"unheld_tasks",
        "SELECT r.name, t.name FROM tasks t JOIN robots r ON r.id = t.robot_id "
        "WHERE NOT EXISTS (SELECT 1 FROM task_leases l WHERE l.task_id = t.id "
@@ -70,6 +77,7 @@ Status PrepareLeaseStatements(PgConn& db) {
   for (const auto& [name, sql] : all) RETURN_IF_ERROR(db.Prepare(name, sql, name));
   return OkStatus();
 }
+#undef A3P_CHANNEL
 
 StatusOr<Lease> PgTakeLease(PgConn& db, std::int64_t task_id, const std::string& owner,
                             const std::string& url, std::int64_t ttl_ms) {

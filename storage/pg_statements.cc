@@ -75,6 +75,8 @@ Status PrepareStoreStatements(PgConn& db) {
       {"tasks",
        "SELECT t.id, r.name, t.name, t.profile, t.definition, t.created_ms, t.compacted_upto "
        "FROM tasks t JOIN robots r ON r.id = t.robot_id ORDER BY r.name, t.name"},
+      {"count_tasks",
+       "SELECT count(*) FROM tasks t JOIN robots r ON r.id = t.robot_id WHERE r.name = $1"},
       {"insert_robot", "INSERT INTO robots(name) VALUES($1) ON CONFLICT DO NOTHING"},
       {"insert_task",
        "INSERT INTO tasks(robot_id, name, profile, created_ms) "

@@ -163,6 +163,14 @@ class PostgresStore final : public Store {
     return out;
   }
 
+  StatusOr<std::int64_t> CountTasks(const std::string& robot) override {
+    RETURN_IF_ERROR(Up());
+    PgParams p;
+    p.Add(std::string_view(robot));
+    ASSIGN_OR_RETURN(const PgResult q, db_->Run("count_tasks", p, "count a robot's tasks"));
+    return q.Int(0, 0);
+  }
+
   StatusOr<TaskRecord> EnsureTask(const std::string& robot, const std::string& task,
                                   const std::string& profile, std::int64_t now_ms) override {
     RETURN_IF_ERROR(Up());
@@ -265,16 +273,28 @@ class PostgresStore final : public Store {
     return PgMapLeases(*db_);
   }
   // On the channel of the store's schema: several deployments (and tests) share one database.
+  // One statement per batch, and no wait for a standby: an announcement is a hint.
   Status Announce(std::span<const std::string> payloads) override {
     RETURN_IF_ERROR(Up());
-    PgParams p;
-    for (const std::string& payload : payloads) {
-      if (payload.size() > kMaxAnnouncement) return InvalidArgumentError("announcement too long");
-      p.Clear();
-      p.Add(std::string_view(payload));
-      RETURN_IF_ERROR(db_->Run("announce", p, "announce a change").status());
+    if (!announcing_) {
+      RETURN_IF_ERROR(db_->AddSessionSetting("SET synchronous_commit = off"));
+      announcing_ = true;
     }
-    return OkStatus();
+    std::string array = "{";
+    for (const std::string& payload : payloads) {
+      if (payload.size() > kMaxAnnouncement) continue;  // NOTIFY's limit: left out
+      if (array.size() > 1) array += ',';
+      array += '"';
+      for (char c : payload) {
+        if (c == '"' || c == '\\') array += '\\';
+        array += c;
+      }
+      array += '"';
+    }
+    if (array.size() == 1) return OkStatus();
+    PgParams p;
+    p.Add(std::string_view(array += '}'));
+    return db_->Run("announce", p, "announce changes").status();
   }
   StatusOr<std::vector<std::string>> Announcements(std::chrono::milliseconds wait) override {
     RETURN_IF_ERROR(Up());
@@ -448,7 +468,8 @@ class PostgresStore final : public Store {
   std::atomic<std::int64_t> reconnects_{0};  // read by counters() from any thread
   PgParams p_;                               // reused by the inserts
   bool listening_ = false;                   // this session LISTENs to the schema's announcements
-  bool open_ = false;  // a transaction Begin opened is open (savepoints_ say for their own)
+  bool announcing_ = false;  // its session waits for no standby (a setting kept across reconnects)
+  bool open_ = false;        // a transaction Begin opened is open (savepoints_ say for their own)
   std::vector<bool> savepoints_;  // open savepoints: whether each began the transaction
 };
 

@@ -38,6 +38,13 @@ Status Store::ClearDerived(std::int64_t task_id) {
   });
 }
 
+StatusOr<std::int64_t> Store::CountTasks(const std::string& robot) {
+  ASSIGN_OR_RETURN(const std::vector<TaskRecord> all, Tasks());
+  std::int64_t n = 0;
+  for (const TaskRecord& t : all) n += t.robot == robot ? 1 : 0;
+  return n;
+}
+
 namespace {
 Status NoLeases() {
   return FailedPreconditionError("task leases (a cluster) need PostgreSQL, not a SQLite file");

@@ -147,6 +147,9 @@ class Store {
                                                std::int64_t received_before_ms) = 0;
 
   virtual StatusOr<std::vector<TaskRecord>> Tasks() = 0;
+  // How many tasks the robot has in the database (on a cluster: every node's). By default
+  // counted from Tasks().
+  virtual StatusOr<std::int64_t> CountTasks(const std::string& robot);
   // Creates the task if it does not exist (with `profile`); returns it either way.
   virtual StatusOr<TaskRecord> EnsureTask(const std::string& robot, const std::string& task,
                                           const std::string& profile, std::int64_t now_ms) = 0;

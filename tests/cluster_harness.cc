@@ -179,7 +179,8 @@ Edge::Edge(const std::vector<int>& node_ports)
   conf << "    keepalive 16;\n  }\n"
        << "  server {\n    listen 127.0.0.1:" << port_ << ";\n"
        << "    location / {\n      proxy_pass http://a3p;\n      proxy_http_version 1.1;\n"
-       << "      proxy_set_header Connection \"\";\n      proxy_connect_timeout 1s;\n"
+       << "      proxy_set_header Connection \"\";\n      proxy_set_header A3P-Forwarded-By \"\";\n"
+       << "      proxy_connect_timeout 1s;\n"
        << "      proxy_read_timeout 15s;\n      proxy_next_upstream error;\n"
        << "      proxy_next_upstream_tries 3;\n    }\n  }\n}\n";
   conf.close();

@@ -52,10 +52,13 @@ class ClusterNodesTest : public ::testing::Test {
     db_ = pg->NewSchema();
   }
   // A node of the cluster; its lease lasts `lease_ms` unrenewed.
-  std::unique_ptr<Daemon> Node(const std::string& name, int lease_ms = 2000) {
-    return std::make_unique<Daemon>(
-        db_, std::vector<std::string>{"--node", name, "--lease-ms", std::to_string(lease_ms),
-                                      "--snapshot-every", "16", "--no-request-log"});
+  std::unique_ptr<Daemon> Node(const std::string& name, int lease_ms = 2000,
+                               std::vector<std::string> more = {}) {
+    std::vector<std::string> args{
+        "--node",           name, "--lease-ms",      std::to_string(lease_ms),
+        "--snapshot-every", "16", "--no-request-log"};
+    args.insert(args.end(), more.begin(), more.end());
+    return std::make_unique<Daemon>(db_, std::move(args));
   }
   // Posts until answered 200 (a 503 says "again"), within `bound`; the last status.
   static int PostUntilAnswered(Api& api, const std::string& path, const std::string& body,
@@ -167,6 +170,7 @@ TEST_F(ClusterNodesTest, FleetWideReadsListEveryNodesTasksAndSayWhoAnswered) {
   ASSERT_EQ(via_b.Post("/v1/robots/r1/tasks/t2/outcomes", Outcome("2", 3)).status, 200);
   ASSERT_EQ(via_b.Post("/v1/robots/r2/tasks/t1/outcomes", Outcome("3", 4)).status, 200);
   ASSERT_EQ(via_b.Post("/v1/robots/r2/tasks/t1/outcomes", Outcome("4", 5)).status, 200);
+  ASSERT_EQ(via_b.Post("/v1/robots/r1/tasks/t3/outcomes", Outcome("5", 6)).status, 200);
   // Until `ok` holds of GET `path` on `api` (each node reads who holds what every lease/3).
   const auto until = [](Api& api, const std::string& path, const auto& ok) {
     const auto give_up = Clock::now() + std::chrono::seconds(20);
@@ -181,23 +185,32 @@ TEST_F(ClusterNodesTest, FleetWideReadsListEveryNodesTasksAndSayWhoAnswered) {
   for (Api* api : {&via_a, &via_b}) {
     const Response s = until(*api, "/v1/summary", both);
     ASSERT_EQ(s.status, 200) << s.body;
-    EXPECT_EQ(s.json["tasks"], 3) << s.body;
+    EXPECT_EQ(s.json["tasks"], 4) << s.body;
     EXPECT_EQ(s.json["robots"], 2) << s.body;
-    EXPECT_EQ(s.json["outcomes"], 4) << s.body;
+    EXPECT_EQ(s.json["outcomes"], 5) << s.body;
     EXPECT_EQ(s.json["cluster"]["answered"], 2) << s.body;
     EXPECT_TRUE(s.json["cluster"]["missing"].empty()) << s.body;
     const Response robots = api->Get("/v1/robots");
     ASSERT_EQ(robots.status, 200) << robots.body;
     ASSERT_EQ(robots.json["robots"].size(), 2u) << robots.body;
-    EXPECT_EQ(robots.json["robots"][0]["tasks"], 2) << "r1's tasks are on two nodes";
+    EXPECT_EQ(robots.json["robots"][0]["tasks"], 3) << "r1's tasks are on two nodes";
     EXPECT_EQ(robots.json["robots"][1]["outcomes"], 2) << robots.body;
     const Response tasks = api->Get("/v1/robots/r1/tasks");
     ASSERT_EQ(tasks.status, 200) << tasks.body;
-    ASSERT_EQ(tasks.json["tasks"].size(), 2u) << tasks.body;
+    ASSERT_EQ(tasks.json["tasks"].size(), 3u) << tasks.body;
     EXPECT_EQ(tasks.json["tasks"][1]["task"], "t2") << tasks.body;
-    const Response page = api->Get("/v1/robots/r1/tasks?limit=1");
-    ASSERT_EQ(page.json["tasks"].size(), 1u) << page.body;
-    EXPECT_EQ(page.json["next_cursor"], "t1") << page.body;
+    // Paged one at a time: every task once, wherever it is.
+    std::vector<std::string> paged;
+    std::string cursor;
+    for (int i = 0; i < 5; ++i) {
+      const Response page =
+          api->Get("/v1/robots/r1/tasks?limit=1" + (cursor.empty() ? "" : "&cursor=" + cursor));
+      ASSERT_EQ(page.status, 200) << page.body;
+      for (const auto& t : page.json["tasks"]) paged.push_back(t["task"]);
+      if (!page.json.contains("next_cursor")) break;
+      cursor = page.json["next_cursor"];
+    }
+    EXPECT_EQ(paged, (std::vector<std::string>{"t1", "t2", "t3"}));
     const Response fleet = api->Get("/v1/tasks/t1/fleet?risk=1");
     ASSERT_EQ(fleet.status, 200) << fleet.body;
     ASSERT_EQ(fleet.json["robots"].size(), 2u) << fleet.body;
@@ -214,11 +227,15 @@ TEST_F(ClusterNodesTest, FleetWideReadsListEveryNodesTasksAndSayWhoAnswered) {
   b->Kill9();
   const Response gap = via_a.Get("/v1/summary");
   ASSERT_EQ(gap.status, 200) << gap.body;
+  ASSERT_EQ(gap.json["cluster"]["missing"].size(), 1u) << "b's leases hold 2 s: " << gap.body;
+  EXPECT_EQ(gap.json["cluster"]["missing"][0]["node"], "b") << gap.body;
+  EXPECT_EQ(gap.json["tasks"], 1) << gap.body;
+  EXPECT_EQ(via_a.Get("/v1/robots/r2/tasks").status, 503) << "r2 may be on b: no 404";
   const Response whole = until(via_a, "/v1/summary", [](const Response& r) {
-    return r.json["tasks"] == 3 && r.json["cluster"]["missing"].empty();
+    return r.json["tasks"] == 4 && r.json["cluster"]["missing"].empty();
   });
-  EXPECT_EQ(whole.json["tasks"], 3) << whole.body;
-  EXPECT_EQ(whole.json["outcomes"], 4) << whole.body;
+  EXPECT_EQ(whole.json["tasks"], 4) << whole.body;
+  EXPECT_EQ(whole.json["outcomes"], 5) << whole.body;
   EXPECT_EQ(whole.json["cluster"]["nodes"], 1) << whole.body;
   EXPECT_EQ(whole.json["cluster"]["unloaded"], 0) << whole.body;
   std::printf("right after b died, a's summary: %d tasks, missing %s\n",
@@ -228,34 +245,62 @@ TEST_F(ClusterNodesTest, FleetWideReadsListEveryNodesTasksAndSayWhoAnswered) {
   auto c = Node("c");
   Api via_c(c->port());
   const Response cold =
-      until(via_c, "/v1/summary", [](const Response& r) { return r.json["tasks"] == 3; });
-  EXPECT_EQ(cold.json["tasks"], 3) << cold.body;
-  EXPECT_EQ(Metric(c->port(), "a3p_cluster_leases_held"), 3);
+      until(via_c, "/v1/summary", [](const Response& r) { return r.json["tasks"] == 4; });
+  EXPECT_EQ(cold.json["tasks"], 4) << cold.body;
+  EXPECT_EQ(Metric(c->port(), "a3p_cluster_leases_held"), 4);
+}
+
+// A robot's tasks are counted over the cluster, not per node: two nodes do not give a robot
+// twice --max-tasks-per-robot, through posts or definitions.
+TEST_F(ClusterNodesTest, ARobotsTasksAreCountedOverEveryNode) {
+  auto a = Node("a", 2000, {"--max-tasks-per-robot", "2"});
+  auto b = Node("b", 2000, {"--max-tasks-per-robot", "2"});
+  Api via_a(a->port()), via_b(b->port());
+  ASSERT_EQ(via_a.Post("/v1/robots/r1/tasks/t1/outcomes", Outcome("1", 2)).status, 200);
+  ASSERT_EQ(via_b.Post("/v1/robots/r1/tasks/t2/outcomes", Outcome("2", 2)).status, 200);
+  const Response third = via_a.Post("/v1/robots/r1/tasks/t3/outcomes", Outcome("3", 2));
+  EXPECT_EQ(third.status, 409) << third.body;
+  EXPECT_NE(third.body.find("--max-tasks-per-robot"), std::string::npos) << third.body;
+  EXPECT_EQ(via_b.Put("/v1/robots/r1/tasks/t4", R"({"profile":"robust"})").status, 409);
+  EXPECT_EQ(via_a.Post("/v1/robots/r2/tasks/t3/outcomes", Outcome("4", 2)).status, 200)
+      << "another robot has room";
+  EXPECT_TRUE(Column(db_, "SELECT count(*) FROM tasks") == std::vector<long long>{3});
 }
 
 // A change stream on any node shows every node's changes: b's task's outcomes, definition and
 // deletion reach a client of a's stream, filters applying, each once.
 TEST_F(ClusterNodesTest, AChangeStreamOnOneNodeShowsEveryNodesChanges) {
   auto a = Node("a"), b = Node("b");
-  Api via_b(b->port());
-  Stream all(a->port()), r2_only(a->port(), {}, "?robot=r2");
-  ASSERT_EQ(all.Status(), 200);
+  Api via_a(a->port()), via_b(b->port());
+  Stream on_a(a->port()), on_b(b->port()), r2_only(a->port(), {}, "?robot=r2");
+  ASSERT_EQ(on_a.Status(), 200);
+  ASSERT_EQ(on_b.Status(), 200);
   ASSERT_EQ(r2_only.Status(), 200);
   ASSERT_EQ(via_b.Post("/v1/robots/r1/tasks/t/outcomes", Outcome("1", 2)).status, 200);
   ASSERT_EQ(via_b.Post("/v1/robots/r2/tasks/t/outcomes", Outcome("2", 3)).status, 200);
-  EXPECT_TRUE(all.WaitFor(R"("robot":"r1","task":"t")", 10)) << all.text();
-  EXPECT_TRUE(all.WaitFor(R"("robot":"r2","task":"t")", 10)) << all.text();
+  ASSERT_EQ(via_a.Post("/v1/robots/r3/tasks/t/outcomes", Outcome("3", 4)).status, 200);
+  for (Stream* s : {&on_a, &on_b}) {
+    for (const char* robot : {"r1", "r2", "r3"}) {
+      EXPECT_TRUE(s->WaitFor(std::string(R"("robot":")") + robot + R"(","task":"t")", 10))
+          << robot << ": " << s->text();
+    }
+  }
   ASSERT_EQ(via_b.Delete("/v1/robots/r2/tasks/t").status, 204);
   EXPECT_TRUE(r2_only.WaitFor("event: deleted", 10)) << r2_only.text();
-  const std::string seen = all.text(), filtered = r2_only.text();
-  EXPECT_EQ(filtered.find("r1"), std::string::npos) << filtered;
-  std::size_t outcomes = 0;
-  for (std::size_t at = seen.find("event: outcomes"); at != std::string::npos;
-       at = seen.find("event: outcomes", at + 1)) {
-    ++outcomes;
+  EXPECT_TRUE(on_a.WaitFor("event: deleted", 10)) << on_a.text();
+  EXPECT_EQ(r2_only.text().find("r1"), std::string::npos) << r2_only.text();
+  // Each change once on each node: none heard back by its own node, none told on again.
+  for (Stream* s : {&on_a, &on_b}) {
+    const std::string seen = s->text();
+    std::size_t outcomes = 0;
+    for (std::size_t at = seen.find("event: outcomes"); at != std::string::npos;
+         at = seen.find("event: outcomes", at + 1)) {
+      ++outcomes;
+    }
+    EXPECT_EQ(outcomes, 3u) << seen;
+    EXPECT_EQ(seen.find("event: reset"), std::string::npos) << seen;
   }
-  EXPECT_EQ(outcomes, 2u) << "each change once: " << seen;
-  EXPECT_EQ(Metric(a->port(), "a3p_cluster_leases_held"), 0) << "a holds nothing of them";
+  EXPECT_EQ(Metric(a->port(), "a3p_cluster_leases_held"), 1) << "a holds r3's task only";
 }
 
 // Node a is paused (SIGSTOP) longer than its lease while a post waits for it; node b takes the
@@ -306,6 +351,8 @@ TEST_F(ClusterNodesTest, TheNodesKeepTheirTasksWhenTheDatabaseRestarts) {
   Api via_a(a->port()), via_b(b->port());
   ASSERT_EQ(via_a.Post("/v1/robots/r1/tasks/t/outcomes", Outcome("a0", 2)).status, 200);
   ASSERT_EQ(via_b.Post("/v1/robots/r2/tasks/t/outcomes", Outcome("b0", 2)).status, 200);
+  Stream on_a(a->port());  // b's changes reach it through the database
+  ASSERT_EQ(on_a.Status(), 200);
   ASSERT_TRUE(pg->Crash());
   ASSERT_TRUE(pg->Restart());
   // Through the other node each time: a lookup, a forward and the owner's commit after the
@@ -323,6 +370,16 @@ TEST_F(ClusterNodesTest, TheNodesKeepTheirTasksWhenTheDatabaseRestarts) {
   EXPECT_EQ(Metric(a->port(), "a3p_cluster_leases_held"), 1);
   EXPECT_EQ(Metric(b->port(), "a3p_cluster_leases_held"), 1);
   EXPECT_EQ(via_b.Get("/v1/robots/r1/tasks/t/table").json["outcomes"], 2);
+  // What b told while the database was away is lost: a's stream says so, then hears b again.
+  ASSERT_EQ(via_b.Post("/v1/robots/r2/tasks/t/outcomes", Outcome("b2", 4)).status, 200);
+  EXPECT_TRUE(on_a.WaitUntil(
+      [](const std::string& t) {
+        const std::size_t reset = t.find("event: reset");
+        return reset != std::string::npos &&
+               t.find(R"("robot":"r2","task":"t","at")", reset) != std::string::npos;
+      },
+      15))
+      << on_a.text();
 }
 
 // An import makes the tasks it writes its node's; a row of a task another node holds refuses it

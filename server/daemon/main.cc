@@ -213,7 +213,20 @@ int main(int argc, char** argv) {
     if (!follow.ok()) Die("cannot open the tokens a second time: " + follow.status().ToString());
     auth->Follow(std::move(follow).value(), std::chrono::seconds(1));
   }
-  // ... and their streams of changes show this node's, as this node's show theirs.
+  const a3p::server::HttpOptions& http = settings.http;
+  if (!a3p::server::IsLoopback(http.host) && !settings.insecure_no_auth && !auth->enforced()) {
+    Die("refusing to serve " + settings.listen +
+        " with no token: anyone who reaches it could write. Give --new-admin-token or "
+        "--admin-token-file FILE (docs/ops.md, \"Securing a3pd\"), or --insecure-no-auth");
+  }
+  a3p::server::HttpServer server(service->get(), http, auth.get());
+  const a3p::StatusOr<int> port = server.Bind();
+  if (!port.ok()) {
+    service->reset();  // closes the database before a file it made is removed
+    Die(port.status().message());
+  }
+  g_made_db.clear();  // serving: the database is the operator's now
+  // A node of a cluster: its streams of changes show the other nodes', as theirs show its own.
   std::unique_ptr<a3p::server::ChangeRelay> relay;
   if (own) {
     auto tell = a3p::storage::OpenStore(settings.db, store_options);
@@ -225,20 +238,6 @@ int main(int argc, char** argv) {
     relay = std::make_unique<a3p::server::ChangeRelay>(
         std::move(tell).value(), std::move(hear).value(), settings.node, &(*service)->changes());
   }
-  const a3p::server::HttpOptions& http = settings.http;
-  if (!a3p::server::IsLoopback(http.host) && !settings.insecure_no_auth && !auth->enforced()) {
-    Die("refusing to serve " + settings.listen +
-        " with no token: anyone who reaches it could write. Give --new-admin-token or "
-        "--admin-token-file FILE (docs/ops.md, \"Securing a3pd\"), or --insecure-no-auth");
-  }
-  a3p::server::HttpServer server(service->get(), http, auth.get());
-  const a3p::StatusOr<int> port = server.Bind();
-  if (!port.ok()) {
-    relay.reset();     // it reads the service's feed
-    service->reset();  // closes the database before a file it made is removed
-    Die(port.status().message());
-  }
-  g_made_db.clear();  // serving: the database is the operator's now
   const bool v6 = http.host.find(':') != std::string::npos;  // printed as [::1]:PORT
   if (own && settings.node_url.empty()) {
     own->SetUrl("http://" + std::string(v6 ? "[" : "") + http.host + (v6 ? "]" : "") + ":" +

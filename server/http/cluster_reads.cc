@@ -1,6 +1,7 @@
 // Fleet-wide reads on a node of a cluster (docs/api.md, "A cluster's fleet-wide reads"): every
 // node answers for the tasks it holds, so a listing is this node's tasks and the others' parts,
-// asked at once, and says which nodes answered. Handlers::AskOthers and GatherTasks.
+// asked at once, and says which nodes answered. Handlers::AdoptFor, AskOthers, GatherTasks,
+// Unsure.
 #include <algorithm>
 #include <map>
 #include <tuple>
@@ -9,6 +10,12 @@
 
 namespace a3p::server {
 
+std::int64_t Handlers::AdoptFor(Request& q, const std::optional<std::string>& robot,
+                                const std::optional<std::string>& task) {
+  if (service_->ownership() == nullptr || q.forwarded) return 0;
+  return static_cast<std::int64_t>(service_->AdoptUnheld(robot, task, q.cancelled));
+}
+
 std::optional<wire::ClusterReport> Handlers::AskOthers(
     Request& q, const std::string& path, const std::multimap<std::string, std::string>& query,
     const std::function<bool(const std::string& body)>& use) {
@@ -16,8 +23,6 @@ std::optional<wire::ClusterReport> Handlers::AskOthers(
   if (own == nullptr || q.forwarded) return std::nullopt;
   wire::ClusterReport report;
   report.node = own->node();
-  // Before this node's part is read: what it takes is then in it.
-  report.unloaded = static_cast<std::int64_t>(service_->AdoptUnheld(q.cancelled));
   const Ownership::View view = own->Cluster();
   if (view.known) report.membership_age_s = view.age_s;
   const std::vector<PeerAnswer> answers =
@@ -34,13 +39,18 @@ std::optional<wire::ClusterReport> Handlers::AskOthers(
   return report;
 }
 
+bool Handlers::Unsure(const std::optional<wire::ClusterReport>& c) {
+  return c && (!c->missing.empty() || c->unloaded > 0 || !c->membership_age_s);
+}
+
 Handlers::Gathered Handlers::GatherTasks(Request& q, const std::optional<std::string>& robot,
-                                         const std::string& path,
-                                         const std::multimap<std::string, std::string>& query,
-                                         const char* member) {
+                                         const std::string& path, const char* member) {
   Gathered g;
+  // Taken first: what this node takes is then in its own part.
+  const std::int64_t unloaded = AdoptFor(q, robot, std::nullopt);
   std::vector<TaskSummary> theirs;
-  g.cluster = AskOthers(q, path, query, [&](const std::string& body) {
+  static const std::multimap<std::string, std::string> kWhole;  // a part is never paged
+  g.cluster = AskOthers(q, path, kWhole, [&](const std::string& body) {
     StatusOr<std::vector<TaskSummary>> part = wire::DecodeTaskSummaries(body, member);
     if (!part.ok()) return false;
     for (TaskSummary& s : *part) {
@@ -48,6 +58,7 @@ Handlers::Gathered Handlers::GatherTasks(Request& q, const std::optional<std::st
     }
     return true;
   });
+  if (g.cluster) g.cluster->unloaded = unloaded;
   g.tasks = service_->Tasks(robot);
   if (theirs.empty()) return g;
   // One per task: two nodes answer for one while it changes hands, and the one that saw more

@@ -1,6 +1,7 @@
 // What dashboards read: a task's history, one task over the fleet, and the live change stream
 // (docs/api.md, "Dashboards").
 #include <chrono>
+#include <future>
 #include <tuple>
 
 #include "server/http/handlers.h"
@@ -78,14 +79,18 @@ void Handlers::GetFleet(Request& q, Reply& r) {
     p.Error("cursor", "is not a cursor this listing gave (next_cursor)");
   if (auto problem = p.Problems()) return r.Problem(*problem);
   const std::string& task = q.ids[0];
-  // A node of a cluster: the other nodes' rows for the same page (asked first: the tasks nobody
-  // held are this node's then, and in its part).
+  // A node of a cluster: the task's unheld rows taken first (they are in this node's part
+  // then), and the other nodes asked for theirs of the same page while this node searches its
+  // own policies.
+  const std::int64_t unloaded = AdoptFor(q, std::nullopt, task);
   std::vector<std::string> theirs;
-  const std::optional<wire::ClusterReport> cluster =
-      AskOthers(q, q.path, *q.query, [&](const std::string& body) {
-        theirs.push_back(body);
-        return true;
-      });
+  std::future<std::optional<wire::ClusterReport>> asked = std::async(std::launch::async, [&] {
+    return AskOthers(q, q.path, *q.query, [&](const std::string& body) {
+      if (!wire::IsFleetPart(body)) return false;
+      theirs.push_back(body);
+      return true;
+    });
+  });
   std::vector<wire::FleetRow> rows;
   std::optional<std::string> next;
   // The policies share the request's budget: past it, the rows still come, without policies,
@@ -110,7 +115,9 @@ void Handlers::GetFleet(Request& q, Reply& r) {
   }
   r.body = wire::EncodeFleet(task, risk.value_or(1.0), complete, rows, next);
   std::size_t listed = rows.size();
+  std::optional<wire::ClusterReport> cluster = asked.get();
   if (cluster) {
+    cluster->unloaded = unloaded;
     const wire::MergedFleet merged =
         wire::MergeFleet(r.body, theirs, limit, cluster->missing.empty());
     r.body = merged.body;
@@ -118,9 +125,16 @@ void Handlers::GetFleet(Request& q, Reply& r) {
     listed = merged.rows;
     wire::AddCluster(&r.body, *cluster);
   }
-  // Another node's part of a fleet-wide read may be empty.
-  if (listed == 0 && cursor == nullptr && !q.forwarded)
+  // Another node's part of a fleet-wide read may be empty, and a cluster's listing that may
+  // lack rows proves nothing.
+  if (listed == 0 && cursor == nullptr && !q.forwarded) {
+    if (Unsure(cluster)) {
+      return r.Error(UnavailableError("no robot has task '" + task +
+                                      "' on the nodes that answered, and some did not (or hold "
+                                      "tasks not yet loaded); ask again"));
+    }
     return r.Error(NotFoundError("no robot has task '" + task + "'"));
+  }
   r.no_store = !complete;
 }
 
@@ -169,7 +183,8 @@ void Handlers::Events(Request& q, Reply& r) {
       if (b.lost) out += "event: reset\ndata: {}\n\n";
       for (const Change& c : b.changes) {
         after = c.seq;
-        if ((robot && c.robot != *robot) || (task && c.task != *task)) continue;
+        const bool gap = c.kind == Change::Kind::kGap;  // about every task: never filtered
+        if (!gap && ((robot && c.robot != *robot) || (task && c.task != *task))) continue;
         out += wire::EncodeChange(c, run_);
       }
       const auto now = std::chrono::steady_clock::now();

@@ -75,6 +75,10 @@ void Handlers::MetricsText(Request&, Reply& r) {
        "Task leases this node took (a task new to the cluster, or one whose node stopped or "
        "died).",
        static_cast<double>(own.takes)},
+      {"a3p_cluster_take_seconds_total",
+       "Time this node spent taking task leases and loading their tasks (snapshot and tail), "
+       "for the takes that loaded one: what a task's move costs past its lease.",
+       own.take_seconds},
       {"a3p_cluster_leases_lost_total",
        "Task leases this node lost while it held the task (lapsed unrenewed, or taken over).",
        static_cast<double>(own.losses)},
@@ -84,7 +88,8 @@ void Handlers::MetricsText(Request&, Reply& r) {
       {"a3p_drift_events_total",
        "Changes of a pair's duration distribution found (docs/learning.md).",
        static_cast<double>(s.drift_events)},
-      {"a3p_tasks", "Tasks held in memory.", static_cast<double>(tasks.size())},
+      {"a3p_tasks", "Tasks held in memory (on a node of a cluster: those it answers for).",
+       static_cast<double>(tasks.size())},
       {"a3p_table_entries", "Counted outcome modes over all tables.", static_cast<double>(entries)},
       {"a3p_history_policies_pending",
        "History points whose policies the background search has still to find.",
@@ -159,13 +164,12 @@ std::optional<Page> PageOrReply(const Request& q, std::size_t parts, Reply& r) {
 
 // A cluster's fleet-wide listings are made of every node's tasks, as each lists them in its
 // summary (docs/api.md, "A cluster's fleet-wide reads").
-static const std::multimap<std::string, std::string> kNoQuery;
 static constexpr const char* kSummaryPath = "/v1/summary";
 
 void Handlers::Robots(Request& q, Reply& r) {
   const std::optional<Page> page = PageOrReply(q, 1, r);
   if (!page) return;
-  const Gathered g = GatherTasks(q, std::nullopt, kSummaryPath, kNoQuery, "task_list");
+  const Gathered g = GatherTasks(q, std::nullopt, kSummaryPath, "task_list");
   std::vector<wire::RobotRow> rows;
   std::optional<std::string> next;
   for (const TaskSummary& s : g.tasks) {  // in (robot, task) order
@@ -187,7 +191,7 @@ void Handlers::Robots(Request& q, Reply& r) {
 void Handlers::Summary(Request& q, Reply& r) {
   const std::optional<Page> page = PageOrReply(q, 2, r);
   if (!page) return;
-  const Gathered g = GatherTasks(q, std::nullopt, kSummaryPath, kNoQuery, "task_list");
+  const Gathered g = GatherTasks(q, std::nullopt, kSummaryPath, "task_list");
   const std::vector<TaskSummary>& all = g.tasks;
   // Another node's part of a fleet-wide read: every task of this node's, in one page.
   const std::size_t limit = q.forwarded ? all.size() : page->limit;
@@ -211,17 +215,25 @@ void Handlers::Summary(Request& q, Reply& r) {
 void Handlers::TaskList(Request& q, Reply& r) {
   const std::optional<Page> page = PageOrReply(q, 1, r);
   if (!page) return;
-  const Gathered g = GatherTasks(q, q.ids[0], q.path, *q.query, "tasks");
+  const Gathered g = GatherTasks(q, q.ids[0], q.path, "tasks");
   const std::vector<TaskSummary>& tasks = g.tasks;
-  // Another node's part of a fleet-wide read may be empty.
+  // Another node's part of a fleet-wide read may be empty, and a cluster's listing that may
+  // lack tasks proves nothing.
   if (tasks.empty() && !q.forwarded) {
+    if (Unsure(g.cluster)) {
+      return r.Error(UnavailableError("robot '" + q.ids[0] +
+                                      "' has no task on the nodes that answered, and some did "
+                                      "not (or hold tasks not yet loaded); ask again"));
+    }
     return r.Error(NotFoundError("no robot '" + q.ids[0] + "'"));
   }
+  // A part is the node's every task of the robot, in one page.
+  const std::size_t limit = q.forwarded ? tasks.size() : page->limit;
   std::vector<TaskSummary> rows;
   std::optional<std::string> next;
   for (const TaskSummary& s : tasks) {
     if (!page->after.empty() && s.task <= page->after[0]) continue;
-    if (rows.size() == page->limit) {
+    if (rows.size() == limit) {
       next = rows.back().task;
       break;
     }

@@ -65,21 +65,29 @@ class Handlers {
 
  private:
   void Ingest(Request& q, std::vector<StepIn> steps, bool episode, Reply& r);
-  // A fleet-wide read on a node of a cluster asked by a client (server/http/cluster_reads.cc):
-  // takes the tasks nobody holds, then asks the other nodes GET `path` `query` and gives each
-  // answer to `use` (false: not an answer it can read); who answered. nullopt alone, or when the
-  // request came forwarded (its answer is this node's part).
+  // A fleet-wide read on a node of a cluster asked by a client (server/http/cluster_reads.cc).
+  // AdoptFor takes the tasks nobody holds (of `robot`, of `task`, or all) within the request's
+  // budget, so that they are in this node's part; how many it could not take (0 alone, or when
+  // the request came forwarded: its answer is this node's part).
+  std::int64_t AdoptFor(Request& q, const std::optional<std::string>& robot,
+                        const std::optional<std::string>& task);
+  // Asks the other nodes GET `path` `query` and gives each answer to `use` (false: not an answer
+  // it can read); who answered. nullopt alone, or forwarded. Reads no budget of the request:
+  // it may run beside the node's own part.
   std::optional<wire::ClusterReport> AskOthers(
       Request& q, const std::string& path, const std::multimap<std::string, std::string>& query,
       const std::function<bool(const std::string& body)>& use);
+  // True when a cluster's listing may lack tasks (a node did not answer, tasks were not taken,
+  // the members are not known yet): an empty one is then no proof that nothing exists.
+  static bool Unsure(const std::optional<wire::ClusterReport>& c);
   // The tasks (of `robot`) a fleet-wide read lists: this node's and, on a node of a cluster,
-  // every node's as `path` `query` answers them under `member`; one per task, in order.
+  // every node's whole part as GET `path` answers it under `member`; one per task, in order.
   struct Gathered {
     std::vector<TaskSummary> tasks;
     std::optional<wire::ClusterReport> cluster;
   };
   Gathered GatherTasks(Request& q, const std::optional<std::string>& robot, const std::string& path,
-                       const std::multimap<std::string, std::string>& query, const char* member);
+                       const char* member);
   static std::string RunId();
   Service* service_;
   Metrics* metrics_;

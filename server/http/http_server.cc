@@ -330,21 +330,22 @@ struct HttpServer::Impl {
     return true;
   }
 
-  // A fleet-wide read's parts: GET `path` `query` from every other node holding tasks, at once,
-  // each within a query's budget (a node that does not answer in it is named as missing).
+  // A fleet-wide read's parts: GET `path` `query` from every other node holding tasks, at once.
+  // A node spends up to a query's budget on its part (its policies), counted from when it
+  // reads the request: a second more, and one that has not answered is named as missing.
   std::vector<PeerAnswer> AskPeers(Ownership& own, const std::string& path,
                                    const std::multimap<std::string, std::string>& query,
                                    const std::string& authorization) {
     const Ownership::View view = own.Cluster();
     std::vector<std::future<PeerAnswer>> asked;
     asked.reserve(view.peers.size());
-    for (const auto& [node, url] : view.peers) {
-      asked.push_back(std::async(std::launch::async, [&, node, url] {
+    for (const auto& peer : view.peers) {
+      asked.push_back(std::async(std::launch::async, [&, node = peer.first, url = peer.second] {
         Outgoing out{"GET", path, &query, {{kForwardedBy, own.node()}}, nullptr};
         if (!authorization.empty()) out.headers.emplace_back("Authorization", authorization);
         PeerAnswer p{node, url, 0, ""};
         std::string why;
-        if (std::optional<Answer> a = Forward(url, out, 1.0, options.query_budget, &why)) {
+        if (std::optional<Answer> a = Forward(url, out, 1.0, options.query_budget + 1.0, &why)) {
           p.status = a->status;
           p.body = std::move(a->body);
         } else {

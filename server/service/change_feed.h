@@ -22,7 +22,9 @@
 namespace a3p::server {
 
 struct Change {
-  enum class Kind { kOutcomes, kTableEvent, kDefinition, kDeleted, kHistory };
+  // kGap: changes of other nodes of a cluster may be missing (server/service/change_relay.h):
+  // a stream says "reset", its client reloads what it shows.
+  enum class Kind { kOutcomes, kTableEvent, kDefinition, kDeleted, kHistory, kGap };
   std::uint64_t seq = 0;  // from 1, increasing
   Kind kind = Kind::kOutcomes;
   std::string robot, task;

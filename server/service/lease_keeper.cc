@@ -119,7 +119,7 @@ std::vector<std::int64_t> LeaseKeeper::RenewOnce(bool* ok) {
   return dropped;
 }
 
-std::optional<LeaseKeeper::Map> LeaseKeeper::LastMap() const {
+std::shared_ptr<const LeaseKeeper::Map> LeaseKeeper::LastMap() const {
   std::lock_guard<std::mutex> l(mu_);
   return map_;
 }
@@ -131,8 +131,9 @@ void LeaseKeeper::ReadMap() {
     return store_->MapLeases();
   }();
   if (!map.ok()) return;  // the last one stands, and says its age
+  auto read = std::make_shared<const Map>(Map{std::move(*map), asked});
   std::lock_guard<std::mutex> l(mu_);
-  map_ = Map{std::move(*map), asked};
+  map_ = std::move(read);
 }
 
 void LeaseKeeper::Run() {

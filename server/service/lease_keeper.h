@@ -74,7 +74,7 @@ class LeaseKeeper {
     storage::LeaseMap map;
     std::chrono::steady_clock::time_point read;
   };
-  std::optional<Map> LastMap() const;
+  std::shared_ptr<const Map> LastMap() const;  // shared, not copied: it lists every unheld task
 
  private:
   using Clock = std::chrono::steady_clock;
@@ -95,7 +95,7 @@ class LeaseKeeper {
   mutable std::mutex mu_;
   std::map<std::int64_t, Mine> held_;  // under mu_
   bool stop_ = false;                  // under mu_
-  std::optional<Map> map_;             // under mu_
+  std::shared_ptr<const Map> map_;     // under mu_
   std::condition_variable cv_;
   std::thread thread_;  // last: it starts once the rest is built
 };

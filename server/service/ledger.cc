@@ -1,5 +1,6 @@
 #include "server/service/ledger.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 
@@ -49,6 +50,11 @@ Status Ledger::RoomForTask(const std::string& robot) const {
   for (auto it = tasks_.lower_bound({robot, ""}); it != tasks_.end() && it->first.first == robot;
        ++it) {
     ++n;
+  }
+  rl.unlock();
+  if (shared_) {
+    ASSIGN_OR_RETURN(const std::int64_t stored, store_->CountTasks(robot));
+    n = std::max(n, static_cast<std::size_t>(std::max<std::int64_t>(stored, 0)));
   }
   if (n < options_.max_tasks_per_robot) return OkStatus();
   return FailedPreconditionError("robot '" + robot + "' has " + std::to_string(n) +

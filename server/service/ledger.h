@@ -86,8 +86,11 @@ class Ledger {
   // when the robot has its most tasks already. REQUIRES: mu() held.
   StatusOr<std::shared_ptr<TaskState>> FindOrCreate(const std::string& robot,
                                                     const std::string& task);
-  // OK when the robot may have one more task.
+  // OK when the robot may have one more task. REQUIRES: mu() held, once the database is shared.
   Status RoomForTask(const std::string& robot) const;
+  // The database is shared with other nodes (a cluster): a robot's tasks are counted in it,
+  // not in this node's memory, which holds this node's only.
+  void ShareDatabase() { shared_ = true; }
   // Makes `t` the current state of its task. REQUIRES: mu() held, but at start-up.
   void Publish(std::shared_ptr<TaskState> t);
   // Forgets a task's state (it was deleted). REQUIRES: mu() held.
@@ -147,6 +150,7 @@ class Ledger {
 
  private:
   std::unique_ptr<storage::Store> store_;
+  bool shared_ = false;
   const ServiceOptions options_;
   mutable std::mutex store_mu_;
 

@@ -77,21 +77,25 @@ void Ownership::ForgetNode(const std::string& url) {
 
 Ownership::View Ownership::Cluster() const {
   View v;
-  std::optional<LeaseKeeper::Map> m = keeper_.LastMap();
-  if (!m) return v;
+  v.map = keeper_.LastMap();
+  if (!v.map) return v;
   v.known = true;
-  v.age_s = std::chrono::duration<double>(Clock::now() - m->read).count();
-  for (auto& [node, url] : m->map.holders) {
-    if (node != options_.node) v.peers.emplace_back(std::move(node), std::move(url));
+  v.age_s = std::chrono::duration<double>(Clock::now() - v.map->read).count();
+  for (const auto& [node, url] : v.map->map.holders) {
+    if (node != options_.node) v.peers.emplace_back(node, url);
   }
-  v.unheld = std::move(m->map.unheld);
   return v;
+}
+
+void Ownership::CountTakeTime(double seconds) {
+  take_us_.fetch_add(static_cast<std::int64_t>(seconds * 1e6), std::memory_order_relaxed);
 }
 
 Ownership::Counters Ownership::counters() const {
   Counters c;
   c.leases_held = static_cast<std::int64_t>(keeper_.Trusted().size());
   c.takes = takes_.load(std::memory_order_relaxed);
+  c.take_seconds = static_cast<double>(take_us_.load(std::memory_order_relaxed)) / 1e6;
   c.losses = losses_.load(std::memory_order_relaxed);
   c.forwards = forwards_.load(std::memory_order_relaxed);
   return c;

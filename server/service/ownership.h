@@ -61,8 +61,8 @@ class Ownership {
   struct View {
     bool known = false;  // false: not read yet (the database has been away since the start)
     double age_s = 0;    // since that read
-    std::vector<std::pair<std::string, std::string>> peers;   // (node, url), this one left out
-    std::vector<std::pair<std::string, std::string>> unheld;  // (robot, task)
+    std::vector<std::pair<std::string, std::string>> peers;  // (node, url), this one left out
+    std::shared_ptr<const LeaseKeeper::Map> map;             // the read: map->map.unheld
   };
   View Cluster() const;
 
@@ -71,9 +71,12 @@ class Ownership {
     std::int64_t takes = 0;     // leases this node took
     std::int64_t losses = 0;    // leases it lost (lapsed, or taken over)
     std::int64_t forwards = 0;  // requests it sent to the owner
+    double take_seconds = 0;    // spent taking leases and loading their tasks, all told
   };
   Counters counters() const;
   void CountForward() { forwards_.fetch_add(1, std::memory_order_relaxed); }
+  // A take of this node's, from asking for the lease to the task loaded.
+  void CountTakeTime(double seconds);
 
  private:
   using Clock = std::chrono::steady_clock;
@@ -90,6 +93,7 @@ class Ownership {
   };
   std::map<std::pair<std::string, std::string>, Elsewhere> elsewhere_;  // by (robot, task)
   std::atomic<std::int64_t> takes_{0}, losses_{0}, forwards_{0};
+  std::atomic<std::int64_t> take_us_{0};
   LeaseKeeper keeper_;  // last: its thread calls Lost
 };
 

@@ -25,7 +25,9 @@ Service::Service(std::unique_ptr<storage::Store> store, ServiceOptions options,
       rng_(options_.explore_seed != 0
                ? options_.explore_seed
                : static_cast<std::uint64_t>(options_.clock()) ^ 0x5eed5eed5eedULL),
-      backups_(options_.database) {}
+      backups_(options_.database) {
+  if (own_) ledger_.ShareDatabase();
+}
 
 StatusOr<std::unique_ptr<Service>> Service::Open(std::unique_ptr<storage::Store> store,
                                                  ServiceOptions options,

@@ -68,10 +68,13 @@ class Service {
   // take a new task's lease once the request was checked, so a refused one makes nothing).
   StatusOr<std::optional<std::string>> Place(const std::string& robot, const std::string& task,
                                              bool create);
-  // Takes and loads the tasks nobody holds (Ownership::Cluster), until `cancelled`: a
-  // fleet-wide read of a cluster answers for every task, and a task nobody holds is the asking
-  // node's to take, as for any request. The number it could not take (0 alone).
-  std::size_t AdoptUnheld(const std::function<bool()>& cancelled);
+  // Takes and loads the tasks nobody holds (Ownership::Cluster) of `robot`, of `task`, or all,
+  // until `cancelled`: a fleet-wide read of a cluster answers for every task, and a task nobody
+  // holds is the asking node's to take, as for any request. The number it could not take, or
+  // left for lack of time (0 alone).
+  std::size_t AdoptUnheld(const std::optional<std::string>& robot,
+                          const std::optional<std::string>& task,
+                          const std::function<bool()>& cancelled);
   // The node's cluster part; null alone.
   Ownership* ownership() const { return own_.get(); }
 

@@ -1,4 +1,5 @@
 // Where a task lives on a node of a cluster: server/service/service.h (Place, AdoptUnheld).
+#include <chrono>
 #include <cstddef>
 #include <string>
 
@@ -34,6 +35,7 @@ StatusOr<std::optional<std::string>> Service::PlaceLocked(const std::string& rob
     ASSIGN_OR_RETURN(rec, ledger_.store().FindTask(robot, task));
     if (!rec) return UnavailableError("task " + robot + "/" + task + " was deleted meanwhile");
   }
+  const auto asked = std::chrono::steady_clock::now();
   ASSIGN_OR_RETURN(const storage::Lease lease, own_->Take(rec->id, robot, task));
   if (lease.owner != own_->node()) {
     if (lease.expires_in_ms <= 0) {
@@ -49,6 +51,8 @@ StatusOr<std::optional<std::string>> Service::PlaceLocked(const std::string& rob
     own_->Forget(rec->id);
     return s;
   }
+  own_->CountTakeTime(
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - asked).count());
   return here;
 }
 
@@ -59,16 +63,20 @@ Status Service::ElsewhereNow(const std::string& robot, const std::string& task,
                           ") since this request arrived; send it again");
 }
 
-std::size_t Service::AdoptUnheld(const std::function<bool()>& cancelled) {
+std::size_t Service::AdoptUnheld(const std::optional<std::string>& robot,
+                                 const std::optional<std::string>& task,
+                                 const std::function<bool()>& cancelled) {
   if (!own_) return 0;
   const Ownership::View view = own_->Cluster();
+  if (!view.known) return 0;
   std::size_t left = 0;
-  for (const auto& [robot, task] : view.unheld) {
-    if (left > 0 || (cancelled && cancelled())) {
-      ++left;  // the budget is spent: the next read takes them
-      continue;
-    }
-    if (!Place(robot, task, /*create=*/false).ok()) ++left;
+  bool spent = false;
+  for (const auto& [r, t] : view.map->map.unheld) {
+    if ((robot && r != *robot) || (task && t != *task)) continue;
+    spent = spent || (cancelled && cancelled());
+    // Past the budget, or a task that fails to load (said in its own requests): the next read
+    // tries again.
+    if (spent || !Place(r, t, /*create=*/false).ok()) ++left;
   }
   return left;
 }

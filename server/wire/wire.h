@@ -134,6 +134,8 @@ StatusOr<std::vector<TaskSummary>> DecodeTaskSummaries(std::string_view body, co
 // The fleet view (EncodeFleet) of this node, `own`, merged with the other nodes' (same request):
 // one row per robot, the first `limit` in robot order; complete when every part is and
 // `all_answered`.
+// Whether `body` reads as another node's part of a fleet view (an object with its rows).
+bool IsFleetPart(std::string_view body);
 struct MergedFleet {
   std::string body;
   bool complete = false;

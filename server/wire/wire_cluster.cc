@@ -64,6 +64,12 @@ StatusOr<std::vector<TaskSummary>> DecodeTaskSummaries(std::string_view body, co
   return out;
 }
 
+bool IsFleetPart(std::string_view body) {
+  const ojson j = ParseObject(body);
+  return j.is_object() && j.contains("robots") && j["robots"].is_array() &&
+         j.contains("complete") && j["complete"].is_boolean();
+}
+
 MergedFleet MergeFleet(std::string_view own, const std::vector<std::string>& others,
                        std::size_t limit, bool all_answered) {
   ojson merged = ParseObject(own);

@@ -136,8 +136,9 @@ std::string EncodeFleet(const std::string& task, double risk, bool complete,
 }
 
 std::string EncodeChange(const Change& c, std::string_view run) {
-  static constexpr const char* kNames[] = {"outcomes", "table-event", "definition", "deleted",
-                                           "history"};
+  static constexpr const char* kNames[] = {"outcomes", "table-event", "definition",
+                                           "deleted",  "history",     "reset"};
+  if (c.kind == Change::Kind::kGap) return "event: reset\ndata: {}\n\n";
   ojson j = {{"robot", c.robot}, {"task", c.task}, {"at", Rfc3339(c.at_ms)}};
   if (c.kind != Change::Kind::kDeleted) {
     j["outcomes"] = c.outcomes;

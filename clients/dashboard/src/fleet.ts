@@ -19,12 +19,13 @@ async function allTasks(api: A3pClient): Promise<Schemas["Summary"]> {
 /** On a node of a cluster: which nodes' tasks the list holds, and whose it lacks (docs/api.md). */
 function clusterNote(c: Schemas["Summary"]["cluster"]): HTMLElement[] {
   if (c === undefined) return [];
-  const whole = c.missing.length === 0 && c.unloaded === 0;
+  const whole = c.missing.length === 0 && c.unloaded === 0 && c.membership_age_s !== null;
   return [h(
     "p",
     { class: whole ? "muted" : "flag", "data-testid": "cluster-note" },
     `A cluster: answered by ${c.node}, with the tasks of ${c.answered} of ${c.nodes} nodes.`,
     c.unloaded > 0 ? ` ${c.unloaded} tasks nobody held are not loaded yet (reload).` : null,
+    c.membership_age_s === null ? " Which nodes hold tasks is not known yet (reload)." : null,
     ...c.missing.map((m) => ` Missing ${m.node} (${m.why}): its tasks are not listed.`),
   )];
 }
